@@ -1,0 +1,1 @@
+"""robossl-ggik: generative graphical inverse kinematics (dissertation chapter 4)."""

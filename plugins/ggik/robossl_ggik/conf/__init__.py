@@ -1,0 +1,1 @@
+"""Hydra config groups of robossl-ggik (found through the robossl.configs entry point)."""

@@ -1,0 +1,1 @@
+"""robossl-ssm: structured and multimodal latent state-space models (dissertation chapter 3)."""
