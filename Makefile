@@ -1,0 +1,36 @@
+# Two commands set everything up on a fresh machine: `make demo` and `make test`.
+VENV ?= .venv
+PYTHON ?= python3
+BIN := $(VENV)/bin
+PLUGINS := $(sort $(patsubst %/pyproject.toml,%,$(wildcard plugins/*/pyproject.toml)))
+STAMP := $(VENV)/.robossl-installed
+export MUJOCO_GL ?= egl
+
+.PHONY: install demo test lint format bench clean
+
+install: $(STAMP)
+
+# torch is pinned to the CPU wheel this machine carries; everything else installs editable.
+$(STAMP): pyproject.toml $(wildcard plugins/*/pyproject.toml)
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet torch==2.13.0
+	$(BIN)/python -m pip install --quiet -e ".[dev]" $(foreach p,$(PLUGINS),-e $(p))
+	touch $@
+
+demo: install
+	bash scripts/demo.sh
+
+test: install
+	$(BIN)/python -m pytest -n 2 -q
+
+lint: install
+	$(BIN)/ruff check platform plugins tests benchmarks
+	$(BIN)/ruff format --check platform plugins tests benchmarks
+
+format: install
+	$(BIN)/ruff format platform plugins tests benchmarks
+	$(BIN)/ruff check --fix platform plugins tests benchmarks
+
+clean:
+	rm -rf $(VENV) outputs build *.egg-info

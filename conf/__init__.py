@@ -1,0 +1,1 @@
+"""The core Hydra config tree (package data, found as pkg://robossl.conf)."""

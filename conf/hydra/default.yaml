@@ -1,0 +1,12 @@
+# Run dirs carry microsecond stamps, so runs started in the same second never collide;
+# sweep jobs get their job number as subdir. Jobs never chdir: paths come from paths.*.
+run:
+  dir: ${paths.output_root}/runs/${now:%Y-%m-%d_%H-%M-%S-%f}
+sweep:
+  dir: ${paths.output_root}/multirun/${now:%Y-%m-%d_%H-%M-%S-%f}
+  subdir: ${hydra.job.num}
+job:
+  name: robossl
+  chdir: false
+  env_set:
+    MUJOCO_GL: ${oc.env:MUJOCO_GL,egl}

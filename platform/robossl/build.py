@@ -1,0 +1,82 @@
+"""Building plugins from config nodes: ``{name: ..., **kwargs}`` plus injected arguments."""
+
+from __future__ import annotations
+
+import functools
+import inspect
+from collections.abc import Callable, Mapping
+from typing import Any
+
+from robossl import registry
+from robossl.errors import ConfigError, PluginError
+
+#: Constructor parameters the core fills in when a plugin asks for them by name.
+INJECTABLE = ("simulator", "cache_dir", "seed")
+
+
+def split_node(node: Any, where: str) -> tuple[str, dict[str, Any]]:
+    """``(plugin name, plain kwargs)`` of a config node; errors name the config key."""
+    from omegaconf import DictConfig, OmegaConf
+
+    if isinstance(node, DictConfig):
+        try:
+            node = OmegaConf.to_container(node, resolve=True)
+        except Exception as exc:
+            raise ConfigError(f"Config node {where!r} could not be resolved: {exc}") from exc
+    if not isinstance(node, Mapping) or "name" not in node:
+        raise ConfigError(
+            f"Config node {where!r} must be a mapping with a 'name:' key naming the plugin, "
+            f"got {node!r}. Select one with an override such as `{where.split('.')[0]}=<option>`."
+        )
+    kwargs = dict(node)
+    return str(kwargs.pop("name")), kwargs
+
+
+def injected_kwargs(target: Callable, available: Mapping[str, Any]) -> dict[str, Any]:
+    """The injectable values whose names appear in ``target``'s signature."""
+    try:
+        params = inspect.signature(target).parameters
+    except (TypeError, ValueError):
+        return {}
+    return {k: v for k, v in available.items() if k in params and k in INJECTABLE}
+
+
+def build(kind: str, node: Any, where: str, available: Mapping[str, Any]) -> Any:
+    """Load the plugin named by ``node`` and construct it with its kwargs and injections.
+
+    Raises:
+        ConfigError: the plugin is unknown, broken, or raised while being built; the
+            message names the config key, the plugin and its distribution.
+    """
+    name, kwargs = split_node(node, where)
+    spec, target = _load(kind, name, where)
+    clash = sorted(set(kwargs) & set(INJECTABLE) & set(injected_kwargs(target, available)))
+    if clash:
+        raise ConfigError(
+            f"Config node {where!r} sets {clash}, which the core injects into {kind} {name!r}. "
+            f"Remove those keys (set the top-level `seed` or `paths.cache_dir` instead)."
+        )
+    kwargs.update(injected_kwargs(target, available))
+    try:
+        return target(**kwargs)
+    except Exception as exc:
+        raise ConfigError(
+            f"Building {kind} {name!r} ({spec.distribution} {spec.version}, {spec.target}) from "
+            f"config node {where!r} failed: {type(exc).__name__}: {exc}. Check the keys of "
+            f"{where!r} (`robossl --cfg job` prints them)."
+        ) from exc
+
+
+def simulator_factory(node: Any, where: str = "simulator") -> Callable[[], Any]:
+    """A partial of the simulator plugin: each call makes a fresh environment."""
+    name, kwargs = split_node(node, where)
+    _, target = _load("simulator", name, where)
+    return functools.partial(target, **kwargs)
+
+
+def _load(kind: str, name: str, where: str) -> tuple[registry.PluginSpec, Any]:
+    try:
+        spec = registry.find(kind, name)
+        return spec, registry.load_spec(spec)
+    except PluginError as exc:
+        raise ConfigError(f"Config node {where!r}: {exc}") from exc

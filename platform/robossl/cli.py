@@ -1,0 +1,94 @@
+"""The ``robossl`` command: subcommands, or a Hydra run when the first word is an override.
+
+Subcommands import only what they need: ``robossl plugins list`` reads metadata
+and never imports torch.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+
+from robossl.errors import RobosslError
+
+
+def _plugins(argv: list[str]) -> int:
+    from robossl.listing import main
+
+    return main(argv)
+
+
+def _report(argv: list[str]) -> int:
+    from robossl.report import main
+
+    return main(argv)
+
+
+def _new_plugin(argv: list[str]) -> int:
+    from robossl.scaffold import main
+
+    return main(argv)
+
+
+def _resume(argv: list[str]) -> int:
+    from robossl.resume import main
+
+    return main(argv)
+
+
+SUBCOMMANDS: dict[str, Callable[[list[str]], int]] = {
+    "plugins": _plugins,
+    "report": _report,
+    "new-plugin": _new_plugin,
+    "resume": _resume,
+}
+
+USAGE = """\
+usage: robossl [OVERRIDE ...] [-m] [--cfg job] [--info searchpath] ...   run (Hydra)
+       robossl plugins list [--kind KIND] [--json] [--check]             installed plugins
+       robossl report DIR [DIR ...] [--format md|csv] [--metric M ...]  sweep/run tables
+       robossl new-plugin NAME [--dir D]                                 scaffold a plugin
+       robossl resume RUN_DIR [OVERRIDE ...]                             continue a killed run
+
+Examples: robossl experiment=ggik/quick
+          robossl -m experiment=ggik/quick seed=0,1,2 && robossl report outputs/multirun/<stamp>
+"""
+
+
+def main(argv: list[str] | None = None) -> int | None:
+    """Entry point of the console script."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if args and args[0] in ("-h", "--help") and len(args) == 1:
+        print(USAGE, end="")
+        print("Hydra's own help: robossl --hydra-help")
+        return 0
+    if args and args[0] in SUBCOMMANDS:
+        try:
+            return SUBCOMMANDS[args[0]](args[1:])
+        except RobosslError as exc:
+            print(f"robossl {args[0]}: error: {exc}", file=sys.stderr)
+            return 2
+    if args and not args[0].startswith("-") and "=" not in args[0]:
+        known = ", ".join(SUBCOMMANDS)
+        raise SystemExit(
+            f"robossl: unknown command {args[0]!r}. Commands: {known}; anything else is a Hydra "
+            f"override such as `experiment=ggik/quick`.\n\n{USAGE}"
+        )
+    # Rendering backend chosen once, before any simulator module imports mujoco.
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from robossl.app import hydra_main
+
+    sys.argv = [sys.argv[0] or "robossl", *args]
+    return hydra_main()
+
+
+def console() -> None:
+    """Console-script wrapper that turns the return value into the exit status."""
+    code = main()
+    raise SystemExit(code if isinstance(code, int) else 0)
+
+
+if __name__ == "__main__":
+    console()
+
