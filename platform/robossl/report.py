@@ -299,7 +299,12 @@ def _read_overrides(run: Path) -> dict[str, str]:
     if not isinstance(items, list):
         raise _Unreadable(f"{OVERRIDES} is not a list of key=value strings")
     pairs = (_parse_override(str(item)) for item in items)
-    return {k: v for k, v in pairs if k != "seed" and (k, v) not in _IGNORED}
+    return {k: v for k, v in pairs if not _ignored(k, v)}
+
+
+def _ignored(key: str, value: str) -> bool:
+    """Overrides that do not change a run's result: the seed, resuming, Hydra's own keys."""
+    return key == "seed" or (key, value) in _IGNORED or key.startswith(("hydra.", "hydra/"))
 
 
 def _parse_override(text: str) -> tuple[str, str]:

@@ -186,7 +186,8 @@ def test_sorting_by_metric_override_and_descending(tmp_path: Path) -> None:
 
 def test_missing_metric_nan_and_resumed_runs(tmp_path: Path, capsys) -> None:
     make_run(tmp_path / "0", ["model.k=1", "seed=0"], {"val/loss": 1.0, "eval/acc/top1": 0.5})
-    make_run(tmp_path / "1", ["model.k=1", "seed=1", "ckpt=last"], {"val/loss": 2.0})  # resumed
+    resumed = ["model.k=1", "seed=1", "ckpt=last", f"hydra.run.dir={tmp_path / '1'}"]
+    make_run(tmp_path / "1", resumed, {"val/loss": 2.0})  # as `robossl resume` reruns it
     make_run(tmp_path / "2", ["model.k=2", "seed=0"], {"val/loss": None, "eval/acc/top1": 0.7})
     table = build_table([tmp_path], sort="val/loss")
     first, second = table.rows
