@@ -1,0 +1,505 @@
+"""The structured sequential latent variable model (sections 3.4 and 3.5).
+
+Images ``x_t`` are encoded into low-dimensional measurements ``a_t ~ q(a_t | x_t)`` (eq. 3.10);
+a linear Gaussian SSM over latent states ``z_t`` explains the measurements (eqs. 3.7-3.9), with
+local matrices ``A_t, B_t, C_t`` mixed by a GRU that reads the previous *state* and control
+(eq. 3.12), so the dynamics stay decoupled from the measurements.
+
+Training maximises the ELBO of eq. 3.17. Its second expectation, over the exact smoothing
+posterior ``p(z | a, u)``, is ``log p(a|z) + log p(z|u) - log p(z|a,u)``; for an exact
+posterior that equals ``log p(a_{1:T} | u)`` for *every* sample ``z``, which the Kalman filter
+returns in closed form. We use that value directly: the same objective without sampling noise.
+
+Heteroscedastic weighting (section 3.5, eq. 3.20): at inference, each measurement's precision
+is scaled by ``alpha_t = log(1 + Lbar_train / L_t)``, where ``L_t`` is the frame's
+reconstruction error and ``Lbar_train`` the mean error over the training set. ``Lbar_train``
+needs a trained model, so it is measured after each validation epoch over the training loader
+(``calibration_batches`` batches) and kept as the ``reference_error`` buffer: every checkpoint
+carries the value that matches its weights. We follow the dissertation (precision times alpha);
+the authors' released code instead multiplied the covariance by ``10 log(1 + L_t / Lbar)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import lightning as L
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from robossl.errors import ConfigError
+from robossl_ssm.lgssm import FilterSmoothResult, filter_smooth
+from robossl_ssm.networks import (
+    Gaussian,
+    ImageDecoder,
+    ImageEncoder,
+    LatentRollout,
+    LocalMatrices,
+    MatrixMixture,
+    check_image_batch,
+    sanitize_frames,
+)
+
+__all__ = ["Belief", "StructuredInference", "StructuredSSM"]
+
+_LIKELIHOODS = ("bernoulli", "gaussian")
+
+
+@dataclass(frozen=True)
+class Belief:
+    """The filter's state after a frame: ``p(z_t | x_{<=t}, u_{<t})`` and the GRU state.
+
+    ``hidden`` has not yet read ``(z_t, u_t)``: the next control is still free (the MPC
+    chooses it), so :meth:`StructuredSSM.advance` feeds it in.
+    """
+
+    mean: Tensor
+    cov: Tensor
+    hidden: Tensor
+
+
+@dataclass(frozen=True)
+class StructuredInference:
+    """Everything one inference pass over a window computes.
+
+    Attributes:
+        measurements: ``(N, T, l)`` encoder means ``a_t``.
+        noise: ``(N, T, l, l)`` measurement covariances ``R_t`` used (after weighting).
+        alpha: ``(N, T)`` heteroscedastic weights (ones when weighting is off).
+        error: ``(N, T)`` reconstruction errors ``L_t``.
+        observed: ``(N, T)`` bool, False for frames with non-finite pixels.
+        A, B, C: ``(N, T, n, n)``, ``(N, T, n, m)``, ``(N, T, l, n)`` local matrices.
+        result: the :func:`filter_smooth` output (filtered and smoothed moments).
+        belief: the filter state after the last frame.
+    """
+
+    measurements: Tensor
+    noise: Tensor
+    alpha: Tensor
+    error: Tensor
+    observed: Tensor
+    A: Tensor
+    B: Tensor
+    C: Tensor
+    result: FilterSmoothResult
+    belief: Belief
+
+
+class StructuredSSM(L.LightningModule):
+    """Structured SLV model: conv VAE around an RNN-weighted LGSSM with Kalman/RTS inference.
+
+    Args:
+        action_dim: control size m (pendulum 1, reacher and pushing 2).
+        dim_a: measurement size l (pendulum 2, reacher 4).
+        dim_z: latent state size n (pendulum 3, reacher 10).
+        num_bases: K base matrices mixed by the GRU (15).
+        hidden_size: GRU units (128).
+        lr: Adam learning rate (3e-4).
+        window: training sub-sequence length cut at random from each sequence (16).
+        heteroscedastic: weight measurements by eq. 3.20 at inference.
+        transition_noise: Q = transition_noise * I (0.08).
+        emission_noise: R = emission_noise * I (1.0).
+        initial_cov: P0 = initial_cov * I (20).
+        image_channels: 1 for grayscale.
+        likelihood: ``bernoulli`` (logits, BCE) or ``gaussian`` (unit-variance, squared error).
+        calibration_batches: training batches used to measure ``Lbar_train`` (None: all).
+        rnn_grad_clip: gradient-norm clip applied to the GRU only (None: off).
+    """
+
+    def __init__(
+        self,
+        action_dim: int = 1,
+        dim_a: int = 2,
+        dim_z: int = 3,
+        num_bases: int = 15,
+        hidden_size: int = 128,
+        lr: float = 3e-4,
+        window: int = 16,
+        heteroscedastic: bool = True,
+        transition_noise: float = 0.08,
+        emission_noise: float = 1.0,
+        initial_cov: float = 20.0,
+        image_channels: int = 1,
+        likelihood: str = "bernoulli",
+        calibration_batches: int | None = 16,
+        rnn_grad_clip: float | None = None,
+    ):
+        super().__init__()
+        _check_positive(
+            action_dim=action_dim,
+            dim_a=dim_a,
+            dim_z=dim_z,
+            num_bases=num_bases,
+            hidden_size=hidden_size,
+            window=window,
+            lr=lr,
+            transition_noise=transition_noise,
+            emission_noise=emission_noise,
+            initial_cov=initial_cov,
+        )
+        if likelihood not in _LIKELIHOODS:
+            raise ConfigError(f"model.likelihood must be one of {_LIKELIHOODS}, got {likelihood!r}")
+        self.save_hyperparameters()
+        self.encoder = ImageEncoder(dim_a, image_channels)
+        self.decoder = ImageDecoder(dim_a, image_channels)
+        self.dynamics = MatrixMixture(dim_z, action_dim, dim_a, num_bases, hidden_size)
+        self.register_buffer("reference_error", torch.tensor(float("nan")))
+
+    # ----------------------------------------------------------------- model pieces
+    @property
+    def dim_z(self) -> int:
+        """Latent state size n."""
+        return self.hparams.dim_z
+
+    def process_noise(self, like: Tensor) -> Tensor:
+        """Q, ``(n, n)``."""
+        return self.hparams.transition_noise * torch.eye(self.dim_z).to(like)
+
+    def reconstruct(self, a: Tensor) -> Tensor:
+        """Mean image ``x_hat(a)`` in [0, 1] for measurements ``(..., l)``."""
+        return torch.sigmoid(self.decoder(a))
+
+    def reconstruction_error(self, images: Tensor, a: Tensor) -> Tensor:
+        """``L_t = ||x_t - x_hat(a_t)||_F^2`` per frame, ``(N, T)`` (eq. 3.20)."""
+        return (images - self.reconstruct(a)).pow(2).flatten(2).sum(-1)
+
+    def weights(self, error: Tensor) -> Tensor:
+        """Eq. 3.20: ``alpha_t = log(1 + Lbar_train / L_t)``.
+
+        Raises:
+            ConfigError: if ``Lbar_train`` was never measured (model not fitted).
+        """
+        ref = self.reference_error
+        if not torch.isfinite(ref) or ref <= 0:
+            raise ConfigError(
+                "StructuredSSM: the training reconstruction error Lbar (eq. 3.20) is not set; "
+                "fit the model first or call model.calibrate(train_loader), or set "
+                "model.heteroscedastic=false"
+            )
+        return torch.log1p(ref / error.clamp_min(1e-6)).clamp_min(1e-6)
+
+    def measurement_noise(self, alpha: Tensor) -> Tensor:
+        """``R_t = R / alpha_t`` (precision scaled by alpha, eq. 3.19), ``(N, T, l, l)``."""
+        eye = torch.eye(self.hparams.dim_a).to(alpha)
+        return self.hparams.emission_noise * eye / alpha[..., None, None]
+
+    # ----------------------------------------------------------------- filtering
+    def _update(self, a_t, C, R_t, observed_t, mean, cov) -> tuple[Tensor, Tensor, Tensor]:
+        """One measurement update through :func:`filter_smooth` on a length-1 window."""
+        N, n = mean.shape
+        eye = torch.eye(n).to(mean).expand(N, 1, n, n)
+        u0 = mean.new_zeros(N, 1, self.hparams.action_dim)
+        B0 = mean.new_zeros(N, 1, n, self.hparams.action_dim)
+        res = filter_smooth(
+            a_t[:, None],
+            u0,
+            eye,
+            B0,
+            C[:, None],
+            self.process_noise(mean),
+            R_t[:, None],
+            mean,
+            cov,
+            mask=observed_t[:, None],
+        )
+        return res.filtered_mean[:, 0], res.filtered_cov[:, 0], res.log_likelihood
+
+    def _predict(self, step: LocalMatrices, mean, cov, u) -> tuple[Tensor, Tensor]:
+        mean = _mv(step.A, mean) + _mv(step.B, u)
+        cov = step.A @ cov @ step.A.transpose(-1, -2) + self.process_noise(mean)
+        return mean, 0.5 * (cov + cov.transpose(-1, -2))
+
+    def _filter(self, a: Tensor, u: Tensor, R: Tensor, observed: Tensor) -> dict:
+        """Causal pass: the GRU reads each *filtered* state to produce the next matrices.
+
+        ``u`` may hold ``T`` controls (then ``A[:, T-1], B[:, T-1]`` are produced too, for
+        rollouts) or ``T-1`` (the last control is still to be chosen, as in MPC).
+        """
+        N, T, _ = a.shape
+        n = self.dim_z
+        mean = a.new_zeros(N, n)
+        cov = (self.hparams.initial_cov * torch.eye(n).to(a)).expand(N, n, n)
+        step = self.dynamics.initial(N, a)
+        As, Bs, Cs, loglik = [], [], [], a.new_zeros(N)
+        for t in range(T):
+            if t > 0:
+                step = self.dynamics(mean, u[:, t - 1], step.hidden)
+                As.append(step.A)
+                Bs.append(step.B)
+                mean, cov = self._predict(step, mean, cov, u[:, t - 1])
+            Cs.append(step.C)
+            mean, cov, ll = self._update(a[:, t], step.C, R[:, t], observed[:, t], mean, cov)
+            loglik = loglik + ll
+        belief = Belief(mean, cov, step.hidden)
+        if u.shape[1] >= T:
+            last = self.dynamics(mean, u[:, T - 1], step.hidden)
+            As.append(last.A)
+            Bs.append(last.B)
+        else:  # placeholders, unused by the smoother (A[:, T-1] only matters for rollouts)
+            As.append(torch.eye(n).to(a).expand(N, n, n))
+            Bs.append(a.new_zeros(N, n, self.hparams.action_dim))
+        stack = lambda xs: torch.stack(xs, 1)  # noqa: E731
+        return {"A": stack(As), "B": stack(Bs), "C": stack(Cs), "loglik": loglik, "belief": belief}
+
+    def _measure(self, images: Tensor, heteroscedastic: bool | None):
+        """Encoder means, reconstruction errors, weights and noise for a batch of frames."""
+        check_image_batch(images)
+        clean, observed = sanitize_frames(images)
+        a = self.encoder(clean).mean
+        error = self.reconstruction_error(clean, a)
+        use = self.hparams.heteroscedastic if heteroscedastic is None else heteroscedastic
+        alpha = self.weights(error) if use else torch.ones_like(error)
+        return a, error, alpha, self.measurement_noise(alpha), observed
+
+    @torch.no_grad()
+    def infer(
+        self, images: Tensor, actions: Tensor, heteroscedastic: bool | None = None
+    ) -> StructuredInference:
+        """Filter and smooth a batch of sequences (measurements are the encoder means).
+
+        Args:
+            images: ``(N, T, C, 64, 64)``; frames with NaN pixels are treated as missing.
+            actions: ``(N, T, m)`` or ``(N, T-1, m)`` (``action[t]`` follows frame ``t``).
+            heteroscedastic: override ``model.heteroscedastic`` for this call.
+        """
+        self._check_actions(images, actions, allow_one_less=True)
+        a, error, alpha, R, observed = self._measure(images, heteroscedastic)
+        out = self._filter(a, actions, R, observed)
+        u = actions if actions.shape[1] == a.shape[1] else F.pad(actions, (0, 0, 0, 1))
+        mean0 = a.new_zeros(a.shape[0], self.dim_z)
+        P0 = self.hparams.initial_cov * torch.eye(self.dim_z).to(a)
+        Q = self.process_noise(a)
+        res = filter_smooth(a, u, out["A"], out["B"], out["C"], Q, R, mean0, P0, mask=observed)
+        return StructuredInference(
+            a, R, alpha, error, observed, out["A"], out["B"], out["C"], res, out["belief"]
+        )
+
+    def latents(self, batch: dict, heteroscedastic: bool | None = None) -> Tensor:
+        """Smoothed latent means ``(N, T, n)`` of a batch (Fig. 3.3)."""
+        return self.infer(batch["image"], batch["action"], heteroscedastic).result.smoothed_mean
+
+    # ----------------------------------------------------------------- prediction / control
+    @torch.no_grad()
+    def predict(
+        self,
+        batch: dict,
+        num_condition: int,
+        horizon: int,
+        heteroscedastic: bool | None = None,
+        images: Tensor | None = None,
+    ) -> LatentRollout:
+        """Condition on ``k`` frames, roll the dynamics with the recorded controls, decode.
+
+        Section 3.9.1: the first ``k`` frames are filtered; then ``z_{t+1} = A_t z_t + B_t u_t``
+        with matrices from the GRU along the predicted means, ``a_t = C_t z_t``, and the decoder
+        renders ``x_hat_t``.
+
+        Args:
+            batch: dict with ``"image"`` ``(N, T, C, 64, 64)`` and ``"action"`` ``(N, T, m)``.
+            num_condition: k frames to condition on.
+            horizon: H frames to predict (needs ``k + H <= T``).
+            heteroscedastic: override ``model.heteroscedastic``.
+            images: optional conditioning frames replacing ``batch["image"][:, :k]`` (e.g.
+                corrupted copies).
+        """
+        actions = batch["action"]
+        cond = batch["image"][:, :num_condition] if images is None else images[:, :num_condition]
+        _check_horizon(num_condition, horizon, actions.shape[1])
+        inf = self.infer(cond, actions[:, :num_condition], heteroscedastic)
+        z = inf.result.filtered_mean[:, -1]
+        step = self.dynamics(z, actions[:, num_condition - 1], inf.belief.hidden)
+        zs, as_ = [], []
+        for j in range(horizon):
+            t = num_condition - 1 + j
+            z = _mv(step.A, z) + _mv(step.B, actions[:, t])
+            zs.append(z)
+            as_.append(_mv(step.C, z))
+            if t + 1 < actions.shape[1]:
+                step = self.dynamics(z, actions[:, t + 1], step.hidden)
+        predicted, a_pred = torch.stack(zs, 1), torch.stack(as_, 1)
+        return LatentRollout(self.reconstruct(a_pred), inf.result.filtered_mean, predicted)
+
+    @torch.no_grad()
+    def start_belief(
+        self, images: Tensor, actions: Tensor, heteroscedastic: bool | None = None
+    ) -> Belief:
+        """Filter a window of ``T`` frames with the ``T-1`` controls between them."""
+        return self.infer(images, actions, heteroscedastic).belief
+
+    @torch.no_grad()
+    def advance(
+        self, belief: Belief, action: Tensor, image: Tensor, heteroscedastic: bool | None = None
+    ) -> Belief:
+        """Apply control ``u_t`` and the next frame ``x_{t+1}`` ``(N, C, 64, 64)``."""
+        step = self.dynamics(belief.mean, action, belief.hidden)
+        mean, cov = self._predict(step, belief.mean, belief.cov, action)
+        a, _, _, R, observed = self._measure(image[:, None], heteroscedastic)
+        mean, cov, _ = self._update(a[:, 0], step.C, R[:, 0], observed[:, 0], mean, cov)
+        return Belief(mean, cov, step.hidden)
+
+    @torch.no_grad()
+    def linearize_plan(self, belief: Belief, plan: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """Roll the GRU along a plan ``(N, H, m)``: local ``A, B`` and the mean states.
+
+        Returns:
+            ``A (N, H, n, n)``, ``B (N, H, n, m)``, ``z (N, H+1, n)`` with ``z[:, 0]`` the belief.
+        """
+        z, hidden = belief.mean, belief.hidden
+        As, Bs, zs = [], [], [z]
+        for j in range(plan.shape[1]):
+            step = self.dynamics(z, plan[:, j], hidden)
+            z = _mv(step.A, z) + _mv(step.B, plan[:, j])
+            hidden = step.hidden
+            As.append(step.A)
+            Bs.append(step.B)
+            zs.append(z)
+        return torch.stack(As, 1), torch.stack(Bs, 1), torch.stack(zs, 1)
+
+    # ----------------------------------------------------------------- training
+    def elbo(self, images: Tensor, actions: Tensor) -> dict[str, Tensor]:
+        """Per-sequence terms of eq. 3.17 for one sample ``a ~ q(a | x)``.
+
+        Returns:
+            dict of ``(N,)`` tensors: ``elbo``, ``reconstruction`` (log p(x|a)), ``entropy``
+            (-log q(a|x)) and ``lgssm`` (log p(a|u) from the filter).
+        """
+        self._check_actions(images, actions)
+        check_image_batch(images)
+        clean, observed = sanitize_frames(images)
+        q = self.encoder(clean)
+        a = q.rsample()
+        R = self.measurement_noise(torch.ones(a.shape[:2]).to(a))
+        lgssm = self._filter(a, actions, R, observed)["loglik"]
+        w = observed.to(a.dtype)
+        recon = (self._log_likelihood(clean, a) * w).sum(1)
+        entropy = -(Gaussian(q.mean, q.logvar).log_prob(a) * w).sum(1)
+        return {
+            "elbo": recon + entropy + lgssm,
+            "reconstruction": recon,
+            "entropy": entropy,
+            "lgssm": lgssm,
+        }
+
+    def _log_likelihood(self, images: Tensor, a: Tensor) -> Tensor:
+        """``log p(x_t | a_t)`` per frame, ``(N, T)``."""
+        logits = self.decoder(a)
+        if self.hparams.likelihood == "bernoulli":
+            ll = -F.binary_cross_entropy_with_logits(logits, images, reduction="none")
+        else:
+            ll = -0.5 * (torch.sigmoid(logits) - images).pow(2) - 0.5 * math.log(2 * math.pi)
+        return ll.flatten(2).sum(-1)
+
+    def _step(self, batch: dict, stage: str, random_crop: bool) -> Tensor:
+        images, actions = batch["image"], batch["action"]
+        self._check_actions(images, actions)
+        images, actions = _crop(images, actions, self.hparams.window, random_crop)
+        terms = self.elbo(images, actions)
+        T = images.shape[1]
+        loss = -terms["elbo"].mean() / T
+        bs = images.shape[0]
+        self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=bs)
+        for k in ("reconstruction", "entropy", "lgssm"):
+            self.log(f"{stage}/{k}", terms[k].mean() / T, batch_size=bs)
+        return loss
+
+    def training_step(self, batch: dict, batch_idx: int) -> Tensor:
+        """Negative ELBO per frame on a random window of each sequence."""
+        return self._step(batch, "train", random_crop=True)
+
+    def validation_step(self, batch: dict, batch_idx: int) -> Tensor:
+        """Negative ELBO per frame on the first window of each sequence."""
+        return self._step(batch, "val", random_crop=False)
+
+    def on_validation_epoch_end(self) -> None:
+        """Measure ``Lbar_train`` for the current weights so the checkpoint carries it."""
+        trainer = self.trainer
+        if trainer.sanity_checking or not trainer.training:
+            return
+        loader = _train_loader(trainer)
+        if loader is not None:
+            self.calibrate(loader, self.hparams.calibration_batches)
+            self.log("train/reference_error", self.reference_error)
+
+    def on_train_end(self) -> None:
+        """Runs without validation still end with ``Lbar_train`` measured."""
+        if not torch.isfinite(self.reference_error):
+            loader = _train_loader(self.trainer)
+            if loader is not None:
+                self.calibrate(loader, self.hparams.calibration_batches)
+
+    @torch.no_grad()
+    def calibrate(self, loader, max_batches: int | None = None) -> float:
+        """Set ``reference_error`` to the mean reconstruction error over ``loader`` (eq. 3.20)."""
+        was_training = self.training
+        self.eval()
+        total, count = 0.0, 0
+        for i, batch in enumerate(loader):
+            if max_batches is not None and i >= max_batches:
+                break
+            clean, observed = sanitize_frames(batch["image"].to(self.device))
+            error = self.reconstruction_error(clean, self.encoder(clean).mean)
+            total += float(error[observed].sum())
+            count += int(observed.sum())
+        self.train(was_training)
+        if count == 0:
+            raise ConfigError("StructuredSSM.calibrate: the loader yielded no usable frames")
+        self.reference_error.fill_(total / count)
+        return total / count
+
+    def on_before_optimizer_step(self, optimizer) -> None:
+        """Clip the GRU's gradient norm only (section 3.8), when configured."""
+        if self.hparams.rnn_grad_clip:
+            torch.nn.utils.clip_grad_norm_(self.dynamics.parameters(), self.hparams.rnn_grad_clip)
+
+    def configure_optimizers(self):
+        """Adam with the dissertation's learning rate."""
+        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+
+    def _check_actions(self, images: Tensor, actions: Tensor, allow_one_less=False) -> None:
+        m = self.hparams.action_dim
+        if actions.dim() != 3 or actions.shape[-1] != m:
+            raise ConfigError(
+                f"model.action_dim={m} but batch['action'] has shape {tuple(actions.shape)}; "
+                f"set model.action_dim to the dataset's action size"
+            )
+        T, Ta = images.shape[1], actions.shape[1]
+        if actions.shape[0] != images.shape[0] or not (Ta == T or (allow_one_less and Ta == T - 1)):
+            raise ConfigError(
+                f"batch['image'] {tuple(images.shape[:2])} and batch['action'] "
+                f"{tuple(actions.shape[:2])} must agree in batch size and sequence length"
+            )
+
+
+def _mv(M: Tensor, v: Tensor) -> Tensor:
+    return (M @ v.unsqueeze(-1)).squeeze(-1)
+
+
+def _crop(images: Tensor, actions: Tensor, window: int, random_crop: bool):
+    T = images.shape[1]
+    if window >= T:
+        return images, actions
+    start = int(torch.randint(0, T - window + 1, ())) if random_crop else 0
+    return images[:, start : start + window], actions[:, start : start + window]
+
+
+def _train_loader(trainer):
+    dm = getattr(trainer, "datamodule", None)
+    if dm is not None:
+        return dm.train_dataloader()
+    return getattr(trainer, "train_dataloader", None)
+
+
+def _check_horizon(num_condition: int, horizon: int, length: int) -> None:
+    if num_condition < 1 or horizon < 1 or num_condition + horizon > length:
+        raise ConfigError(
+            f"num_condition={num_condition} + horizon={horizon} must be >= 2 and fit the "
+            f"sequence length {length}; lower them or use longer sequences"
+        )
+
+
+def _check_positive(**values) -> None:
+    for key, value in values.items():
+        if value is None or value <= 0:
+            raise ConfigError(f"model.{key} must be positive, got {value!r}")

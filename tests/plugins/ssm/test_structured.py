@@ -1,0 +1,123 @@
+"""Structured SLV model (sections 3.4-3.5): tiny real fits, robust inference, clear errors."""
+
+import lightning as L
+import pytest
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from robossl.errors import ConfigError
+from robossl_ssm.structured import StructuredSSM
+
+
+class Blobs(Dataset):
+    """A controlled 1-D point mass seen as a Gaussian blob in 64x64 frames."""
+
+    def __init__(self, n: int, length: int, seed: int = 0):
+        g = torch.Generator().manual_seed(seed)
+        self.action = torch.randn(n, length, 1, generator=g)
+        pos = torch.empty(n, length)
+        pos[:, 0] = torch.rand(n, generator=g) * 2 - 1
+        for t in range(1, length):
+            pos[:, t] = (pos[:, t - 1] + 0.15 * self.action[:, t - 1, 0]).clamp(-1, 1)
+        self.state = pos[..., None]
+        grid = torch.arange(64.0)
+        cx = 32 + 20 * pos
+        img = (
+            torch.exp(-((grid - cx[..., None]) ** 2) / 32)[..., None, :]
+            * torch.exp(-((grid - 32) ** 2) / 32)[:, None]
+        )
+        self.image = img[:, :, None].float()
+
+    def __len__(self):
+        return len(self.action)
+
+    def __getitem__(self, i):
+        return {"image": self.image[i], "action": self.action[i], "state": self.state[i]}
+
+
+def _trainer(tmp_path, epochs):
+    return L.Trainer(
+        max_epochs=epochs,
+        accelerator="cpu",
+        logger=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        default_root_dir=tmp_path,
+        num_sanity_val_steps=0,
+    )
+
+
+def _negative_elbo(model, batch):
+    torch.manual_seed(123)
+    with torch.no_grad():
+        return float(-model.elbo(batch["image"], batch["action"])["elbo"].mean())
+
+
+@pytest.fixture(scope="module")
+def fitted(tmp_path_factory):
+    torch.manual_seed(0)
+    data = Blobs(16, 8)
+    model = StructuredSSM(dim_a=2, dim_z=3, num_bases=4, hidden_size=16, lr=2e-3, window=6)
+    batch = next(iter(DataLoader(data, batch_size=16)))
+    before = _negative_elbo(model, batch)
+    tmp = tmp_path_factory.mktemp("structured")
+    trainer = _trainer(tmp, 5)
+    trainer.fit(model, DataLoader(data, batch_size=8, shuffle=True), DataLoader(data, 8))
+    return model, trainer, batch, before
+
+
+def test_fit_lowers_the_negative_elbo(fitted):
+    model, _, batch, before = fitted
+    assert _negative_elbo(model, batch) < before
+
+
+def test_reference_error_is_measured_and_checkpointed(fitted, tmp_path):
+    model, trainer, _, _ = fitted
+    ref = float(model.reference_error)
+    assert ref > 0 and torch.isfinite(model.reference_error)
+    path = tmp_path / "m.ckpt"
+    trainer.save_checkpoint(path)
+    loaded = StructuredSSM.load_from_checkpoint(path, weights_only=True)
+    assert float(loaded.reference_error) == pytest.approx(ref)
+
+
+def test_blank_and_nan_frames_never_crash_and_are_downweighted(fitted):
+    model, _, batch, _ = fitted
+    images = batch["image"].clone()
+    images[:, 1] = 0.0  # blank (dropped) frame
+    images[:, 2] = float("nan")  # failed frame
+    images[:, 3] = (images[:, 3] + 0.5 * torch.randn_like(images[:, 3])).clamp(0, 1)
+    inf = model.infer(images, batch["action"], heteroscedastic=True)
+    assert torch.isfinite(inf.result.smoothed_mean).all()
+    assert not inf.observed[:, 2].any() and inf.observed[:, 0].all()
+    clean_alpha = inf.alpha[:, [0, 4, 5]].mean()
+    assert inf.alpha[:, 3].mean() < clean_alpha
+    out = model.predict(batch, 4, 4, heteroscedastic=True, images=images)
+    assert out.images.shape == (16, 4, 1, 64, 64) and torch.isfinite(out.images).all()
+    homo = model.infer(images, batch["action"], heteroscedastic=False)
+    assert torch.equal(homo.alpha, torch.ones_like(homo.alpha))
+
+
+def test_prediction_shapes_and_control_interface(fitted):
+    model, _, batch, _ = fitted
+    belief = model.start_belief(batch["image"][:, :3], batch["action"][:, :2])
+    belief = model.advance(belief, batch["action"][:, 2], batch["image"][:, 3])
+    A, B, z = model.linearize_plan(belief, torch.zeros(16, 5, 1))
+    assert A.shape == (16, 5, 3, 3) and B.shape == (16, 5, 3, 1) and z.shape == (16, 6, 3)
+
+
+def test_bad_input_gives_clear_errors(fitted):
+    model, _, batch, _ = fitted
+    with pytest.raises(ConfigError, match="action_dim"):
+        model.elbo(batch["image"], torch.zeros(16, 8, 2))
+    with pytest.raises(ConfigError, match="sequence length"):
+        model.elbo(batch["image"], batch["action"][:, :5])
+    with pytest.raises(ConfigError, match="horizon"):
+        model.predict(batch, 4, 10)
+    with pytest.raises(ValueError, match="64"):
+        model.infer(torch.zeros(2, 3, 1, 32, 32), torch.zeros(2, 3, 1))
+    with pytest.raises(ConfigError, match="likelihood"):
+        StructuredSSM(likelihood="poisson")
+    fresh = StructuredSSM(num_bases=2, hidden_size=8)
+    with pytest.raises(ConfigError, match="Lbar"):
+        fresh.infer(batch["image"], batch["action"], heteroscedastic=True)
