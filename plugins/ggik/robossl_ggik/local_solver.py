@@ -1,0 +1,270 @@
+"""Batched local IK: Levenberg-Marquardt on the SE(3) error with joint limits (section 4.8.5).
+
+The dissertation refines GGIK samples with TRAC-IK; this is our batched counterpart: every
+(goal, seed) pair runs damped least squares with its own adaptive damping, steps are projected
+onto the joint limits, and a step is accepted only when it lowers the weighted pose error, so the
+returned configuration is always the best one found (an unreachable goal returns its best effort
+and its errors, never an exception).
+
+Speed: the solver works on "structure of arrays" tensors (one row per matrix entry, the batch in
+the last dimension) so each operation is one vectorised kernel over all active problems, fixed
+link transforms are applied with their zero entries skipped, the 6x6 damped normal equations are
+solved by an unrolled Cholesky, and converged problems leave the active set.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+from torch import Tensor
+
+from robossl.errors import ConfigError
+from robossl_ggik import kinematics as kin
+from robossl_ggik.robots import Robot
+
+
+class LocalSolution(NamedTuple):
+    """Result of :func:`solve_local`, shapes ``(G, S, ...)``.
+
+    Attributes:
+        q: best configuration found per (goal, seed), inside the joint limits.
+        pos_err: position error in metres.
+        rot_err: rotation error |log(R^T R_goal)| in radians.
+        converged: both errors below the solver's tolerances.
+        iterations: iterations run per (goal, seed) (int tensor).
+    """
+
+    q: Tensor
+    pos_err: Tensor
+    rot_err: Tensor
+    converged: Tensor
+    iterations: Tensor
+
+
+class _Links:
+    """Fixed link transforms as (3, 4) coefficient tables, scalars (one robot) or per problem."""
+
+    def __init__(self, robot: Robot, dtype: torch.dtype):
+        self.base = robot.chain.base.to(dtype)[:3]  # (3, 4)
+        self.links = [robot.chain.links[k].tolist() for k in range(robot.dof)]
+
+    def apply(self, T: Tensor, k: int) -> Tensor:
+        """``T @ links[k]`` for ``T (3, 4, A)``, skipping zero coefficients."""
+        L = self.links[k]
+        cols = []
+        for j in range(4):
+            acc = T[:, 3] if j == 3 else None
+            for i in range(3):
+                c = L[i][j]
+                if c == 0.0:
+                    continue
+                term = T[:, i] if c == 1.0 else (-T[:, i] if c == -1.0 else T[:, i] * c)
+                acc = term if acc is None else acc + term
+            cols.append(torch.zeros_like(T[:, 0]) if acc is None else acc)
+        return torch.stack(cols, dim=1)
+
+
+def _fk_soa(links: _Links, q: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """FK on ``q (dof, A)``: end-effector ``(3, 4, A)``, joint axes and origins ``(dof, 3, A)``."""
+    A = q.shape[1]
+    T = links.base.unsqueeze(-1).expand(3, 4, A)
+    c, s = torch.cos(q), torch.sin(q)
+    axes, origins = [], []
+    for k in range(q.shape[0]):
+        axes.append(T[:, 2])
+        origins.append(T[:, 3])
+        c0, c1 = T[:, 0], T[:, 1]
+        T = torch.stack([c0 * c[k] + c1 * s[k], c1 * c[k] - c0 * s[k], T[:, 2], T[:, 3]], dim=1)
+        T = links.apply(T, k)
+    return T, torch.stack(axes), torch.stack(origins)
+
+
+def _error(T: Tensor, goal: Tensor, rot_weight: float) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """Weighted error 6-vector ``(6, A)``, cost, position and rotation errors of ``T (3, 4, A)``.
+
+    The rotation part is log(R_goal R^T) in the world frame (matching the geometric Jacobian);
+    close to pi its axis is ill-defined, there the direction is kept and the magnitude capped.
+    """
+    R, p = T[:, :3], T[:, 3]
+    Rg, pg = goal[:, :3], goal[:, 3]
+    M = torch.einsum("ika,jka->ija", Rg, R)  # R_goal R^T, (3, 3, A)
+    v = torch.stack([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]]) * 0.5
+    sin = torch.linalg.vector_norm(v, dim=0)
+    cos = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1)
+    theta = torch.atan2(sin, cos)
+    scale = torch.where(sin > 1e-7, theta / sin.clamp_min(1e-2 * (theta > 3.0)), 1.0)
+    e_pos = pg - p
+    e = torch.cat([e_pos, v * (scale * rot_weight)], dim=0)
+    pos_err = torch.linalg.vector_norm(e_pos, dim=0)
+    cost = pos_err**2 + (rot_weight * theta) ** 2
+    return e, cost, pos_err, theta
+
+
+def _jacobian(T: Tensor, axes: Tensor, origins: Tensor, rot_weight: float) -> Tensor:
+    """Weighted geometric Jacobian ``(6, dof, A)`` (linear; angular, world frame)."""
+    lin = torch.linalg.cross(axes, T[:, 3].unsqueeze(0) - origins, dim=1)
+    return torch.cat([lin.transpose(0, 1), axes.transpose(0, 1) * rot_weight], dim=0)
+
+
+_UPPER = [(i, j) for i in range(6) for j in range(i, 6)]
+
+
+def _damped_step(J: Tensor, e: Tensor, lam: Tensor) -> Tensor:
+    """``J^T (J J^T + lam I)^-1 e`` for ``J (6, dof, A)``, by an unrolled 6x6 Cholesky."""
+    ii = torch.tensor([i for i, _ in _UPPER])
+    jj = torch.tensor([j for _, j in _UPPER])
+    prods = (J[ii] * J[jj]).sum(1)  # (21, A)
+    A = {}
+    for n, (i, j) in enumerate(_UPPER):
+        A[i, j] = prods[n] + lam if i == j else prods[n]
+    L: dict[tuple[int, int], Tensor] = {}
+    for j in range(6):
+        s = A[j, j]
+        for k in range(j):
+            s = s - L[j, k] ** 2
+        L[j, j] = s.clamp_min(1e-30).sqrt()
+        for i in range(j + 1, 6):
+            s = A[j, i]
+            for k in range(j):
+                s = s - L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    y = []
+    for i in range(6):
+        s = e[i]
+        for k in range(i):
+            s = s - L[i, k] * y[k]
+        y.append(s / L[i, i])
+    x: list[Tensor | None] = [None] * 6
+    for i in reversed(range(6)):
+        s = y[i]
+        for k in range(i + 1, 6):
+            s = s - L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    return (J * torch.stack(x).unsqueeze(1)).sum(0)  # (dof, A)
+
+
+def _check_inputs(robot: Robot, goals: Tensor, q0: Tensor | None, iters: int) -> None:
+    if not isinstance(robot, Robot):
+        raise ConfigError(f"robot must be a robossl_ggik.robots.Robot, got {type(robot).__name__}")
+    kin.check_poses(goals, "goals")
+    if goals.ndim != 3:
+        raise ConfigError(f"goals must have shape (G, 4, 4), got {tuple(goals.shape)}")
+    if q0 is not None:
+        if (
+            not isinstance(q0, Tensor)
+            or q0.ndim != 3
+            or q0.shape[0] != goals.shape[0]
+            or q0.shape[2] != robot.dof
+        ):
+            shape = tuple(q0.shape) if isinstance(q0, Tensor) else type(q0).__name__
+            raise ConfigError(
+                f"q0 must have shape (G={goals.shape[0]}, S, dof={robot.dof}), got {shape}"
+            )
+        if not torch.isfinite(q0).all():
+            raise ConfigError("q0 contains NaN or inf")
+    if int(iters) < 0:
+        raise ConfigError(f"iters must be >= 0, got {iters}")
+
+
+def solve_local(
+    robot: Robot,
+    goals: Tensor,
+    q0: Tensor | None = None,
+    iters: int = 100,
+    *,
+    num_seeds: int = 32,
+    generator: torch.Generator | None = None,
+    pos_tol: float = 1e-5,
+    rot_tol: float = 1e-5,
+    rot_weight: float = 0.2,
+    damping: float = 0.1,
+    stop: str = "each",
+) -> LocalSolution:
+    """Refine seeds ``q0 (G, S, dof)`` (or ``num_seeds`` uniform random ones) towards goals.
+
+    Args:
+        robot: the manipulator.
+        goals: end-effector goals ``(G, 4, 4)``; their dtype is the solver's dtype.
+        q0: initial configurations, e.g. GGIK samples; projected onto the joint limits first.
+        iters: maximum LM iterations per seed.
+        num_seeds: seeds per goal when ``q0`` is None.
+        generator: randomness for the random seeds.
+        pos_tol, rot_tol: a seed stops once both errors are below these (metres, radians).
+        rot_weight: metres per radian in the cost |e_pos|^2 + (rot_weight * e_rot)^2.
+        damping: initial LM damping; it adapts per seed (x0.3 on success, x4 on failure).
+        stop: "each" (every seed runs to convergence) or "any" (a goal stops all its seeds as
+            soon as one converged: the cheapest way to get one solution per goal).
+
+    Returns:
+        :class:`LocalSolution` with ``q (G, S, dof)`` and its errors.
+    """
+    _check_inputs(robot, goals, q0, iters)
+    if stop not in ("each", "any"):
+        raise ConfigError(f"stop={stop!r} must be 'each' or 'any'")
+    dtype = goals.dtype if goals.dtype.is_floating_point else torch.float64
+    goals = goals.to(dtype)
+    G = goals.shape[0]
+    lo, hi = robot.lower.to(dtype), robot.upper.to(dtype)
+    if q0 is None:
+        if int(num_seeds) < 1:
+            raise ConfigError(f"num_seeds must be >= 1, got {num_seeds}")
+        u = torch.rand(G, num_seeds, robot.dof, generator=generator, dtype=torch.float64)
+        q0 = (robot.lower + u * (robot.upper - robot.lower)).to(dtype)
+    S = q0.shape[1]
+    q_all = torch.clamp(q0.to(dtype), lo, hi).reshape(G * S, robot.dof).T.contiguous()
+    iters_all = torch.zeros(G * S, dtype=torch.long)
+    done_all = torch.zeros(G * S, dtype=torch.bool)
+    links = _Links(robot, dtype)
+    goal_soa = goals[:, :3, :].permute(1, 2, 0).repeat_interleave(S, dim=2)  # (3, 4, G*S)
+    lo_c, hi_c = lo.unsqueeze(-1), hi.unsqueeze(-1)
+
+    active = torch.arange(G * S)
+    q = q_all.clone()
+    goal = goal_soa
+    T, axes, origins = _fk_soa(links, q)
+    e, cost, pos_err, rot_err = _error(T, goal, rot_weight)
+    J = _jacobian(T, axes, origins, rot_weight)
+    lam = torch.full((G * S,), float(damping), dtype=dtype)
+    for _ in range(int(iters)):
+        ok = (pos_err < pos_tol) & (rot_err < rot_tol)
+        finished = ok | (lam > 1e9)  # converged or stuck
+        if stop == "any":
+            done_all[active[ok]] = True
+            finished = finished | done_all.view(G, S).any(1)[active // S]
+        if finished.any():
+            q_all[:, active[finished]] = q[:, finished]
+            done_all[active[ok]] = True
+            keep = ~finished
+            active, q, goal, e, cost, pos_err, rot_err, lam = (
+                active[keep],
+                q[:, keep],
+                goal[..., keep],
+                e[:, keep],
+                cost[keep],
+                pos_err[keep],
+                rot_err[keep],
+                lam[keep],
+            )
+            J = J[..., keep]
+        if active.numel() == 0:
+            break
+        iters_all[active] += 1
+        dq = _damped_step(J, e, lam)
+        q_new = torch.minimum(torch.maximum(q + dq, lo_c), hi_c)
+        T_new, axes_new, origins_new = _fk_soa(links, q_new)
+        e_new, cost_new, pos_new, rot_new = _error(T_new, goal, rot_weight)
+        better = cost_new < cost
+        J_new = _jacobian(T_new, axes_new, origins_new, rot_weight)
+        q = torch.where(better, q_new, q)
+        e = torch.where(better, e_new, e)
+        J = torch.where(better, J_new, J)
+        cost = torch.where(better, cost_new, cost)
+        pos_err = torch.where(better, pos_new, pos_err)
+        rot_err = torch.where(better, rot_new, rot_err)
+        lam = torch.where(better, (lam * 0.3).clamp_min(1e-9), lam * 4.0)
+    q_all[:, active] = q
+    q_out = q_all.T.reshape(G, S, robot.dof)
+    pos, rot = kin.pose_error(robot.fk(q_out), goals.unsqueeze(1))
+    converged = (pos < pos_tol) & (rot < rot_tol)
+    return LocalSolution(q_out, pos, rot, converged, iters_all.view(G, S))

@@ -1,0 +1,100 @@
+"""Local solver: convergence, limits, seeds, unreachable goals and bad input."""
+
+import math
+
+import pytest
+import torch
+
+from robossl.errors import ConfigError
+from robossl_ggik import kinematics as kin
+from robossl_ggik import robots
+from robossl_ggik.local_solver import solve_local
+
+
+def _goals(robot, n, generator, dtype=torch.float64):
+    return robot.fk(robot.sample(n, generator)).to(dtype)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_random_seeds_solve_reachable_panda_goals(panda, generator, dtype):
+    goals = _goals(panda, 40, generator, dtype)
+    sol = solve_local(panda, goals, num_seeds=16, iters=100, generator=generator)
+    assert sol.q.shape == (40, 16, 7) and sol.q.dtype == dtype
+    ok = (sol.pos_err < 1e-3) & (sol.rot_err < math.radians(1))
+    assert ok.any(1).float().mean() >= 0.95
+    assert panda.within_limits(sol.q, tol=1e-6).all()
+    # reported errors are the errors of the returned q
+    pos, rot = kin.pose_error(panda.fk(sol.q.double()), goals.double().unsqueeze(1))
+    torch.testing.assert_close(sol.pos_err.double(), pos, atol=1e-5, rtol=0)
+    torch.testing.assert_close(sol.rot_err.double(), rot, atol=1e-4, rtol=0)
+    assert (sol.converged <= ok).all()
+
+
+def test_seeds_near_a_solution_converge_fast_and_stay_close(any_robot, generator):
+    q_true = any_robot.sample(20, generator)
+    goals = any_robot.fk(q_true)
+    q0 = any_robot.clamp(
+        q_true.unsqueeze(1)
+        + 0.05 * torch.randn(20, 4, any_robot.dof, generator=generator, dtype=torch.float64)
+    )
+    sol = solve_local(any_robot, goals, q0, iters=30)
+    assert sol.converged.float().mean() > 0.95
+    assert sol.pos_err[sol.converged].max() < 1e-5
+    assert (sol.q - q_true.unsqueeze(1)).abs()[sol.converged].max() < 0.5
+    assert sol.iterations.float().mean() < 15
+
+
+def test_stop_any_returns_one_solution_per_goal_for_less_work(panda, generator):
+    goals = _goals(panda, 20, generator)
+    each = solve_local(panda, goals, num_seeds=8, generator=torch.Generator().manual_seed(1))
+    anyone = solve_local(
+        panda, goals, num_seeds=8, generator=torch.Generator().manual_seed(1), stop="any"
+    )
+    assert anyone.converged.any(1).sum() >= each.converged.any(1).sum() - 1
+    assert anyone.iterations.sum() < each.iterations.sum()
+
+
+def test_unreachable_goal_returns_best_effort(panda):
+    far = torch.eye(4, dtype=torch.float64).unsqueeze(0).clone()
+    far[0, :3, 3] = torch.tensor([3.0, 0.0, 0.5])  # 3 m away, Panda reach < 1 m
+    sol = solve_local(panda, far, num_seeds=4, iters=50, generator=torch.Generator().manual_seed(0))
+    assert not sol.converged.any()
+    assert torch.isfinite(sol.q).all()
+    assert sol.pos_err.min() == pytest.approx(3.0 - 0.95, abs=0.15)  # stretched towards it
+    assert panda.within_limits(sol.q, tol=1e-9).all()
+
+
+def test_zero_iterations_returns_the_clamped_seeds(panda, generator):
+    goals = _goals(panda, 3, generator)
+    q0 = panda.sample(6, generator).view(3, 2, 7) + 10.0
+    sol = solve_local(panda, goals, q0, iters=0)
+    torch.testing.assert_close(sol.q, panda.clamp(q0))
+
+
+def test_bad_inputs_name_the_argument(panda, generator):
+    goals = _goals(panda, 2, generator)
+    with pytest.raises(ConfigError, match="goals must have shape"):
+        solve_local(panda, goals[0])
+    scaled = goals.clone()
+    scaled[1, :3, :3] *= 2
+    with pytest.raises(ConfigError, match=r"goals\[1\]"):
+        solve_local(panda, scaled)
+    nan = goals.clone()
+    nan[0, 1, 3] = float("nan")
+    with pytest.raises(ConfigError, match="NaN"):
+        solve_local(panda, nan)
+    with pytest.raises(ConfigError, match="q0 must have shape"):
+        solve_local(panda, goals, torch.zeros(2, 3, 6))
+    with pytest.raises(ConfigError, match="q0 contains NaN"):
+        solve_local(panda, goals, torch.full((2, 3, 7), float("nan")))
+    with pytest.raises(ConfigError, match="stop="):
+        solve_local(panda, goals, stop="first")
+    with pytest.raises(ConfigError, match="robot must be"):
+        solve_local("panda", goals)
+
+
+def test_solver_works_for_random_and_urdf_robots(generator):
+    robot = robots.random(7, generator)
+    goals = _goals(robot, 10, generator)
+    sol = solve_local(robot, goals, num_seeds=16, generator=generator)
+    assert sol.converged.any(1).float().mean() >= 0.9
