@@ -8,6 +8,7 @@ recursions (gains, time indexing, Joseph form, masking) cannot cancel out.
 import numpy as np
 import pytest
 import torch
+
 from robossl_ssm.lgssm import filter_smooth
 
 

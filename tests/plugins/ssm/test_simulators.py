@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from robossl.errors import ConfigError
 from robossl_ssm.simulators import reseed
 from robossl_ssm.simulators.pendulum import make_pendulum

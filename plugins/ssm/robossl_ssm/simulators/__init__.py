@@ -13,9 +13,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from robossl.errors import ConfigError
 
-__all__ = ["check_positive_int", "random_state_of", "reseed", "to_gray"]
+__all__ = ["check_positive_int", "random_state_of", "reseed", "state_names", "to_gray"]
 
 # ITU-R BT.601 luma weights: the usual RGB -> grayscale conversion.
 _LUMA = np.array([0.299, 0.587, 0.114])
@@ -30,6 +31,11 @@ def random_state_of(env: Any) -> np.random.RandomState:
     """The RandomState that drives ``env``'s episode initialisation."""
     state = getattr(env, "random_state", None)
     return state if state is not None else env.task.random
+
+
+def state_names(env: Any) -> list[str]:
+    """Names of the columns of ``observation["state"]`` (declared by each task)."""
+    return list(env.task.state_names)
 
 
 def reseed(env: Any, seed: int) -> None:

@@ -27,6 +27,8 @@ _DRAWN_RADIUS = {"pole": 0.04, "mass": 0.08}
 class VisualSwingUp(suite_pendulum.SwingUp):
     """The suite's swing-up task observed through a camera; the state is kept for evaluation."""
 
+    state_names = ("angle", "angular_velocity")
+
     def __init__(self, image_size: int, random=None):
         super().__init__(random=random)
         self._image_size = image_size

@@ -19,8 +19,8 @@ import dm_env
 import numpy as np
 from dm_control import mjcf
 from dm_env import StepType, TimeStep, specs
-from robossl.errors import ConfigError
 
+from robossl.errors import ConfigError
 from robossl_ssm.simulators import check_positive_int, to_gray
 
 __all__ = ["Arena", "Plate", "PushEnvironment", "PushTask", "Pusher", "make_pushing"]
@@ -187,6 +187,8 @@ class PushTask:
     plate's -x side at a random lateral offset and gap, so a random policy with a forward
     mean makes contact in most episodes.
     """
+
+    state_names = ("plate_x", "plate_y", "plate_yaw")
 
     def __init__(self, substeps: int = 32, control_timestep: float = 0.25, image_size: int = 64):
         self.substeps = substeps

@@ -25,6 +25,8 @@ _DRAWN_RADIUS = {"arm": 0.022, "hand": 0.022, "finger": 0.03}
 class VisualReacher(suite_reacher.Reacher):
     """Reacher with the target hidden, observed by the top camera."""
 
+    state_names = ("shoulder", "wrist", "shoulder_velocity", "wrist_velocity")
+
     def __init__(self, image_size: int, random=None):
         super().__init__(target_size=suite_reacher._BIG_TARGET, random=random)
         self._image_size = image_size

@@ -1,0 +1,307 @@
+"""Rollout datasets of chapter 3: episodes of a simulator under a fixed Gaussian random policy.
+
+Sections 3.9 and 3.10.1 train on trajectories collected with actions drawn from a fixed
+Gaussian (pendulum 2048 x 32, reacher 1024 x 15, pushing 4800 x 16, 10% held out). Collection
+renders every frame (~15-40 ms each here), so it runs in worker processes, each holding one
+environment, with a progress bar, and the result is cached by the core (``robossl.cache``):
+parallel sweep jobs generate once, later runs only load.
+
+Every episode ``i`` is a pure function of ``(seed, i)`` (its initial state and its actions), so
+the data do not depend on how many workers collected them.
+
+Batches are dicts of float32 tensors: ``image (B, T, 1, 64, 64)`` in [0, 1], ``action (B, T, m)``
+(``action[t]`` is applied after frame ``t``), ``state (B, T, k)`` (evaluation only) and, for
+pushing, ``proprio``/``force_torque (B, T, 32, 6)``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from robossl.cache import get_or_build
+from robossl.errors import ConfigError
+from robossl_ssm.simulators.rollouts import collect_rollouts, describe_factory, probe_simulator
+
+__all__ = ["RolloutDataModule", "RolloutDataset", "check_modalities"]
+
+#: Bump when the collection code changes what is written (invalidates cached entries).
+DATA_VERSION = "1"
+WINDOW_KEYS = ("proprio", "force_torque")
+
+
+def check_modalities(arrays: Mapping[str, Any], window: int | None = None) -> tuple[int, int]:
+    """Check that every modality has the same episodes and steps, and windows agree in rate.
+
+    Args:
+        arrays: ``image (N, T, ...)``, ``action (N, T, m)``, optionally ``state`` and the
+            high-rate windows ``proprio``/``force_torque (N, T, W, 6)``.
+        window: the number of high-rate samples per frame the caller expects, or None.
+
+    Returns:
+        ``(N, T)``.
+
+    Raises:
+        ConfigError: lengths or rates disagree; the message lists every shape.
+    """
+    shapes = {k: tuple(v.shape) for k, v in arrays.items()}
+    if "image" not in shapes:
+        raise ConfigError(f"rollouts need an 'image' modality, got {sorted(shapes)}")
+    lead = {k: s[:2] for k, s in shapes.items()}
+    if len(set(lead.values())) != 1:
+        raise ConfigError(
+            f"modalities disagree in (episodes, steps): {lead}; every modality needs one entry "
+            "per frame (resample the high-rate signals into per-frame windows)"
+        )
+    windows = {k: shapes[k][2] for k in WINDOW_KEYS if k in shapes}
+    expected = set(windows.values()) | ({window} if window is not None and windows else set())
+    if len(expected) > 1:
+        raise ConfigError(
+            f"high-rate modalities disagree in samples per frame: {windows}"
+            + (f", expected window={window}" if window is not None else "")
+            + "; set dataset.window to the simulator's substeps (samples per frame)"
+        )
+    return lead["image"]
+
+
+class RolloutDataset(Dataset):
+    """Episodes as float32 tensors; an optional random crop of ``window`` steps (training)."""
+
+    def __init__(
+        self, arrays: Mapping[str, np.ndarray], index: np.ndarray, window: int | None, seed: int = 0
+    ):
+        self.arrays, self.index, self.window = arrays, index, window
+        self._rng = np.random.default_rng(seed)
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        episode = self.index[i]
+        length = self.arrays["image"].shape[1]
+        start = 0
+        if self.window is not None and self.window < length:
+            start = int(self._rng.integers(0, length - self.window + 1))
+        steps = slice(start, length if self.window is None else start + self.window)
+        item = {
+            k: torch.from_numpy(np.array(v[episode, steps], np.float32))
+            for k, v in self.arrays.items()
+        }
+        item["image"] = (item["image"] / 255.0).unsqueeze(-3)
+        return item
+
+
+class RolloutDataModule(L.LightningDataModule):
+    """Rollouts of the run's simulator, collected once and cached (plugin ``ssm.rollouts``).
+
+    Args:
+        simulator: the simulator factory (injected by the core).
+        cache_dir: dataset cache folder (injected).
+        seed: run seed (injected); with the sizes it determines every episode.
+        num_episodes: episodes to collect (train + held out).
+        episode_length: frames per episode.
+        val_fraction: share held out for validation and testing (the dissertation's 10%).
+        batch_size: episodes per batch.
+        train_window: train on random crops of this many steps (None: whole episodes);
+            validation and test always see whole episodes.
+        action_mean: Gaussian policy mean, in half-ranges of the action spec (scalar or per
+            dimension).
+        action_std: Gaussian policy standard deviation, same units.
+        window: expected high-rate samples per frame of ``proprio``/``force_torque``, checked
+            against the data (None: accept the simulator's).
+        num_workers: collection processes (0: collect in this process).
+        loader_workers: DataLoader worker processes.
+        data_seed: seed of the collection; None uses the run seed (so seeds of a sweep differ
+            in their data); set it to share one data set across seeds.
+    """
+
+    def __init__(
+        self,
+        simulator: Callable[[], Any] | None = None,
+        cache_dir: str = "data/cache",
+        seed: int = 0,
+        num_episodes: int = 64,
+        episode_length: int = 16,
+        val_fraction: float = 0.1,
+        batch_size: int = 32,
+        train_window: int | None = None,
+        action_mean: float | list[float] = 0.0,
+        action_std: float | list[float] = 0.5,
+        window: int | None = None,
+        num_workers: int = 2,
+        loader_workers: int = 0,
+        data_seed: int | None = None,
+    ):
+        super().__init__()
+        if simulator is None:
+            raise ConfigError(
+                "dataset ssm.rollouts needs a simulator: select one with simulator=pendulum "
+                "(or reacher, pushing)"
+            )
+        _check_sizes(
+            num_episodes,
+            episode_length,
+            val_fraction,
+            batch_size,
+            train_window,
+            num_workers,
+            loader_workers,
+            action_std,
+        )
+        self.simulator, self.cache_dir = simulator, cache_dir
+        self.num_episodes, self.episode_length = num_episodes, episode_length
+        self.val_fraction, self.batch_size = val_fraction, batch_size
+        self.train_window = train_window
+        self.action_mean, self.action_std, self.window = action_mean, action_std, window
+        self.num_workers, self.loader_workers = num_workers, loader_workers
+        self.seed = seed if data_seed is None else data_seed
+        self.arrays: dict[str, np.ndarray] | None = None
+        self.meta: dict[str, Any] = {}
+
+    # -- collection and cache ---------------------------------------------------------------
+    def cache_config(self) -> dict[str, Any]:
+        """Everything that determines the data, hashed into the cache entry's name."""
+        return {
+            **describe_factory(self.simulator),
+            "num_episodes": self.num_episodes,
+            "episode_length": self.episode_length,
+            "seed": self.seed,
+            "action_mean": self.action_mean,
+            "action_std": self.action_std,
+        }
+
+    def prepare_data(self) -> None:
+        """Collect (or find in the cache) the rollouts; runs on one process per node."""
+        self._entry()
+
+    def _entry(self) -> Path:
+        return get_or_build(
+            self.cache_dir, "ssm-rollouts", self.cache_config(), DATA_VERSION, self._build
+        )
+
+    def _build(self, folder: Path) -> None:
+        arrays = collect_rollouts(
+            self.simulator,
+            self.num_episodes,
+            self.episode_length,
+            self.seed,
+            self.action_mean,
+            self.action_std,
+            self.num_workers,
+        )
+        check_modalities(arrays, self.window)
+        for key, value in arrays.items():
+            dtype = np.uint8 if key == "image" else np.float32
+            np.save(folder / f"{key}.npy", value.astype(dtype), allow_pickle=False)
+        meta = {"keys": sorted(arrays), **probe_simulator(self.simulator)}
+        (folder / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
+
+    def setup(self, stage: str | None = None) -> None:
+        """Load the cached arrays and split episodes into train / held out."""
+        if self.arrays is not None:
+            return
+        entry = self._entry()
+        self.meta = json.loads((entry / "meta.json").read_text())
+        self.arrays = {
+            k: np.load(entry / f"{k}.npy", mmap_mode="r", allow_pickle=False)
+            for k in self.meta["keys"]
+        }
+        check_modalities(self.arrays, self.window)
+        order = np.random.default_rng(self.seed).permutation(self.num_episodes)
+        held = max(1, int(round(self.val_fraction * self.num_episodes)))
+        self.val_index, self.train_index = np.sort(order[:held]), np.sort(order[held:])
+
+    # -- what models and evaluators read ----------------------------------------------------
+    @property
+    def action_dim(self) -> int:
+        """Control size m."""
+        return int(self._loaded()["action"].shape[-1])
+
+    @property
+    def image_shape(self) -> tuple[int, int, int]:
+        """``(1, H, W)`` of one frame as batched."""
+        return (1, *self._loaded()["image"].shape[2:])
+
+    @property
+    def state_names(self) -> list[str]:
+        """Names of the ground-truth state columns (evaluation only)."""
+        self._loaded()
+        return list(self.meta["state_names"])
+
+    @property
+    def modalities(self) -> list[str]:
+        """Observation keys of a batch besides ``action`` and ``state``."""
+        return [k for k in self._loaded() if k not in ("action", "state")]
+
+    def _loaded(self) -> dict[str, np.ndarray]:
+        if self.arrays is None:
+            self.setup()
+        return self.arrays
+
+    def train_dataloader(self) -> DataLoader:
+        """Shuffled training episodes (random crops when ``train_window`` is set)."""
+        data = RolloutDataset(self._loaded(), self.train_index, self.train_window, self.seed)
+        return self._loader(data, shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        """The held-out episodes, whole, in a fixed order."""
+        return self._loader(RolloutDataset(self._loaded(), self.val_index, None), shuffle=False)
+
+    def test_dataloader(self) -> DataLoader:
+        """The held-out episodes (the dissertation evaluates on its 10% held out)."""
+        return self.val_dataloader()
+
+    def _loader(self, data: Dataset, shuffle: bool) -> DataLoader:
+        generator = torch.Generator().manual_seed(self.seed)
+        return DataLoader(
+            data,
+            batch_size=self.batch_size,
+            shuffle=shuffle,
+            num_workers=self.loader_workers,
+            generator=generator,
+            persistent_workers=self.loader_workers > 0,
+        )
+
+
+def _check_sizes(
+    num_episodes,
+    episode_length,
+    val_fraction,
+    batch_size,
+    train_window,
+    num_workers,
+    loader_workers,
+    action_std,
+) -> None:
+    def positive(value, name, minimum=1):
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise ConfigError(f"dataset.{name} must be an integer >= {minimum}, got {value!r}")
+
+    positive(num_episodes, "num_episodes", 2)
+    positive(episode_length, "episode_length", 2)
+    positive(batch_size, "batch_size")
+    positive(num_workers, "num_workers", 0)
+    positive(loader_workers, "loader_workers", 0)
+    if train_window is not None:
+        positive(train_window, "train_window", 2)
+        if train_window > episode_length:
+            raise ConfigError(
+                f"dataset.train_window={train_window} exceeds dataset.episode_length="
+                f"{episode_length}; use a window no longer than the episodes (or null)"
+            )
+    if not isinstance(val_fraction, int | float) or not 0 < val_fraction < 1:
+        raise ConfigError(f"dataset.val_fraction must be in (0, 1), got {val_fraction!r}")
+    if round(val_fraction * num_episodes) >= num_episodes:
+        raise ConfigError(
+            f"dataset.val_fraction={val_fraction} of {num_episodes} episodes leaves no "
+            "episode to train on; lower it or collect more episodes"
+        )
+    if np.any(np.asarray(action_std, float) < 0):
+        raise ConfigError(f"dataset.action_std must be >= 0, got {action_std!r}")
