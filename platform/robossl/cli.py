@@ -91,4 +91,3 @@ def console() -> None:
 
 if __name__ == "__main__":
     console()
-

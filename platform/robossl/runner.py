@@ -59,7 +59,9 @@ def run(cfg: Any) -> float | None:
         ctx_args = dict(
             cfg=cfg, model=model, datamodule=datamodule, simulator=simulator, trainer=trainer
         )
-        eval_metrics, failures = run_evaluators(cfg, ctx_args, trainer.logger, output_dir, available)
+        eval_metrics, failures = run_evaluators(
+            cfg, ctx_args, trainer.logger, output_dir, available
+        )
         metrics.update(eval_metrics)
         write_results(output_dir, cfg, metrics, [key for key, _ in failures])
         trainer.logger.log_hyperparams(flat_hparams(cfg), metrics)
@@ -100,6 +102,7 @@ def _make_trainer(cfg: Any, output_dir: Path) -> tuple[Any, Any]:
         save_last=True,
         enable_version_counter=False,
     )
+    _check_trainer_args(cfg.trainer)
     try:
         logger = instantiate(cfg.logger, save_dir=str(output_dir))
         trainer = instantiate(
@@ -111,6 +114,54 @@ def _make_trainer(cfg: Any, output_dir: Path) -> tuple[Any, Any]:
             f"Check the `trainer.*` overrides (Lightning Trainer arguments)."
         ) from exc
     return trainer, checkpointer
+
+
+def _check_trainer_args(node: Any) -> None:
+    """Type-check ``trainer.*`` against the Trainer's annotations before Lightning sees them.
+
+    Lightning accepts e.g. ``max_epochs="many"`` at construction and fails deep inside
+    ``fit``; checking here turns that into one error naming the key.
+    """
+    import typing
+
+    import lightning as L
+
+    hints = typing.get_type_hints(L.Trainer.__init__)
+    for key, value in node.items():
+        if key == "_target_" or key not in hints or value is None:
+            continue
+        allowed = _accepted(hints[key])
+        if allowed is not None and not any(ok(value) for ok in allowed):
+            raise ConfigError(
+                f"`trainer.{key}={value!r}` does not fit the Trainer argument's type "
+                f"{hints[key]}. Fix the override (see Lightning's Trainer documentation)."
+            )
+
+
+def _accepted(annotation: Any) -> list[Any] | None:
+    """Predicates for the plain types of an annotation; None when it cannot be checked."""
+    import typing
+
+    checks: list[Any] = []
+    for arg in typing.get_args(annotation) or (annotation,):
+        origin = typing.get_origin(arg)
+        if origin is typing.Literal:
+            checks.append(lambda v, options=typing.get_args(arg): v in options)
+        elif arg is bool:
+            checks.append(lambda v: isinstance(v, bool))
+        elif arg is int:
+            checks.append(lambda v: isinstance(v, int) and not isinstance(v, bool))
+        elif arg is float:
+            checks.append(lambda v: isinstance(v, int | float) and not isinstance(v, bool))
+        elif arg is str:
+            checks.append(lambda v: isinstance(v, str))
+        elif arg is type(None):
+            continue
+        elif origin in (list, tuple) or arg in (list, tuple):
+            checks.append(lambda v: not isinstance(v, str | int | float))
+        else:
+            return None
+    return checks or None
 
 
 def _root_cause(exc: BaseException) -> str:

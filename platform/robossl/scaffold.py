@@ -43,6 +43,7 @@ def scaffold(name: str, directory: Path) -> Path:
     target = directory / name
     if target.exists():
         raise ConfigError(f"{target} already exists; choose another name or `--dir`.")
+    directory.mkdir(parents=True, exist_ok=True)
     values = tokens(name)
     template = resources.files("robossl") / "templates" / "plugin"
     staging = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=directory))
@@ -50,7 +51,9 @@ def scaffold(name: str, directory: Path) -> Path:
         with resources.as_file(template) as root:
             for source in sorted(Path(root).rglob("*.tmpl")):
                 relative = source.relative_to(root).with_suffix("")
-                parts = [values["__PKG__"] if p == "pkg" else _fill(p, values) for p in relative.parts]
+                parts = [
+                    values["__PKG__"] if p == "pkg" else _fill(p, values) for p in relative.parts
+                ]
                 out = staging.joinpath(*parts)
                 out.parent.mkdir(parents=True, exist_ok=True)
                 out.write_text(_fill(source.read_text(encoding="utf-8"), values), encoding="utf-8")
@@ -66,7 +69,6 @@ def main(argv: list[str]) -> int:
     parser.add_argument("name", help="plugin name, e.g. grasping (distribution robossl-grasping)")
     parser.add_argument("--dir", type=Path, default=Path("plugins"), help="parent folder")
     args = parser.parse_args(argv)
-    args.dir.mkdir(parents=True, exist_ok=True)
     target = scaffold(args.name, args.dir)
     print(f"Created {target}. Next:")
     print(f"  pip install -e {target}")

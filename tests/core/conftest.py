@@ -1,0 +1,161 @@
+"""Fixtures that install real plugin distributions into temporary folders.
+
+``pip install --target`` builds and installs a distribution the way a user would,
+but into a folder that only the test's processes see (through PYTHONPATH), so the
+venv stays untouched and parallel test workers never collide.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from robossl import registry
+from robossl.scaffold import scaffold
+
+ROBOSSL = [sys.executable, "-m", "robossl.cli"]
+
+
+def pip_install_target(project: Path, target: Path) -> None:
+    """Build ``project`` and install it (no dependencies) into ``target``."""
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(project),
+        ],
+        check=True,
+        capture_output=True,
+    )
+
+
+BAD_PLUGIN = {
+    "pyproject.toml": """
+        [build-system]
+        requires = ["setuptools>=69"]
+        build-backend = "setuptools.build_meta"
+
+        [project]
+        name = "robossl-badplugins"
+        version = "0.0.1"
+        description = "Deliberately broken plugins for the core's tests."
+
+        [project.entry-points."robossl.models"]
+        "bad.import" = "robossl_badplugins.broken:Model"
+        "bad.init" = "robossl_badplugins.parts:RaisingModel"
+        coretest = "robossl_badplugins.parts:RaisingModel"
+
+        [project.entry-points."robossl.evaluators"]
+        "bad.kind" = "robossl_badplugins.parts:not_a_class"
+        "bad.raises" = "robossl_badplugins.parts:RaisingEvaluator"
+
+        [tool.setuptools]
+        packages = ["robossl_badplugins"]
+    """,
+    "robossl_badplugins/__init__.py": '"""Broken on purpose."""\n',
+    "robossl_badplugins/broken.py": '''
+        """A plugin whose dependency is missing."""
+        import robossl_badplugins.missing_dependency  # noqa: F401
+
+
+        class Model:
+            """Never importable."""
+    ''',
+    "robossl_badplugins/parts.py": '''
+        """Plugins that fail in each way the core must report."""
+        import lightning
+
+
+        class RaisingModel(lightning.LightningModule):
+            """Raises while being built."""
+
+            def __init__(self, **kwargs):
+                raise RuntimeError("model refuses to be built")
+
+
+        def not_a_class(ctx):
+            """An evaluator of the wrong kind: a function, not a class."""
+            return {}
+
+
+        class RaisingEvaluator:
+            """Raises when called."""
+
+            def __call__(self, ctx):
+                raise ValueError("evaluator exploded on purpose")
+    ''',
+}
+
+
+def _write_tree(root: Path, files: dict[str, str]) -> None:
+    for name, text in files.items():
+        path = root / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(textwrap.dedent(text).lstrip(), encoding="utf-8")
+
+
+@pytest.fixture(scope="session")
+def plugin_site(tmp_path_factory) -> Path:
+    """A folder holding the scaffolded plugin ``coretest`` (built as a wheel, real install)."""
+    root = tmp_path_factory.mktemp("plugins")
+    source = scaffold("coretest", root / "src")
+    site = root / "site"
+    pip_install_target(source, site)
+    return site
+
+
+@pytest.fixture(scope="session")
+def bad_site(tmp_path_factory) -> Path:
+    """A folder holding ``robossl-badplugins``: broken import, wrong kind, raising plugins."""
+    root = tmp_path_factory.mktemp("bad")
+    _write_tree(root / "src", BAD_PLUGIN)
+    site = root / "site"
+    pip_install_target(root / "src", site)
+    return site
+
+
+def env_with(*sites: Path, **extra: str) -> dict[str, str]:
+    """The environment of a CLI subprocess that sees the given plugin folders."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([*map(str, sites), env.get("PYTHONPATH", "")])
+    env.update(extra)
+    return env
+
+
+def robossl(args: list[str], cwd: Path, *sites: Path, timeout: float = 300, **extra: str):
+    """Run the real CLI in a subprocess; returns the CompletedProcess (text)."""
+    return subprocess.run(
+        [*ROBOSSL, *args],
+        cwd=cwd,
+        env=env_with(*sites, ROBOSSL_CACHE=str(cwd / "cache"), **extra),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+@pytest.fixture
+def in_process_sites(monkeypatch):
+    """Make plugin folders importable in this process (for compose/registry tests)."""
+
+    def add(*sites: Path) -> None:
+        for site in sites:
+            monkeypatch.syspath_prepend(str(site))
+        importlib.invalidate_caches()
+        registry.clear_cache()
+
+    yield add
+    registry.clear_cache()

@@ -1,0 +1,87 @@
+"""Discovery: listing from metadata, broken plugins isolated, duplicates, suggestions, kinds."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+from conftest import env_with, robossl
+
+from robossl import registry
+from robossl.errors import PluginLoadError, PluginNotFoundError, PluginValidationError
+from robossl.listing import rows
+
+
+def test_listing_reads_metadata_only(plugin_site, bad_site):
+    code = (
+        "import sys; from robossl.listing import rows; r = rows(); "
+        "assert any(i['name'] == 'coretest' for i in r), r; "
+        "heavy = [m for m in ('torch', 'lightning', 'robossl_coretest.model', 'hydra') "
+        "if m in sys.modules]; print(heavy)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        env=env_with(plugin_site, bad_site),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert out.stdout.strip() == "[]"
+
+
+def test_json_listing_has_every_key_and_filters_by_kind(plugin_site, tmp_path):
+    result = robossl(["plugins", "list", "--json", "--kind", "model"], tmp_path, plugin_site)
+    assert result.returncode == 0, result.stderr
+    items = json.loads(result.stdout)
+    keys = {"kind", "name", "distribution", "version", "target", "summary", "status", "error"}
+    assert all(set(i) == keys for i in items)
+    assert {i["kind"] for i in items} == {"model"}
+    mine = next(i for i in items if i["name"] == "coretest")
+    assert mine["distribution"] == "robossl-coretest"
+    assert mine["target"] == "robossl_coretest.model:CoretestModel"
+    assert mine["summary"].startswith("MLP from 2 inputs")
+    assert mine["status"] == "found"
+
+
+def test_table_lists_broken_plugin_with_its_error_and_the_rest(plugin_site, bad_site, tmp_path):
+    result = robossl(["plugins", "list", "--check"], tmp_path, plugin_site, bad_site)
+    assert result.returncode == 1  # --check reports broken plugins through the exit status
+    assert "No module named 'robossl_badplugins.missing_dependency'" in result.stdout
+    good = [ln for ln in result.stdout.splitlines() if "coretest.mse" in ln]
+    assert good and good[0].rstrip().endswith("ok")
+    assert "Traceback" not in result.stdout + result.stderr
+
+
+def test_duplicate_names_error_names_both_and_dist_prefix_picks(
+    plugin_site, bad_site, in_process_sites
+):
+    in_process_sites(plugin_site, bad_site)
+    with pytest.raises(PluginValidationError) as err:
+        registry.find("model", "coretest")
+    assert "robossl-coretest" in str(err.value) and "robossl-badplugins" in str(err.value)
+    spec = registry.find("model", "robossl-coretest:coretest")
+    assert spec.target == "robossl_coretest.model:CoretestModel"
+
+
+def test_unknown_name_suggests_close_names(plugin_site, in_process_sites):
+    in_process_sites(plugin_site)
+    with pytest.raises(PluginNotFoundError) as err:
+        registry.find("evaluator", "coretest.mes")
+    assert "Did you mean 'coretest.mse'" in str(err.value)
+
+
+def test_broken_import_and_wrong_kind_are_clear(bad_site, in_process_sites):
+    in_process_sites(bad_site)
+    with pytest.raises(PluginLoadError, match="robossl-badplugins.*missing_dependency"):
+        registry.load("model", "bad.import")
+    with pytest.raises(PluginValidationError, match="not a class whose instances are called"):
+        registry.load("evaluator", "bad.kind")
+    status = {i["name"]: i["status"] for i in rows("model", check=True)}
+    assert status["bad.import"] == "broken"
+
+
+def test_unknown_kind_is_an_error():
+    with pytest.raises(PluginNotFoundError, match="Kinds are: model, dataset"):
+        registry.list_plugins("robot")

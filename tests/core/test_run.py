@@ -1,0 +1,161 @@
+"""Whole runs through the real CLI: run dir contents, TensorBoard, checkpoints, bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from conftest import ROBOSSL, env_with, robossl
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+QUICK = ["experiment=coretest/quick", "trainer.max_epochs=2", "dataset.num_samples=600"]
+
+
+def run_dir_of(output: str) -> Path:
+    """The run dir a run printed ('Results in <dir> ...')."""
+    for line in output.splitlines():
+        if "Results in " in line:
+            return Path(line.split("Results in ", 1)[1].split(" (", 1)[0])
+    raise AssertionError(f"no run dir printed:\n{output}")
+
+
+def events(run_dir: Path) -> EventAccumulator:
+    acc = EventAccumulator(str(run_dir / "tensorboard"), size_guidance={"images": 0})
+    acc.Reload()
+    return acc
+
+
+@pytest.fixture(scope="module")
+def trained(plugin_site, tmp_path_factory) -> Path:
+    cwd = tmp_path_factory.mktemp("run")
+    result = robossl(QUICK, cwd, plugin_site)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return run_dir_of(result.stdout + result.stderr)
+
+
+def test_run_dir_holds_the_documented_files(trained):
+    names = {p.name for p in trained.iterdir()}
+    assert {".hydra", "metrics.json", "results.md", "tensorboard", "checkpoints"} <= names
+    assert {"last.ckpt", "best.ckpt"} <= {p.name for p in (trained / "checkpoints").iterdir()}
+    assert {"metrics.csv", "metrics.md", "prediction.png"} <= {
+        p.name for p in (trained / "coretest_mse").iterdir()
+    }
+
+
+def test_metrics_json_is_flat_floats_with_eval_and_final_metrics(trained):
+    metrics = json.loads((trained / "metrics.json").read_text())
+    assert all(isinstance(v, float) for v in metrics.values())
+    assert {"eval/coretest_mse/mse", "eval/coretest_mse/r2", "val/loss", "train/loss"} <= set(
+        metrics
+    )
+    assert metrics["eval/coretest_mse/mse"] < 1.0  # learnt something: target variance ~1
+    assert "robossl experiment=coretest/quick" in (trained / "results.md").read_text()
+
+
+def test_tensorboard_has_scalars_figures_and_hparams(trained):
+    acc = events(trained)
+    tags = acc.Tags()
+    assert {"train/loss", "val/loss", "eval/coretest_mse/mse"} <= set(tags["scalars"])
+    assert "eval/coretest_mse/prediction" in tags["images"]
+    assert acc.Scalars("eval/coretest_mse/mse")[0].value == pytest.approx(
+        json.loads((trained / "metrics.json").read_text())["eval/coretest_mse/mse"], rel=1e-5
+    )
+    assert "hparams" in acc.PluginTagToContent("hparams") or acc.PluginTagToContent("hparams")
+
+
+def test_evaluating_a_checkpoint_without_training(trained, plugin_site, tmp_path):
+    ckpt = trained / "checkpoints" / "best.ckpt"
+    result = robossl([*QUICK, f"ckpt={ckpt}"], tmp_path, plugin_site)
+    assert result.returncode == 0, result.stderr[-3000:]
+    again = json.loads((run_dir_of(result.stdout + result.stderr) / "metrics.json").read_text())
+    first = json.loads((trained / "metrics.json").read_text())
+    assert again["eval/coretest_mse/mse"] == pytest.approx(first["eval/coretest_mse/mse"])
+    assert "train/loss" not in again
+
+
+def test_fit_false_runs_evaluators_only(trained, plugin_site, tmp_path):
+    ckpt = trained / "checkpoints" / "last.ckpt"
+    result = robossl([*QUICK, "fit=false", f"ckpt={ckpt}"], tmp_path, plugin_site)
+    assert result.returncode == 0, result.stderr[-3000:]
+    run_dir = run_dir_of(result.stdout + result.stderr)
+    assert not (run_dir / "checkpoints").exists()
+    assert "eval/coretest_mse/mse" in json.loads((run_dir / "metrics.json").read_text())
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["model.hidden=abc"], "Building model 'coretest'"),
+        (["ckpt=/nonexistent/model.ckpt"], "no such checkpoint file"),
+        (["model.name=coretset"], "Did you mean 'coretest'"),
+        (["trainer.max_epochs=many"], "trainer.max_epochs='many'"),
+        (["seed=1.5"], "`seed` must be an integer"),
+    ],
+)
+def test_bad_input_is_one_clear_error(plugin_site, tmp_path, args, expected):
+    result = robossl([*QUICK, *args], tmp_path, plugin_site)
+    assert result.returncode != 0
+    assert expected in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not list(tmp_path.rglob("metrics.json"))
+
+
+def test_failing_evaluator_keeps_the_metrics_of_the_others(plugin_site, bad_site, tmp_path):
+    args = [*QUICK, "model.name=robossl-coretest:coretest", "+evaluators.boom.name=bad.raises"]
+    result = robossl(args, tmp_path, plugin_site, bad_site)
+    assert result.returncode != 0
+    assert "evaluator exploded on purpose" in result.stderr and "Traceback" not in result.stderr
+    (metrics_file,) = tmp_path.rglob("metrics.json")
+    metrics = json.loads(metrics_file.read_text())
+    assert "eval/coretest_mse/mse" in metrics
+    assert not any(k.startswith("eval/boom/") for k in metrics)
+    assert "ValueError" in (metrics_file.parent / "boom" / "error.txt").read_text()
+
+
+def test_model_raising_in_init_names_the_plugin(plugin_site, bad_site, tmp_path):
+    result = robossl([*QUICK, "model.name=bad.init"], tmp_path, plugin_site, bad_site)
+    assert result.returncode != 0
+    assert "model 'bad.init'" in result.stderr and "robossl-badplugins" in result.stderr
+    assert "model refuses to be built" in result.stderr
+
+
+def test_sigkilled_run_resumes_in_place(plugin_site, tmp_path):
+    run_dir = tmp_path / "killed"
+    args = [
+        "experiment=coretest/quick",
+        "trainer.max_epochs=400",
+        "dataset.num_samples=4000",
+        f"hydra.run.dir={run_dir}",
+    ]
+    env = env_with(plugin_site, ROBOSSL_CACHE=str(tmp_path / "cache"))
+    proc = subprocess.Popen(
+        [*ROBOSSL, *args],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    last = run_dir / "checkpoints" / "last.ckpt"
+    deadline = time.monotonic() + 120
+    while not last.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    time.sleep(1.0)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert last.exists() and not (run_dir / "metrics.json").exists()
+
+    import torch
+
+    epoch_at_kill = torch.load(last, weights_only=True)["epoch"]
+    result = robossl(
+        ["resume", str(run_dir), f"trainer.max_epochs={epoch_at_kill + 3}"], tmp_path, plugin_site
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "Restored all states" in result.stdout + result.stderr
+    assert torch.load(last, weights_only=True)["epoch"] == epoch_at_kill + 2  # 0-based
+    assert "eval/coretest_mse/mse" in json.loads((run_dir / "metrics.json").read_text())
