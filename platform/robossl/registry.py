@@ -138,8 +138,8 @@ def load_spec(spec: PluginSpec) -> object:
         obj = spec.entry_point.load()
     except Exception as exc:
         raise PluginLoadError(
-            f"The {spec.kind} plugin {spec.name!r} from {spec.distribution} {spec.version} failed to "
-            f"import ({spec.target}): {type(exc).__name__}: {exc}. Reinstall or fix that "
+            f"The {spec.kind} plugin {spec.name!r} from {spec.distribution} {spec.version} "
+            f"failed to import ({spec.target}): {type(exc).__name__}: {exc}. Reinstall or fix that "
             f"distribution; other plugins are unaffected.",
             kind=spec.kind,
             name=spec.name,
@@ -148,8 +148,8 @@ def load_spec(spec: PluginSpec) -> object:
     problem = _contract_problem(spec.kind, obj)
     if problem:
         raise PluginValidationError(
-            f"The {spec.kind} plugin {spec.name!r} from {spec.distribution} points to {spec.target}, "
-            f"which {problem}.",
+            f"The {spec.kind} plugin {spec.name!r} from {spec.distribution} points to "
+            f"{spec.target}, which {problem}.",
             kind=spec.kind,
             name=spec.name,
             distribution=spec.distribution,

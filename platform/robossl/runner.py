@@ -146,7 +146,8 @@ def _accepted(annotation: Any) -> list[Any] | None:
     for arg in typing.get_args(annotation) or (annotation,):
         origin = typing.get_origin(arg)
         if origin is typing.Literal:
-            checks.append(lambda v, options=typing.get_args(arg): v in options)
+            options = typing.get_args(arg)
+            checks.append(lambda v, options=options: v in options)
         elif arg is bool:
             checks.append(lambda v: isinstance(v, bool))
         elif arg is int:

@@ -11,6 +11,7 @@ from functools import partial
 from pathlib import Path
 
 import pytest
+
 from robossl.cache import MANIFEST, cache_key, get_or_build
 from robossl.errors import ConfigError
 

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 import robossl
 from robossl.errors import ConfigError
 from robossl.report import Stat, build_table, format_stat, main

@@ -49,35 +49,43 @@ class _Links:
         self.base = robot.chain.base.to(dtype)[:3]  # (3, 4)
         self.links = [robot.chain.links[k].tolist() for k in range(robot.dof)]
 
-    def apply(self, T: Tensor, k: int) -> Tensor:
-        """``T @ links[k]`` for ``T (3, 4, A)``, skipping zero coefficients."""
+    def apply(self, cols: list[Tensor], k: int) -> list[Tensor]:
+        """``T @ links[k]`` for T given as its four ``(3, A)`` columns, skipping zero entries."""
         L = self.links[k]
-        cols = []
+        out = []
         for j in range(4):
-            acc = T[:, 3] if j == 3 else None
+            acc = cols[3] if j == 3 else None
             for i in range(3):
                 c = L[i][j]
                 if c == 0.0:
                     continue
-                term = T[:, i] if c == 1.0 else (-T[:, i] if c == -1.0 else T[:, i] * c)
+                term = cols[i] if c == 1.0 else (-cols[i] if c == -1.0 else cols[i] * c)
                 acc = term if acc is None else acc + term
-            cols.append(torch.zeros_like(T[:, 0]) if acc is None else acc)
-        return torch.stack(cols, dim=1)
+            out.append(torch.zeros_like(cols[0]) if acc is None else acc)
+        return out
 
 
 def _fk_soa(links: _Links, q: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-    """FK on ``q (dof, A)``: end-effector ``(3, 4, A)``, joint axes and origins ``(dof, 3, A)``."""
+    """FK on ``q (dof, A)``: end-effector ``(3, 4, A)``, joint axes and origins ``(dof, 3, A)``.
+
+    T is carried as a list of its columns so that no joint needs a stack or a copy.
+    """
     A = q.shape[1]
-    T = links.base.unsqueeze(-1).expand(3, 4, A)
+    cols = [links.base[:, j].unsqueeze(-1).expand(3, A) for j in range(4)]
     c, s = torch.cos(q), torch.sin(q)
     axes, origins = [], []
     for k in range(q.shape[0]):
-        axes.append(T[:, 2])
-        origins.append(T[:, 3])
-        c0, c1 = T[:, 0], T[:, 1]
-        T = torch.stack([c0 * c[k] + c1 * s[k], c1 * c[k] - c0 * s[k], T[:, 2], T[:, 3]], dim=1)
-        T = links.apply(T, k)
-    return T, torch.stack(axes), torch.stack(origins)
+        axes.append(cols[2])
+        origins.append(cols[3])
+        c0, c1 = cols[0], cols[1]
+        cols = [c0 * c[k] + c1 * s[k], c1 * c[k] - c0 * s[k], cols[2], cols[3]]
+        cols = links.apply(cols, k)
+    return torch.stack(cols, dim=1), torch.stack(axes), torch.stack(origins)
+
+
+def _norm3(x: Tensor) -> Tensor:
+    """Euclidean norm over the leading size-3 dimension (cheaper than a strided reduction)."""
+    return (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt()
 
 
 def _error(T: Tensor, goal: Tensor, rot_weight: float) -> tuple[Tensor, Tensor, Tensor, Tensor]:
@@ -88,23 +96,25 @@ def _error(T: Tensor, goal: Tensor, rot_weight: float) -> tuple[Tensor, Tensor, 
     """
     R, p = T[:, :3], T[:, 3]
     Rg, pg = goal[:, :3], goal[:, 3]
-    M = torch.einsum("ika,jka->ija", Rg, R)  # R_goal R^T, (3, 3, A)
+    M = (Rg.unsqueeze(1) * R.unsqueeze(0)).sum(2)  # R_goal R^T, (3, 3, A)
     v = torch.stack([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]]) * 0.5
-    sin = torch.linalg.vector_norm(v, dim=0)
+    sin = _norm3(v)
     cos = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1)
     theta = torch.atan2(sin, cos)
     scale = torch.where(sin > 1e-7, theta / sin.clamp_min(1e-2 * (theta > 3.0)), 1.0)
     e_pos = pg - p
     e = torch.cat([e_pos, v * (scale * rot_weight)], dim=0)
-    pos_err = torch.linalg.vector_norm(e_pos, dim=0)
+    pos_err = _norm3(e_pos)
     cost = pos_err**2 + (rot_weight * theta) ** 2
     return e, cost, pos_err, theta
 
 
 def _jacobian(T: Tensor, axes: Tensor, origins: Tensor, rot_weight: float) -> Tensor:
     """Weighted geometric Jacobian ``(6, dof, A)`` (linear; angular, world frame)."""
-    lin = torch.linalg.cross(axes, T[:, 3].unsqueeze(0) - origins, dim=1)
-    return torch.cat([lin.transpose(0, 1), axes.transpose(0, 1) * rot_weight], dim=0)
+    z = axes.transpose(0, 1)  # (3, dof, A)
+    r = T[:, 3].unsqueeze(1) - origins.transpose(0, 1)
+    lin = [z[1] * r[2] - z[2] * r[1], z[2] * r[0] - z[0] * r[2], z[0] * r[1] - z[1] * r[0]]
+    return torch.stack([*lin, z[0] * rot_weight, z[1] * rot_weight, z[2] * rot_weight])
 
 
 _UPPER = [(i, j) for i in range(6) for j in range(i, 6)]
@@ -112,12 +122,10 @@ _UPPER = [(i, j) for i in range(6) for j in range(i, 6)]
 
 def _damped_step(J: Tensor, e: Tensor, lam: Tensor) -> Tensor:
     """``J^T (J J^T + lam I)^-1 e`` for ``J (6, dof, A)``, by an unrolled 6x6 Cholesky."""
-    ii = torch.tensor([i for i, _ in _UPPER])
-    jj = torch.tensor([j for _, j in _UPPER])
-    prods = (J[ii] * J[jj]).sum(1)  # (21, A)
     A = {}
-    for n, (i, j) in enumerate(_UPPER):
-        A[i, j] = prods[n] + lam if i == j else prods[n]
+    for i, j in _UPPER:
+        prod = (J[i] * J[j]).sum(0)
+        A[i, j] = prod + lam if i == j else prod
     L: dict[tuple[int, int], Tensor] = {}
     for j in range(6):
         s = A[j, j]
@@ -232,7 +240,9 @@ def solve_local(
         if stop == "any":
             done_all[active[ok]] = True
             finished = finished | done_all.view(G, S).any(1)[active // S]
-        if finished.any():
+        # compacting the active set costs a copy of every state tensor: do it in bulk
+        n_finished = int(finished.sum())
+        if n_finished and (8 * n_finished >= active.numel() or active.numel() < 4096):
             q_all[:, active[finished]] = q[:, finished]
             done_all[active[ok]] = True
             keep = ~finished
@@ -258,7 +268,7 @@ def solve_local(
         J_new = _jacobian(T_new, axes_new, origins_new, rot_weight)
         q = torch.where(better, q_new, q)
         e = torch.where(better, e_new, e)
-        J = torch.where(better, J_new, J)
+        torch.where(better, J_new, J, out=J)  # in place: J is the largest state tensor
         cost = torch.where(better, cost_new, cost)
         pos_err = torch.where(better, pos_new, pos_err)
         rot_err = torch.where(better, rot_new, rot_err)
