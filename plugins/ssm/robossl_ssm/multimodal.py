@@ -95,9 +95,15 @@ class MultimodalSSM(L.LightningModule):
             raise ConfigError(
                 f"model.modalities must be one of {sorted(MODALITY_SETS)}, got {modalities!r}"
             )
-        for key, value in dict(action_dim=action_dim, dim_z=dim_z, num_bases=num_bases,
-                               hidden_size=hidden_size, window_length=window_length,
-                               window_channels=window_channels, lr=lr).items():  # fmt: skip
+        for key, value in dict(
+            action_dim=action_dim,
+            dim_z=dim_z,
+            num_bases=num_bases,
+            hidden_size=hidden_size,
+            window_length=window_length,
+            window_channels=window_channels,
+            lr=lr,
+        ).items():
             if value is None or value <= 0:
                 raise ConfigError(f"model.{key} must be positive, got {value!r}")
         if window_length % 8:
@@ -160,8 +166,10 @@ class MultimodalSSM(L.LightningModule):
 
     def _window(self, batch: dict) -> tuple[Tensor, Tensor]:
         """The (scaled) second modality ``(N, T, L, C)`` and its observed-mask ``(N, T)``."""
-        scale = {"proprio": self.hparams.proprio_scale,
-                 "force_torque": self.hparams.force_torque_scale}  # fmt: skip
+        scale = {
+            "proprio": self.hparams.proprio_scale,
+            "force_torque": self.hparams.force_torque_scale,
+        }
         w = torch.cat([batch[k] * scale[k] for k in self.windows], -1)
         observed = torch.isfinite(w).flatten(2).all(-1)
         return torch.where(torch.isfinite(w), w, torch.zeros((), dtype=w.dtype)), observed

@@ -26,8 +26,14 @@ class Pushes(Dataset):
         self.image = (gy[..., :, None] * gx[..., None, :])[:, :, None].float()
         ramp = torch.linspace(0, 1, 32)[None, None, :, None]
         vel = self.action[:, :, None, :] * 0.1
-        self.proprio = torch.cat([pos[:, :, None] + ramp * vel, vel.expand(-1, -1, 32, -1),
-                                  torch.zeros(n, length, 32, 2)], -1)  # fmt: skip
+        self.proprio = torch.cat(
+            [
+                pos[:, :, None] + ramp * vel,
+                vel.expand(-1, -1, 32, -1),
+                torch.zeros(n, length, 32, 2),
+            ],
+            -1,
+        )
         self.force_torque = 100 * torch.randn(n, length, 32, 6, generator=g) * 0.01
         self.state = pos
 

@@ -1,0 +1,31 @@
+# @package _global_
+# Visual pendulum (section 3.9.1) at the dissertation's sizes: 2048 trajectories of 32 frames,
+# windows of 16, z in R^3, a in R^2, K = 15, batch 64, Adam 3e-4. The dissertation does not give
+# an epoch count; 100 epochs is our choice. Compare the weightings by a sweep,
+#   robossl -m experiment=ssm/pendulum model.heteroscedastic=true,false seed=0,1,2
+# (training is identical for both: the weighting acts at inference, eq. 3.20), or cheaper, one
+# model evaluated both ways with evaluators.prediction.weightings=[heteroscedastic,homoscedastic].
+defaults:
+  - override /simulator: pendulum
+  - override /dataset: pendulum
+  - override /model: structured
+  - override /evaluators: [prediction, latent_map, mpc]
+
+dataset:
+  num_episodes: 2048
+  episode_length: 32
+  batch_size: 64
+
+model:
+  action_dim: 1
+  dim_a: 2
+  dim_z: 3
+  window: 16
+
+trainer:
+  max_epochs: 100
+
+evaluators:
+  prediction:
+    num_condition: 4
+    horizon: 20        # predict z_5..z_24 from x_1..x_4 (section 3.9.1)

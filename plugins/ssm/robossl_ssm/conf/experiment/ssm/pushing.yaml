@@ -1,0 +1,31 @@
+# @package _global_
+# Simulated planar pushing (section 3.10): the multimodal SLV model on 4800 trajectories of 16
+# frames (4,320 train / 480 held out), batch 32; condition on 4 frames, predict 11 (Table 3.1),
+# regress the plate position from filtered and predicted latents (Table 3.3). The comparison of
+# Table 3.1 is a sweep over modality sets and seeds:
+#   robossl -m experiment=ssm/pushing model.modalities=V,VP,VH,VHP,VHP-C seed=0,1,2
+#   robossl report outputs/multirun/<stamp>
+defaults:
+  - override /simulator: pushing
+  - override /dataset: pushing
+  - override /model: multimodal
+  - override /evaluators: [prediction, regression]
+
+dataset:
+  num_episodes: 4800
+  episode_length: 16
+  batch_size: 32
+
+model:
+  modalities: VHP
+  action_dim: 2
+  dim_z: 16
+
+trainer:
+  max_epochs: 100
+
+evaluators:
+  prediction:
+    horizon: 11
+    conditions:
+      clean: []

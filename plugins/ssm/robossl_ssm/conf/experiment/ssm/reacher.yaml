@@ -1,0 +1,33 @@
+# @package _global_
+# Visual reacher (section 3.9.2; our dm_control stand-in for the UR10): 1024 trajectories of 15
+# frames, z in R^10, a in R^4, 2-D control. Prediction with noise on image 2 and an obstruction
+# on image 4 (Fig. 3.8), latent MPC over both joint angles (Fig. 3.10).
+#   robossl -m experiment=ssm/reacher model.heteroscedastic=true,false seed=0,1,2
+defaults:
+  - override /simulator: reacher
+  - override /dataset: reacher
+  - override /model: structured
+  - override /evaluators: [prediction, latent_map, mpc]
+
+dataset:
+  num_episodes: 1024
+  episode_length: 15
+  batch_size: 64
+
+model:
+  action_dim: 2
+  dim_a: 4
+  dim_z: 10
+  window: 15
+
+trainer:
+  max_epochs: 100
+
+evaluators:
+  prediction:
+    horizon: 11
+  latent_map:
+    horizon: 11
+  mpc:
+    goal_qpos: [0.5, -0.8]   # shoulder, wrist (rad)
+    joint_columns: [0, 1]

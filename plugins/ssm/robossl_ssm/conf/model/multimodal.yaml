@@ -1,0 +1,17 @@
+# Multimodal SLV model (dissertation section 3.6, eq. 3.27): per-modality Gaussian experts times
+# the GRU transition prior. Sizes of section 3.8 / REFERENCE.md (planar pushing).
+name: ssm.multimodal
+modalities: VHP          # V | VP | VH | VHP | VHP-C (concatenation baseline)
+action_dim: 2            # planar velocity commands
+dim_z: 16                # 16-D diagonal Gaussians
+num_bases: 15            # linear base transitions mixed by the GRU
+hidden_size: 256         # GRU units
+lr: 3.0e-4               # Adam
+rnn_grad_clip: 0.5       # gradient-norm clip of the GRU
+weight_norm: true        # on every layer except the GRU
+window_length: 32        # proprio / force-torque samples per image frame
+window_channels: 6
+proprio_scale: 1.0
+force_torque_scale: 0.01 # force-torque scaled by 1/100
+image_channels: 1
+kl_weight: 1.0

@@ -1,0 +1,17 @@
+# Structured SLV model (dissertation sections 3.4-3.5): conv VAE around an RNN-weighted LGSSM,
+# Kalman/RTS inference, ELBO of eq. 3.17. Sizes of the pendulum task (section 3.9.1, REFERENCE.md).
+name: ssm.structured
+action_dim: 1            # control size m: pendulum 1, reacher 2
+dim_a: 2                 # measurement size l (pendulum 2, reacher 4)
+dim_z: 3                 # latent state size n (pendulum 3, reacher 10)
+num_bases: 15            # K base matrices mixed by the GRU
+hidden_size: 128         # GRU units
+lr: 3.0e-4               # Adam
+window: 16               # training sub-sequence length (random crop per batch)
+heteroscedastic: true    # eq. 3.20 weighting at inference (false: the homoscedastic baseline)
+transition_noise: 0.08   # Q = 0.08 I
+emission_noise: 1.0      # R = I
+initial_cov: 20.0        # P0 = 20 I
+likelihood: bernoulli    # bernoulli | gaussian decoder likelihood
+calibration_batches: 16  # training batches averaged for Lbar_train after each validation
+rnn_grad_clip: null      # clip the GRU's gradient norm (null: off)

@@ -1,0 +1,154 @@
+"""Latent maps (Figs. 3.3 and 3.6): inferred and predicted latent states coloured by the truth.
+
+Inferred latents (smoothed for the structured model, filtered for the multimodal one) are drawn
+coloured by each ground-truth state column (pendulum: angle, angular velocity), in 3-D when the
+latent space is 3-D as in the dissertation, otherwise on its first principal components.
+Predicted latents (condition on ``k`` frames, roll out) are drawn for clean conditioning frames
+and for frames with occluding boxes, with and without heteroscedastic weighting (Fig. 3.6).
+
+The returned numbers make the pictures comparable across runs: the R^2 of a linear
+least-squares fit from latent to each state column (for angles, to their cosine and sine, as a
+ring manifold is the expected shape), for inferred and for predicted latents.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from robossl_ssm.corruptions import corrupt  # noqa: E402
+from robossl_ssm.evaluators import heldout_batches, require, write_table  # noqa: E402
+
+__all__ = ["LatentMap", "linear_r2"]
+
+
+def linear_r2(x: np.ndarray, y: np.ndarray) -> float:
+    """R^2 of the least-squares affine fit ``y ~ x W + b`` (``y`` may be 1- or 2-D)."""
+    y = y.reshape(len(y), -1)
+    X = np.concatenate([x, np.ones((len(x), 1))], 1)
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    resid = ((y - X @ coef) ** 2).sum()
+    total = ((y - y.mean(0)) ** 2).sum()
+    return float(1.0 - resid / total) if total > 0 else float("nan")
+
+
+def _targets(state: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
+    out = {}
+    for i, name in enumerate(names):
+        col = state[:, i]
+        out[name] = np.stack([np.cos(col), np.sin(col)], 1) if "angle" in name else col
+    return out
+
+
+class LatentMap:
+    """Evaluator ``ssm.latent_map``.
+
+    Args:
+        num_condition: conditioning frames of the predicted latents.
+        horizon: predicted steps drawn.
+        occluded_frames: how many of the conditioning frames get an occluding box (2 of 4).
+        occlusion_level: box area fraction.
+        max_batches: held-out batches (None: all).
+        max_points: points drawn per panel.
+    """
+
+    def __init__(
+        self,
+        num_condition: int = 4,
+        horizon: int = 20,
+        occluded_frames: int = 2,
+        occlusion_level: float = 0.3,
+        max_batches: int | None = 4,
+        max_points: int = 4000,
+    ):
+        self.k, self.horizon = num_condition, horizon
+        self.occluded, self.level = occluded_frames, occlusion_level
+        self.max_batches, self.max_points = max_batches, max_points
+
+    def __call__(self, ctx) -> dict[str, float]:
+        """Collect latents, fit the R^2 probes, draw the maps."""
+        require(ctx, what="latent_map")
+        model = ctx.model.eval()
+        names = list(getattr(ctx.datamodule, "state_names", []) or [])
+        inferred, states, predicted = [], [], {}
+        gen = torch.Generator().manual_seed(ctx.seed)
+        for batch in heldout_batches(ctx, self.max_batches):
+            N, T = batch["image"].shape[:2]
+            names = names or [f"state{i}" for i in range(batch["state"].shape[-1])]
+            inferred.append(model.latents(batch).reshape(N * T, -1).cpu())
+            states.append(batch["state"].reshape(N * T, -1).cpu())
+            horizon = min(self.horizon, T - self.k)
+            truth = batch["state"][:, self.k : self.k + horizon].reshape(N * horizon, -1).cpu()
+            for label, images, flag in self._variants(model, batch, gen):
+                out = model.predict(batch, self.k, horizon, flag, images=images)
+                acc = predicted.setdefault(label, ([], []))
+                acc[0].append(out.predicted.reshape(N * horizon, -1).cpu())
+                acc[1].append(truth)
+        z, s = torch.cat(inferred).numpy(), torch.cat(states).numpy()
+        metrics, rows = {}, []
+        for name, target in _targets(s, names).items():
+            metrics[f"inferred/r2/{name}"] = linear_r2(z, target)
+        for label, (zs, ss) in predicted.items():
+            zp, sp = torch.cat(zs).numpy(), torch.cat(ss).numpy()
+            for name, target in _targets(sp, names).items():
+                metrics[f"predicted/{label}/r2/{name}"] = linear_r2(zp, target)
+        for k, v in metrics.items():
+            rows.append({"metric": k, "value": v})
+            ctx.log.add_scalar(f"eval/{ctx.key}/{k}", v)
+        write_table(rows, ctx.output_dir, "r2")
+        self._draw(ctx, "inferred", {"inferred": (z, s)}, names)
+        pred = {k: (torch.cat(v[0]).numpy(), torch.cat(v[1]).numpy()) for k, v in predicted.items()}
+        self._draw(ctx, "predicted", pred, names[:1])
+        return metrics
+
+    def _variants(self, model, batch, gen):
+        """Clean conditioning, then occluded with each weighting the model supports."""
+        cond = batch["image"][:, : self.k]
+        yield "clean", cond, None
+        frames = torch.randperm(self.k, generator=gen)[: self.occluded].tolist()
+        occluded = corrupt(cond, "occlusion", self.level, gen, frames=frames)
+        if hasattr(model, "reference_error") and torch.isfinite(model.reference_error):
+            yield "occluded_homoscedastic", occluded, False
+            yield "occluded_heteroscedastic", occluded, True
+        else:
+            yield "occluded", occluded, None
+
+    def _draw(self, ctx, title: str, panels: dict, names: list[str]) -> None:
+        """One row per state column, one column per panel (3-D scatter when n = 3)."""
+        cols, rows = len(panels), max(1, len(names))
+        three_d = next(iter(panels.values()))[0].shape[1] == 3
+        fig = plt.figure(figsize=(4.2 * cols, 3.6 * rows))
+        rng = np.random.default_rng(0)
+        for c, (label, (z, s)) in enumerate(panels.items()):
+            idx = rng.permutation(len(z))[: self.max_points]
+            proj = _project(z)[idx]
+            for r, name in enumerate(names or ["state"]):
+                ax = fig.add_subplot(
+                    rows, cols, r * cols + c + 1, **({"projection": "3d"} if three_d else {})
+                )
+                color = s[idx, r] if s.shape[1] > r else None
+                sc = ax.scatter(
+                    *proj.T[: 3 if three_d else 2],
+                    c=color,
+                    s=3,
+                    cmap="hsv" if "angle" in name else "viridis",
+                )
+                ax.set_title(f"{label}: {name}", fontsize=8)
+                fig.colorbar(sc, ax=ax, shrink=0.6)
+        fig.tight_layout()
+        fig.savefig(ctx.output_dir / f"{title}.png", dpi=90)
+        ctx.log.add_figure(f"eval/{ctx.key}/{title}", fig)
+        plt.close(fig)
+
+
+def _project(z: np.ndarray) -> np.ndarray:
+    """The latents themselves for n <= 3, else their first three principal components."""
+    if z.shape[1] <= 3:
+        return z if z.shape[1] >= 2 else np.concatenate([z, np.zeros_like(z)], 1)
+    centred = z - z.mean(0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    return centred @ vt[: min(3, vt.shape[0])].T

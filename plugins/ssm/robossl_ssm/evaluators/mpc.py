@@ -1,0 +1,271 @@
+"""Latent MPC tracking under occlusions (section 3.9.2 "Control Experiments", Figs. 3.10-3.11).
+
+Each trial starts the simulator from its own initial state, filters ``T_i`` initial frames, and
+then runs the iterated convex MPC of :mod:`robossl_ssm.mpc` for ``K = 24`` steps toward the
+latent state of a goal image. Occlusions appear ``N_o`` times for ``D`` consecutive frames each,
+at uniformly drawn steps; the cost is the cumulative squared error of the simulator's joint
+angles, ``sum_k ||q_goal - q_k||^2`` (angles wrapped). With and without heteroscedastic
+weighting run under the same seeds, so both see identical starts and occlusions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from robossl.errors import ConfigError  # noqa: E402
+from robossl_ssm.corruptions import corrupt  # noqa: E402
+from robossl_ssm.evaluators import require, write_table  # noqa: E402
+from robossl_ssm.mpc import LatentMPC  # noqa: E402
+
+__all__ = ["MPCTracking", "occlusion_steps"]
+
+DEFAULT_SETTINGS = ((1, 1), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3))
+
+
+def occlusion_steps(count: int, duration: int, steps: int, rng: np.random.Generator) -> set[int]:
+    """Steps occluded when ``count`` occlusions of ``duration`` frames start uniformly at random."""
+    if count == 0 or duration == 0:
+        return set()
+    starts = rng.choice(steps - duration + 1, size=min(count, steps - duration + 1), replace=False)
+    return {int(s) + d for s in starts for d in range(duration)}
+
+
+class MPCTracking:
+    """Evaluator ``ssm.mpc``.
+
+    Args:
+        steps: control steps K per episode (24).
+        horizon: MPC horizon T (9).
+        settings: ``[N_o, D]`` occlusion settings (count, duration).
+        trials: initial states (six in the dissertation).
+        repeats: occlusion draws per trial and setting (five).
+        initial_frames: ``T_i`` frames filtered before control starts.
+        goal_frames: ``T_g`` copies of the goal image filtered for the goal latent.
+        goal_qpos: joint positions of the goal (set in the simulator's physics, then rendered);
+            None takes the initial state of an episode seeded ``goal_seed``.
+        goal_seed: seed of the goal episode.
+        joint_columns: state columns holding joint angles (pendulum: [0]).
+        wrap_angles: wrap angle differences to (-pi, pi].
+        occlusion_level: area fraction of each occluding box.
+        u_max: control bound (None: the simulator's action spec).
+        max_iters, tol: MPC linearise-and-solve iterations and tolerance.
+        weightings: which weightings to compare (both by default).
+    """
+
+    def __init__(
+        self,
+        steps: int = 24,
+        horizon: int = 9,
+        settings: Sequence[Sequence[int]] = DEFAULT_SETTINGS,
+        trials: int = 6,
+        repeats: int = 5,
+        initial_frames: int = 4,
+        goal_frames: int = 4,
+        goal_qpos: Sequence[float] | None = None,
+        goal_seed: int = 12345,
+        joint_columns: Sequence[int] = (0,),
+        wrap_angles: bool = True,
+        occlusion_level: float = 0.35,
+        u_max: float | None = None,
+        max_iters: int = 10,
+        tol: float = 1e-3,
+        weightings: Sequence[str] = ("heteroscedastic", "homoscedastic"),
+    ):
+        self.settings = [tuple(int(v) for v in s) for s in settings]
+        if any(len(s) != 2 or min(s) < 0 or s[1] > steps for s in self.settings):
+            raise ConfigError(f"mpc settings must be [count, duration <= steps], got {settings}")
+        valid = {"heteroscedastic": True, "homoscedastic": False}
+        if not weightings or any(w not in valid for w in weightings):
+            raise ConfigError(
+                f"mpc weightings must be drawn from {sorted(valid)}, got {weightings}"
+            )
+        self.weightings = [(w, valid[w]) for w in weightings]
+        self.steps, self.horizon, self.trials, self.repeats = steps, horizon, trials, repeats
+        self.initial_frames, self.goal_frames = initial_frames, goal_frames
+        self.goal_qpos, self.goal_seed = goal_qpos, goal_seed
+        self.joints, self.wrap = list(joint_columns), wrap_angles
+        self.level, self.u_max, self.max_iters, self.tol = occlusion_level, u_max, max_iters, tol
+
+    # ----------------------------------------------------------------- the experiment
+    def __call__(self, ctx) -> dict[str, float]:
+        """Run every trial x setting x repeat with each weighting; tabulate the costs."""
+        require(ctx, datamodule=False, what="mpc")
+        if ctx.simulator is None:
+            raise ConfigError("evaluator mpc needs a simulator (simulator=pendulum)")
+        model = ctx.model.eval().cpu()
+        if not hasattr(model, "linearize_plan"):
+            raise ConfigError("evaluator mpc needs the structured model (model=structured)")
+        env = ctx.simulator(random_state=self.goal_seed)
+        spec = env.action_spec()
+        u_max = self.u_max or float(
+            np.min(np.abs(np.concatenate([spec.minimum.ravel(), spec.maximum.ravel()])))
+        )
+        mpc = LatentMPC(
+            model.dim_z,
+            model.hparams.action_dim,
+            self.horizon,
+            u_max,
+            max_iters=self.max_iters,
+            tol=self.tol,
+        )
+        goal_image, q_goal = self._goal(env)
+        rows, traces = [], {}
+        for label, flag in self.weightings:
+            goal_z = self._goal_latent(model, goal_image, flag)
+            for trial in range(self.trials):
+                for s, (count, duration) in enumerate(self.settings):
+                    for rep in range(self.repeats):
+                        seed = ctx.seed * 100_000 + trial * 1000 + s * 10 + rep
+                        rng = np.random.default_rng(seed)
+                        occluded = occlusion_steps(count, duration, self.steps, rng)
+                        cost, trace = self._episode(
+                            ctx, model, mpc, goal_z, q_goal, trial, occluded, flag, seed
+                        )
+                        rows.append(
+                            {
+                                "weighting": label,
+                                "trial": trial,
+                                "count": count,
+                                "duration": duration,
+                                "repeat": rep,
+                                "cost": cost,
+                            }
+                        )
+                        if rep == 0 and trial == 0:
+                            traces[(label, count, duration)] = (trace, sorted(occluded))
+        return self._report(ctx, rows, traces, q_goal)
+
+    def _goal(self, env) -> tuple[torch.Tensor, np.ndarray]:
+        ts = env.reset()
+        obs = ts.observation
+        if self.goal_qpos is not None:
+            physics = getattr(env, "physics", None)
+            if physics is None:
+                raise ConfigError("mpc goal_qpos needs a simulator that exposes its physics")
+            with physics.reset_context():
+                physics.data.qpos[: len(self.goal_qpos)] = np.asarray(self.goal_qpos)
+                physics.data.qvel[:] = 0.0
+            obs = env.task.get_observation(physics)
+        image = torch.as_tensor(np.asarray(obs["image"]), dtype=torch.float32) / 255.0
+        return image[None], np.asarray(obs["state"])[self.joints]
+
+    def _goal_latent(self, model, goal_image: torch.Tensor, flag) -> torch.Tensor:
+        images = goal_image[None, None].expand(1, self.goal_frames, *goal_image.shape)
+        zeros = torch.zeros(1, self.goal_frames, model.hparams.action_dim)
+        return model.infer(images, zeros, flag).result.smoothed_mean[0, -1]
+
+    def _episode(self, ctx, model, mpc, goal_z, q_goal, trial, occluded, flag, seed):
+        env = ctx.simulator(random_state=1_000 + trial)
+        m = model.hparams.action_dim
+        ts = env.reset()
+        frames = [_frame(ts)]
+        for _ in range(self.initial_frames - 1):
+            ts = env.step(np.zeros(m))
+            frames.append(_frame(ts))
+        belief = model.start_belief(
+            torch.stack(frames)[None], torch.zeros(1, self.initial_frames - 1, m), flag
+        )
+        gen = torch.Generator().manual_seed(seed)
+        plan, cost, trace = None, 0.0, []
+        spec = env.action_spec()
+        for k in range(self.steps):
+            result = mpc.plan(model, belief, goal_z, plan)
+            u = np.clip(result.controls[0], spec.minimum, spec.maximum)
+            ts = env.step(u)
+            q = np.asarray(ts.observation["state"])[self.joints]
+            err = q_goal - q
+            if self.wrap:
+                err = (err + np.pi) % (2 * np.pi) - np.pi
+            cost += float((err**2).sum())
+            trace.append(q.copy())
+            image = _frame(ts)
+            if k in occluded:
+                image = corrupt(image[None, None], "occlusion", self.level, gen)[0, 0]
+            belief = model.advance(
+                belief, torch.as_tensor(u, dtype=torch.float32)[None], image[None], flag
+            )
+            plan = mpc.shift(result.controls)
+        return cost, np.stack(trace)
+
+    # ----------------------------------------------------------------- reporting
+    def _report(self, ctx, rows, traces, q_goal) -> dict[str, float]:
+        write_table(rows, ctx.output_dir, "episodes")
+        metrics, summary = {}, []
+        for label, _ in self.weightings:
+            costs = [r["cost"] for r in rows if r["weighting"] == label]
+            metrics[f"{label}/cost"] = float(np.mean(costs))
+            for count, duration in self.settings:
+                sel = [
+                    r["cost"]
+                    for r in rows
+                    if r["weighting"] == label and (r["count"], r["duration"]) == (count, duration)
+                ]
+                name = f"No{count}_D{duration}"
+                metrics[f"{label}/{name}/cost"] = float(np.mean(sel))
+                summary.append(
+                    {
+                        "weighting": label,
+                        "setting": name,
+                        "mean": float(np.mean(sel)),
+                        "std": float(np.std(sel)),
+                        "episodes": len(sel),
+                    }
+                )
+        for k, v in metrics.items():
+            ctx.log.add_scalar(f"eval/{ctx.key}/{k}", v)
+        write_table(summary, ctx.output_dir, "summary")
+        self._plot_costs(ctx, summary)
+        self._plot_traces(ctx, traces, q_goal)
+        return metrics
+
+    def _plot_costs(self, ctx, summary) -> None:
+        names = [f"No{c}_D{d}" for c, d in self.settings]
+        fig, ax = plt.subplots(figsize=(1.3 * len(names) + 2, 3.2))
+        width = 0.8 / len(self.weightings)
+        for i, (label, _) in enumerate(self.weightings):
+            rows = {r["setting"]: r for r in summary if r["weighting"] == label}
+            x = np.arange(len(names)) + i * width
+            ax.bar(
+                x,
+                [rows[n]["mean"] for n in names],
+                width,
+                label=label,
+                yerr=[rows[n]["std"] for n in names],
+                capsize=3,
+            )
+        ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2, names)
+        ax.set_ylabel("tracking cost")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(ctx.output_dir / "costs.png", dpi=100)
+        ctx.log.add_figure(f"eval/{ctx.key}/costs", fig)
+        plt.close(fig)
+
+    def _plot_traces(self, ctx, traces, q_goal) -> None:
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        last = self.settings[-1]
+        for (label, count, duration), (trace, occ) in traces.items():
+            if (count, duration) == last:
+                ax.plot(trace[:, 0], label=label)
+                for k in occ:
+                    ax.axvspan(k - 0.5, k + 0.5, color="grey", alpha=0.15)
+        ax.axhline(q_goal[0], color="k", ls="--", lw=0.8, label="goal")
+        ax.set_xlabel("step")
+        ax.set_ylabel("joint angle")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(ctx.output_dir / "trajectory.png", dpi=100)
+        ctx.log.add_figure(f"eval/{ctx.key}/trajectory", fig)
+        plt.close(fig)
+
+
+def _frame(ts) -> torch.Tensor:
+    """A ``(1, 64, 64)`` float frame in [0, 1] from a time step's uint8 image."""
+    return torch.as_tensor(np.asarray(ts.observation["image"]), dtype=torch.float32)[None] / 255.0

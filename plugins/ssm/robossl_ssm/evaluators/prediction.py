@@ -1,0 +1,200 @@
+"""Image prediction quality by horizon (sections 3.9.1, 3.9.2, 3.10.2; Figs. 3.5, 3.14, Table 3.1).
+
+Condition on ``k`` frames (optionally corrupted: noise, occluding boxes, blank frames), roll the
+latent dynamics with the recorded controls and decode; compare each predicted frame to the
+ground truth with the squared error summed over pixels (SE), SSIM (Gaussian window 11,
+sigma 1.5, data range 1; torchmetrics) and PSNR. ``rmse`` is ``sqrt(mean SE)``, the
+per-image Frobenius error of Table 3.1 (an RMSE of 3.2 there goes with a PSNR near 28.6).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import torch  # noqa: E402
+from torchmetrics.functional.image import structural_similarity_index_measure  # noqa: E402
+
+from robossl.errors import ConfigError  # noqa: E402
+from robossl_ssm.corruptions import corrupt  # noqa: E402
+from robossl_ssm.evaluators import (  # noqa: E402
+    heldout_batches,
+    key,
+    require,
+    weighting_modes,
+    write_table,
+)
+
+__all__ = ["Prediction", "image_metrics"]
+
+DEFAULT_CONDITIONS = {
+    "clean": [],
+    "noise": [{"kind": "noise", "level": 0.3, "frames": [1]}],
+    "occlusion": [{"kind": "occlusion", "level": 0.3, "frames": [3]}],
+    "dropped": [{"kind": "dropped", "level": 1.0, "frames": [1, 3]}],
+}
+
+
+def image_metrics(pred: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
+    """SE, SSIM and PSNR per frame for ``(N, H, C, 64, 64)`` images in [0, 1] -> ``(N, H)``."""
+    N, H = pred.shape[:2]
+    p, t = pred.reshape(N * H, *pred.shape[2:]), target.reshape(N * H, *target.shape[2:])
+    se = (p - t).pow(2).flatten(1).sum(-1)
+    mse = (se / p[0].numel()).clamp_min(1e-10)
+    ssim = structural_similarity_index_measure(
+        p, t, gaussian_kernel=True, sigma=1.5, kernel_size=11, data_range=1.0, reduction="none"
+    )
+    psnr = 10.0 * torch.log10(1.0 / mse)
+    return {k: v.reshape(N, H) for k, v in {"se": se, "ssim": ssim, "psnr": psnr}.items()}
+
+
+class Prediction:
+    """Evaluator ``ssm.prediction``.
+
+    Args:
+        num_condition: frames to condition on (4 in the dissertation).
+        horizon: frames to predict (20 pendulum, 11 pushing).
+        conditions: name -> list of corruptions ``{kind, level, frames}`` applied in order to
+            the conditioning frames (``frames`` index them); ``clean`` is an empty list.
+        weightings: None (the model as configured) or a subset of ``heteroscedastic`` /
+            ``homoscedastic`` to evaluate one model both ways.
+        max_batches: held-out batches to use (None: all).
+        num_strips: sequences drawn as image strips per condition.
+    """
+
+    def __init__(
+        self,
+        num_condition: int = 4,
+        horizon: int = 20,
+        conditions: Mapping[str, Sequence[Mapping]] | None = None,
+        weightings: Sequence[str] | None = None,
+        max_batches: int | None = None,
+        num_strips: int = 2,
+    ):
+        if num_condition < 1 or horizon < 1:
+            raise ConfigError(
+                f"num_condition and horizon must be >= 1, got {num_condition}, {horizon}"
+            )
+        self.k, self.horizon = num_condition, horizon
+        self.conditions = dict(DEFAULT_CONDITIONS if conditions is None else conditions)
+        for name, spec in self.conditions.items():
+            for c in spec:
+                if not {"kind", "level"} <= set(c):
+                    raise ConfigError(f"conditions.{name}: each corruption needs kind and level")
+        self.weightings, self.max_batches, self.num_strips = weightings, max_batches, num_strips
+
+    def __call__(self, ctx) -> dict[str, float]:
+        """Run every condition and weighting on the held-out set; write tables and figures."""
+        require(ctx, what="prediction")
+        model = ctx.model.eval()
+        modes = weighting_modes(model, self.weightings)
+        scores: dict[tuple[str, str], dict[str, list]] = {}
+        strips = {}
+        for b, batch in enumerate(heldout_batches(ctx, self.max_batches)):
+            for c, (name, spec) in enumerate(self.conditions.items()):
+                gen = torch.Generator().manual_seed(ctx.seed * 1000 + b * 31 + c)
+                cond = self._corrupt(batch["image"][:, : self.k], spec, gen)
+                target = batch["image"][:, self.k : self.k + self.horizon]
+                for label, flag in modes:
+                    out = model.predict(batch, self.k, self.horizon, flag, images=cond)
+                    m = image_metrics(out.images.clamp(0, 1), target)
+                    acc = scores.setdefault((name, label), {"se": [], "ssim": [], "psnr": []})
+                    for k, v in m.items():
+                        acc[k].append(v.cpu())
+                    if b == 0:
+                        strips.setdefault(name, {"gt": (cond, target)})[label] = out.images
+        if not scores:
+            raise ConfigError("prediction: the held-out loader yielded no batches")
+        return self._report(ctx, scores, strips)
+
+    @staticmethod
+    def _corrupt(images, spec, gen):
+        out = images
+        for c in spec:
+            out = corrupt(out, c["kind"], float(c["level"]), gen, frames=c.get("frames"))
+        return out
+
+    def _report(self, ctx, scores, strips) -> dict[str, float]:
+        metrics, summary, per_step = {}, [], []
+        for (name, label), acc in scores.items():
+            se, ssim, psnr = (torch.cat(acc[k]) for k in ("se", "ssim", "psnr"))
+            row = {
+                "condition": name,
+                "weighting": label or "model",
+                "rmse": float(se.mean().sqrt()),
+                "se": float(se.mean()),
+                "ssim": float(ssim.mean()),
+                "ssim_std": float(ssim.std()),
+                "psnr": float(psnr.mean()),
+                "psnr_std": float(psnr.std()),
+            }
+            summary.append(row)
+            for metric in ("rmse", "se", "ssim", "psnr"):
+                metrics[key(name, label, metric)] = row[metric]
+                ctx.log.add_scalar(f"eval/{ctx.key}/{key(name, label, metric)}", row[metric])
+            for h in range(se.shape[1]):
+                per_step.append(
+                    {
+                        "condition": name,
+                        "weighting": label or "model",
+                        "step": h + 1,
+                        "se": float(se[:, h].mean()),
+                        "ssim": float(ssim[:, h].mean()),
+                        "psnr": float(psnr[:, h].mean()),
+                    }
+                )
+        write_table(summary, ctx.output_dir, "summary")
+        write_table(per_step, ctx.output_dir, "per_step")
+        self._plot_steps(ctx, per_step)
+        self._plot_strips(ctx, strips)
+        return metrics
+
+    def _plot_steps(self, ctx, per_step) -> None:
+        fig, axes = plt.subplots(1, 3, figsize=(13, 3.5))
+        curves = sorted({(r["condition"], r["weighting"]) for r in per_step})
+        for cond, w in curves:
+            rows = [r for r in per_step if (r["condition"], r["weighting"]) == (cond, w)]
+            for ax, m in zip(axes, ("se", "ssim", "psnr"), strict=True):
+                ax.plot([r["step"] for r in rows], [r[m] for r in rows], label=f"{cond} {w}")
+                ax.set_title(m.upper())
+                ax.set_xlabel("prediction step")
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(ctx.output_dir / "per_step.png", dpi=100)
+        ctx.log.add_figure(f"eval/{ctx.key}/per_step", fig)
+        plt.close(fig)
+
+    def _plot_strips(self, ctx, strips) -> None:
+        for name, rows in strips.items():
+            cond, target = rows["gt"]
+            preds = {k: v for k, v in rows.items() if k != "gt"}
+            for i in range(min(self.num_strips, cond.shape[0])):
+                gt = torch.cat([cond[i], target[i]]).nan_to_num(0.0)
+                fig = _strip(gt, {k or "model": v[i] for k, v in preds.items()}, self.k)
+                fig.savefig(ctx.output_dir / f"strip_{name}_{i}.png", dpi=80)
+                ctx.log.add_figure(f"eval/{ctx.key}/strip/{name}/{i}", fig)
+                plt.close(fig)
+
+
+def _strip(gt: torch.Tensor, preds: dict[str, torch.Tensor], k: int):
+    """Rows: ground truth (conditioning frames as the model saw them), then each prediction."""
+    T = gt.shape[0]
+    fig, axes = plt.subplots(1 + len(preds), T, figsize=(0.8 * T, 0.9 * (1 + len(preds))))
+    axes = axes.reshape(1 + len(preds), T)
+    for t in range(T):
+        axes[0, t].imshow(gt[t, 0].cpu(), cmap="gray", vmin=0, vmax=1)
+        axes[0, t].set_title(str(t + 1), fontsize=6, color="red" if t < k else "black")
+        for r, p in enumerate(preds.values(), start=1):
+            if t >= k:
+                axes[r, t].imshow(p[t - k, 0].cpu(), cmap="gray", vmin=0, vmax=1)
+    for ax in axes.flat:
+        ax.set_xticks([])
+        ax.set_yticks([])
+    axes[0, 0].set_ylabel("truth", fontsize=6)
+    for r, name in enumerate(preds, start=1):
+        axes[r, 0].set_ylabel(name[:6], fontsize=6)
+    fig.tight_layout(pad=0.1)
+    return fig

@@ -1,0 +1,159 @@
+"""Chapter 3 evaluators on tiny trained models: outputs exist, values are finite, TB has them."""
+
+import functools
+import math
+
+import lightning as L
+import pytest
+import torch
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+from torch.utils.data import DataLoader, Dataset
+from torch.utils.tensorboard import SummaryWriter
+
+from robossl.context import EvalContext
+from robossl_ssm.dataset import RolloutDataModule
+from robossl_ssm.evaluators.latent_map import LatentMap
+from robossl_ssm.evaluators.mpc import MPCTracking
+from robossl_ssm.evaluators.prediction import Prediction
+from robossl_ssm.evaluators.regression import Regression
+from robossl_ssm.multimodal import MultimodalSSM
+from robossl_ssm.simulators.pendulum import make_pendulum
+from robossl_ssm.structured import StructuredSSM
+
+
+def _fit(model, datamodule, root, epochs=2):
+    L.Trainer(
+        max_epochs=epochs,
+        accelerator="cpu",
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        default_root_dir=root,
+    ).fit(model, datamodule=datamodule)
+    return model.eval()
+
+
+@pytest.fixture(scope="module")
+def pendulum(tmp_path_factory):
+    """A real (tiny) pendulum rollout set and a structured model fitted on it."""
+    root = tmp_path_factory.mktemp("pendulum")
+    torch.manual_seed(0)
+    dm = RolloutDataModule(
+        simulator=functools.partial(make_pendulum),
+        cache_dir=str(root / "cache"),
+        num_episodes=10,
+        episode_length=10,
+        val_fraction=0.3,
+        batch_size=5,
+        num_workers=0,
+    )
+    model = StructuredSSM(action_dim=1, num_bases=3, hidden_size=16, window=8, lr=1e-3)
+    return _fit(model, dm, root), dm
+
+
+class _Pushes(Dataset):
+    def __init__(self, n, length, seed):
+        g = torch.Generator().manual_seed(seed)
+        self.action = torch.randn(n, length, 2, generator=g)
+        pos = torch.cumsum(0.05 * self.action, 1).clamp(-1, 1)
+        grid = torch.arange(64.0)
+        gx = torch.exp(-((grid - (32 + 20 * pos[..., :1])) ** 2) / 32)
+        gy = torch.exp(-((grid - (32 + 20 * pos[..., 1:])) ** 2) / 32)
+        self.image = (gy[..., :, None] * gx[..., None, :])[:, :, None]
+        self.proprio = pos[:, :, None, :].expand(-1, -1, 32, -1).repeat(1, 1, 1, 3)
+        self.force_torque = torch.randn(n, length, 32, 6, generator=g)
+        self.state = torch.cat([pos, torch.zeros(n, length, 1)], -1)
+
+    def __len__(self):
+        return len(self.action)
+
+    def __getitem__(self, i):
+        keys = ("image", "action", "proprio", "force_torque", "state")
+        return {k: getattr(self, k)[i] for k in keys}
+
+
+class _PushData(L.LightningDataModule):
+    state_names = ["x", "y", "yaw"]
+
+    def train_dataloader(self):
+        return DataLoader(_Pushes(8, 8, 0), batch_size=4, shuffle=True)
+
+    def val_dataloader(self):
+        return DataLoader(_Pushes(4, 8, 1), batch_size=4)
+
+    def test_dataloader(self):
+        return self.val_dataloader()
+
+
+def _ctx(tmp_path, key, model, dm, simulator=None):
+    out = tmp_path / key
+    out.mkdir()
+    writer = SummaryWriter(str(tmp_path / "tb"))
+    return EvalContext(None, model, dm, simulator, None, out, writer, 0, key)
+
+
+def _scalars(tmp_path):
+    acc = EventAccumulator(str(tmp_path / "tb"))
+    acc.Reload()
+    return set(acc.Tags()["scalars"])
+
+
+def _finite(metrics):
+    return metrics and all(math.isfinite(v) for v in metrics.values())
+
+
+def test_prediction_writes_tables_strips_and_tensorboard(pendulum, tmp_path):
+    model, dm = pendulum
+    ctx = _ctx(tmp_path, "prediction", model, dm)
+    ev = Prediction(horizon=5, weightings=["heteroscedastic", "homoscedastic"], num_strips=1)
+    metrics = ev(ctx)
+    ctx.log.close()
+    assert _finite(metrics)
+    for cond in ("clean", "noise", "occlusion", "dropped"):
+        for w in ("heteroscedastic", "homoscedastic"):
+            assert f"{cond}/{w}/ssim" in metrics and 0 < metrics[f"{cond}/{w}/ssim"] <= 1
+        assert (ctx.output_dir / f"strip_{cond}_0.png").is_file()
+    for name in ("summary.csv", "summary.md", "per_step.csv", "per_step.png"):
+        assert (ctx.output_dir / name).is_file()
+    assert "eval/prediction/clean/heteroscedastic/psnr" in _scalars(tmp_path)
+    assert metrics["clean/homoscedastic/rmse"] > 0
+
+
+def test_latent_map_draws_and_probes(pendulum, tmp_path):
+    model, dm = pendulum
+    ctx = _ctx(tmp_path, "latent_map", model, dm)
+    metrics = LatentMap(horizon=5, max_batches=1)(ctx)
+    assert _finite(metrics)
+    assert "inferred/r2/angle" in metrics
+    assert "predicted/occluded_heteroscedastic/r2/angle" in metrics
+    assert (ctx.output_dir / "inferred.png").is_file()
+    assert (ctx.output_dir / "predicted.png").is_file()
+    assert (ctx.output_dir / "r2.csv").is_file()
+
+
+def test_mpc_tracks_on_the_real_pendulum(pendulum, tmp_path):
+    model, dm = pendulum
+    ctx = _ctx(tmp_path, "mpc", model, dm, simulator=functools.partial(make_pendulum))
+    ev = MPCTracking(
+        steps=4, horizon=3, settings=[[1, 2]], trials=1, repeats=1, max_iters=3, goal_qpos=[3.1]
+    )
+    metrics = ev(ctx)
+    assert _finite(metrics)
+    assert set(metrics) >= {"heteroscedastic/cost", "homoscedastic/No1_D2/cost"}
+    for name in ("episodes.csv", "summary.md", "costs.png", "trajectory.png"):
+        assert (ctx.output_dir / name).is_file()
+
+
+def test_regression_and_prediction_on_the_multimodal_model(tmp_path):
+    torch.manual_seed(0)
+    model = MultimodalSSM(modalities="VHP", dim_z=4, num_bases=3, hidden_size=16, lr=2e-3)
+    dm = _PushData()
+    _fit(model, dm, tmp_path, epochs=1)
+    ctx = _ctx(tmp_path, "regression", model, dm)
+    metrics = Regression(num_condition=3, horizon=4)(ctx)
+    assert _finite(metrics) and metrics["filtered/rmse"] > 0
+    assert (ctx.output_dir / "regression.csv").is_file()
+    ctx2 = _ctx(tmp_path, "prediction", model, dm)
+    pred = Prediction(num_condition=3, horizon=4, conditions={"clean": []}, num_strips=1)(ctx2)
+    assert _finite(pred) and "clean/psnr" in pred
