@@ -222,30 +222,91 @@ def _check_q(chain: KinematicChain, q: Tensor) -> None:
         )
 
 
+def _coefficients(M: Tensor) -> list[list]:
+    """Entries of a fixed (3, 4) block: Python floats for one chain (zero entries are skipped),
+    ``(N,)`` tensors for a flattened batch of chains."""
+    if M.ndim == 2:
+        return M[:3].tolist()
+    return [[M[:, i, j] for j in range(4)] for i in range(3)]
+
+
+def _times(col: Tensor, c) -> Tensor | None:
+    if isinstance(c, float):
+        return None if c == 0.0 else (col if c == 1.0 else (-col if c == -1.0 else col * c))
+    return col * c
+
+
+def _apply_fixed(cols: list[Tensor], coef: list[list]) -> list[Tensor]:
+    """Columns of ``T @ M`` from the columns ``(3, N)`` of T and the coefficients of M."""
+    out = []
+    for j in range(4):
+        acc = cols[3] if j == 3 else None
+        for i in range(3):
+            term = _times(cols[i], coef[i][j])
+            if term is not None:
+                acc = term if acc is None else acc + term
+        out.append(torch.zeros_like(cols[0]) if acc is None else acc)
+    return out
+
+
+def _walk(chain: KinematicChain, q: Tensor, keep: bool) -> tuple[Tensor, tuple[int, ...]]:
+    """Run the chain on q with T held as four ``(3, N)`` columns, the batch innermost.
+
+    Rotating about z mixes two columns and a fixed link is a few scaled adds (zero entries of
+    DH links skipped), so FK is O(dof) contiguous vectorised kernels, no tiny batched matmuls.
+
+    Returns:
+        ``(F, 3, 4, N)`` top rows of the frames (F = dof + 1 if ``keep`` else 1) and the batch
+        shape that N flattens.
+    """
+    _check_q(chain, q)
+    chain = chain.to(q.dtype, q.device)
+    shape = tuple(torch.broadcast_shapes(chain.batch_shape, q.shape[:-1]))
+    qt = q.expand(*shape, chain.dof).reshape(-1, chain.dof).T
+    n = qt.shape[1]
+    if chain.batch_shape:
+        base = chain.base.expand(*shape, 4, 4).reshape(n, 4, 4)
+        links = chain.links.expand(*shape, chain.dof, 4, 4).reshape(n, chain.dof, 4, 4)
+        cols = [base[:, :3, j].T for j in range(4)]
+    else:
+        links = chain.links
+        cols = [chain.base[:3, j].unsqueeze(-1).expand(3, n) for j in range(4)]
+    c, s = torch.cos(qt), torch.sin(qt)
+    frames = [cols] if keep else []
+    for k in range(chain.dof):
+        cols = [cols[0] * c[k] + cols[1] * s[k], cols[1] * c[k] - cols[0] * s[k], cols[2], cols[3]]
+        link = links[k] if not chain.batch_shape else links[:, k]
+        cols = _apply_fixed(cols, _coefficients(link))
+        if keep:
+            frames.append(cols)
+    if not keep:
+        frames = [cols]
+    return torch.stack([torch.stack(f, dim=1) for f in frames]), shape
+
+
+def _homogeneous(top: Tensor, shape: tuple[int, ...], keep_frames: bool) -> Tensor:
+    """``(F, 3, 4, N)`` -> ``(*shape, [F,] 4, 4)``."""
+    top = top.permute(3, 0, 1, 2)  # (N, F, 3, 4)
+    bottom = torch.zeros_like(top[..., :1, :])
+    bottom[..., 0, 3] = 1
+    T = torch.cat([top, bottom], dim=-2)
+    return T.reshape(*shape, -1, 4, 4) if keep_frames else T.reshape(*shape, 4, 4)
+
+
 def frames_chain(chain: KinematicChain, q: Tensor) -> Tensor:
     """Joint frames and end-effector frame, ``(..., dof) -> (..., dof+1, 4, 4)``.
 
     Frame i < dof is the frame of joint i+1 before its rotation: z along that joint's axis,
     origin on it (standard DH: T_0^i). Frame dof is the end-effector (equals :func:`fk_chain`).
     """
-    _check_q(chain, q)
-    chain = chain.to(q.dtype, q.device)
-    T = chain.base.expand(*torch.broadcast_shapes(chain.batch_shape, q.shape[:-1]), 4, 4)
-    out = [T]
-    for k in range(chain.dof):
-        T = _right_rot_z(T, q[..., k]) @ chain.links[..., k, :, :]
-        out.append(T)
-    return torch.stack(out, dim=-3)
+    top, shape = _walk(chain, q, keep=True)
+    return _homogeneous(top, shape, keep_frames=True)
 
 
 def fk_chain(chain: KinematicChain, q: Tensor) -> Tensor:
     """End-effector poses, ``(..., dof) -> (..., 4, 4)`` in q's dtype."""
-    _check_q(chain, q)
-    chain = chain.to(q.dtype, q.device)
-    T = chain.base.expand(*torch.broadcast_shapes(chain.batch_shape, q.shape[:-1]), 4, 4)
-    for k in range(chain.dof):
-        T = _right_rot_z(T, q[..., k]) @ chain.links[..., k, :, :]
-    return T
+    top, shape = _walk(chain, q, keep=False)
+    return _homogeneous(top, shape, keep_frames=False)
 
 
 def fk_dh(
