@@ -77,3 +77,17 @@ def flat_hparams(cfg: Any) -> dict[str, Any]:
 
     walk(tree, "")
     return flat
+
+
+def log_hparams(writer: Any, params: Mapping[str, Any], metrics: Mapping[str, float]) -> None:
+    """Write TensorBoard's hparams session of the run, linked to its final metrics.
+
+    The metric scalars themselves are already in the event files (logged during training
+    and by the evaluators), so only the hparams summaries are added here.
+    """
+    from torch.utils.tensorboard.summary import hparams
+
+    finite = {k: v for k, v in metrics.items() if math.isfinite(v)}
+    for summary in hparams(dict(params), finite):
+        writer.file_writer.add_summary(summary)
+    writer.flush()

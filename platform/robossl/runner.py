@@ -16,7 +16,7 @@ from typing import Any
 from robossl.build import build, simulator_factory
 from robossl.context import EvalContext
 from robossl.errors import ConfigError, EvaluatorError, RobosslError
-from robossl.results import flat_hparams, write_results
+from robossl.results import flat_hparams, log_hparams, write_results
 
 log = logging.getLogger(__name__)
 
@@ -64,7 +64,7 @@ def run(cfg: Any) -> float | None:
         )
         metrics.update(eval_metrics)
         write_results(output_dir, cfg, metrics, [key for key, _ in failures])
-        trainer.logger.log_hyperparams(flat_hparams(cfg), metrics)
+        log_hparams(trainer.logger.experiment, flat_hparams(cfg), metrics)
         trainer.logger.finalize("failed" if failures else "success")
     if failures:
         names = "; ".join(f"{key}: {type(exc).__name__}: {exc}" for key, exc in failures)

@@ -65,7 +65,12 @@ def test_tensorboard_has_scalars_figures_and_hparams(trained):
     assert acc.Scalars("eval/coretest_mse/mse")[0].value == pytest.approx(
         json.loads((trained / "metrics.json").read_text())["eval/coretest_mse/mse"], rel=1e-5
     )
-    assert "hparams" in acc.PluginTagToContent("hparams") or acc.PluginTagToContent("hparams")
+    from tensorboard.plugins.hparams import plugin_data_pb2
+
+    content = acc.PluginTagToContent("hparams")["_hparams_/experiment"]
+    experiment = plugin_data_pb2.HParamsPluginData.FromString(content).experiment
+    assert "eval/coretest_mse/mse" in {m.name.tag for m in experiment.metric_infos}
+    assert "model/hidden" in {h.name for h in experiment.hparam_infos}
 
 
 def test_evaluating_a_checkpoint_without_training(trained, plugin_site, tmp_path):

@@ -1,0 +1,81 @@
+"""The config tree composes as documented: groups, plugin search path, experiments, evaluators."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+from conftest import robossl
+from hydra import compose, initialize_config_module
+from hydra.core.global_hydra import GlobalHydra
+
+
+@pytest.fixture
+def composed(plugin_site, in_process_sites):
+    in_process_sites(plugin_site)
+
+    def _compose(*overrides: str):
+        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
+            return compose("config", overrides=list(overrides), return_hydra_config=True)
+
+    yield _compose
+    GlobalHydra.instance().clear()
+
+
+def test_primary_config_has_core_keys_and_groups(composed):
+    cfg = composed()
+    assert cfg.seed == 0 and cfg.fit is True and cfg.ckpt is None
+    assert cfg.optimized_metric == "val/loss"
+    assert cfg.trainer._target_ == "lightning.Trainer"
+    assert cfg.logger._target_.endswith("TensorBoardLogger")
+    assert cfg.hydra.job.chdir is False
+    from omegaconf import OmegaConf
+
+    run_dir = OmegaConf.to_container(cfg.hydra.run, resolve=False)["dir"]
+    assert "%f" in run_dir  # microsecond stamps: runs started in one second never collide
+
+
+def test_experiment_overrides_globally_and_selects_plugin_groups(composed):
+    cfg = composed("experiment=coretest/quick")
+    assert cfg.model.name == "coretest" and cfg.dataset.name == "coretest.toy"
+    assert cfg.trainer.max_epochs == 5
+    assert cfg.optimized_metric == "eval/coretest_mse/mse"
+    assert list(cfg.evaluators) == ["coretest_mse"]
+
+
+def test_evaluator_selection_merges_into_a_mapping(composed):
+    cfg = composed("evaluators=[coretest_mse]", "evaluators.coretest_mse.max_points=7")
+    assert cfg.evaluators == {"coretest_mse": {"name": "coretest.mse", "max_points": 7}}
+
+
+@pytest.mark.parametrize("trainer", ["cpu", "gpu", "ddp", "ddp_spawn"])
+def test_trainer_variants_compose(composed, trainer):
+    cfg = composed(f"trainer={trainer}")
+    assert cfg.trainer._target_ == "lightning.Trainer"
+
+
+@pytest.mark.parametrize(
+    ("launcher", "target"),
+    [
+        ("joblib", "JoblibLauncher"),
+        ("submitit_local", "LocalLauncher"),
+        ("submitit_slurm", "SlurmLauncher"),
+        ("ray", "RayLauncher"),
+    ],
+)
+def test_launchers_compose(composed, launcher, target):
+    cfg = composed(f"hydra/launcher={launcher}")
+    assert cfg.hydra.launcher._target_.endswith(target)
+
+
+def test_optuna_search_composes_with_the_plugin_space(composed):
+    cfg = composed("hparams_search=coretest_optuna", "experiment=coretest/quick")
+    assert cfg.hydra.sweeper._target_.endswith("OptunaSweeper")
+    assert "model.lr" in cfg.hydra.sweeper.params
+
+
+def test_cli_shows_search_path_and_job_config(plugin_site, tmp_path):
+    info = robossl(["--info", "searchpath"], tmp_path, plugin_site)
+    assert "pkg://robossl_coretest.conf" in info.stdout
+    job = robossl(["--cfg", "job", "experiment=coretest/quick"], tmp_path, plugin_site)
+    assert job.returncode == 0, job.stderr
+    assert yaml.safe_load(job.stdout)["model"]["name"] == "coretest"
