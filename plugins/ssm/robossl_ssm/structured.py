@@ -415,7 +415,7 @@ class StructuredSSM(L.LightningModule):
     def on_validation_epoch_end(self) -> None:
         """Measure ``Lbar_train`` for the current weights so the checkpoint carries it."""
         trainer = self.trainer
-        if trainer.sanity_checking or not trainer.training:
+        if trainer.sanity_checking or trainer.state.fn != "fit":
             return
         loader = _train_loader(trainer)
         if loader is not None:

@@ -3,6 +3,7 @@
 import lightning as L
 import pytest
 import torch
+from lightning.pytorch.callbacks import ModelCheckpoint
 from torch.utils.data import DataLoader, Dataset
 
 from robossl.errors import ConfigError
@@ -43,7 +44,7 @@ def _trainer(tmp_path, epochs):
         enable_progress_bar=False,
         enable_model_summary=False,
         default_root_dir=tmp_path,
-        num_sanity_val_steps=0,
+        callbacks=[ModelCheckpoint(tmp_path / "ckpt", monitor="val/loss", save_last=True)],
     )
 
 
@@ -71,14 +72,16 @@ def test_fit_lowers_the_negative_elbo(fitted):
     assert _negative_elbo(model, batch) < before
 
 
-def test_reference_error_is_measured_and_checkpointed(fitted, tmp_path):
+def test_reference_error_is_measured_and_checkpointed(fitted):
     model, trainer, _, _ = fitted
     ref = float(model.reference_error)
     assert ref > 0 and torch.isfinite(model.reference_error)
-    path = tmp_path / "m.ckpt"
-    trainer.save_checkpoint(path)
-    loaded = StructuredSSM.load_from_checkpoint(path, weights_only=True)
-    assert float(loaded.reference_error) == pytest.approx(ref)
+    # checkpoints written during fit (as the core's, monitoring val/loss) carry Lbar
+    callback = trainer.checkpoint_callback
+    last = StructuredSSM.load_from_checkpoint(callback.last_model_path, weights_only=True)
+    assert float(last.reference_error) == pytest.approx(ref)
+    best = StructuredSSM.load_from_checkpoint(callback.best_model_path, weights_only=True)
+    assert float(best.reference_error) > 0
 
 
 def test_blank_and_nan_frames_never_crash_and_are_downweighted(fitted):
