@@ -47,7 +47,8 @@ SUBCOMMANDS: dict[str, Callable[[list[str]], int]] = {
 USAGE = """\
 usage: robossl [OVERRIDE ...] [-m] [--cfg job] [--info searchpath] ...   run (Hydra)
        robossl plugins list [--kind KIND] [--json] [--check]             installed plugins
-       robossl report DIR [DIR ...] [--format md|csv] [--metric M ...]  sweep/run tables
+       robossl report DIR [DIR ...] [--format md|csv] [--metric M ...] [--sort M] [--desc]
+                                                                         sweep/run tables
        robossl new-plugin NAME [--dir D]                                 scaffold a plugin
        robossl resume RUN_DIR [OVERRIDE ...]                             continue a killed run
 
@@ -59,10 +60,9 @@ Examples: robossl experiment=ggik/quick
 def main(argv: list[str] | None = None) -> int | None:
     """Entry point of the console script."""
     args = list(sys.argv[1:] if argv is None else argv)
-    if args and args[0] in ("-h", "--help") and len(args) == 1:
-        print(USAGE, end="")
-        print("Hydra's own help: robossl --hydra-help")
-        return 0
+    if args in (["-h"], ["--help"]):
+        print(USAGE)
+        args = ["--help"]  # then Hydra's app help: the config groups and their options
     if args and args[0] in SUBCOMMANDS:
         try:
             return SUBCOMMANDS[args[0]](args[1:])
