@@ -9,8 +9,15 @@ from __future__ import annotations
 __all__ = ["solve"]
 
 
-def solve(robot, goals, num_samples: int = 32, keep: int = 32, refine: bool = False,
-          checkpoint=None, **kwargs):
+def solve(
+    robot,
+    goals,
+    num_samples: int = 32,
+    keep: int = 32,
+    refine: bool = False,
+    checkpoint=None,
+    **kwargs,
+):
     """Sample IK solutions with GGIK; see :func:`robossl_ggik.api.solve` for the arguments."""
     from robossl_ggik.api import solve as _solve
 

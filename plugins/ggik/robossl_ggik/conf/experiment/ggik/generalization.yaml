@@ -1,0 +1,20 @@
+# @package _global_
+# Table 4.3: GGIK trained on 4.096M problems, each of a new random 6- or 7-DOF robot
+# (Algorithm 2), batches of 128 robots of mixed DOF; evaluated on the commercial robots it
+# never saw (dissertation section 4.8.2). GPU-sized.
+#   robossl experiment=ggik/generalization
+defaults:
+  - override /dataset: ik_problems
+  - override /model: ggik
+  - override /trainer: default
+
+dataset:
+  robots: random
+  random_dof: [6, 7]
+  num_train: 4096000
+  num_val: 10000
+  batch_size: 128
+
+trainer:
+  max_epochs: 360
+  log_every_n_steps: 50

@@ -1,0 +1,19 @@
+# @package _global_
+# Figure 4.8: GGIK for the Panda trained on 512k configurations inside the manufacturer's
+# joint limits; its samples should (almost always) respect the limits (section 4.8.7).
+#   robossl experiment=ggik/joint_limits
+defaults:
+  - override /dataset: ik_problems
+  - override /model: ggik
+  - override /trainer: default
+
+dataset:
+  robots: panda
+  joint_limits: true
+  num_train: 512000
+  num_val: 10000
+  batch_size: 128
+
+trainer:
+  max_epochs: 360
+  log_every_n_steps: 50

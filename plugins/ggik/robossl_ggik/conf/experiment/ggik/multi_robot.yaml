@@ -1,0 +1,18 @@
+# @package _global_
+# Table 4.2: one GGIK model for five commercial robots, 2.56M problems spread evenly over
+# them, 360 epochs at batch 128 (dissertation section 4.8.1, "Multiple Robots"). GPU-sized.
+#   robossl experiment=ggik/multi_robot
+defaults:
+  - override /dataset: ik_problems
+  - override /model: ggik
+  - override /trainer: default
+
+dataset:
+  robots: [ur10, kuka, lwa4d, lwa4p, panda]
+  num_train: 2560000
+  num_val: 10000
+  batch_size: 128
+
+trainer:
+  max_epochs: 360
+  log_every_n_steps: 50

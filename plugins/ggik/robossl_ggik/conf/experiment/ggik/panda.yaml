@@ -1,0 +1,20 @@
+# @package _global_
+# Table 4.1, Panda row: one GGIK model for the Franka Panda, 512k problems inside the
+# datasheet joint limits, 360 epochs at batch 128 (dissertation section 4.8.1). GPU-sized.
+#   robossl experiment=ggik/panda
+# Other robots of Table 4.1: dataset.robots=kuka (ur10, lwa4d, lwa4p).
+defaults:
+  - override /dataset: ik_problems
+  - override /model: ggik
+  - override /trainer: default
+
+dataset:
+  robots: panda
+  joint_limits: true
+  num_train: 512000
+  num_val: 10000
+  batch_size: 128
+
+trainer:
+  max_epochs: 360
+  log_every_n_steps: 50

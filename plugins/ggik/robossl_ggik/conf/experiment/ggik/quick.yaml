@@ -1,0 +1,24 @@
+# @package _global_
+# GGIK on the Panda in a few CPU minutes: a small EGNN CVAE on 20k problems. Still clearly
+# learning: sampled solutions land far closer to the goal than random configurations.
+#   robossl experiment=ggik/quick
+defaults:
+  - override /dataset: ik_problems
+  - override /model: ggik
+  - override /trainer: cpu
+
+dataset:
+  robots: panda
+  num_train: 20000
+  num_val: 1000
+  batch_size: 64
+
+model:
+  hidden: 64
+  num_layers: 3
+  lr: 1.0e-3
+  lr_step_epochs: 100
+
+trainer:
+  max_epochs: 2
+  max_time: "00:00:06:00"

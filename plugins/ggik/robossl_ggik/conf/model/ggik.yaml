@@ -1,0 +1,15 @@
+# GGIK CVAE (dissertation sections 4.4-4.5, 4.7.2): three GNNs of one backbone family.
+name: ggik
+# egnn (E(3)-equivariant, the dissertation's) | mpnn | gat | gcn | sage (ablation, section 4.8.6)
+backbone: egnn
+hidden: 128            # width of node features and of the MLPs' hidden layers
+num_layers: 5          # message-passing layers per GNN
+latent_dim: 16         # per-node latent size
+num_components: 16     # Gaussian-mixture components of the prior per node
+beta: 1.0              # KL weight of the ELBO (Eq. 4.7)
+rec_gain: 10.0         # reconstruction weight of unknown nodes (anchors: 1)
+lr: 3.0e-4             # AdamW
+weight_decay: 0.01
+lr_step_epochs: 60     # StepLR period (epochs) and factor
+lr_gamma: 0.5
+match_parameters: true # baselines: width matched to the EGNN's parameter count

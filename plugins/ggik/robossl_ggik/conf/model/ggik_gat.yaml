@@ -1,0 +1,5 @@
+# GGIK with the non-equivariant gat backbone (ablation, section 4.8.6); width matched to the EGNN's
+# parameter count. Equivalent to `model=ggik model.backbone=gat`.
+defaults:
+  - ggik
+backbone: gat

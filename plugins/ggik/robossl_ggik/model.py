@@ -1,0 +1,278 @@
+"""The GGIK conditional VAE (dissertation section 4.4) as a LightningModule.
+
+Three GNNs of one backbone family (``egnn`` by default, section 4.5):
+
+- ``GNN_enc`` sees the full graph ``G`` (all points, all distances);
+- ``GNN_prior`` sees the partial graph ``G~`` (anchor points only, known distances only);
+- ``GNN_dec`` sees the partial graph again, with the latent ``Z`` in its node features, and
+  moves the partial point set to the full one through its equivariant coordinate updates.
+
+Posterior ``q(z_i | G) = N(mu_i, diag sigma_i^2)`` (Eq. 4.8); its head reads the full- and
+partial-graph embeddings of each node (the partial graph is part of ``G``). Prior
+``p(z_i | G~) = sum_k pi_ki N(mu_ki, diag sigma_ki^2)`` with ``K = 16`` (Eq. 4.6). Likelihood
+``N(p_i | mu_i, sigma_eps I)`` with a fixed small ``sigma_eps`` (Eq. 4.5), which makes the
+reconstruction term a weighted squared error. The KL between a Gaussian and a mixture has
+no closed form, so it is a one-sample Monte Carlo estimate, as the authors do.
+
+The training batch is a mapping of dense tensors named as the fields of
+``robossl_ggik.graph.DistanceGraph`` (see :func:`graph_batch`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import lightning as L
+import torch
+
+from robossl.errors import ConfigError
+from robossl_ggik.backbones import BACKBONES, build_backbone, matched_hidden
+from robossl_ggik.egnn import mlp
+
+GRAPH_FIELDS = ("pos", "dist", "known", "anchor", "node_type", "goal", "node_mask")
+_LOG_2PI = math.log(2.0 * math.pi)
+
+
+def graph_batch(graph) -> dict[str, torch.Tensor]:
+    """A ``DistanceGraph`` (or any object with its fields) as a plain dict of tensors.
+
+    Lightning moves dicts of tensors between devices; a frozen dataclass it cannot rebuild.
+    """
+    if isinstance(graph, Mapping):
+        return {k: graph[k] for k in graph}
+    out = {k: getattr(graph, k) for k in GRAPH_FIELDS}
+    if hasattr(graph, "dof"):
+        out["dof"] = graph.dof
+    return out
+
+
+def _normal_log_prob(z: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """Log density of a diagonal Gaussian, summed over the last dimension."""
+    return (-0.5 * ((z - mu) * torch.exp(-log_std)) ** 2 - log_std - 0.5 * _LOG_2PI).sum(-1)
+
+
+@dataclass(frozen=True)
+class MixturePrior:
+    """Per-node mixture ``p(z_i | G~)``: logits ``(..., K)``, mean/log-std ``(..., K, F)``."""
+
+    logits: torch.Tensor
+    mu: torch.Tensor
+    log_std: torch.Tensor
+
+    def log_prob(self, z: torch.Tensor) -> torch.Tensor:
+        """``log p(z)`` for ``z (..., F)``, by log-sum-exp over components."""
+        comp = _normal_log_prob(z[..., None, :], self.mu, self.log_std)
+        return torch.logsumexp(torch.log_softmax(self.logits, -1) + comp, dim=-1)
+
+    def sample(self, num_samples: int, generator: torch.Generator | None = None) -> torch.Tensor:
+        """``(num_samples, ..., F)`` draws: a component per node, then its Gaussian."""
+        probs = torch.softmax(self.logits, -1)
+        flat = probs.reshape(-1, probs.shape[-1])
+        k = torch.multinomial(flat, num_samples, replacement=True, generator=generator)
+        k = k.T.reshape(num_samples, *probs.shape[:-1])  # (S, ...)
+        idx = k[..., None, None].expand(*k.shape, 1, self.mu.shape[-1])
+        mu = torch.gather(self.mu.expand(num_samples, *self.mu.shape), -2, idx).squeeze(-2)
+        ls = torch.gather(self.log_std.expand(num_samples, *self.mu.shape), -2, idx).squeeze(-2)
+        noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
+        return mu + torch.exp(ls) * noise
+
+
+class GGIK(L.LightningModule):
+    """Generative graphical inverse kinematics: a CVAE over distance-geometric robot graphs."""
+
+    def __init__(
+        self,
+        backbone: str = "egnn",
+        hidden: int = 128,
+        num_layers: int = 5,
+        latent_dim: int = 16,
+        num_components: int = 16,
+        beta: float = 1.0,
+        rec_gain: float = 10.0,
+        lr: float = 3e-4,
+        weight_decay: float = 1e-2,
+        lr_step_epochs: int = 60,
+        lr_gamma: float = 0.5,
+        match_parameters: bool = True,
+    ):
+        """Build the three GNNs and the distribution heads.
+
+        Args:
+            backbone: GNN family: ``egnn`` (equivariant, the dissertation's) or one of the
+                ablation baselines ``mpnn``, ``gat``, ``gcn``, ``sage`` (section 4.8.6).
+            hidden: EGNN width (node features and MLP hidden layers; 128 in the dissertation).
+            num_layers: message-passing layers per GNN (5 in the dissertation).
+            latent_dim: per-node latent size ``F`` (16).
+            num_components: Gaussian components of the prior per node ``K`` (16).
+            beta: weight of the KL term of the ELBO (Eq. 4.7).
+            rec_gain: reconstruction weight of nodes with unknown positions; nodes whose
+                position the partial graph fixes (base and end effector) get weight 1.
+            lr: AdamW learning rate (3e-4).
+            weight_decay: AdamW weight decay.
+            lr_step_epochs: StepLR period in epochs (60 in the authors' runs).
+            lr_gamma: StepLR factor (0.5).
+            match_parameters: for a baseline backbone, pick its width so its parameter
+                count matches the EGNN of width ``hidden`` (the ablation's protocol).
+        """
+        super().__init__()
+        _check_hparams(backbone, hidden, num_layers, latent_dim, num_components, beta, rec_gain)
+        self.save_hyperparameters()
+        node_dim = 3 + 6  # node type one-hot + goal se(3) log on every node
+        width = hidden
+        if backbone != "egnn" and match_parameters:
+            width = matched_hidden(backbone, node_dim, 1, hidden, num_layers)
+        self.width = width
+        self.enc_full = build_backbone(backbone, node_dim, 1, width, num_layers)
+        self.enc_partial = build_backbone(backbone, node_dim, 1, width, num_layers)
+        self.decoder = build_backbone(backbone, latent_dim + width + node_dim, 1, width, num_layers)
+        self.posterior_head = mlp([2 * width, hidden, 2 * latent_dim])
+        self.prior_head = mlp([width, hidden, num_components * (2 * latent_dim + 1)])
+
+    # ----------------------------------------------------------------- networks
+    @staticmethod
+    def _node_features(g: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        goal = g["goal"][..., None, :].expand(*g["node_type"].shape[:-1], 6)
+        feats = torch.cat([g["node_type"], goal], dim=-1)
+        return feats * g["node_mask"][..., None].to(feats.dtype)
+
+    @staticmethod
+    def _partial(g: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Zero-padded partial points ``P~`` and partial distances (unknown = 0)."""
+        pos = g["pos"] * g["anchor"][..., None].to(g["pos"].dtype)
+        dist = g["dist"] * g["known"].to(g["dist"].dtype)
+        return pos, dist[..., None]
+
+    def encode_prior(self, g: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, MixturePrior]:
+        """``GNN_prior`` on the partial graph: node embeddings and ``p(Z | G~)``."""
+        pos, dist = self._partial(g)
+        h, _ = self.enc_partial(self._node_features(g), pos, dist, g["node_mask"])
+        k, f = self.hparams.num_components, self.hparams.latent_dim
+        out = self.prior_head(h).reshape(*h.shape[:-1], k, 2 * f + 1)
+        prior = MixturePrior(out[..., 0], out[..., 1 : 1 + f], out[..., 1 + f :].clamp(-7, 5))
+        return h, prior
+
+    def encode_posterior(
+        self, g: Mapping[str, torch.Tensor], h_partial: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``GNN_enc`` on the full graph: mean and log-std of ``q(Z | G)``, each ``(B, N, F)``."""
+        h, _ = self.enc_full(self._node_features(g), g["pos"], g["dist"][..., None], g["node_mask"])
+        out = self.posterior_head(torch.cat([h, h_partial], dim=-1))
+        mu, log_std = out.chunk(2, dim=-1)
+        return mu, log_std.clamp(-7, 5)
+
+    def decode(
+        self, g: Mapping[str, torch.Tensor], h_partial: torch.Tensor, z: torch.Tensor
+    ) -> torch.Tensor:
+        """``GNN_dec``: latent + partial graph -> mean node positions ``(..., N, 3)``.
+
+        ``z`` may carry extra leading sample dimensions; the graph is broadcast over them and
+        all samples go through the network as one batch.
+        """
+        lead = z.shape[: z.dim() - h_partial.dim()]
+        pos, dist = self._partial(g)
+        cond = torch.cat([h_partial, self._node_features(g)], dim=-1)
+        feats = torch.cat([z, cond.expand(*lead, *cond.shape)], dim=-1)
+        n = pos.shape[-2]
+        batch = (-1, n)
+
+        def flat(t: torch.Tensor, tail: tuple[int, ...]) -> torch.Tensor:
+            return t.expand(*lead, *t.shape).reshape(*batch, *tail)
+
+        if lead:
+            feats = feats.reshape(*batch, feats.shape[-1])
+            pos_f, dist_f = flat(pos, (3,)), flat(dist, (n, 1))
+            mask_f = g["node_mask"].expand(*lead, *g["node_mask"].shape).reshape(batch)
+        else:
+            pos_f, dist_f, mask_f = pos, dist, g["node_mask"]
+        _, x = self.decoder(feats, pos_f, dist_f, mask_f)
+        return x.reshape(*lead, *pos.shape)
+
+    def forward(self, g: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """One training pass: posterior sample, reconstruction, and the ELBO's terms."""
+        h_partial, prior = self.encode_prior(g)
+        mu, log_std = self.encode_posterior(g, h_partial)
+        z = mu + torch.exp(log_std) * torch.randn_like(mu)
+        recon = self.decode(g, h_partial, z)
+        mask = g["node_mask"].to(z.dtype)
+        kl = ((_normal_log_prob(z, mu, log_std) - prior.log_prob(z)) * mask).sum(-1)
+        return {"recon": recon, "kl": kl, "prior": prior, "h_partial": h_partial}
+
+    # ------------------------------------------------------------------- losses
+    def reconstruction(self, recon: torch.Tensor, g: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """Per-problem weighted squared point error: ``rec_gain`` off anchors, 1 on anchors."""
+        err = ((recon - g["pos"]) ** 2).sum(-1)
+        anchor = g["anchor"].to(err.dtype)
+        weight = anchor + self.hparams.rec_gain * (1.0 - anchor)
+        return (err * weight * g["node_mask"].to(err.dtype)).sum(-1)
+
+    def _step(self, batch: Mapping[str, torch.Tensor], stage: str) -> torch.Tensor:
+        out = self(batch)
+        rec = self.reconstruction(out["recon"], batch).mean()
+        kl = out["kl"].mean()
+        loss = rec + self.hparams.beta * kl
+        bs = batch["pos"].shape[0]
+        self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=bs)
+        self.log(f"{stage}/rec", rec, batch_size=bs)
+        self.log(f"{stage}/kl", kl, batch_size=bs)
+        if stage == "val":
+            # IK quality proxy: mean point error of one prior sample (what inference sees).
+            z = out["prior"].sample(1)[0]
+            pts = self.decode(batch, out["h_partial"], z)
+            mask = batch["node_mask"]
+            err = ((pts - batch["pos"]).norm(dim=-1) * mask).sum() / mask.sum()
+            self.log("val/prior_point_err", err, batch_size=bs)
+        return loss
+
+    def training_step(self, batch: Mapping[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        return self._step(batch, "train")
+
+    def validation_step(self, batch: Mapping[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        return self._step(batch, "val")
+
+    def configure_optimizers(self):
+        opt = torch.optim.AdamW(
+            self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
+        )
+        sched = torch.optim.lr_scheduler.StepLR(
+            opt, step_size=self.hparams.lr_step_epochs, gamma=self.hparams.lr_gamma
+        )
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "epoch"}}
+
+    # ----------------------------------------------------------------- sampling
+    @torch.no_grad()
+    def sample_points(
+        self,
+        g: Mapping[str, torch.Tensor],
+        num_samples: int,
+        generator: torch.Generator | None = None,
+    ) -> torch.Tensor:
+        """Algorithm 1's first two lines: ``Z_N ~ p(Z | G~)``, ``P_N = GNN_dec(G~, Z_N)``.
+
+        Returns:
+            ``(G, num_samples, N, 3)`` sampled point sets, all from one decoder pass.
+        """
+        h_partial, prior = self.encode_prior(g)
+        z = prior.sample(num_samples, generator)  # (S, G, N, F)
+        return self.decode(g, h_partial, z).transpose(0, 1)
+
+
+def _check_hparams(backbone, hidden, num_layers, latent_dim, num_components, beta, rec_gain):
+    """Reject bad model config values before any network is built."""
+    if backbone not in BACKBONES:
+        raise ConfigError(
+            f"model.backbone={backbone!r} is unknown; choose one of {', '.join(BACKBONES)}"
+        )
+    for key, value in (
+        ("hidden", hidden),
+        ("num_layers", num_layers),
+        ("latent_dim", latent_dim),
+        ("num_components", num_components),
+    ):
+        if not isinstance(value, int) or value < 1:
+            raise ConfigError(f"model.{key} must be a positive integer, got {value!r}")
+    if beta < 0 or rec_gain <= 0:
+        raise ConfigError(
+            f"model.beta must be >= 0 and model.rec_gain > 0 (got {beta}, {rec_gain})"
+        )

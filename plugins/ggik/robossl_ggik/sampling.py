@@ -1,0 +1,111 @@
+"""Sampling IK solutions, Algorithm 1 of the dissertation (section 4.6).
+
+``Z_N ~ p(Z | G~)``, ``P_N = GNN_dec(G~, Z_N)``, ``theta_N = fromPoints(P_N)``, then keep the
+``M`` configurations with the lowest pose error ``|Log(T^-1 T_goal)|``. All goals and all
+samples go through the networks, the joint recovery and FK as one batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from robossl.errors import ConfigError
+from robossl_ggik import graph as graphs
+from robossl_ggik import kinematics as kin
+from robossl_ggik.model import GGIK, graph_batch
+
+
+@dataclass(frozen=True)
+class Solutions:
+    """IK solutions per goal, best first.
+
+    Attributes:
+        q: ``(G, M, dof)`` joint angles, sorted by pose error.
+        pos_err: ``(G, M)`` position error in metres.
+        rot_err: ``(G, M)`` rotation error in radians.
+        pose_err: ``(G, M)`` the sort key ``|Log(T^-1 T_goal)|``.
+    """
+
+    q: torch.Tensor
+    pos_err: torch.Tensor
+    rot_err: torch.Tensor
+    pose_err: torch.Tensor
+
+
+def score(robot, q: torch.Tensor, goals: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """Position, rotation and se(3) errors of configurations ``q (G, S, dof)`` to ``goals``."""
+    T = robot.fk(q)
+    goal = goals[:, None].to(T.dtype)
+    pos_err, rot_err = kin.pose_error(T, goal)
+    pose_err = kin.se3_log(kin.rigid_inverse(T) @ goal).norm(dim=-1)
+    return pos_err, rot_err, pose_err
+
+
+def select_best(robot, q: torch.Tensor, goals: torch.Tensor, keep: int) -> Solutions:
+    """``selectSol`` of Algorithm 1: the ``keep`` configurations of lowest pose error per goal."""
+    pos_err, rot_err, pose_err = score(robot, q, goals)
+    order = pose_err.argsort(dim=-1)[:, :keep]
+
+    def take(t: torch.Tensor) -> torch.Tensor:
+        idx = order if t.dim() == 2 else order[..., None].expand(*order.shape, t.shape[-1])
+        return torch.gather(t, 1, idx)
+
+    return Solutions(take(q), take(pos_err), take(rot_err), take(pose_err))
+
+
+def check_counts(num_samples: int, keep: int) -> None:
+    """Reject sample counts that cannot be honoured, naming the argument."""
+    if not isinstance(num_samples, int) or num_samples < 1:
+        raise ConfigError(f"num_samples must be a positive integer, got {num_samples!r}")
+    if not isinstance(keep, int) or not 1 <= keep <= num_samples:
+        raise ConfigError(
+            f"keep must be an integer in [1, num_samples={num_samples}], got {keep!r}"
+        )
+
+
+@torch.no_grad()
+def sample_configurations(
+    model: GGIK,
+    robot,
+    goals: torch.Tensor,
+    num_samples: int,
+    generator: torch.Generator | None = None,
+    snap_anchors: bool = True,
+) -> torch.Tensor:
+    """Algorithm 1 up to ``fromPoints``: ``(G, 4, 4)`` goals -> ``(G, N, dof)`` joint angles.
+
+    With ``snap_anchors`` the decoded points of anchor nodes are replaced by their known
+    positions before the joint recovery, and the goal's orientation fixes the last angle.
+    """
+    dtype = next(model.parameters()).dtype
+    device = next(model.parameters()).device
+    g = graph_batch(graphs.partial_graph(robot, goals))
+    g = {
+        k: v.to(device=device, dtype=dtype if v.is_floating_point() else v.dtype)
+        for k, v in g.items()
+    }
+    points = model.sample_points(g, num_samples, generator).to(torch.float64).cpu()
+    if snap_anchors:
+        # Anchor positions are known exactly (base frame, goal's pn, qn): use them.
+        known = g["pos"].to(torch.float64).cpu()[:, None].expand_as(points)
+        points = torch.where(g["anchor"].cpu()[:, None, :, None], known, points)
+    num_goals, n, nodes = points.shape[:3]
+    goal = goals.to(torch.float64)[:, None].expand(num_goals, n, 4, 4).reshape(-1, 4, 4)
+    q = graphs.joint_angles_from_points(points.reshape(-1, nodes, 3), robot, goal=goal)
+    return q.reshape(num_goals, n, -1)
+
+
+def sample_solutions(
+    model: GGIK,
+    robot,
+    goals: torch.Tensor,
+    num_samples: int = 32,
+    keep: int = 32,
+    generator: torch.Generator | None = None,
+) -> Solutions:
+    """Algorithm 1: ``num_samples`` per goal in one pass, the best ``keep`` by pose error."""
+    check_counts(num_samples, keep)
+    q = sample_configurations(model, robot, goals, num_samples, generator)
+    return select_best(robot, q, goals.to(q.dtype), keep)

@@ -1,0 +1,83 @@
+"""IK problem data sets: one robot, several, random robots; limits, goals, cache."""
+
+import pytest
+import torch
+
+from robossl.errors import ConfigError
+from robossl_ggik import graph, robots
+from robossl_ggik.dataset import IKProblems
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """One intra-op thread: on a shared 2-core machine more threads spin and crawl."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def test_single_robot_samples_inside_limits_and_goals_match_fk():
+    dm = IKProblems(robots="panda", num_train=200, num_val=50, batch_size=32, seed=1)
+    dm.setup()
+    panda = robots.get("panda")
+    q = dm.data["q"]
+    assert q.shape == (250, 7)
+    assert panda.within_limits(q).all()
+    idx, goals = dm.problems("val")
+    assert idx.tolist() == list(range(200, 250)) and goals.shape == (50, 4, 4)
+    torch.testing.assert_close(goals, panda.fk(q[200:]))
+    batch = next(iter(dm.train_dataloader()))
+    assert batch["pos"].shape == (32, graph.num_nodes(7), 3)
+    assert batch["pos"].dtype == torch.float32
+
+
+def test_robot_list_is_spread_evenly_and_padded():
+    dm = IKProblems(robots=["ur10", "panda"], num_train=100, num_val=0, seed=0)
+    dm.setup()
+    counts = torch.bincount(dm.data["robot"])
+    assert counts.tolist() == [50, 50]
+    g = dm.graphs(torch.arange(100))
+    ur10 = dm.data["robot"] == 0
+    assert (g["node_mask"][ur10].sum(-1) == graph.num_nodes(6)).all()
+    assert (g["node_mask"][~ur10].sum(-1) == graph.num_nodes(7)).all()
+    # the end-effector node of every problem sits at its FK position
+    _, goals = dm.problems("train")
+    ee = 2 * g["dof"] + 2
+    pn = g["pos"][torch.arange(100), ee]
+    torch.testing.assert_close(pn.double(), goals[:, :3, 3], atol=1e-5, rtol=0)
+
+
+def test_random_robots_are_new_per_problem():
+    dm = IKProblems(robots="random", random_dof=[6, 7], num_train=64, num_val=0, seed=2)
+    dm.setup()
+    assert set(dm.data["dof"].tolist()) == {6, 7}
+    tables = torch.cat([dm.data["a"], dm.data["d"]], dim=-1)
+    assert torch.unique(tables, dim=0).shape[0] == 64
+    g = dm.graphs(torch.arange(64))
+    assert torch.isfinite(g["dist"]).all()
+
+
+def test_cache_builds_once_and_reloads_identically(tmp_path):
+    kwargs = dict(robots="kuka", num_train=40, num_val=10, seed=5, cache_dir=str(tmp_path))
+    a = IKProblems(**kwargs)
+    a.prepare_data()
+    a.setup()
+    entries = list(tmp_path.glob("ggik-ik-problems-*/"))
+    assert len(entries) == 1
+    b = IKProblems(**kwargs)
+    b.setup()
+    torch.testing.assert_close(a.data["q"], b.data["q"])
+    c = IKProblems(**{**kwargs, "seed": 6})
+    c.setup()
+    assert len(list(tmp_path.glob("ggik-ik-problems-*/"))) == 2
+    assert not torch.equal(a.data["q"], c.data["q"])
+
+
+def test_bad_config_is_named():
+    with pytest.raises(ConfigError, match="unknown robot"):
+        IKProblems(robots="r2d2")
+    with pytest.raises(ConfigError, match="num_train"):
+        IKProblems(num_train=0)
+    with pytest.raises(ConfigError, match="random_dof"):
+        IKProblems(robots="random", random_dof=[])

@@ -1,0 +1,62 @@
+"""Algorithm 1: batched sampling, joint recovery, and best-M selection by pose error."""
+
+import pytest
+import torch
+
+from robossl.errors import ConfigError
+from robossl_ggik import kinematics as kin
+from robossl_ggik.model import GGIK
+from robossl_ggik.sampling import sample_configurations, sample_solutions, select_best
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """One intra-op thread: on a shared 2-core machine more threads spin and crawl."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return GGIK(hidden=16, num_layers=2).eval()
+
+
+def test_sample_solutions_shapes_and_sorting(model, panda, generator):
+    goals = panda.fk(panda.sample(3, generator))
+    sol = sample_solutions(model, panda, goals, num_samples=10, keep=4, generator=generator)
+    assert sol.q.shape == (3, 4, 7)
+    assert sol.pos_err.shape == sol.rot_err.shape == (3, 4)
+    assert (sol.pose_err.diff(dim=-1) >= 0).all()
+    # the reported errors are those of the returned configurations
+    pos, rot = kin.pose_error(panda.fk(sol.q), goals[:, None])
+    torch.testing.assert_close(sol.pos_err, pos)
+    torch.testing.assert_close(sol.rot_err, rot)
+
+
+def test_select_best_keeps_the_lowest_errors(panda, generator):
+    goal_q = panda.sample(2, generator)
+    goals = panda.fk(goal_q)
+    noise = torch.linspace(0.0, 0.5, 6, dtype=torch.float64)
+    q = goal_q[:, None] + noise[torch.randperm(6, generator=generator)][None, :, None]
+    best = select_best(panda, q, goals, keep=2)
+    # the exact solution (noise 0) and the next-smallest perturbation come first
+    assert torch.allclose(best.q[:, 0], goal_q)
+    assert (best.pose_err[:, 0] < 1e-9).all()
+
+
+def test_one_batched_pass_covers_all_goals_and_samples(model, panda, generator):
+    goals = panda.fk(panda.sample(2, generator))
+    q = sample_configurations(model, panda, goals, num_samples=6, generator=generator)
+    assert q.shape == (2, 6, 7)
+    assert torch.isfinite(q).all()
+
+
+def test_bad_counts_are_named(model, panda, generator):
+    goals = panda.fk(panda.sample(1, generator))
+    with pytest.raises(ConfigError, match="keep"):
+        sample_solutions(model, panda, goals, num_samples=4, keep=5)
+    with pytest.raises(ConfigError, match="num_samples"):
+        sample_solutions(model, panda, goals, num_samples=0, keep=1)
