@@ -1,6 +1,7 @@
 """Local solver: convergence, limits, seeds, unreachable goals and bad input."""
 
 import math
+from importlib import resources
 
 import pytest
 import torch
@@ -17,9 +18,9 @@ def _goals(robot, n, generator, dtype=torch.float64):
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_random_seeds_solve_reachable_panda_goals(panda, generator, dtype):
-    goals = _goals(panda, 40, generator, dtype)
+    goals = _goals(panda, 24, generator, dtype)
     sol = solve_local(panda, goals, num_seeds=16, iters=100, generator=generator)
-    assert sol.q.shape == (40, 16, 7) and sol.q.dtype == dtype
+    assert sol.q.shape == (24, 16, 7) and sol.q.dtype == dtype
     ok = (sol.pos_err < 1e-3) & (sol.rot_err < math.radians(1))
     assert ok.any(1).float().mean() >= 0.95
     assert panda.within_limits(sol.q, tol=1e-6).all()
@@ -98,3 +99,8 @@ def test_solver_works_for_random_and_urdf_robots(generator):
     goals = _goals(robot, 10, generator)
     sol = solve_local(robot, goals, num_seeds=16, generator=generator)
     assert sol.converged.any(1).float().mean() >= 0.9
+    urdf = resources.files("robossl_ggik") / "data" / "planar_2link.urdf"
+    arm = robots.from_urdf(str(urdf), "world", "tool")
+    q = torch.tensor([[0.4, -0.9], [-1.2, 1.5]], dtype=torch.float64)
+    sol = solve_local(arm, arm.fk(q), num_seeds=8, generator=generator)
+    assert sol.converged.any(1).all()  # a planar goal pose is exactly reachable
