@@ -188,3 +188,12 @@ def test_corruption_only_touches_the_chosen_frames_and_checks_its_arguments():
         corrupt(x, "dropped", 1.5)
     with pytest.raises(ConfigError, match="outside"):
         corrupt(x, "noise", 0.1, frames=[6])
+
+
+def test_random_pushing_policy_moves_the_plate_in_most_episodes():
+    arrays = collect_rollouts(
+        make_pushing, 6, 10, seed=0, action_mean=[0.5, 0.0], num_workers=0, progress=False
+    )
+    moved = np.linalg.norm(arrays["state"][:, -1, :2] - arrays["state"][:, 0, :2], axis=-1)
+    assert (moved > 0.01).mean() >= 0.5
+    assert np.abs(arrays["force_torque"][..., :2]).max() > 0.1  # contacts reach the wrist

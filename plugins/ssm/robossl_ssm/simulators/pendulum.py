@@ -73,5 +73,7 @@ def make_pendulum(
     xml, assets = suite_pendulum.get_model_and_assets()
     xml = xml.replace(b"<worldbody>", b"<worldbody>" + _SIDE_CAMERA.encode(), 1)
     physics = suite_pendulum.Physics.from_xml_string(xml, assets)
+    # Software (Mesa) shadow maps cost ~10x a 64x64 frame; drawn without shadows.
+    physics.model.light_castshadow[:] = 0
     task = VisualSwingUp(image_size, random=random_state)
     return control.Environment(physics, task, time_limit=time_limit, n_sub_steps=action_repeat)

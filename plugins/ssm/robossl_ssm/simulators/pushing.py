@@ -28,6 +28,19 @@ __all__ = ["Arena", "Plate", "PushEnvironment", "PushTask", "Pusher", "make_push
 _CONTACT_BIT = 2  # only the tip and the plate collide (floor contact is modelled as friction)
 
 
+def _per_physics(owner, name: str, physics, compute) -> np.ndarray:
+    """``compute()`` as an index array, cached on ``owner`` for this physics.
+
+    Binding MJCF elements costs more than a physics step, so entities resolve their indices
+    into MuJoCo's arrays once per physics instead of at every one of the 32 substeps.
+    """
+    cache = getattr(owner, name, None)
+    if cache is None or cache[0] is not physics:
+        cache = (physics, np.array(compute()))
+        setattr(owner, name, cache)
+    return cache[1]
+
+
 class Plate:
     """A square plate that slides and turns on the table (planar joints, Coulomb friction)."""
 
@@ -67,9 +80,13 @@ class Plate:
         )
         self.joints = [body.find("joint", name) for name in ("x", "y", "yaw")]
 
+    def qpos_indices(self, physics) -> np.ndarray:
+        """Indices into ``physics.data.qpos`` of x, y and yaw (each joint has one)."""
+        return _per_physics(self, "_qpos", physics, lambda: physics.bind(self.joints).qposadr)
+
     def pose(self, physics) -> np.ndarray:
         """``[x, y, yaw]`` of the plate (yaw wrapped to [-pi, pi))."""
-        x, y, yaw = physics.bind(self.joints).qpos
+        x, y, yaw = physics.data.qpos[self.qpos_indices(physics)]
         return np.array([x, y, (yaw + np.pi) % (2 * np.pi) - np.pi])
 
 
@@ -132,8 +149,7 @@ class Pusher:
     def sensor_indices(self, physics) -> tuple[np.ndarray, np.ndarray]:
         """Indices into ``physics.data.sensordata`` of proprioception and force-torque.
 
-        Resolved once per physics, because binding elements at every one of the 32 substeps
-        costs more than the physics step itself.
+        Resolved once per physics (see :func:`_per_physics`).
         """
 
         def indices(sensors):
@@ -143,6 +159,11 @@ class Pusher:
             )
 
         return indices(self.proprio_sensors), indices(self.force_torque_sensors)
+
+    def actuator_indices(self, physics) -> np.ndarray:
+        """Indices into ``physics.data.ctrl`` of the x and y servos."""
+        actuators = self.mjcf_model.find_all("actuator")
+        return _per_physics(self, "_ctrl", physics, lambda: physics.bind(actuators).element_id)
 
     def set_position(self, physics, xy: np.ndarray) -> None:
         """Place the tip at ``xy`` at rest."""
@@ -167,7 +188,12 @@ class Arena:
             conaffinity=0,
         )
         self.mjcf_model.worldbody.add(
-            "light", pos=[0, 0, 2], dir=[0, 0, -1], diffuse=[0.3] * 3, specular=[0] * 3
+            "light",
+            pos=[0, 0, 2],
+            dir=[0, 0, -1],
+            diffuse=[0.3] * 3,
+            specular=[0] * 3,
+            castshadow=False,  # a software shadow map costs ~3x the frame
         )
         fovy = 45.0  # camera distance so the view spans view_height metres
         distance = view_height / 2 / np.tan(np.deg2rad(fovy / 2))
@@ -209,14 +235,18 @@ class PushTask:
 
     def before_step(self, physics, action: np.ndarray, random_state) -> None:
         """Velocity command for the tip, already clipped to the action spec."""
-        physics.bind(self.pusher.mjcf_model.find_all("actuator")).ctrl = action
+        physics.data.ctrl[self.pusher.actuator_indices(physics)] = action
 
     def sense(self, physics) -> tuple[np.ndarray, np.ndarray]:
         """One high-rate sample: tip position and velocity (world), wrist force and torque."""
-        if getattr(self, "_indexed", None) is not physics:
-            self._indices, self._indexed = self.pusher.sensor_indices(physics), physics
+        proprio = _per_physics(
+            self, "_proprio", physics, lambda: self.pusher.sensor_indices(physics)[0]
+        )
+        force_torque = _per_physics(
+            self, "_ft", physics, lambda: self.pusher.sensor_indices(physics)[1]
+        )
         data = physics.data.sensordata
-        return data[self._indices[0]].copy(), data[self._indices[1]].copy()
+        return data[proprio], data[force_torque]
 
     def render(self, physics) -> np.ndarray:
         """The top-camera grayscale frame."""
@@ -245,7 +275,10 @@ class PushEnvironment(dm_env.Environment):
         )
         self.physics = mjcf.Physics.from_mjcf_model(task.arena.mjcf_model)
         self._max_steps = time_limit / task.control_timestep
-        self._actuators = task.pusher.mjcf_model.find_all("actuator")
+        ranges = self.physics.bind(task.pusher.mjcf_model.find_all("actuator")).ctrlrange
+        self._action_spec = specs.BoundedArray(
+            (2,), np.float64, ranges[:, 0].copy(), ranges[:, 1].copy(), name="velocity"
+        )
         self._steps = 0
         self._reset_next = True
 
@@ -290,8 +323,7 @@ class PushEnvironment(dm_env.Environment):
 
     def action_spec(self) -> specs.BoundedArray:
         """Planar tip velocity command in m/s, bounded by the servos' control range."""
-        ranges = self.physics.bind(self._actuators).ctrlrange
-        return specs.BoundedArray((2,), np.float64, ranges[:, 0], ranges[:, 1], name="velocity")
+        return self._action_spec
 
     def observation_spec(self) -> dict:
         """Shapes and dtypes of the four observations."""

@@ -70,5 +70,7 @@ def make_reacher(
     action_repeat = check_positive_int(action_repeat, "action_repeat")
     image_size = check_positive_int(image_size, "image_size")
     physics = suite_reacher.Physics.from_xml_string(*suite_reacher.get_model_and_assets())
+    # Software (Mesa) shadow maps cost ~10x a 64x64 frame; drawn without shadows.
+    physics.model.light_castshadow[:] = 0
     task = VisualReacher(image_size, random=random_state)
     return control.Environment(physics, task, time_limit=time_limit, n_sub_steps=action_repeat)
