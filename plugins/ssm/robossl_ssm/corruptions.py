@@ -5,8 +5,9 @@ the control experiments occlude frames for a number of times and durations. Here
 
 - ``noise``: additive Gaussian pixel noise of standard deviation ``level`` (intensities in
   [0, 1]), clipped back to [0, 1];
-- ``occlusion``: one box per frame covering the fraction ``level`` of the image area, at a
-  random place, filled with ``fill``;
+- ``occlusion``: ``boxes`` boxes per frame (one by default), each covering the fraction
+  ``level / boxes`` of the image area at a random place (they may overlap), filled with
+  ``fill``;
 - ``dropped``: each frame is blanked (``fill`` everywhere; NaN allowed) with probability
   ``level``.
 
@@ -37,6 +38,7 @@ def corrupt(
     *,
     frames: Tensor | Sequence[int] | None = None,
     fill: float = 0.0,
+    boxes: int = 1,
     return_mask: bool = False,
 ) -> Tensor | tuple[Tensor, Tensor]:
     """Return a corrupted copy of a batch of image sequences.
@@ -49,6 +51,7 @@ def corrupt(
         frames: which time steps may be corrupted: a sequence of time indices or a bool mask
             broadcastable to ``(B, T)``; None for all.
         fill: value of occluding boxes and dropped frames (0 = black, ``nan`` = missing).
+        boxes: occluding boxes per frame (``occlusion`` only).
         return_mask: also return the ``(B, T)`` bool mask of the frames actually corrupted.
 
     Returns:
@@ -66,8 +69,15 @@ def corrupt(
         raise ConfigError(
             f"corrupt: images must be (B, T, C, H, W) or (T, C, H, W), got {tuple(images.shape)}"
         )
+    if isinstance(boxes, bool) or not isinstance(boxes, int) or boxes < 1:
+        raise ConfigError(f"corrupt: boxes must be a positive integer, got {boxes!r}")
     eligible = frame_mask(frames, x.shape[0], x.shape[1], x.device)
-    out, mask = _CORRUPTIONS[kind](x.clone(), level, generator, eligible, fill)
+    if kind == "occlusion":
+        out, mask = x.clone(), eligible & (level > 0)
+        for _ in range(boxes):
+            out = _occlusion(out, level / boxes, generator, eligible, fill)
+    else:
+        out, mask = _CORRUPTIONS[kind](x.clone(), level, generator, eligible, fill)
     out, mask = (out[0], mask[0]) if single else (out, mask)
     return (out, mask) if return_mask else out
 
@@ -107,7 +117,7 @@ def _noise(x: Tensor, level: float, generator, eligible: Tensor, fill: float):
     return torch.where(keep, noisy, x), eligible
 
 
-def _occlusion(x: Tensor, level: float, generator, eligible: Tensor, fill: float):
+def _occlusion(x: Tensor, level: float, generator, eligible: Tensor, fill: float) -> Tensor:
     B, T, _, H, W = x.shape
     h = max(1, round(H * math.sqrt(level))) if level > 0 else 0
     w = max(1, round(W * math.sqrt(level))) if level > 0 else 0
@@ -120,8 +130,7 @@ def _occlusion(x: Tensor, level: float, generator, eligible: Tensor, fill: float
     in_rows = (rows >= top[..., None]) & (rows < (top + h)[..., None])  # (B, T, H)
     in_cols = (cols >= left[..., None]) & (cols < (left + w)[..., None])  # (B, T, W)
     box = in_rows[..., :, None] & in_cols[..., None, :] & eligible[..., None, None]
-    x = x.masked_fill(box[:, :, None], fill)
-    return x, eligible & (h > 0)
+    return x.masked_fill(box[:, :, None], fill)
 
 
 def _dropped(x: Tensor, level: float, generator, eligible: Tensor, fill: float):
@@ -130,4 +139,4 @@ def _dropped(x: Tensor, level: float, generator, eligible: Tensor, fill: float):
     return x.masked_fill(drop[..., None, None, None], fill), drop
 
 
-_CORRUPTIONS = {"noise": _noise, "occlusion": _occlusion, "dropped": _dropped}
+_CORRUPTIONS = {"noise": _noise, "dropped": _dropped}

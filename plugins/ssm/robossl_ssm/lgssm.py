@@ -109,7 +109,8 @@ def filter_smooth(
         P0: ``(N, n, n)`` prior covariance of ``z_0`` (or broadcastable, e.g. ``(n, n)``).
         mask: optional ``(N, T)`` bool, False where the measurement is missing: that step keeps
             its prediction (no update). Steps with non-finite ``y`` are missing as well.
-        jitter: added to the diagonal of every matrix that is factorised.
+        jitter: relative jitter added to the diagonal of every matrix that is factorised
+            (times ``1 + mean |diagonal|``); 0 disables it.
 
     Returns:
         A :class:`FilterSmoothResult` in the dtype of ``y``.
@@ -182,8 +183,13 @@ def _sym(P: Tensor) -> Tensor:
 
 
 def _with_jitter(P: Tensor, jitter: float) -> Tensor:
+    """``P + jitter * (1 + mean |diag P|) I``: relative, so it still counts in float32 when
+    the covariances are large (the prior is 20 I), absolute near zero."""
+    if jitter == 0:
+        return P
     eye = torch.eye(P.shape[-1], dtype=P.dtype, device=P.device)
-    return P + jitter * eye
+    scale = 1.0 + torch.diagonal(P, dim1=-2, dim2=-1).abs().mean(-1).detach()
+    return P + (jitter * scale)[..., None, None] * eye
 
 
 def _mv(M: Tensor, v: Tensor) -> Tensor:

@@ -197,3 +197,12 @@ def test_random_pushing_policy_moves_the_plate_in_most_episodes():
     moved = np.linalg.norm(arrays["state"][:, -1, :2] - arrays["state"][:, 0, :2], axis=-1)
     assert (moved > 0.01).mean() >= 0.5
     assert np.abs(arrays["force_torque"][..., :2]).max() > 0.1  # contacts reach the wrist
+
+
+def test_several_occluding_boxes_cover_about_the_requested_area():
+    x = torch.ones(2, 40, 1, 32, 32)
+    out = corrupt(x, "occlusion", 0.3, torch.Generator().manual_seed(0), boxes=3)
+    covered = (out == 0).float().mean((2, 3, 4))
+    assert covered.max() <= 0.31 and covered.mean() > 0.2  # overlaps only ever reduce it
+    with pytest.raises(ConfigError, match="boxes"):
+        corrupt(x, "occlusion", 0.3, boxes=0)

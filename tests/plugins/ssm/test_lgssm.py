@@ -202,3 +202,16 @@ def test_bad_shapes_name_the_argument(name, change, match):
         kwargs[name] = change(sys)
     with pytest.raises(ValueError, match=match):
         filter_smooth(**kwargs)
+
+
+def test_single_step_and_broadcast_noise_shapes():
+    sys = _random_system(N=2, T=1, seed=5)
+    res = filter_smooth(**sys, jitter=0.0)
+    _assert_matches(res, _reference(sys, np.ones((2, 1), bool)))
+    assert res.smoother_gain.shape == (2, 0, 3, 3) and res.sample().shape == (2, 1, 3)
+    # Q given per sequence and step, R as one (l, l) matrix: the same as broadcasting by hand.
+    sys = _random_system(seed=6)
+    R = sys["R"][0, 0]
+    full = filter_smooth(**{**sys, "R": R.expand(3, 6, 2, 2), "Q": sys["Q"].expand(3, 6, 3, 3)})
+    short = filter_smooth(**{**sys, "R": R})
+    torch.testing.assert_close(full.smoothed_cov, short.smoothed_cov)
