@@ -206,3 +206,13 @@ def test_several_occluding_boxes_cover_about_the_requested_area():
     assert covered.max() <= 0.31 and covered.mean() > 0.2  # overlaps only ever reduce it
     with pytest.raises(ConfigError, match="boxes"):
         corrupt(x, "occlusion", 0.3, boxes=0)
+
+
+def test_bad_simulator_config_fails_before_any_worker_starts(tmp_path):
+    sim = functools.partial(make_pendulum, action_repeat=0)
+    dm = RolloutDataModule(
+        simulator=sim, cache_dir=str(tmp_path), num_episodes=4, episode_length=2, num_workers=2
+    )
+    with pytest.raises(ConfigError, match="action_repeat"):
+        dm.prepare_data()
+    assert not _entries(tmp_path)
