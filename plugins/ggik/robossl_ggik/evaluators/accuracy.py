@@ -1,0 +1,182 @@
+"""Accuracy of the kept GGIK samples, Tables 4.1 / 4.2 (dissertation section 4.8.1).
+
+For each robot: ``num_problems`` goals, ``num_samples`` samples each (Algorithm 1), the best
+``keep`` by pose error; the row gives, over problems, the mean of the per-problem mean / min /
+max error and the quartiles of the per-problem mean, in mm and degrees. With several robots
+(the multi-robot model of Table 4.2) each gets a row and the pooled problems a row ``all``.
+
+A baseline measured in the same run: the same selection applied to ``num_samples`` uniformly
+random configurations per goal, which is what an untrained sampler would score.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from matplotlib.figure import Figure
+
+from robossl_ggik.evaluators.problems import (
+    check_positive,
+    check_source,
+    generator,
+    require,
+    resolve_robots,
+    solve,
+    test_goals,
+)
+from robossl_ggik.evaluators.tables import accuracy_stats, save_figure, table_row, write_table
+from robossl_ggik.robots import Robot
+from robossl_ggik.sampling import check_counts, select_best
+
+__all__ = ["Accuracy", "evaluate_robots"]
+
+_OFFSET = 41  # keeps this evaluator's draws apart from the others' and from the training data
+
+
+def random_baseline(
+    robot: Robot, goals: torch.Tensor, num_samples: int, keep: int, gen: torch.Generator
+):
+    """The best ``keep`` of ``num_samples`` uniform random configurations per goal."""
+    u = torch.rand(goals.shape[0], num_samples, robot.dof, generator=gen, dtype=torch.float64)
+    q = robot.lower + u * (robot.upper - robot.lower)
+    return select_best(robot, q, goals, keep)
+
+
+def evaluate_robots(
+    ctx,
+    robots: Sequence[Robot],
+    *,
+    num_problems: int,
+    num_samples: int,
+    keep: int,
+    source: str,
+    pos_tol_mm: float,
+    rot_tol_deg: float,
+    baseline_random: bool,
+    max_graphs: int,
+    gen: torch.Generator,
+    extra: dict[str, dict] | None = None,
+) -> tuple[list[dict], dict[str, float], dict[str, torch.Tensor]]:
+    """Score GGIK on each robot; shared by the accuracy and generalisation evaluators.
+
+    Returns:
+        Table rows, flat metrics (pooled stats unprefixed, per robot ``<robot>/...`` when there
+        are several, the random baseline under ``random/``) and per-robot per-problem mean
+        position errors in mm (for box plots).
+    """
+    rows, metrics, boxes = [], {}, {}
+    pooled: dict[str, list[list[torch.Tensor]]] = {"ggik": [[], []], "random": [[], []]}
+    sample_label = f"{keep} of {num_samples}"
+    for robot in robots:
+        goals, where = test_goals(ctx, robot, num_problems, source, gen)
+        sol = solve(ctx.model, robot, goals, num_samples, keep, gen, max_graphs)
+        stats = accuracy_stats(sol.pos_err, sol.rot_err, pos_tol_mm, rot_tol_deg)
+        info = {"problems": goals.shape[0], "samples": sample_label, "source": where}
+        info.update((extra or {}).get(robot.name, {}))
+        rows.append(table_row(robot.name, stats, info))
+        pooled["ggik"][0].append(sol.pos_err)
+        pooled["ggik"][1].append(sol.rot_err)
+        boxes[robot.name] = sol.pos_err.mean(1) * 1000
+        ctx.log.add_histogram(f"eval/{ctx.key}/{robot.name}/pos_err_mm", sol.pos_err * 1000)
+        ctx.log.add_histogram(f"eval/{ctx.key}/{robot.name}/rot_err_deg", sol.rot_err.rad2deg())
+        if len(robots) > 1:
+            metrics.update({f"{robot.name}/{k}": v for k, v in stats.items()})
+        if baseline_random:
+            base = random_baseline(robot, goals, num_samples, keep, gen)
+            stats = accuracy_stats(base.pos_err, base.rot_err, pos_tol_mm, rot_tol_deg)
+            rows.append(table_row(f"{robot.name} (random q)", stats, info))
+            pooled["random"][0].append(base.pos_err)
+            pooled["random"][1].append(base.rot_err)
+    for name, (pos, rot) in pooled.items():
+        if not pos:
+            continue
+        stats = accuracy_stats(torch.cat(pos), torch.cat(rot), pos_tol_mm, rot_tol_deg)
+        prefix = "" if name == "ggik" else "random/"
+        metrics.update({f"{prefix}{k}": v for k, v in stats.items()})
+        if len(robots) > 1:
+            label = "all" if name == "ggik" else "all (random q)"
+            info = {"problems": sum(p.shape[0] for p in pos), "samples": sample_label, "source": ""}
+            rows.append(table_row(label, stats, {**info, **_blank(extra)}))
+    return rows, metrics, boxes
+
+
+def _blank(extra: dict[str, dict] | None) -> dict:
+    """Empty cells for the extra columns of the pooled row."""
+    first = next(iter((extra or {}).values()), {})
+    return {k: "" for k in first}
+
+
+def box_plot(ctx, boxes: dict[str, torch.Tensor], name: str, title: str) -> None:
+    """Per-problem mean position errors per robot (the layout of Fig 4.3)."""
+    fig = Figure(figsize=(1.2 + 1.1 * len(boxes), 3.2))
+    ax = fig.subplots()
+    ax.boxplot([b.numpy() for b in boxes.values()], showfliers=False)
+    ax.set_xticks(range(1, len(boxes) + 1), list(boxes), rotation=20)
+    ax.set_ylabel("per-problem mean position error [mm]")
+    ax.set_title(title, fontsize=9)
+    save_figure(ctx, fig, name)
+
+
+class Accuracy:
+    """Evaluator ``ggik.accuracy``: Tables 4.1 / 4.2.
+
+    Args:
+        robots: robot names; None: the dataset's robots (all five for a random-robot dataset).
+        num_problems: goals per robot (2,000 in the dissertation).
+        num_samples: ``N`` samples drawn per goal (32).
+        keep: ``M`` best samples kept and scored per goal (32).
+        problems: ``"val"`` (the dataset's held-out problems of that robot, fresh draws for a
+            robot it lacks) or ``"fresh"`` (new uniform configurations inside the limits).
+        pos_tol_mm, rot_tol_deg: success thresholds of ``success_rate``.
+        baseline_random: also score uniformly random configurations (same N and M).
+        max_graphs: graphs per decoder pass (memory bound).
+        seed: the run seed (injected).
+    """
+
+    def __init__(
+        self,
+        robots: Sequence[str] | str | None = None,
+        num_problems: int = 2000,
+        num_samples: int = 32,
+        keep: int = 32,
+        problems: str = "val",
+        pos_tol_mm: float = 1.0,
+        rot_tol_deg: float = 1.0,
+        baseline_random: bool = True,
+        max_graphs: int = 2048,
+        seed: int = 0,
+    ):
+        check_positive(num_problems=num_problems, max_graphs=max_graphs)
+        check_counts(num_samples, keep)
+        check_source(problems)
+        self.robots, self.num_problems = robots, num_problems
+        self.num_samples, self.keep, self.problems = num_samples, keep, problems
+        self.tol = (float(pos_tol_mm), float(rot_tol_deg))
+        self.baseline_random, self.max_graphs, self.seed = baseline_random, max_graphs, seed
+
+    def __call__(self, ctx) -> dict[str, float]:
+        """Write ``accuracy.csv/.md``, ``accuracy_box.png``; return the pooled statistics."""
+        require(ctx, "accuracy")
+        robots = resolve_robots(ctx, self.robots)
+        rows, metrics, boxes = evaluate_robots(
+            ctx,
+            robots,
+            num_problems=self.num_problems,
+            num_samples=self.num_samples,
+            keep=self.keep,
+            source=self.problems,
+            pos_tol_mm=self.tol[0],
+            rot_tol_deg=self.tol[1],
+            baseline_random=self.baseline_random,
+            max_graphs=self.max_graphs,
+            gen=generator(self.seed, _OFFSET),
+        )
+        title = (
+            f"GGIK accuracy (Table 4.{'2' if len(robots) > 1 else '1'} layout): per problem the "
+            f"mean/min/max over the kept samples, then mean, Q1, Q3 over problems. Success: best "
+            f"sample within {self.tol[0]:g} mm and {self.tol[1]:g} deg."
+        )
+        write_table(rows, ctx.output_dir, "accuracy", title)
+        box_plot(ctx, boxes, "accuracy_box", "GGIK per-problem mean position error")
+        return metrics

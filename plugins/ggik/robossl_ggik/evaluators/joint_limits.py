@@ -1,0 +1,150 @@
+"""Do GGIK's samples respect the joint limits it was trained inside? Fig 4.8 (section 4.8.7).
+
+The model never enforces limits; it can only have learned them from the training data. We
+report the share of samples with every joint inside its limits, the share per joint, and for
+reference the share that configurations uniform on the circle would reach (the product over
+joints of ``min(1, range / 2 pi)``: angles are wrapped by 2 pi into the limits where possible).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from matplotlib.figure import Figure
+
+from robossl.errors import ConfigError
+from robossl_ggik import robots as robots_mod
+from robossl_ggik.evaluators.problems import (
+    check_positive,
+    check_source,
+    dataset_robots,
+    generator,
+    require,
+    solve,
+    test_goals,
+)
+from robossl_ggik.evaluators.tables import save_figure, write_table
+from robossl_ggik.robots import Robot
+from robossl_ggik.sampling import check_counts
+
+__all__ = ["JointLimits", "uniform_within_rate"]
+
+_OFFSET = 47
+
+
+def uniform_within_rate(robot: Robot) -> float:
+    """Share of configurations uniform on the torus that land inside the limits (mod 2 pi)."""
+    width = (robot.upper - robot.lower).clamp(0, 2 * math.pi) / (2 * math.pi)
+    return float(width.prod())
+
+
+def _choose(ctx, name: str | None) -> Robot:
+    if name is not None:
+        return robots_mod.get(name)
+    robots = dataset_robots(ctx)
+    panda = next((r for r in robots if r.name == "panda"), None)
+    if panda is None and not robots:
+        raise ConfigError("joint_limits: give robot=<name>; the dataset has no named robot")
+    return panda or robots[0]
+
+
+class JointLimits:
+    """Evaluator ``ggik.joint_limits``: Fig 4.8.
+
+    Args:
+        robot: robot name; None: the dataset's Panda, else its first robot.
+        num_problems: goals (1,000 in the dissertation).
+        num_samples: samples per goal.
+        keep: best samples kept and checked per goal (``keep == num_samples``: all samples).
+        problems: ``"val"`` or ``"fresh"`` (see :mod:`.problems`).
+        tol: radians a joint may exceed its limit and still count as inside.
+        max_points: configurations drawn in the figure (a random subset).
+        max_graphs: graphs per decoder pass.
+        seed: the run seed (injected).
+    """
+
+    def __init__(
+        self,
+        robot: str | None = None,
+        num_problems: int = 1000,
+        num_samples: int = 32,
+        keep: int = 32,
+        problems: str = "val",
+        tol: float = 1e-6,
+        max_points: int = 4000,
+        max_graphs: int = 2048,
+        seed: int = 0,
+    ):
+        check_positive(num_problems=num_problems, max_points=max_points, max_graphs=max_graphs)
+        check_counts(num_samples, keep)
+        check_source(problems)
+        if not tol >= 0:
+            raise ConfigError(f"tol must be >= 0 radians, got {tol}")
+        self.robot, self.num_problems, self.problems = robot, num_problems, problems
+        self.num_samples, self.keep, self.tol = num_samples, keep, float(tol)
+        self.max_points, self.max_graphs, self.seed = max_points, max_graphs, seed
+
+    def __call__(self, ctx) -> dict[str, float]:
+        """Write ``joint_limits.csv/.md`` and ``joint_limits.png``; return the shares."""
+        require(ctx, "joint_limits")
+        robot = _choose(ctx, self.robot)
+        gen = generator(self.seed, _OFFSET)
+        goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)
+        sol = solve(ctx.model, robot, goals, self.num_samples, self.keep, gen, self.max_graphs)
+        q = sol.q.reshape(-1, robot.dof)
+        lo, hi = robot.lower.to(q), robot.upper.to(q)
+        inside = (q >= lo - self.tol) & (q <= hi + self.tol)  # (S, dof)
+        violation = torch.relu(torch.maximum(lo - q, q - hi))
+        rows = [
+            {
+                "joint": j + 1,
+                "lower": float(lo[j]),
+                "upper": float(hi[j]),
+                "within_rate": float(inside[:, j].double().mean()),
+                "max_violation_rad": float(violation[:, j].max()),
+            }
+            for j in range(robot.dof)
+        ]
+        all_in = inside.all(-1).double().mean()
+        rows.append(
+            {
+                "joint": "all",
+                "lower": float("nan"),
+                "upper": float("nan"),
+                "within_rate": float(all_in),
+                "max_violation_rad": max(r["max_violation_rad"] for r in rows),
+            }
+        )
+        title = (
+            f"{robot.name}: share of {q.shape[0]} GGIK samples ({goals.shape[0]} goals, "
+            f"{self.keep} of {self.num_samples} kept) inside the joint limits (Fig 4.8). "
+            f"Uniform random configurations: {uniform_within_rate(robot):.4f}."
+        )
+        write_table(rows, ctx.output_dir, "joint_limits", title, digits=4)
+        self._plot(ctx, robot, q, gen)
+        metrics = {"within_limits_rate": float(all_in)}
+        metrics["uniform_within_rate"] = uniform_within_rate(robot)
+        metrics.update({f"joint{r['joint']}/within_rate": r["within_rate"] for r in rows[:-1]})
+        metrics["max_violation_rad"] = rows[-1]["max_violation_rad"]
+        return metrics
+
+    def _plot(self, ctx, robot: Robot, q: torch.Tensor, gen: torch.Generator) -> None:
+        """Fig 4.8: per joint, the sampled angles (blue) over the limits (green bars)."""
+        pick = torch.randperm(q.shape[0], generator=gen)[: self.max_points]
+        q = q[pick].numpy()
+        fig = Figure(figsize=(1.0 + 0.9 * robot.dof, 3.4))
+        ax = fig.subplots()
+        for j in range(robot.dof):
+            lo, hi = float(robot.lower[j]), float(robot.upper[j])
+            ax.bar(j + 1, hi - lo, bottom=lo, width=0.7, color="tab:green", alpha=0.3)
+            jitter = (torch.rand(q.shape[0], generator=gen).numpy() - 0.5) * 0.5
+            ax.scatter(j + 1 + jitter, q[:, j], s=1.5, color="tab:blue", alpha=0.4)
+        ax.set_xticks(range(1, robot.dof + 1))
+        ax.set_xlabel("joint")
+        ax.set_ylabel("angle [rad]")
+        low = min(float(robot.lower.min()), float(q.min()), -math.pi)
+        high = max(float(robot.upper.max()), float(q.max()), math.pi)
+        ax.set_ylim(low - 0.2, high + 0.2)
+        ax.set_title(f"{robot.name}: GGIK samples (blue) and joint limits (green)", fontsize=9)
+        save_figure(ctx, fig, "joint_limits")

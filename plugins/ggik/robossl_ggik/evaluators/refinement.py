@@ -1,0 +1,150 @@
+"""GGIK as the initialiser of a local solver, Table 4.4 (dissertation section 4.8.5).
+
+Three ways to produce ``keep`` solutions per goal, on the same goals:
+
+- ``ggik``: Algorithm 1 (``num_samples`` samples, the best ``keep``);
+- ``local+ggik``: those ``keep`` samples refined by the batched Levenberg-Marquardt solver of
+  :mod:`robossl_ggik.local_solver` (our counterpart of TRAC-IK), time of both included;
+- ``local+random``: the same solver from ``keep`` uniform random configurations.
+
+Errors use the table layout of :mod:`.tables`; the time per solution is the wall time of a
+chunk of goals divided by its number of solutions, with mean and std over chunks.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import torch
+
+from robossl.errors import ConfigError
+from robossl_ggik.evaluators.problems import (
+    check_positive,
+    check_source,
+    generator,
+    require,
+    resolve_robots,
+    test_goals,
+)
+from robossl_ggik.evaluators.tables import accuracy_stats, table_row, write_table
+from robossl_ggik.local_solver import solve_local
+from robossl_ggik.robots import Robot
+from robossl_ggik.sampling import check_counts, sample_solutions
+
+__all__ = ["METHODS", "Refinement"]
+
+_OFFSET = 61
+METHODS = ("ggik", "local+ggik", "local+random")
+
+
+def _clock(device: torch.device) -> float:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+    return time.perf_counter()
+
+
+class Refinement:
+    """Evaluator ``ggik.refinement``: Table 4.4.
+
+    Args:
+        robots: robot names; None: the dataset's robots (all five for random-robot data).
+        num_problems: goals per robot (2,000 per robot, 10,000 in all, in the dissertation).
+        num_samples: GGIK samples drawn per goal (32).
+        keep: solutions per goal for every method (32).
+        local_iters: maximum solver iterations per seed.
+        problems: ``"val"`` or ``"fresh"`` (see :mod:`.problems`).
+        pos_tol_mm, rot_tol_deg: success thresholds (1 mm, 1 deg).
+        max_graphs: graphs per decoder pass; a chunk holds ``max_graphs // num_samples`` goals.
+        seed: the run seed (injected).
+    """
+
+    def __init__(
+        self,
+        robots: Sequence[str] | str | None = None,
+        num_problems: int = 2000,
+        num_samples: int = 32,
+        keep: int = 32,
+        local_iters: int = 100,
+        problems: str = "val",
+        pos_tol_mm: float = 1.0,
+        rot_tol_deg: float = 1.0,
+        max_graphs: int = 2048,
+        seed: int = 0,
+    ):
+        check_positive(num_problems=num_problems, max_graphs=max_graphs)
+        check_counts(num_samples, keep)
+        check_source(problems)
+        if isinstance(local_iters, bool) or not isinstance(local_iters, int) or local_iters < 0:
+            raise ConfigError(f"local_iters must be an integer >= 0, got {local_iters!r}")
+        self.robots, self.num_problems, self.problems = robots, num_problems, problems
+        self.num_samples, self.keep, self.local_iters = num_samples, keep, local_iters
+        self.tol = (float(pos_tol_mm), float(rot_tol_deg))
+        self.max_graphs, self.seed = max_graphs, seed
+
+    def _chunk(self, model, robot: Robot, goals: torch.Tensor, gen, device) -> dict:
+        """All three methods on one chunk: errors ``(G, keep)`` and ms per solution."""
+        out = {}
+        t0 = _clock(device)
+        sol = sample_solutions(model, robot, goals, self.num_samples, self.keep, gen)
+        t1 = _clock(device)
+        ref = solve_local(robot, goals, sol.q, iters=self.local_iters)
+        t2 = _clock(device)
+        rnd = solve_local(robot, goals, None, self.local_iters, num_seeds=self.keep, generator=gen)
+        t3 = _clock(device)
+        per = 1000.0 / (goals.shape[0] * self.keep)
+        out["ggik"] = (sol.pos_err, sol.rot_err, (t1 - t0) * per)
+        out["local+ggik"] = (ref.pos_err, ref.rot_err, (t2 - t0) * per)
+        out["local+random"] = (rnd.pos_err, rnd.rot_err, (t3 - t2) * per)
+        return out
+
+    def __call__(self, ctx) -> dict[str, float]:
+        """Write ``refinement.csv/.md`` (per robot and pooled); return the pooled rows."""
+        require(ctx, "refinement")
+        model = ctx.model
+        device = next(model.parameters()).device
+        gen = generator(self.seed, _OFFSET)
+        step = max(1, self.max_graphs // self.num_samples)
+        pooled = {m: ([], [], []) for m in METHODS}
+        rows = []
+        robots = resolve_robots(ctx, self.robots)
+        for robot in robots:
+            goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)
+            mine = {m: ([], [], []) for m in METHODS}
+            for i in range(0, goals.shape[0], step):
+                for m, (pos, rot, ms) in self._chunk(
+                    model, robot, goals[i : i + step], gen, device
+                ).items():
+                    for acc in (mine[m], pooled[m]):
+                        acc[0].append(pos)
+                        acc[1].append(rot)
+                        acc[2].append(ms)
+            if len(robots) > 1:
+                rows += [self._row(f"{robot.name}: {m}", *mine[m]) for m in METHODS]
+        total = [self._row(m, *pooled[m]) for m in METHODS]
+        rows += [dict(r, method=f"all: {r['method']}") for r in total] if len(robots) > 1 else total
+        title = (
+            f"{self.keep} solutions per goal: GGIK ({self.keep} of {self.num_samples} samples), "
+            f"local solver (LM, {self.local_iters} iterations) from GGIK or random seeds "
+            f"(Table 4.4 layout; ms per solution on {device}). Success: best solution within "
+            f"{self.tol[0]:g} mm and {self.tol[1]:g} deg."
+        )
+        shown = [{k: v for k, v in r.items() if k != "_stats"} for r in rows]
+        write_table(shown, ctx.output_dir, "refinement", title, digits=3)
+        metrics = {}
+        for r, m in zip(total, METHODS, strict=True):
+            name = m.replace("+", "_")
+            metrics.update({f"{name}/{k}": v for k, v in r["_stats"].items()})
+            metrics[f"{name}/ms_per_solution_mean"] = r["ms_per_solution_mean"]
+            metrics[f"{name}/ms_per_solution_std"] = r["ms_per_solution_std"]
+        return metrics
+
+    def _row(self, label: str, pos: list, rot: list, ms: list) -> dict:
+        stats = accuracy_stats(torch.cat(pos), torch.cat(rot), *self.tol)
+        ms_t = torch.tensor(ms, dtype=torch.float64)
+        std = float(ms_t.std()) if len(ms) > 1 else 0.0
+        extra = {"problems": sum(p.shape[0] for p in pos)}
+        row = table_row(label, stats, extra)
+        row = {"method": row.pop("robot"), **row}
+        row.update(ms_per_solution_mean=float(ms_t.mean()), ms_per_solution_std=std)
+        return {**row, "_stats": stats}

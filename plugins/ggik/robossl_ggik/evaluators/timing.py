@@ -1,0 +1,145 @@
+"""Time to sample IK solutions vs the number of samples and the DOF, Fig 4.7 (section 4.8.4).
+
+For each DOF a robot is drawn by Algorithm 2 (graphs of 2 DOF + 4 nodes; the network runs on
+any size) and one reachable goal; Algorithm 1 (partial graph, prior, decoder, joint recovery,
+FK, selection) is timed end to end for ``N`` samples, ``repeats`` times after ``warmup`` runs,
+on the model's device (CUDA is synchronised before each clock read). The figure shows the
+mean with a 95% confidence interval of the mean (normal approximation).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import torch
+from matplotlib.figure import Figure
+
+from robossl.errors import ConfigError
+from robossl_ggik import robots as robots_mod
+from robossl_ggik.evaluators.problems import check_positive, generator, require, solve
+from robossl_ggik.evaluators.tables import save_figure, write_table
+
+__all__ = ["Timing", "time_call"]
+
+_OFFSET = 59
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def time_call(fn, repeats: int, warmup: int, device: torch.device) -> list[float]:
+    """Wall-clock milliseconds of ``fn()`` for ``repeats`` runs after ``warmup`` runs."""
+    for _ in range(warmup):
+        fn()
+    out = []
+    for _ in range(repeats):
+        _sync(device)
+        start = time.perf_counter()
+        fn()
+        _sync(device)
+        out.append((time.perf_counter() - start) * 1000.0)
+    return out
+
+
+def _int_list(values: Sequence[int], name: str, low: int) -> list[int]:
+    out = [int(v) for v in values]
+    if not out or min(out) < low:
+        raise ConfigError(f"{name} must list integers >= {low}, got {list(values)}")
+    return out
+
+
+class Timing:
+    """Evaluator ``ggik.timing``: Fig 4.7.
+
+    Args:
+        samples: numbers of samples ``N`` per goal (1 ... 1024).
+        dofs: robot sizes (6 ... 36), one Algorithm-2 robot each.
+        repeats: timed runs per point.
+        warmup: untimed runs per point before them.
+        max_graphs: graphs per decoder pass (larger N runs in several passes).
+        seed: the run seed (injected).
+    """
+
+    def __init__(
+        self,
+        samples: Sequence[int] = (1, 4, 16, 64, 256, 1024),
+        dofs: Sequence[int] = (6, 12, 18, 24, 30, 36),
+        repeats: int = 5,
+        warmup: int = 1,
+        max_graphs: int = 1024,
+        seed: int = 0,
+    ):
+        self.samples = _int_list(samples, "samples", 1)
+        self.dofs = _int_list(dofs, "dofs", 2)
+        check_positive(repeats=repeats, max_graphs=max_graphs)
+        if int(warmup) < 0:
+            raise ConfigError(f"warmup must be >= 0, got {warmup}")
+        self.repeats, self.warmup, self.max_graphs, self.seed = repeats, warmup, max_graphs, seed
+
+    def __call__(self, ctx) -> dict[str, float]:
+        """Write ``timing.csv/.md`` and ``timing.png``; return ms per point and per sample."""
+        require(ctx, "timing")
+        model = ctx.model
+        device = next(model.parameters()).device
+        gen = generator(self.seed, _OFFSET)
+        rows, metrics = [], {}
+        for dof in self.dofs:
+            robot = robots_mod.random(dof, gen)
+            goal = robot.fk(robot.sample(1, gen))
+            for n in self.samples:
+                ms = torch.tensor(
+                    time_call(
+                        lambda n=n, robot=robot, goal=goal: solve(
+                            model, robot, goal, n, n, gen, self.max_graphs
+                        ),
+                        self.repeats,
+                        self.warmup,
+                        device,
+                    ),
+                    dtype=torch.float64,
+                )
+                mean = float(ms.mean())
+                half = 1.96 * float(ms.std()) / math.sqrt(len(ms)) if len(ms) > 1 else 0.0
+                rows.append(
+                    {
+                        "dof": dof,
+                        "samples": n,
+                        "ms_mean": mean,
+                        "ms_ci95_low": mean - half,
+                        "ms_ci95_high": mean + half,
+                        "ms_median": float(ms.median()),
+                        "ms_per_sample": mean / n,
+                    }
+                )
+                metrics[f"dof{dof}/n{n}/ms"] = mean
+                ctx.log.add_scalar(f"eval/{ctx.key}/dof{dof}/ms", mean, n)
+        for n in self.samples:
+            mine = [r["ms_mean"] for r in rows if r["samples"] == n]
+            metrics[f"n{n}/ms_mean"] = sum(mine) / len(mine)
+        title = (
+            f"Time of Algorithm 1 for one goal on {device} ({torch.get_num_threads()} CPU "
+            f"threads), {self.repeats} runs after {self.warmup} warm-up (Fig 4.7)."
+        )
+        write_table(rows, ctx.output_dir, "timing", title, digits=3)
+        self._plot(ctx, rows, device)
+        return metrics
+
+    def _plot(self, ctx, rows: list[dict], device: torch.device) -> None:
+        fig = Figure(figsize=(5.0, 3.4))
+        ax = fig.subplots()
+        for dof in self.dofs:
+            mine = [r for r in rows if r["dof"] == dof]
+            x = [r["samples"] for r in mine]
+            ax.plot(x, [r["ms_mean"] for r in mine], marker="o", ms=3, label=f"{dof} DOF")
+            low = [r["ms_ci95_low"] for r in mine]
+            ax.fill_between(x, low, [r["ms_ci95_high"] for r in mine], alpha=0.2)
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("samples per goal")
+        ax.set_ylabel("time [ms]")
+        ax.set_title(f"GGIK sampling time ({device})", fontsize=9)
+        ax.legend(fontsize=7)
+        save_figure(ctx, fig, "timing")

@@ -1,0 +1,270 @@
+"""GGIK evaluators (section 4.8) on a tiny model and tiny data: files, ranges, TensorBoard,
+statistics against hand computations, DBSCAN on a constructed two-solution set, bad input."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+from torch.utils.tensorboard import SummaryWriter
+
+from robossl.context import EvalContext
+from robossl.errors import ConfigError
+from robossl_ggik import robots
+from robossl_ggik.dataset import IKProblems
+from robossl_ggik.evaluators.accuracy import Accuracy
+from robossl_ggik.evaluators.generalization import Generalization
+from robossl_ggik.evaluators.joint_limits import JointLimits, uniform_within_rate
+from robossl_ggik.evaluators.multimodality import Multimodality, count_clusters
+from robossl_ggik.evaluators.refinement import Refinement
+from robossl_ggik.evaluators.tables import accuracy_stats, error_stats
+from robossl_ggik.evaluators.timing import Timing
+from robossl_ggik.model import GGIK
+
+STAT_COLS = ("mean", "min", "max", "Q1", "Q3")
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return GGIK(hidden=8, num_layers=1, latent_dim=4, num_components=2).eval()
+
+
+@pytest.fixture(scope="module")
+def data():
+    dm = IKProblems(robots=["ur10", "panda"], num_train=8, num_val=6, batch_size=4, seed=0)
+    dm.setup()
+    return dm
+
+
+@pytest.fixture
+def make_ctx(model, data, tmp_path):
+    writer = SummaryWriter(tmp_path / "tb")
+
+    def make(key, datamodule=data, the_model=model):
+        folder = tmp_path / key
+        folder.mkdir()
+        return EvalContext(
+            cfg=None,
+            model=the_model,
+            datamodule=datamodule,
+            simulator=None,
+            trainer=None,
+            output_dir=folder,
+            log=writer,
+            seed=0,
+            key=key,
+        )
+
+    yield make
+    writer.close()
+
+
+def figure_tags(ctx) -> list[str]:
+    """Image tags read back from the event files the evaluator's writer wrote."""
+    ctx.log.flush()
+    acc = EventAccumulator(str(ctx.output_dir.parent / "tb"), size_guidance={"images": 0})
+    acc.Reload()
+    return acc.Tags()["images"]
+
+
+def assert_error_stats(metrics: dict, prefix: str = "") -> None:
+    for unit in ("pos_err_mm", "rot_err_deg"):
+        m = {s: metrics[f"{prefix}{unit}_{s}"] for s in ("mean", "min", "max", "q1", "q3")}
+        assert all(math.isfinite(v) and v >= 0 for v in m.values()), m
+        assert m["min"] <= m["mean"] <= m["max"] and m["q1"] <= m["q3"]
+    assert 0 <= metrics[f"{prefix}success_rate"] <= 1
+    if "rot_err_deg_max" in metrics:
+        assert metrics[f"{prefix}rot_err_deg_max"] <= 180 + 1e-9
+
+
+# ----------------------------------------------------------------------------- statistics
+def test_error_stats_match_a_hand_computation():
+    err = torch.tensor([[1.0, 2.0, 3.0], [4.0, 6.0, 8.0], [0.0, 0.0, 3.0]])
+    s = error_stats(err)
+    # per-problem means 2, 6, 1; mins 1, 4, 0; maxes 3, 8, 3; quartiles of [1, 2, 6]
+    assert s["mean"] == pytest.approx(3.0)
+    assert s["min"] == pytest.approx(5 / 3)
+    assert s["max"] == pytest.approx(14 / 3)
+    assert s["q1"] == pytest.approx(1.5) and s["q3"] == pytest.approx(4.0)
+
+
+def test_accuracy_stats_units_and_success():
+    pos = torch.tensor([[0.0005, 0.004], [0.002, 0.003]])  # metres
+    rot = torch.deg2rad(torch.tensor([[0.5, 0.2], [0.1, 3.0]]))
+    s = accuracy_stats(pos, rot, pos_tol_mm=1.0, rot_tol_deg=1.0)
+    assert s["pos_err_mm_mean"] == pytest.approx((2.25 + 2.5) / 2)
+    assert s["rot_err_deg_max"] == pytest.approx((0.5 + 3.0) / 2)
+    assert s["success_rate"] == 0.5  # only the first problem has a sample within 1 mm, 1 deg
+    assert s["sample_success_rate"] == 0.25
+
+
+# ----------------------------------------------------------------------------- DBSCAN
+def test_dbscan_counts_two_solutions_on_the_torus():
+    gen = torch.Generator().manual_seed(0)
+    a = torch.tensor([math.pi - 1e-4, 0.5, -1.0, 2.0, 0.0, 1.0])  # first angle at the seam
+    b = torch.tensor([0.3, -0.5, 1.0, -2.0, 1.5, -1.0])
+    noise = 1e-3 * torch.randn(20, 6, generator=gen)
+    q = torch.cat([a + noise[:10], b + noise[10:]])
+    q = torch.remainder(q + math.pi, 2 * math.pi) - math.pi  # half of cluster a wraps to -pi
+    assert (q[:10, 0] < 0).any() and (q[:10, 0] > 0).any()
+    assert count_clusters(q, 0.1) == 2
+    assert count_clusters(q, 0.01) == 2
+    assert count_clusters(q, 100.0) == 1
+    assert count_clusters(q, 1e-7) == 20  # min_samples=1: every sample its own cluster
+    with pytest.raises(ConfigError, match="eps"):
+        count_clusters(q, 0.0)
+
+
+# ----------------------------------------------------------------------------- evaluators
+def test_accuracy_writes_tables_and_uses_held_out_problems(make_ctx):
+    ctx = make_ctx("accuracy")
+    metrics = Accuracy(num_problems=5, num_samples=4, keep=2)(ctx)
+    assert_error_stats(metrics)
+    assert_error_stats(metrics, "panda/")
+    assert_error_stats(metrics, "random/")
+    names = {p.name for p in ctx.output_dir.iterdir()}
+    assert {"accuracy.csv", "accuracy.md", "accuracy_box.png"} <= names
+    md = (ctx.output_dir / "accuracy.md").read_text()
+    assert "| ur10 | 3 | 2 of 4 | val |" in md  # the 6 held-out problems split over 2 robots
+    assert "| all |" in md and "panda (random q)" in md
+    assert "eval/accuracy/accuracy_box" in figure_tags(ctx)
+
+
+def test_generalization_flags_seen_robots_and_draws_random_ones(make_ctx):
+    ctx = make_ctx("generalization")
+    ev = Generalization(
+        robots=["panda", "kuka"],
+        random_robots=1,
+        random_dof=[5],
+        num_problems=2,
+        num_samples=3,
+        keep=3,
+        baseline_random=False,
+    )
+    metrics = ev(ctx)
+    assert metrics["seen_robots"] == 1.0  # panda is in the training data, kuka is not
+    assert_error_stats(metrics, "kuka/")
+    assert_error_stats(metrics, "random0-5dof/")
+    md = (ctx.output_dir / "generalization.md").read_text()
+    assert (
+        "| panda | 2 | 3 of 3 | fresh | yes |" in md and "| kuka | 2 | 3 of 3 | fresh | no |" in md
+    )
+
+
+def test_joint_limits_shares(make_ctx):
+    ctx = make_ctx("joint_limits")
+    metrics = JointLimits(num_problems=3, num_samples=4, keep=4, max_points=50)(ctx)
+    rates = [metrics[f"joint{j}/within_rate"] for j in range(1, 8)]
+    assert all(0 <= r <= 1 for r in rates)
+    assert metrics["within_limits_rate"] <= min(rates)
+    assert metrics["max_violation_rad"] >= 0
+    panda = robots.get("panda")
+    width = (panda.upper - panda.lower) / (2 * math.pi)
+    assert metrics["uniform_within_rate"] == pytest.approx(float(width.prod()))
+    assert uniform_within_rate(robots.get("ur10")) == pytest.approx(1.0)
+    assert {"joint_limits.csv", "joint_limits.md", "joint_limits.png"} <= {
+        p.name for p in ctx.output_dir.iterdir()
+    }
+    assert "eval/joint_limits/joint_limits" in figure_tags(ctx)
+
+
+def test_multimodality_counts_and_figures(make_ctx):
+    ctx = make_ctx("multimodality")
+    ev = Multimodality(robot="ur10", num_problems=3, num_samples=6, scatter_samples=12)
+    metrics = ev(ctx)
+    for e in ("0.01", "0.1", "1"):
+        assert 1 <= metrics[f"eps_{e}/clusters_mean"] <= 6
+    # a larger radius never splits clusters
+    assert metrics["eps_1/clusters_mean"] <= metrics["eps_0.1/clusters_mean"]
+    assert metrics["eps_0.1/clusters_mean"] <= metrics["eps_0.01/clusters_mean"]
+    counts = (ctx.output_dir / "cluster_counts.csv").read_text().splitlines()
+    assert counts[0] == "problem,eps_0.01,eps_0.1,eps_1" and len(counts) == 4
+    assert len((ctx.output_dir / "pairwise_samples.csv").read_text().splitlines()) == 13
+    tags = figure_tags(ctx)
+    assert {"eval/multimodality/clusters", "eval/multimodality/pairwise"} <= set(tags)
+
+
+def test_timing_covers_every_point(make_ctx):
+    ctx = make_ctx("timing")
+    metrics = Timing(samples=[1, 3], dofs=[4, 6], repeats=2, warmup=0)(ctx)
+    assert {f"dof{d}/n{n}/ms" for d in (4, 6) for n in (1, 3)} <= set(metrics)
+    assert all(v > 0 and math.isfinite(v) for v in metrics.values())
+    rows = (ctx.output_dir / "timing.csv").read_text().splitlines()
+    assert len(rows) == 5 and (ctx.output_dir / "timing.png").is_file()
+
+
+def test_refinement_local_solver_improves_ggik(make_ctx):
+    ctx = make_ctx("refinement")
+    ev = Refinement(robots=["ur10"], num_problems=3, num_samples=4, keep=2, local_iters=30)
+    metrics = ev(ctx)
+    for m in ("ggik", "local_ggik", "local_random"):
+        assert_error_stats(metrics, f"{m}/")
+        assert metrics[f"{m}/ms_per_solution_mean"] > 0
+    # UR10 limits are the whole circle, so refinement starts from the samples themselves and
+    # the solver only accepts steps that lower the error
+    assert metrics["local_ggik/pos_err_mm_mean"] < metrics["ggik/pos_err_mm_mean"]
+    md = (ctx.output_dir / "refinement.md").read_text()
+    assert all(f"| {m} |" in md for m in ("ggik", "local+ggik", "local+random"))
+
+
+# ----------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize(
+    ("build", "match"),
+    [
+        (lambda: Accuracy(num_samples=4, keep=5), "keep"),
+        (lambda: Accuracy(problems="test"), "problems"),
+        (lambda: Accuracy(num_problems=0), "num_problems"),
+        (lambda: Generalization(robots=["r2d2"]), "r2d2"),
+        (lambda: Generalization(robots=[], random_robots=0), "test robots"),
+        (lambda: Multimodality(eps=[0.1, -1]), "eps"),
+        (lambda: Timing(dofs=[1]), "dofs"),
+        (lambda: Refinement(local_iters=-1), "local_iters"),
+        (lambda: JointLimits(tol=-1.0), "tol"),
+    ],
+)
+def test_bad_config_is_named(build, match):
+    with pytest.raises(ConfigError, match=match):
+        build()
+
+
+def test_missing_model_is_a_clear_error(make_ctx):
+    with pytest.raises(ConfigError, match="needs a trained GGIK model"):
+        Accuracy(num_problems=1, num_samples=1, keep=1)(make_ctx("nomodel", the_model=None))
+
+
+# ----------------------------------------------------------------------------- CLI
+def test_quick_experiment_configs_run_end_to_end(tmp_path):
+    """The real configs and entry points: a 1-epoch tiny ggik/quick run with both evaluators."""
+    robossl = Path(sys.executable).with_name("robossl")
+    run_dir = tmp_path / "run"
+    args = [
+        str(robossl),
+        "experiment=ggik/quick",
+        "evaluators=[accuracy_quick,joint_limits_quick]",
+        "dataset.num_train=16",
+        "dataset.num_val=4",
+        "dataset.batch_size=8",
+        "model.hidden=8",
+        "model.num_layers=1",
+        "trainer.max_epochs=1",
+        "evaluators.accuracy.num_problems=2",
+        "evaluators.accuracy.num_samples=4",
+        "evaluators.accuracy.keep=4",
+        "evaluators.joint_limits.num_problems=2",
+        "evaluators.joint_limits.num_samples=4",
+        "evaluators.joint_limits.keep=4",
+        f"paths.cache_dir={tmp_path / 'cache'}",
+        f"hydra.run.dir={run_dir}",
+    ]
+    result = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert math.isfinite(metrics["eval/accuracy/pos_err_mm_mean"])
+    assert 0 <= metrics["eval/joint_limits/within_limits_rate"] <= 1
+    assert (run_dir / "accuracy" / "accuracy.md").is_file()
+    assert (run_dir / "joint_limits" / "joint_limits.png").is_file()
