@@ -9,6 +9,7 @@ defaults:
   - override /dataset: ik_problems
   - override /model: ggik
   - override /trainer: default
+  - override /evaluators: [accuracy]
 
 dataset:
   robots: [ur10, kuka, lwa4d, lwa4p, panda]

@@ -7,6 +7,7 @@ defaults:
   - override /dataset: ik_problems
   - override /model: ggik
   - override /trainer: default
+  - override /evaluators: [generalization]
 
 dataset:
   robots: random

@@ -6,6 +6,7 @@ defaults:
   - override /dataset: ik_problems
   - override /model: ggik
   - override /trainer: default
+  - override /evaluators: [joint_limits, accuracy]
 
 dataset:
   robots: panda

@@ -6,6 +6,7 @@ defaults:
   - override /dataset: ik_problems
   - override /model: ggik
   - override /trainer: cpu
+  - override /evaluators: [accuracy_quick, joint_limits_quick]
 
 dataset:
   robots: panda
