@@ -88,6 +88,7 @@ def log_hparams(writer: Any, params: Mapping[str, Any], metrics: Mapping[str, fl
     from torch.utils.tensorboard.summary import hparams
 
     finite = {k: v for k, v in metrics.items() if math.isfinite(v)}
+    file_writer = writer._get_file_writer()  # reopens it: Lightning closes the writer after fit
     for summary in hparams(dict(params), finite):
-        writer.file_writer.add_summary(summary)
+        file_writer.add_summary(summary)
     writer.flush()
