@@ -71,6 +71,8 @@ class MultimodalSSM(L.LightningModule):
         force_torque_scale: factor applied to force-torque (1/100, REFERENCE.md).
         image_channels: 1 for grayscale.
         kl_weight: weight of the KL term (1 = the ELBO).
+        kl_warmup_steps: ramp the KL weight linearly from 0 to ``kl_weight`` over this many
+            training steps (0: off), against early posterior collapse.
     """
 
     def __init__(
@@ -89,6 +91,7 @@ class MultimodalSSM(L.LightningModule):
         force_torque_scale: float = 0.01,
         image_channels: int = 1,
         kl_weight: float = 1.0,
+        kl_warmup_steps: int = 0,
     ):
         super().__init__()
         if modalities not in MODALITY_SETS:
@@ -271,7 +274,7 @@ class MultimodalSSM(L.LightningModule):
         return LatentRollout(torch.sigmoid(self.image_decoder(predicted)), out["mean"], predicted)
 
     # ----------------------------------------------------------------- training
-    def elbo(self, batch: dict) -> dict[str, Tensor]:
+    def elbo(self, batch: dict, kl_weight: float | None = None) -> dict[str, Tensor]:
         """Per-sequence terms of eq. 3.23 ``(N,)``: reconstruction per modality and KL."""
         self._check_batch(batch)
         experts, mask, data = self.experts(batch)
@@ -287,11 +290,17 @@ class MultimodalSSM(L.LightningModule):
             terms["window"] = (ll.flatten(2).sum(-1) * data["window_mask"]).sum(1)
         terms["kl"] = out["kl"].sum(1)
         recon = sum(v for k, v in terms.items() if k != "kl")
-        terms["elbo"] = recon - self.hparams.kl_weight * terms["kl"]
+        weight = self.hparams.kl_weight if kl_weight is None else kl_weight
+        terms["elbo"] = recon - weight * terms["kl"]
         return terms
 
     def _step(self, batch: dict, stage: str) -> Tensor:
-        terms = self.elbo(batch)
+        weight = self.hparams.kl_weight
+        warmup = self.hparams.kl_warmup_steps
+        if stage == "train" and warmup:
+            weight *= min(1.0, self.global_step / warmup)
+            self.log("train/kl_weight", weight)
+        terms = self.elbo(batch, weight)
         N, T = batch["image"].shape[:2]
         loss = -terms["elbo"].mean() / T
         self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=N)

@@ -110,8 +110,11 @@ class ImageDecoder(nn.Module):
     def __init__(self, in_features: int, channels: int = 1, weight_norm: bool = False):
         super().__init__()
         self.linear = maybe_weight_norm(nn.Linear(in_features, 1024), weight_norm)
-        widths, kernels = (1024, 128, 64, 32, channels), (5, 5, 6, 6)
-        layers: list[nn.Module] = []
+        # The first transposed convolution (kernel 5) acts on a 1x1 map, where it is exactly a
+        # dense layer to 128 x 5 x 5; written as one it runs several times faster on CPU.
+        self.first = maybe_weight_norm(nn.Linear(1024, 128 * 5 * 5), weight_norm)
+        widths, kernels = (128, 64, 32, channels), (5, 6, 6)
+        layers: list[nn.Module] = [nn.ReLU()]
         for i, k in enumerate(kernels):
             conv = nn.ConvTranspose2d(widths[i], widths[i + 1], k, stride=2)
             layers.append(maybe_weight_norm(conv, weight_norm))
@@ -123,7 +126,7 @@ class ImageDecoder(nn.Module):
         """Logits ``(..., C, 64, 64)`` for latent codes ``(..., in_features)``."""
         lead = a.shape[:-1]
         h = torch.relu(self.linear(a.reshape(-1, a.shape[-1])))
-        logits = self.net(h[:, :, None, None])
+        logits = self.net(self.first(h).reshape(-1, 128, 5, 5))
         return logits.reshape(*lead, *logits.shape[1:])
 
 

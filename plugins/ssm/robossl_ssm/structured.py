@@ -106,6 +106,9 @@ class StructuredSSM(L.LightningModule):
         likelihood: ``bernoulli`` (logits, BCE) or ``gaussian`` (unit-variance, squared error).
         calibration_batches: training batches used to measure ``Lbar_train`` (None: all).
         rnn_grad_clip: gradient-norm clip applied to the GRU only (None: off).
+        kl_warmup_steps: ramp the weight of the latent terms (``-log q(a|x)`` and
+            ``log p(a|u)``) linearly from 0 to 1 over this many steps. A training aid against
+            the encoder collapsing onto the prior early on (0: the plain ELBO throughout).
     """
 
     def __init__(
@@ -125,6 +128,7 @@ class StructuredSSM(L.LightningModule):
         likelihood: str = "bernoulli",
         calibration_batches: int | None = 16,
         rnn_grad_clip: float | None = None,
+        kl_warmup_steps: int = 0,
     ):
         super().__init__()
         _check_positive(
@@ -397,12 +401,20 @@ class StructuredSSM(L.LightningModule):
         images, actions = _crop(images, actions, self.hparams.window, random_crop)
         terms = self.elbo(images, actions)
         T = images.shape[1]
-        loss = -terms["elbo"].mean() / T
+        beta = self._beta() if stage == "train" else 1.0
+        objective = terms["reconstruction"] + beta * (terms["entropy"] + terms["lgssm"])
+        loss = -objective.mean() / T
         bs = images.shape[0]
         self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=bs)
         for k in ("reconstruction", "entropy", "lgssm"):
             self.log(f"{stage}/{k}", terms[k].mean() / T, batch_size=bs)
         return loss
+
+    def _beta(self) -> float:
+        warmup = self.hparams.kl_warmup_steps
+        beta = min(1.0, self.global_step / warmup) if warmup else 1.0
+        self.log("train/beta", beta)
+        return beta
 
     def training_step(self, batch: dict, batch_idx: int) -> Tensor:
         """Negative ELBO per frame on a random window of each sequence."""
