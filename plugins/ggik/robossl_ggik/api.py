@@ -145,22 +145,72 @@ def solve(
     return select_best(robot, q, goals, keep)
 
 
-def main(argv: list[str] | None = None) -> None:
-    """``python -m robossl_ggik.api export RUN/checkpoints/last.ckpt data/ggik/panda.ckpt``.
+def summarize(
+    robot,
+    checkpoint,
+    num_goals: int = 200,
+    num_samples: int = 32,
+    keep: int = 32,
+    refine: bool = False,
+    seed: int = 0,
+) -> dict[str, float]:
+    """Table 4.1's statistics for random reachable goals of one robot, plus a random baseline.
 
-    Turns a Lightning checkpoint of a GGIK run into the small shipped form (weights and
-    hyperparameters only, loadable with ``weights_only=True``).
+    Per goal: mean/min/max over the ``keep`` samples; then mean, Q1, Q3 over goals (mm, deg).
+    ``random_*``: the same for uniformly random configurations inside the limits.
+    """
+    robot = _as_robot(robot)
+    gen = torch.Generator().manual_seed(seed)
+    goals = robot.fk(robot.sample(num_goals, gen))
+    res = solve(robot, goals, num_samples, keep, refine, checkpoint, generator=gen)
+    rand_q = robot.sample(num_goals * keep, gen).reshape(num_goals, keep, -1)
+    rand_pos, rand_rot = kin.pose_error(robot.fk(rand_q), goals[:, None])
+    out: dict[str, float] = {}
+    for name, pos, rot in (("", res.pos_err, res.rot_err), ("random_", rand_pos, rand_rot)):
+        for unit, err in (("pos_mm", 1e3 * pos), ("rot_deg", torch.rad2deg(rot))):
+            per_goal = err.mean(-1)
+            out[f"{name}{unit}_mean"] = float(per_goal.mean())
+            out[f"{name}{unit}_min"] = float(err.min(-1).values.mean())
+            out[f"{name}{unit}_max"] = float(err.max(-1).values.mean())
+            out[f"{name}{unit}_q1"] = float(per_goal.quantile(0.25))
+            out[f"{name}{unit}_q3"] = float(per_goal.quantile(0.75))
+    best_ok = (res.pos_err[:, 0] < 1e-3) & (torch.rad2deg(res.rot_err[:, 0]) < 1.0)
+    out["best_within_1mm_1deg"] = float(best_ok.double().mean())
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command line: ``export`` a run's checkpoint, ``evaluate`` a shipped model.
+
+    ``python -m robossl_ggik.api export RUN/checkpoints/last.ckpt data/ggik/panda.ckpt``
+    turns a Lightning checkpoint into the small shipped form (weights and hyperparameters
+    only, loadable with ``weights_only=True``).
+    ``python -m robossl_ggik.api evaluate panda --goals 200`` prints Table 4.1's statistics.
     """
     import argparse
+    import json
 
     parser = argparse.ArgumentParser(prog="python -m robossl_ggik.api")
     sub = parser.add_subparsers(dest="command", required=True)
     export = sub.add_parser("export", help="Lightning checkpoint -> shipped checkpoint")
     export.add_argument("source")
     export.add_argument("target")
+    ev = sub.add_parser("evaluate", help="errors on random reachable goals (Table 4.1)")
+    ev.add_argument("robot")
+    ev.add_argument("--checkpoint", default=None)
+    ev.add_argument("--goals", type=int, default=200)
+    ev.add_argument("--samples", type=int, default=32)
+    ev.add_argument("--keep", type=int, default=32)
+    ev.add_argument("--refine", action="store_true")
+    ev.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    model = load_model(args.source)
-    print(save_shipped(model, args.target))
+    if args.command == "export":
+        print(save_shipped(load_model(args.source), args.target))
+        return
+    stats = summarize(
+        args.robot, args.checkpoint, args.goals, args.samples, args.keep, args.refine, args.seed
+    )
+    print(json.dumps({k: round(v, 3) for k, v in stats.items()}, indent=1))
 
 
 if __name__ == "__main__":

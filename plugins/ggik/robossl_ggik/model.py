@@ -247,15 +247,29 @@ class GGIK(L.LightningModule):
         g: Mapping[str, torch.Tensor],
         num_samples: int,
         generator: torch.Generator | None = None,
+        chunk_edges: int = 1 << 14,
     ) -> torch.Tensor:
         """Algorithm 1's first two lines: ``Z_N ~ p(Z | G~)``, ``P_N = GNN_dec(G~, Z_N)``.
 
+        All samples of all goals form one batch of graphs. On a CPU the decoder's edge
+        tensors are memory-bound, so that batch is cut into chunks of about ``chunk_edges``
+        node pairs (cache-sized); on a GPU pass a large value to decode in one call.
+
         Returns:
-            ``(G, num_samples, N, 3)`` sampled point sets, all from one decoder pass.
+            ``(G, num_samples, N, 3)`` sampled point sets.
         """
         h_partial, prior = self.encode_prior(g)
-        z = prior.sample(num_samples, generator)  # (S, G, N, F)
-        return self.decode(g, h_partial, z).transpose(0, 1)
+        z = prior.sample(num_samples, generator).transpose(0, 1)  # (G, S, N, F)
+        n = h_partial.shape[-2]
+        per_chunk = max(1, chunk_edges // (n * n))
+        flat = z.reshape(-1, *z.shape[2:])  # graph index = goal * S + sample
+        goal_of = torch.arange(flat.shape[0], device=flat.device) // num_samples
+        out = []
+        for start in range(0, flat.shape[0], per_chunk):
+            idx = goal_of[start : start + per_chunk]
+            sub = {k: v[idx] for k, v in g.items()}
+            out.append(self.decode(sub, h_partial[idx], flat[start : start + per_chunk]))
+        return torch.cat(out).reshape(*z.shape[:2], n, 3)
 
 
 def _check_hparams(backbone, hidden, num_layers, latent_dim, num_components, beta, rec_gain):

@@ -124,3 +124,12 @@ def test_lightning_fit_logs_train_and_val_loss(tmp_path):
     trainer.fit(model, datamodule=dm)
     for key in ("train/loss", "val/loss", "val/prior_point_err"):
         assert torch.isfinite(trainer.callback_metrics[key])
+
+
+def test_chunked_sampling_equals_one_pass(batch):
+    torch.manual_seed(0)
+    model = GGIK(hidden=16, num_layers=2).eval()
+    g = {k: v[:3] for k, v in batch.items()}
+    one = model.sample_points(g, 5, torch.Generator().manual_seed(4), chunk_edges=1 << 30)
+    many = model.sample_points(g, 5, torch.Generator().manual_seed(4), chunk_edges=1)
+    torch.testing.assert_close(one, many, atol=1e-5, rtol=0)
