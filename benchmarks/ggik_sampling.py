@@ -10,8 +10,9 @@ Three ways to run the same decoder weights, measured in the same process:
   sparse formulation of the authors' release), checked to give the same points.
 
 Also prints the decoder's GFLOP/s in the ``chunked`` path (decoder FLOPs over the
-prior + decoder time) and its fraction of a matmul peak measured in the same run. Timings include the prior, the decoder, joint-angle recovery,
-FK and the best-M selection (``sample_solutions``), except the ``*_dec`` columns.
+prior + decoder time) and its fraction of a matmul peak measured in the same run. The
+``solve`` column is all of Algorithm 1: prior, chunked decoder, joint-angle recovery, FK
+and the best-M selection (``sample_solutions``).
 
     .venv/bin/python benchmarks/ggik_sampling.py                 # full table (~minutes)
     .venv/bin/python benchmarks/ggik_sampling.py --quick         # a smoke run
