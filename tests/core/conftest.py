@@ -8,7 +8,6 @@ venv stays untouched and parallel test workers never collide.
 from __future__ import annotations
 
 import importlib
-import os
 import subprocess
 import sys
 import textwrap
@@ -18,8 +17,6 @@ import pytest
 
 from robossl import registry
 from robossl.scaffold import scaffold
-
-ROBOSSL = [sys.executable, "-m", "robossl.cli"]
 
 
 def pip_install_target(project: Path, target: Path) -> None:
@@ -125,26 +122,6 @@ def bad_site(tmp_path_factory) -> Path:
     site = root / "site"
     pip_install_target(root / "src", site)
     return site
-
-
-def env_with(*sites: Path, **extra: str) -> dict[str, str]:
-    """The environment of a CLI subprocess that sees the given plugin folders."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([*map(str, sites), env.get("PYTHONPATH", "")])
-    env.update(extra)
-    return env
-
-
-def robossl(args: list[str], cwd: Path, *sites: Path, timeout: float = 300, **extra: str):
-    """Run the real CLI in a subprocess; returns the CompletedProcess (text)."""
-    return subprocess.run(
-        [*ROBOSSL, *args],
-        cwd=cwd,
-        env=env_with(*sites, ROBOSSL_CACHE=str(cwd / "cache"), **extra),
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
 
 
 @pytest.fixture

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 import yaml
-from conftest import robossl
+from cli_runner import robossl
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 

@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import env_with, robossl
+from cli_runner import env_with, robossl
 
 from robossl import registry
 from robossl.errors import PluginLoadError, PluginNotFoundError, PluginValidationError

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROBOSSL, env_with, robossl
+from cli_runner import ROBOSSL, env_with, robossl
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 QUICK = ["experiment=coretest/quick", "trainer.max_epochs=2", "dataset.num_samples=600"]

@@ -9,7 +9,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from conftest import robossl
+from cli_runner import robossl
 
 from robossl.errors import ConfigError
 from robossl.scaffold import scaffold

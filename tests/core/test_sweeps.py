@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from conftest import robossl
+from cli_runner import robossl
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 TINY = ["experiment=coretest/quick", "trainer.max_epochs=1", "dataset.num_samples=300"]
