@@ -18,7 +18,14 @@ COMMANDS = {
     "python -c pass (interpreter start)": [sys.executable, "-c", "pass"],
     'python -c "import torch"': [sys.executable, "-c", "import torch"],
     "robossl plugins list": [sys.executable, "-m", "robossl.cli", "plugins", "list"],
-    "robossl plugins list --json": [sys.executable, "-m", "robossl.cli", "plugins", "list", "--json"],
+    "robossl plugins list --json": [
+        sys.executable,
+        "-m",
+        "robossl.cli",
+        "plugins",
+        "list",
+        "--json",
+    ],
 }
 
 

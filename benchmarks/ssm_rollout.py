@@ -1,10 +1,11 @@
 """Rollout collection frames/s vs the raw MuJoCo render rate, measured in the same run.
 
 For each simulator: (1) the raw rate of ``physics.render`` of a 64x64 frame from the same
-camera, in this process, with only a physics step between frames; (2) collection with the dataset's code in this process
-(physics, policy, grayscale conversion, stacking); (3) the same with worker processes (wall
-clock including the workers' start-up). Collection cannot beat (1) per process, so (2)/(1)
-is the overhead and (3)/(1) the parallel gain (bounded by the free cores).
+camera, in this process, with only a physics step between frames; (2) collection with the
+dataset's code in this process (physics, policy, grayscale conversion, stacking); (3) the
+same with worker processes (wall clock including the workers' start-up). Collection cannot
+beat (1) per process, so (2)/(1) is the overhead and (3)/(1) the parallel gain (bounded by
+the free cores).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/ssm_rollout.py [--episodes 8] [--length 16]
 """
