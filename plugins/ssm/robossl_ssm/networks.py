@@ -53,12 +53,21 @@ class Gaussian:
 
 
 class GaussianHead(nn.Module):
-    """Linear mean and log-variance heads on a feature vector."""
+    """Linear mean and log-variance heads on a feature vector.
 
-    def __init__(self, in_features: int, out_features: int, weight_norm: bool = False):
+    The log-variance bias starts at ``init_logvar`` (small noise): with unit initial noise the
+    sampled code carries no signal about the input, and the decoder learns to ignore it
+    (posterior collapse) long before the encoder's means spread out.
+    """
+
+    def __init__(
+        self, in_features: int, out_features: int, weight_norm: bool = False, init_logvar=-4.0
+    ):
         super().__init__()
         self.mean = maybe_weight_norm(nn.Linear(in_features, out_features), weight_norm)
-        self.logvar = maybe_weight_norm(nn.Linear(in_features, out_features), weight_norm)
+        logvar = nn.Linear(in_features, out_features)
+        nn.init.constant_(logvar.bias, init_logvar)
+        self.logvar = maybe_weight_norm(logvar, weight_norm)
 
     def forward(self, h: Tensor) -> Gaussian:
         """Map features ``(..., in)`` to a diagonal Gaussian ``(..., out)``."""

@@ -15,3 +15,4 @@ proprio_scale: 1.0
 force_torque_scale: 0.01 # force-torque scaled by 1/100
 image_channels: 1
 kl_weight: 1.0
+kl_warmup_steps: 0       # ramp the KL weight from 0 over this many steps (0: off)

@@ -15,3 +15,4 @@ initial_cov: 20.0        # P0 = 20 I
 likelihood: bernoulli    # bernoulli | gaussian decoder likelihood
 calibration_batches: 16  # training batches averaged for Lbar_train after each validation
 rnn_grad_clip: null      # clip the GRU's gradient norm (null: off)
+kl_warmup_steps: 0      # ramp the latent terms of the ELBO from 0 to 1 over this many steps (0: off)

@@ -20,6 +20,8 @@ model:
   modalities: VHP
   action_dim: 2
   dim_z: 16
+  proprio_scale: 10.0       # our simulated tip positions/velocities are ~0.01-0.1 (m, m/s)
+  force_torque_scale: 0.3   # and contact forces ~1-3 N, not the authors' ~100 N (1/100 there)
 
 trainer:
   max_epochs: 100

@@ -1,7 +1,7 @@
 # @package _global_
 # Chapter 3 in a few CPU minutes: the structured SLV model on a small visual-pendulum set, then
 # prediction (clean and corrupted, both weightings of one model), latent maps and a short MPC.
-#   robossl experiment=ssm/quick
+#   OMP_NUM_THREADS=1 robossl experiment=ssm/quick   (one thread per run is fastest on a shared CPU)
 defaults:
   - override /simulator: pendulum
   - override /dataset: pendulum
@@ -12,16 +12,17 @@ defaults:
 dataset:
   num_episodes: 96
   episode_length: 16
-  batch_size: 16
+  batch_size: 4          # many small steps train the conv VAE faster on CPU than few big ones
 
 model:
-  window: 16
+  window: 8
   lr: 1.0e-3
-  calibration_batches: 4
+  kl_warmup_steps: 200
+  calibration_batches: 16
 
 trainer:
-  max_epochs: 15
-  max_time: "00:00:05:00"
+  max_epochs: 30
+  max_time: "00:00:08:00"
 
 evaluators:
   prediction:
