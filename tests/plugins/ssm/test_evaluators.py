@@ -117,7 +117,7 @@ def test_prediction_writes_tables_strips_and_tensorboard(pendulum, tmp_path):
     for name in ("summary.csv", "summary.md", "per_step.csv", "per_step.png"):
         assert (ctx.output_dir / name).is_file()
     assert "eval/prediction/clean/heteroscedastic/psnr" in _scalars(tmp_path)
-    assert metrics["clean/homoscedastic/rmse"] > 0
+    assert metrics["clean/homoscedastic/rmse"] > 0 and metrics["last_frame/rmse"] > 0
 
 
 def test_latent_map_draws_and_probes(pendulum, tmp_path):
@@ -152,7 +152,7 @@ def test_regression_and_prediction_on_the_multimodal_model(tmp_path):
     _fit(model, dm, tmp_path, epochs=1)
     ctx = _ctx(tmp_path, "regression", model, dm)
     metrics = Regression(num_condition=3, horizon=4)(ctx)
-    assert _finite(metrics) and metrics["filtered/rmse"] > 0
+    assert _finite(metrics) and metrics["filtered/rmse"] > 0 and metrics["constant/rmse"] > 0
     assert (ctx.output_dir / "regression.csv").is_file()
     ctx2 = _ctx(tmp_path, "prediction", model, dm)
     pred = Prediction(num_condition=3, horizon=4, conditions={"clean": []}, num_strips=1)(ctx2)

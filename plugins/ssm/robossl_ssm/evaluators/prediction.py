@@ -5,6 +5,8 @@ latent dynamics with the recorded controls and decode; compare each predicted fr
 ground truth with the squared error summed over pixels (SE), SSIM (Gaussian window 11,
 sigma 1.5, data range 1; torchmetrics) and PSNR. ``rmse`` is ``sqrt(mean SE)``, the
 per-image Frobenius error of Table 3.1 (an RMSE of 3.2 there goes with a PSNR near 28.6).
+The row ``last_frame`` is a reference: the last clean conditioning frame repeated, the score of
+a model that knows the scene but not its motion.
 """
 
 from __future__ import annotations
@@ -98,6 +100,11 @@ class Prediction:
                 gen = torch.Generator().manual_seed(ctx.seed * 1000 + b * 31 + c)
                 cond = self._corrupt(batch["image"][:, : self.k], spec, gen)
                 target = batch["image"][:, self.k : self.k + self.horizon]
+                if c == 0:  # reference: repeat the last clean conditioning frame
+                    last = batch["image"][:, self.k - 1 : self.k].expand_as(target)
+                    acc = scores.setdefault(("last_frame", ""), {"se": [], "ssim": [], "psnr": []})
+                    for k, v in image_metrics(last, target).items():
+                        acc[k].append(v.cpu())
                 for label, flag in modes:
                     out = model.predict(batch, self.k, self.horizon, flag, images=cond)
                     m = image_metrics(out.images.clamp(0, 1), target)

@@ -75,6 +75,21 @@ class Regression:
             for m in ("rmse", "mean_error", "std_error"):
                 metrics[f"{probe}/{m}"] = row[m]
                 ctx.log.add_scalar(f"eval/{ctx.key}/{probe}/{m}", row[m])
+        # reference: always guessing the mean training position (what a latent without the
+        # object would give)
+        base = fit["predicted"][1].mean(0)
+        err = np.linalg.norm(test["predicted"][1] - base, axis=1) * self.scale
+        metrics["constant/rmse"] = float(np.sqrt((err**2).mean()))
+        rows.append(
+            {
+                "probe": "constant",
+                "rmse": metrics["constant/rmse"],
+                "mean_error": float(err.mean()),
+                "std_error": float(err.std()),
+                "train_points": len(fit["predicted"][1]),
+                "test_points": len(err),
+            }
+        )
         write_table(rows, ctx.output_dir, "regression")
         self._plot(ctx, rows)
         return metrics
