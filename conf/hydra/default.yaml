@@ -10,3 +10,10 @@ job:
   chdir: false
   env_set:
     MUJOCO_GL: ${oc.env:MUJOCO_GL,egl}
+# Lightning brings its own console handler; route its records through Hydra's handlers once.
+job_logging:
+  loggers:
+    lightning.pytorch:
+      level: INFO
+      handlers: [console, file]
+      propagate: false
