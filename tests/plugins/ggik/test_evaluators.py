@@ -18,7 +18,11 @@ from robossl_ggik import robots
 from robossl_ggik.dataset import IKProblems
 from robossl_ggik.evaluators.accuracy import Accuracy
 from robossl_ggik.evaluators.generalization import Generalization
-from robossl_ggik.evaluators.joint_limits import JointLimits, uniform_within_rate
+from robossl_ggik.evaluators.joint_limits import (
+    JointLimits,
+    nearest_in_limits,
+    uniform_within_rate,
+)
 from robossl_ggik.evaluators.multimodality import Multimodality, count_clusters
 from robossl_ggik.evaluators.refinement import Refinement
 from robossl_ggik.evaluators.tables import accuracy_stats, error_stats
@@ -171,6 +175,21 @@ def test_joint_limits_shares(make_ctx):
         p.name for p in ctx.output_dir.iterdir()
     }
     assert "eval/joint_limits/joint_limits" in figure_tags(ctx)
+
+
+def test_limits_are_checked_on_the_circle():
+    lower = torch.tensor([-3.0718, -1.0], dtype=torch.float64)
+    upper = torch.tensor([-0.0698, 1.0], dtype=torch.float64)
+    q = torch.tensor([[-6.2, 0.5], [1.0 - 2 * math.pi, 7.0]], dtype=torch.float64)
+    near = nearest_in_limits(q, lower, upper)
+    # -6.2 is 0.083 rad: 0.15 past the upper limit, not 3.1 below the lower one
+    torch.testing.assert_close(
+        near[0], torch.tensor([-6.2 + 2 * math.pi, 0.5], dtype=torch.float64)
+    )
+    torch.testing.assert_close(
+        near[1, 0], torch.tensor(1.0, dtype=torch.float64)
+    )  # 1.07 above beats 2.21 below
+    torch.testing.assert_close(near[1, 1], torch.tensor(7.0 - 2 * math.pi, dtype=torch.float64))
 
 
 def test_multimodality_counts_and_figures(make_ctx):

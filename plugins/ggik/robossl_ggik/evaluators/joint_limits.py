@@ -3,7 +3,8 @@
 The model never enforces limits; it can only have learned them from the training data. We
 report the share of samples with every joint inside its limits, the share per joint, and for
 reference the share that configurations uniform on the circle would reach (the product over
-joints of ``min(1, range / 2 pi)``: angles are wrapped by 2 pi into the limits where possible).
+joints of ``min(1, range / 2 pi)``). Angles are compared on the circle: each is shifted by a
+multiple of 2 pi to its representative nearest the limits before counting and plotting.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from robossl_ggik.evaluators.tables import save_figure, write_table
 from robossl_ggik.robots import Robot
 from robossl_ggik.sampling import check_counts
 
-__all__ = ["JointLimits", "uniform_within_rate"]
+__all__ = ["JointLimits", "nearest_in_limits", "uniform_within_rate"]
 
 _OFFSET = 47
 
@@ -37,6 +38,19 @@ def uniform_within_rate(robot: Robot) -> float:
     """Share of configurations uniform on the torus that land inside the limits (mod 2 pi)."""
     width = (robot.upper - robot.lower).clamp(0, 2 * math.pi) / (2 * math.pi)
     return float(width.prod())
+
+
+def nearest_in_limits(q: torch.Tensor, lower: torch.Tensor, upper: torch.Tensor) -> torch.Tensor:
+    """The representative ``q + 2 pi k`` of each angle closest to its limit interval.
+
+    Angles are points on the circle: a sample recovered as -6.2 rad for a joint limited to
+    [-3.07, -0.07] is 0.08 rad, 0.15 rad past the upper limit, not 3.1 rad below the lower one.
+    """
+    k = torch.arange(-2, 3, dtype=q.dtype)
+    cand = q[..., None] + 2 * math.pi * k  # (..., dof, 5)
+    lo, hi = lower.to(q)[..., None], upper.to(q)[..., None]
+    dist = torch.relu(lo - cand) + torch.relu(cand - hi)
+    return torch.gather(cand, -1, dist.argmin(-1, keepdim=True)).squeeze(-1)
 
 
 def _choose(ctx, name: str | None) -> Robot:
@@ -92,8 +106,8 @@ class JointLimits:
         gen = generator(self.seed, _OFFSET)
         goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)
         sol = solve(ctx.model, robot, goals, self.num_samples, self.keep, gen, self.max_graphs)
-        q = sol.q.reshape(-1, robot.dof)
-        lo, hi = robot.lower.to(q), robot.upper.to(q)
+        lo, hi = robot.lower.to(sol.q), robot.upper.to(sol.q)
+        q = nearest_in_limits(sol.q.reshape(-1, robot.dof), lo, hi)
         inside = (q >= lo - self.tol) & (q <= hi + self.tol)  # (S, dof)
         violation = torch.relu(torch.maximum(lo - q, q - hi))
         rows = [

@@ -87,7 +87,7 @@ def fresh_goals(ctx, robot: Robot, num: int, gen: torch.Generator) -> torch.Tens
 
 def _val_goals(ctx, robot: Robot, num: int) -> torch.Tensor | None:
     dm = ctx.datamodule
-    index = next((i for i, r in enumerate(dataset_robots(ctx)) if r is robot), None)
+    index = next((i for i, r in enumerate(dataset_robots(ctx)) if r.name == robot.name), None)
     if index is None or not getattr(dm, "num_val", 0):
         return None
     _setup(dm)
