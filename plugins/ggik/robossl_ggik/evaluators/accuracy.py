@@ -86,6 +86,7 @@ def evaluate_robots(
             base = random_baseline(robot, goals, num_samples, keep, gen)
             stats = accuracy_stats(base.pos_err, base.rot_err, pos_tol_mm, rot_tol_deg)
             rows.append(table_row(f"{robot.name} (random q)", stats, info))
+            boxes[f"{robot.name}\n(random q)"] = base.pos_err.mean(1) * 1000
             pooled["random"][0].append(base.pos_err)
             pooled["random"][1].append(base.rot_err)
     for name, (pos, rot) in pooled.items():
@@ -108,7 +109,7 @@ def _blank(extra: dict[str, dict] | None) -> dict:
 
 
 def box_plot(ctx, boxes: dict[str, torch.Tensor], name: str, title: str) -> None:
-    """Per-problem mean position errors per robot (the layout of Fig 4.3)."""
+    """Per-problem mean position errors per robot and its random baseline (Fig 4.3 layout)."""
     fig = Figure(figsize=(1.2 + 1.1 * len(boxes), 3.2))
     ax = fig.subplots()
     ax.boxplot([b.numpy() for b in boxes.values()], showfliers=False)
