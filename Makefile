@@ -22,7 +22,7 @@ demo: install
 	bash scripts/demo.sh
 
 test: install
-	$(BIN)/python -m pytest -n 2 -q
+	$(BIN)/python -m pytest -n 2 -q --durations=15
 
 lint: install
 	$(BIN)/ruff check platform plugins tests benchmarks
