@@ -1,6 +1,6 @@
 """GGIK sampling throughput (Algorithm 1) vs number of samples and vs DOF, CPU.
 
-Three ways to run the same decoder weights, measured in the same process:
+Four ways to run the same decoder weights, measured in the same process:
 
 - ``dense_dec``: one batched decoder pass over ``(G*N, nodes, nodes, F)`` tensors;
 - ``chunked``: ours, ``GGIK.sample_points`` (prior + decoder), the same batch cut into
@@ -123,6 +123,29 @@ def row(robot, n: int, args) -> dict:
     return out
 
 
+def train_throughput(hidden: int, layers: int, batch: int, repeats: int) -> tuple[float, float]:
+    """Training problems/s (forward, backward, AdamW step) and GFLOP per problem, Panda."""
+    from robossl_ggik.dataset import IKProblems
+
+    dm = IKProblems(robots="panda", num_train=batch, num_val=0, batch_size=batch)
+    dm.setup()
+    b = dm.graphs(torch.arange(batch))
+    torch.manual_seed(0)
+    model = GGIK(hidden=hidden, num_layers=layers)
+    opt = torch.optim.AdamW(model.parameters(), 3e-4)
+
+    def step() -> None:
+        out = model(b)
+        loss = model.reconstruction(out["recon"], b).mean() + out["kl"].mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    with FlopCounterMode(display=False) as fc:
+        step()
+    return batch / timed(step, repeats), fc.get_total_flops() / 1e9 / batch
+
+
 def print_table(rows: list[dict], goals: int, peak: float) -> None:
     cols = ["dof", "N", "dense_dec", "chunked", "loop_dec", "scatter_dec", "solve", "sol/s"]
     cols += ["GFLOP/s", "peak"]
@@ -156,6 +179,9 @@ def main() -> None:
     parser.add_argument("--max-loop", type=int, default=64, help="largest N for the loop")
     parser.add_argument("--max-scatter", type=int, default=1024)
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument(
+        "--train", action="store_true", help="also measure training throughput (slow)"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     samples = [1, 4, 16, 64, 256, 1024]
@@ -173,6 +199,16 @@ def main() -> None:
     print("\nRandom robots (Algorithm 2), time vs DOF at N = 32:\n")
     rand = [row(robots.random(k, k), 32, args) for k in dofs]
     print_table(rand, args.goals, peak)
+    if args.train:
+        print("\nTraining (Panda, forward + backward + AdamW):\n")
+        print("| width x layers | batch | problems/s | GFLOP/problem | GFLOP/s | peak |")
+        print("|---|---|---|---|---|---|")
+        for hidden, layers, batch in ((64, 4, 64), (128, 5, 128)):
+            rate, gflop = train_throughput(hidden, layers, batch, args.repeats)
+            print(
+                f"| {hidden} x {layers} | {batch} | {rate:.1f} | {gflop:.2f} | "
+                f"{rate * gflop:.1f} | {100 * rate * gflop / peak:.0f}% |"
+            )
 
 
 if __name__ == "__main__":

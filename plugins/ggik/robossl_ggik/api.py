@@ -107,7 +107,7 @@ def solve(
     refine: bool = False,
     checkpoint: str | os.PathLike[str] | None = None,
     *,
-    refine_iters: int = 30,
+    refine_iters: int = 100,
     generator: torch.Generator | None = None,
 ) -> Solutions:
     """Solve IK for a batch of goal poses with GGIK (Algorithm 1).
@@ -153,6 +153,7 @@ def summarize(
     keep: int = 32,
     refine: bool = False,
     seed: int = 0,
+    refine_iters: int = 100,
 ) -> dict[str, float]:
     """Table 4.1's statistics for random reachable goals of one robot, plus a random baseline.
 
@@ -162,7 +163,16 @@ def summarize(
     robot = _as_robot(robot)
     gen = torch.Generator().manual_seed(seed)
     goals = robot.fk(robot.sample(num_goals, gen))
-    res = solve(robot, goals, num_samples, keep, refine, checkpoint, generator=gen)
+    res = solve(
+        robot,
+        goals,
+        num_samples,
+        keep,
+        refine,
+        checkpoint,
+        refine_iters=refine_iters,
+        generator=gen,
+    )
     rand_q = robot.sample(num_goals * keep, gen).reshape(num_goals, keep, -1)
     rand_pos, rand_rot = kin.pose_error(robot.fk(rand_q), goals[:, None])
     out: dict[str, float] = {}
@@ -203,12 +213,20 @@ def main(argv: list[str] | None = None) -> None:
     ev.add_argument("--keep", type=int, default=32)
     ev.add_argument("--refine", action="store_true")
     ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--refine-iters", type=int, default=100)
     args = parser.parse_args(argv)
     if args.command == "export":
         print(save_shipped(load_model(args.source), args.target))
         return
     stats = summarize(
-        args.robot, args.checkpoint, args.goals, args.samples, args.keep, args.refine, args.seed
+        args.robot,
+        args.checkpoint,
+        args.goals,
+        args.samples,
+        args.keep,
+        args.refine,
+        args.seed,
+        args.refine_iters,
     )
     print(json.dumps({k: round(v, 3) for k, v in stats.items()}, indent=1))
 

@@ -8,6 +8,7 @@ defaults:
   - override /model: ggik
   - override /trainer: default
   - override /evaluators: [generalization]
+  - override /evaluators: [generalization]
 
 dataset:
   robots: random

@@ -7,6 +7,7 @@ defaults:
   - override /model: ggik
   - override /trainer: default
   - override /evaluators: [joint_limits, accuracy]
+  - override /evaluators: [joint_limits, accuracy]
 
 dataset:
   robots: panda

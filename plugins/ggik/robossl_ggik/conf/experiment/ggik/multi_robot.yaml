@@ -6,6 +6,7 @@ defaults:
   - override /dataset: ik_problems
   - override /model: ggik
   - override /trainer: default
+  - override /evaluators: [accuracy, refinement, multimodality, timing]
   - override /evaluators: [accuracy, multimodality, refinement]
 
 dataset:

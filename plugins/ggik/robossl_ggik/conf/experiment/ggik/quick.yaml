@@ -7,6 +7,7 @@ defaults:
   - override /model: ggik
   - override /trainer: cpu
   - override /evaluators: [accuracy_quick, joint_limits_quick]
+  - override /evaluators: [accuracy_quick, joint_limits_quick]
 
 dataset:
   robots: panda
