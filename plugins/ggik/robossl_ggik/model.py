@@ -67,16 +67,21 @@ class MixturePrior:
         return torch.logsumexp(torch.log_softmax(self.logits, -1) + comp, dim=-1)
 
     def sample(self, num_samples: int, generator: torch.Generator | None = None) -> torch.Tensor:
-        """``(num_samples, ..., F)`` draws: a component per node, then its Gaussian."""
+        """``(num_samples, ..., F)`` draws: a component per node, then its Gaussian.
+
+        The random numbers are drawn on the generator's device (a CPU generator works for
+        a model on a GPU) and moved to the model's.
+        """
+        dev = generator.device if generator is not None else self.mu.device
         probs = torch.softmax(self.logits, -1)
-        flat = probs.reshape(-1, probs.shape[-1])
+        flat = probs.reshape(-1, probs.shape[-1]).to(dev)
         k = torch.multinomial(flat, num_samples, replacement=True, generator=generator)
-        k = k.T.reshape(num_samples, *probs.shape[:-1])  # (S, ...)
+        k = k.T.reshape(num_samples, *probs.shape[:-1]).to(self.mu.device)  # (S, ...)
         idx = k[..., None, None].expand(*k.shape, 1, self.mu.shape[-1])
         mu = torch.gather(self.mu.expand(num_samples, *self.mu.shape), -2, idx).squeeze(-2)
         ls = torch.gather(self.log_std.expand(num_samples, *self.mu.shape), -2, idx).squeeze(-2)
-        noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
-        return mu + torch.exp(ls) * noise
+        noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=dev)
+        return mu + torch.exp(ls) * noise.to(mu.device)
 
 
 class GGIK(L.LightningModule):
