@@ -114,7 +114,8 @@ def test_prediction_writes_tables_strips_and_tensorboard(pendulum, tmp_path):
         for w in ("heteroscedastic", "homoscedastic"):
             assert f"{cond}/{w}/ssim" in metrics and 0 < metrics[f"{cond}/{w}/ssim"] <= 1
         assert (ctx.output_dir / f"strip_{cond}_0.png").is_file()
-    for name in ("summary.csv", "summary.md", "per_step.csv", "per_step.png"):
+    assert metrics["noise/alpha_min"] < metrics["clean/alpha_min"]
+    for name in ("summary.csv", "summary.md", "per_step.csv", "per_step.png", "alpha.csv"):
         assert (ctx.output_dir / name).is_file()
     assert "eval/prediction/clean/heteroscedastic/psnr" in _scalars(tmp_path)
     assert metrics["clean/homoscedastic/rmse"] > 0 and metrics["last_frame/rmse"] > 0

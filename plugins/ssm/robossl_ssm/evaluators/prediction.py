@@ -94,7 +94,7 @@ class Prediction:
         model = ctx.model.eval()
         modes = weighting_modes(model, self.weightings)
         scores: dict[tuple[str, str], dict[str, list]] = {}
-        strips = {}
+        strips, alphas = {}, {}
         for b, batch in enumerate(heldout_batches(ctx, self.max_batches)):
             for c, (name, spec) in enumerate(self.conditions.items()):
                 gen = torch.Generator().manual_seed(ctx.seed * 1000 + b * 31 + c)
@@ -105,6 +105,9 @@ class Prediction:
                     acc = scores.setdefault(("last_frame", ""), {"se": [], "ssim": [], "psnr": []})
                     for k, v in image_metrics(last, target).items():
                         acc[k].append(v.cpu())
+                if _has_weights(model):
+                    alpha = model.infer(cond, batch["action"][:, : self.k], True).alpha
+                    alphas.setdefault(name, []).append(alpha.cpu())
                 for label, flag in modes:
                     out = model.predict(batch, self.k, self.horizon, flag, images=cond)
                     m = image_metrics(out.images.clamp(0, 1), target)
@@ -115,7 +118,22 @@ class Prediction:
                         strips.setdefault(name, {"gt": (cond, target)})[label] = out.images
         if not scores:
             raise ConfigError("prediction: the held-out loader yielded no batches")
-        return self._report(ctx, scores, strips)
+        metrics = self._report(ctx, scores, strips)
+        if alphas:
+            metrics.update(self._report_alpha(ctx, alphas))
+        return metrics
+
+    def _report_alpha(self, ctx, alphas) -> dict[str, float]:
+        """Mean heteroscedastic weight (eq. 3.20) of each conditioning frame, per condition."""
+        rows, metrics = [], {}
+        for name, parts in alphas.items():
+            mean = torch.cat(parts).mean(0)
+            rows.append(
+                {"condition": name, **{f"frame{i + 1}": float(a) for i, a in enumerate(mean)}}
+            )
+            metrics[f"{name}/alpha_min"] = float(mean.min())
+        write_table(rows, ctx.output_dir, "alpha")
+        return metrics
 
     @staticmethod
     def _corrupt(images, spec, gen):
@@ -184,6 +202,11 @@ class Prediction:
                 fig.savefig(ctx.output_dir / f"strip_{name}_{i}.png", dpi=80)
                 ctx.log.add_figure(f"eval/{ctx.key}/strip/{name}/{i}", fig)
                 plt.close(fig)
+
+
+def _has_weights(model) -> bool:
+    ref = getattr(model, "reference_error", None)
+    return ref is not None and bool(torch.isfinite(ref))
 
 
 def _strip(gt: torch.Tensor, preds: dict[str, torch.Tensor], k: int):
