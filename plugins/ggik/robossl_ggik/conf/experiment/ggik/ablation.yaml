@@ -10,7 +10,6 @@ defaults:
   - override /model: ggik
   - override /trainer: default
   - override /evaluators: [accuracy]
-  - override /evaluators: [accuracy]
 
 dataset:
   robots: [ur10, kuka, lwa4d, lwa4p, panda]

@@ -8,7 +8,6 @@ defaults:
   - override /model: ggik
   - override /trainer: default
   - override /evaluators: [generalization]
-  - override /evaluators: [generalization]
 
 dataset:
   robots: random

@@ -7,7 +7,6 @@ defaults:
   - override /model: ggik
   - override /trainer: default
   - override /evaluators: [joint_limits, accuracy]
-  - override /evaluators: [joint_limits, accuracy]
 
 dataset:
   robots: panda

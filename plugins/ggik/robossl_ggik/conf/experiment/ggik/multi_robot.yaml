@@ -7,7 +7,6 @@ defaults:
   - override /model: ggik
   - override /trainer: default
   - override /evaluators: [accuracy, refinement, multimodality, timing]
-  - override /evaluators: [accuracy, multimodality, refinement]
 
 dataset:
   robots: [ur10, kuka, lwa4d, lwa4p, panda]

@@ -8,7 +8,6 @@ defaults:
   - override /model: ggik
   - override /trainer: default
   - override /evaluators: [accuracy, refinement, timing]
-  - override /evaluators: [accuracy, refinement, joint_limits, timing]
 
 dataset:
   robots: panda

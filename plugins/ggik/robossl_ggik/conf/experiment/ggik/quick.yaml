@@ -7,7 +7,6 @@ defaults:
   - override /model: ggik
   - override /trainer: cpu
   - override /evaluators: [accuracy_quick, joint_limits_quick]
-  - override /evaluators: [accuracy_quick, joint_limits_quick]
 
 dataset:
   robots: panda
