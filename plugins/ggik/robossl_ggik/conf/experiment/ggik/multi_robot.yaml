@@ -6,7 +6,7 @@ defaults:
   - override /dataset: ik_problems
   - override /model: ggik
   - override /trainer: default
-  - override /evaluators: [accuracy, refinement, multimodality, timing]
+  - override /evaluators: [accuracy, multimodality, refinement, timing]
 
 dataset:
   robots: [ur10, kuka, lwa4d, lwa4p, panda]

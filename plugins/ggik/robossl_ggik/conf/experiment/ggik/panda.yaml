@@ -7,7 +7,7 @@ defaults:
   - override /dataset: ik_problems
   - override /model: ggik
   - override /trainer: default
-  - override /evaluators: [accuracy, refinement, timing]
+  - override /evaluators: [accuracy, refinement, joint_limits, timing]
 
 dataset:
   robots: panda
