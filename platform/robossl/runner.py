@@ -241,6 +241,10 @@ def run_evaluators(
     for key, node in (cfg.get("evaluators") or {}).items():
         if node is None:
             continue
+        if "name" not in node:
+            # An experiment may tune an evaluator the command line did not select.
+            log.warning("evaluators.%s sets options but names no plugin; not run", key)
+            continue
         folder = output_dir / str(key)
         folder.mkdir(parents=True, exist_ok=True)
         try:

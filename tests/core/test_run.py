@@ -164,3 +164,12 @@ def test_sigkilled_run_resumes_in_place(plugin_site, tmp_path):
     assert "Restored all states" in result.stdout + result.stderr
     assert torch.load(last, weights_only=True)["epoch"] == epoch_at_kill + 2  # 0-based
     assert "eval/coretest_mse/mse" in json.loads((run_dir / "metrics.json").read_text())
+
+
+def test_evaluator_options_without_a_selection_are_not_run(plugin_site, tmp_path):
+    args = [*QUICK, "+evaluators.unselected.max_points=5"]
+    result = robossl(args, tmp_path, plugin_site)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "evaluators.unselected sets options but names no plugin" in result.stdout
+    (metrics_file,) = tmp_path.rglob("metrics.json")
+    assert "eval/coretest_mse/mse" in json.loads(metrics_file.read_text())
