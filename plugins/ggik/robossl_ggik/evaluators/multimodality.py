@@ -159,7 +159,7 @@ class Multimodality:
             ax.set_title(f"({chr(97 + j)}) eps = {e:g}", fontsize=9)
             ax.set_xlabel("clusters per goal")
         axes[0].set_ylabel("goals")
-        fig.suptitle(f"{robot.name}: DBSCAN clusters of GGIK samples", fontsize=9)
+        fig.suptitle(f"{robot.name}: DBSCAN clusters of GGIK samples", fontsize=9, y=1.03)
         save_figure(ctx, fig, "clusters")
 
     def _scatter(self, ctx, robot: Robot, goal: torch.Tensor, gen: torch.Generator) -> None:
