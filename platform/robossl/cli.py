@@ -6,42 +6,18 @@ and never imports torch.
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
-from collections.abc import Callable
 
 from robossl.errors import RobosslError
 
-
-def _plugins(argv: list[str]) -> int:
-    from robossl.listing import main
-
-    return main(argv)
-
-
-def _report(argv: list[str]) -> int:
-    from robossl.report import main
-
-    return main(argv)
-
-
-def _new_plugin(argv: list[str]) -> int:
-    from robossl.scaffold import main
-
-    return main(argv)
-
-
-def _resume(argv: list[str]) -> int:
-    from robossl.resume import main
-
-    return main(argv)
-
-
-SUBCOMMANDS: dict[str, Callable[[list[str]], int]] = {
-    "plugins": _plugins,
-    "report": _report,
-    "new-plugin": _new_plugin,
-    "resume": _resume,
+#: subcommand -> module with ``main(argv) -> int``, imported only when that command runs.
+SUBCOMMANDS: dict[str, str] = {
+    "plugins": "robossl.listing",
+    "report": "robossl.report",
+    "new-plugin": "robossl.scaffold",
+    "resume": "robossl.resume",
 }
 
 USAGE = """\
@@ -65,7 +41,7 @@ def main(argv: list[str] | None = None) -> int | None:
         args = ["--help"]  # then Hydra's app help: the config groups and their options
     if args and args[0] in SUBCOMMANDS:
         try:
-            return SUBCOMMANDS[args[0]](args[1:])
+            return importlib.import_module(SUBCOMMANDS[args[0]]).main(args[1:])
         except RobosslError as exc:
             print(f"robossl {args[0]}: error: {exc}", file=sys.stderr)
             return 2
