@@ -8,15 +8,6 @@ from robossl_ggik import graph, robots
 from robossl_ggik.dataset import IKProblems
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """One intra-op thread: on a shared 2-core machine more threads spin and crawl."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def test_single_robot_samples_inside_limits_and_goals_match_fk():
     dm = IKProblems(robots="panda", num_train=200, num_val=50, batch_size=32, seed=1)
     dm.setup()

@@ -6,15 +6,6 @@ import torch
 from robossl_ggik.egnn import EGNN, pair_mask
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """One intra-op thread: on a shared 2-core machine more threads spin and crawl."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 def _orthogonal(generator: torch.Generator, reflect: bool) -> torch.Tensor:
     q, _ = torch.linalg.qr(torch.randn(3, 3, generator=generator, dtype=torch.float64))
     if (torch.linalg.det(q) < 0) != reflect:

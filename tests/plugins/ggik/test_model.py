@@ -10,15 +10,6 @@ from robossl_ggik.dataset import IKProblems
 from robossl_ggik.model import GGIK, MixturePrior
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """One intra-op thread: on a shared 2-core machine more threads spin and crawl."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
-
 @pytest.fixture(scope="module")
 def batch():
     dm = IKProblems(robots=["ur10", "panda"], num_train=16, num_val=0, batch_size=16, seed=3)
