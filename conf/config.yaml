@@ -19,6 +19,9 @@ seed: 0
 fit: true
 # null | last (resume this run dir's checkpoints/last.ckpt) | <path> (evaluate that checkpoint).
 ckpt: null
+# null | <path>: train a new run starting from that checkpoint's weights (fine-tuning; the
+# optimiser and learning-rate schedule start fresh).
+init_weights: null
 # Metric returned to sweepers (Optuna minimises or maximises it).
 optimized_metric: val/loss
 # Metric the checkpoint callback watches to keep checkpoints/best.ckpt.

@@ -42,12 +42,16 @@ def run(cfg: Any) -> float | None:
 
     trainer, checkpointer = _make_trainer(cfg, output_dir)
     evaluate_only, ckpt_path = _checkpoint_plan(cfg, output_dir)
+    init_weights = _init_weights_plan(cfg, evaluate_only, ckpt_path)
     if evaluate_only:
         if ckpt_path is not None:
             _require(model, "ckpt", "evaluating a checkpoint needs a `model` to load it into")
             load_weights(model, ckpt_path)
     else:
         _require(model, "fit", "training needs a `model`; set `fit=false` for evaluation only")
+        if init_weights is not None:
+            load_weights(model, init_weights)
+            log.info("Training starts from the weights of %s", init_weights)
         trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
         best = checkpointer.best_model_path or checkpointer.last_model_path
         if best:
@@ -194,6 +198,29 @@ def _checkpoint_plan(cfg: Any, output_dir: Path) -> tuple[bool, Path | None]:
     if not path.is_file():
         raise ConfigError(f"`ckpt={ckpt}`: no such checkpoint file. Give the path of a .ckpt file.")
     return True, path
+
+
+def _init_weights_plan(cfg: Any, evaluate_only: bool, ckpt_path: Path | None) -> Path | None:
+    """The checkpoint whose weights a new training run starts from (``init_weights``).
+
+    Fine-tuning starts a fresh optimiser and schedule, unlike ``ckpt=last``, which restores
+    them; asking for both, or for ``init_weights`` without training, is a mistake.
+    """
+    init = cfg.get("init_weights")
+    if init is None:
+        return None
+    if evaluate_only or ckpt_path is not None:
+        raise ConfigError(
+            f"`init_weights={init}` starts a new training run from those weights; it cannot be "
+            "combined with `fit=false` or `ckpt=...`. Use `ckpt=<path>` alone to evaluate a "
+            "checkpoint, `ckpt=last` alone to resume."
+        )
+    path = Path(str(init)).expanduser()
+    if not path.is_file():
+        raise ConfigError(
+            f"`init_weights={init}`: no such checkpoint file. Give the path of a .ckpt file."
+        )
+    return path
 
 
 def load_weights(model: Any, path: str | Path) -> None:

@@ -83,6 +83,20 @@ def test_evaluating_a_checkpoint_without_training(trained, plugin_site, tmp_path
     assert "train/loss" not in again
 
 
+def test_init_weights_starts_training_from_a_checkpoint(trained, plugin_site, tmp_path):
+    # with a zero learning rate the fine-tuned model keeps the loaded weights exactly
+    ckpt = trained / "checkpoints" / "best.ckpt"
+    args = [*QUICK, f"init_weights={ckpt}", "model.lr=0", "trainer.max_epochs=1"]
+    result = robossl(args, tmp_path, plugin_site)
+    assert result.returncode == 0, result.stderr[-3000:]
+    output = result.stdout + result.stderr
+    assert "Training starts from the weights of" in output
+    again = json.loads((run_dir_of(output) / "metrics.json").read_text())
+    first = json.loads((trained / "metrics.json").read_text())
+    assert again["eval/coretest_mse/mse"] == pytest.approx(first["eval/coretest_mse/mse"])
+    assert "train/loss" in again
+
+
 def test_fit_false_runs_evaluators_only(trained, plugin_site, tmp_path):
     ckpt = trained / "checkpoints" / "last.ckpt"
     result = robossl([*QUICK, "fit=false", f"ckpt={ckpt}"], tmp_path, plugin_site)
@@ -100,6 +114,8 @@ def test_fit_false_runs_evaluators_only(trained, plugin_site, tmp_path):
         (["model.name=coretset"], "Did you mean 'coretest'"),
         (["trainer.max_epochs=many"], "trainer.max_epochs='many'"),
         (["seed=1.5"], "`seed` must be an integer"),
+        (["init_weights=/nonexistent/w.ckpt"], "`init_weights=/nonexistent/w.ckpt`: no such"),
+        (["init_weights=/nonexistent/w.ckpt", "fit=false"], "cannot be combined with `fit=false`"),
     ],
 )
 def test_bad_input_is_one_clear_error(plugin_site, tmp_path, args, expected):
