@@ -344,6 +344,12 @@ class StructuredSSM(L.LightningModule):
         return Belief(mean, cov, step.hidden)
 
     @torch.no_grad()
+    def frame_weights(self, images: Tensor) -> Tensor:
+        """The eq. 3.20 weights ``alpha (N,)`` of frames ``(N, C, 64, 64)``, whatever the
+        configured weighting (for diagnostics: what the heteroscedastic filter would do)."""
+        return self._measure(images[:, None], True)[2][:, 0]
+
+    @torch.no_grad()
     def linearize_plan(self, belief: Belief, plan: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         """Roll the GRU along a plan ``(N, H, m)``: local ``A, B`` and the mean states.
 

@@ -4,6 +4,7 @@ import functools
 import math
 
 import lightning as L
+import numpy as np
 import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -11,13 +12,15 @@ from torch.utils.data import DataLoader, Dataset
 from torch.utils.tensorboard import SummaryWriter
 
 from robossl.context import EvalContext
+from robossl.errors import ConfigError
 from robossl_ssm.dataset import RolloutDataModule
-from robossl_ssm.evaluators.latent_map import LatentMap
+from robossl_ssm.evaluators.latent_map import LatentMap, angle_indices, linear_r2, probe_targets
 from robossl_ssm.evaluators.mpc import MPCTracking
 from robossl_ssm.evaluators.prediction import Prediction
 from robossl_ssm.evaluators.regression import Regression
 from robossl_ssm.multimodal import MultimodalSSM
 from robossl_ssm.simulators.pendulum import make_pendulum
+from robossl_ssm.simulators.reacher import make_reacher
 from robossl_ssm.structured import StructuredSSM
 
 
@@ -158,3 +161,54 @@ def test_regression_and_prediction_on_the_multimodal_model(tmp_path):
     ctx2 = _ctx(tmp_path, "prediction", model, dm)
     pred = Prediction(num_condition=3, horizon=4, conditions={"clean": []}, num_strips=1)(ctx2)
     assert _finite(pred) and "clean/psnr" in pred
+
+
+def test_latent_map_probes_named_joint_angles_through_cos_sin():
+    # The reacher's joint angles are named "shoulder" and "wrist", not "angle": listed in
+    # angle_columns they must be probed through cos/sin, or the wrapped shoulder (which jumps
+    # from pi to -pi) cannot be fitted linearly even from latents that hold it exactly.
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-np.pi, np.pi, size=(400, 2))
+    state = np.concatenate([q, rng.normal(size=(400, 2))], 1)
+    z = np.concatenate([np.cos(q), np.sin(q), state[:, 2:]], 1)
+    names = ["shoulder", "wrist", "shoulder_velocity", "wrist_velocity"]
+    targets = probe_targets(state, names, angle_columns=[0, 1])
+    assert targets["shoulder"].shape == (400, 2) and targets["shoulder_velocity"].shape == (400,)
+    assert linear_r2(z, targets["shoulder"]) > 0.999
+    assert linear_r2(z, targets["wrist"]) > 0.999
+    assert linear_r2(z, probe_targets(state, names)["shoulder"]) < 0.9  # raw angle: no ring
+    assert angle_indices(["angle", "angular_velocity"]) == {0}  # the pendulum default
+    with pytest.raises(ConfigError, match="angle_columns"):
+        angle_indices(names, [4])
+
+
+def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
+    """Both joints reach the goal pose, the diagnostics are recorded, u = 0 is the bar."""
+    torch.manual_seed(0)
+    model = StructuredSSM(action_dim=2, dim_a=4, dim_z=4, num_bases=3, hidden_size=16).eval()
+    model.reference_error.fill_(50.0)  # as if calibrated on training frames
+    ctx = _ctx(tmp_path, "mpc", model, None, simulator=functools.partial(make_reacher))
+    ev = MPCTracking(
+        steps=4,
+        horizon=3,
+        settings=[[0, 0], [1, 2]],
+        trials=1,
+        repeats=1,
+        max_iters=2,
+        goal_qpos=[0.5, -0.8],
+        joint_columns=[0, 1],
+    )
+    _, q_goal = ev._goal(make_reacher(random_state=0))
+    np.testing.assert_allclose(q_goal, [0.5, -0.8], atol=1e-9)
+    metrics = ev(ctx)
+    for w in ("heteroscedastic", "homoscedastic"):
+        assert metrics[f"{w}/No0_D0/latent_dev"] == 0.0
+        assert math.isnan(metrics[f"{w}/No0_D0/alpha_occluded"])
+        assert metrics[f"{w}/No1_D2/latent_dev"] >= 0.0
+        assert metrics[f"{w}/No1_D2/alpha_occluded"] > 0
+        assert metrics[f"{w}/No1_D2/alpha_clean"] > 0
+        assert metrics[f"{w}/No1_D2/final_error"] >= 0.0
+    assert metrics["zero_control/cost"] > 0
+    summary = (ctx.output_dir / "summary.md").read_text()
+    assert "zero_control" in summary and "latent_dev" in summary
+    assert (ctx.output_dir / "trajectory.png").is_file()

@@ -8,10 +8,14 @@ and for frames with occluding boxes, with and without heteroscedastic weighting 
 
 The returned numbers make the pictures comparable across runs: the R^2 of a linear
 least-squares fit from latent to each state column (for angles, to their cosine and sine, as a
-ring manifold is the expected shape), for inferred and for predicted latents.
+ring manifold is the expected shape), for inferred and for predicted latents. Angle columns are
+those named ``angle`` (pendulum) or listed in ``angle_columns`` (reacher: shoulder and wrist,
+whose names do not say so).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import matplotlib
 
@@ -20,10 +24,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+from robossl.errors import ConfigError  # noqa: E402
 from robossl_ssm.corruptions import corrupt  # noqa: E402
 from robossl_ssm.evaluators import heldout_batches, require, write_table  # noqa: E402
 
-__all__ = ["LatentMap", "linear_r2"]
+__all__ = ["LatentMap", "angle_indices", "linear_r2", "probe_targets"]
 
 
 def linear_r2(x: np.ndarray, y: np.ndarray) -> float:
@@ -36,11 +41,28 @@ def linear_r2(x: np.ndarray, y: np.ndarray) -> float:
     return float(1.0 - resid / total) if total > 0 else float("nan")
 
 
-def _targets(state: np.ndarray, names: list[str]) -> dict[str, np.ndarray]:
+def angle_indices(names: list[str], angle_columns: Sequence[int] | None = None) -> set[int]:
+    """State columns that are angles: ``angle_columns`` if given, else names holding "angle"."""
+    if angle_columns is not None:
+        bad = [i for i in angle_columns if not 0 <= int(i) < len(names)]
+        if bad:
+            raise ConfigError(
+                f"latent_map angle_columns {list(angle_columns)} out of range for the state "
+                f"columns {names}"
+            )
+        return {int(i) for i in angle_columns}
+    return {i for i, name in enumerate(names) if "angle" in name}
+
+
+def probe_targets(
+    state: np.ndarray, names: list[str], angle_columns: Sequence[int] | None = None
+) -> dict[str, np.ndarray]:
+    """Probe target per state column: ``(cos, sin)`` for angles, the value otherwise."""
+    angles = angle_indices(names, angle_columns)
     out = {}
     for i, name in enumerate(names):
         col = state[:, i]
-        out[name] = np.stack([np.cos(col), np.sin(col)], 1) if "angle" in name else col
+        out[name] = np.stack([np.cos(col), np.sin(col)], 1) if i in angles else col
     return out
 
 
@@ -54,6 +76,7 @@ class LatentMap:
         occlusion_level: box area fraction.
         max_batches: held-out batches (None: all).
         max_points: points drawn per panel.
+        angle_columns: state columns probed through cos/sin (None: columns named "angle").
     """
 
     def __init__(
@@ -64,10 +87,12 @@ class LatentMap:
         occlusion_level: float = 0.3,
         max_batches: int | None = 4,
         max_points: int = 4000,
+        angle_columns: Sequence[int] | None = None,
     ):
         self.k, self.horizon = num_condition, horizon
         self.occluded, self.level = occluded_frames, occlusion_level
         self.max_batches, self.max_points = max_batches, max_points
+        self.angle_columns = None if angle_columns is None else [int(i) for i in angle_columns]
 
     def __call__(self, ctx) -> dict[str, float]:
         """Collect latents, fit the R^2 probes, draw the maps."""
@@ -90,19 +115,20 @@ class LatentMap:
                 acc[1].append(truth)
         z, s = torch.cat(inferred).numpy(), torch.cat(states).numpy()
         metrics, rows = {}, []
-        for name, target in _targets(s, names).items():
+        for name, target in probe_targets(s, names, self.angle_columns).items():
             metrics[f"inferred/r2/{name}"] = linear_r2(z, target)
         for label, (zs, ss) in predicted.items():
             zp, sp = torch.cat(zs).numpy(), torch.cat(ss).numpy()
-            for name, target in _targets(sp, names).items():
+            for name, target in probe_targets(sp, names, self.angle_columns).items():
                 metrics[f"predicted/{label}/r2/{name}"] = linear_r2(zp, target)
         for k, v in metrics.items():
             rows.append({"metric": k, "value": v})
             ctx.log.add_scalar(f"eval/{ctx.key}/{k}", v)
         write_table(rows, ctx.output_dir, "r2")
-        self._draw(ctx, "inferred", {"inferred": (z, s)}, names)
+        angles = angle_indices(names, self.angle_columns)
+        self._draw(ctx, "inferred", {"inferred": (z, s)}, names, angles)
         pred = {k: (torch.cat(v[0]).numpy(), torch.cat(v[1]).numpy()) for k, v in predicted.items()}
-        self._draw(ctx, "predicted", pred, names[:1])
+        self._draw(ctx, "predicted", pred, names[:1], angles)
         return metrics
 
     def _variants(self, model, batch, gen):
@@ -117,7 +143,7 @@ class LatentMap:
         else:
             yield "occluded", occluded, None
 
-    def _draw(self, ctx, title: str, panels: dict, names: list[str]) -> None:
+    def _draw(self, ctx, title: str, panels: dict, names: list[str], angles: set[int]) -> None:
         """One row per state column, one column per panel (3-D scatter when n = 3)."""
         cols, rows = len(panels), max(1, len(names))
         three_d = next(iter(panels.values()))[0].shape[1] == 3
@@ -135,7 +161,7 @@ class LatentMap:
                     *proj.T[: 3 if three_d else 2],
                     c=color,
                     s=3,
-                    cmap="hsv" if "angle" in name else "viridis",
+                    cmap="hsv" if r in angles else "viridis",
                 )
                 ax.set_title(f"{label}: {name}", fontsize=8)
                 fig.colorbar(sc, ax=ax, shrink=0.6)

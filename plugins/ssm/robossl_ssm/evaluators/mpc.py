@@ -6,6 +6,17 @@ latent state of a goal image. Occlusions appear ``N_o`` times for ``D`` consecut
 at uniformly drawn steps; the cost is the cumulative squared error of the simulator's joint
 angles, ``sum_k ||q_goal - q_k||^2`` (angles wrapped). With and without heteroscedastic
 weighting run under the same seeds, so both see identical starts and occlusions.
+
+Beside the cost, every episode records why a weighting helps or not:
+
+- ``final_error``: ``||q_goal - q_K||`` at the last step (does the controller reach the goal).
+- ``latent_dev``: the mean distance between the belief and a shadow filter that is fed the
+  same controls but the clean frames, over the steps from the first occlusion on (how much the
+  occlusions corrupt the state estimate; 0 without occlusions).
+- ``alpha_occluded`` / ``alpha_clean``: the mean eq. 3.20 weight the model gives the occluded
+  and the clean frames of the loop (what the heteroscedastic filter does with them).
+
+and each trial gets a ``zero_control`` reference: the cost of applying ``u = 0`` throughout.
 """
 
 from __future__ import annotations
@@ -125,7 +136,7 @@ class MPCTracking:
                         seed = ctx.seed * 100_000 + trial * 1000 + s * 10 + rep
                         rng = np.random.default_rng(seed)
                         occluded = occlusion_steps(count, duration, self.steps, rng)
-                        cost, trace = self._episode(
+                        cost, trace, diag = self._episode(
                             ctx, model, mpc, goal_z, q_goal, trial, occluded, flag, seed
                         )
                         rows.append(
@@ -136,11 +147,13 @@ class MPCTracking:
                                 "duration": duration,
                                 "repeat": rep,
                                 "cost": cost,
+                                **diag,
                             }
                         )
                         if rep == 0 and trial == 0:
                             traces[(label, count, duration)] = (trace, sorted(occluded))
-        return self._report(ctx, rows, traces, q_goal)
+        zero = [self._zero_control_cost(ctx, q_goal, trial) for trial in range(self.trials)]
+        return self._report(ctx, rows, traces, q_goal, zero)
 
     def _goal(self, env) -> tuple[torch.Tensor, np.ndarray]:
         ts = env.reset()
@@ -162,6 +175,7 @@ class MPCTracking:
         return model.infer(images, zeros, flag).result.smoothed_mean[0, -1]
 
     def _episode(self, ctx, model, mpc, goal_z, q_goal, trial, occluded, flag, seed):
+        """One closed-loop episode; returns its cost, joint trace and diagnostics."""
         env = ctx.simulator(random_state=1_000 + trial)
         m = model.hparams.action_dim
         ts = env.reset()
@@ -172,52 +186,93 @@ class MPCTracking:
         belief = model.start_belief(
             torch.stack(frames)[None], torch.zeros(1, self.initial_frames - 1, m), flag
         )
+        shadow = belief  # the same filter fed the clean frames
         gen = torch.Generator().manual_seed(seed)
-        plan, cost, trace = None, 0.0, []
+        plan, cost, trace, devs = None, 0.0, [], []
+        alphas = {True: [], False: []}
+        first = min(occluded) if occluded else None
         spec = env.action_spec()
         for k in range(self.steps):
             result = mpc.plan(model, belief, goal_z, plan)
             u = np.clip(result.controls[0], spec.minimum, spec.maximum)
             ts = env.step(u)
             q = np.asarray(ts.observation["state"])[self.joints]
-            err = q_goal - q
-            if self.wrap:
-                err = (err + np.pi) % (2 * np.pi) - np.pi
-            cost += float((err**2).sum())
+            cost += float((self._error(q_goal, q) ** 2).sum())
             trace.append(q.copy())
-            image = _frame(ts)
+            clean = _frame(ts)
+            image = clean
             if k in occluded:
-                image = corrupt(image[None, None], "occlusion", self.level, gen)[0, 0]
-            belief = model.advance(
-                belief, torch.as_tensor(u, dtype=torch.float32)[None], image[None], flag
-            )
+                image = corrupt(clean[None, None], "occlusion", self.level, gen)[0, 0]
+            u_t = torch.as_tensor(u, dtype=torch.float32)[None]
+            belief = model.advance(belief, u_t, image[None], flag)
+            if first is not None:
+                shadow = model.advance(shadow, u_t, clean[None], flag)
+                if k >= first:
+                    devs.append(float((belief.mean - shadow.mean).norm()))
+            if _has_weights(model):
+                alphas[k in occluded].append(float(model.frame_weights(image[None])[0]))
             plan = mpc.shift(result.controls)
-        return cost, np.stack(trace)
+        diagnostics = {
+            "final_error": float(np.linalg.norm(self._error(q_goal, trace[-1]))),
+            "latent_dev": float(np.mean(devs)) if devs else 0.0,
+            "alpha_occluded": _mean(alphas[True]),
+            "alpha_clean": _mean(alphas[False]),
+        }
+        return cost, np.stack(trace), diagnostics
+
+    def _zero_control_cost(self, ctx, q_goal, trial) -> float:
+        """The cost of ``u = 0`` for all K steps from the trial's start (the do-nothing bar)."""
+        env = ctx.simulator(random_state=1_000 + trial)
+        m = env.action_spec().shape[0]
+        env.reset()
+        for _ in range(self.initial_frames - 1):
+            env.step(np.zeros(m))
+        cost = 0.0
+        for _ in range(self.steps):
+            q = np.asarray(env.step(np.zeros(m)).observation["state"])[self.joints]
+            cost += float((self._error(q_goal, q) ** 2).sum())
+        return cost
+
+    def _error(self, q_goal: np.ndarray, q: np.ndarray) -> np.ndarray:
+        err = q_goal - q
+        return (err + np.pi) % (2 * np.pi) - np.pi if self.wrap else err
 
     # ----------------------------------------------------------------- reporting
-    def _report(self, ctx, rows, traces, q_goal) -> dict[str, float]:
+    def _report(self, ctx, rows, traces, q_goal, zero) -> dict[str, float]:
         write_table(rows, ctx.output_dir, "episodes")
         metrics, summary = {}, []
         for label, _ in self.weightings:
-            costs = [r["cost"] for r in rows if r["weighting"] == label]
-            metrics[f"{label}/cost"] = float(np.mean(costs))
+            mine = [r for r in rows if r["weighting"] == label]
+            metrics[f"{label}/cost"] = float(np.mean([r["cost"] for r in mine]))
             for count, duration in self.settings:
-                sel = [
-                    r["cost"]
-                    for r in rows
-                    if r["weighting"] == label and (r["count"], r["duration"]) == (count, duration)
-                ]
+                sel = [r for r in mine if (r["count"], r["duration"]) == (count, duration)]
+                costs = [r["cost"] for r in sel]
                 name = f"No{count}_D{duration}"
-                metrics[f"{label}/{name}/cost"] = float(np.mean(sel))
-                summary.append(
-                    {
-                        "weighting": label,
-                        "setting": name,
-                        "mean": float(np.mean(sel)),
-                        "std": float(np.std(sel)),
-                        "episodes": len(sel),
-                    }
-                )
+                metrics[f"{label}/{name}/cost"] = float(np.mean(costs))
+                row = {
+                    "weighting": label,
+                    "setting": name,
+                    "mean": float(np.mean(costs)),
+                    "std": float(np.std(costs)),
+                    "episodes": len(sel),
+                }
+                for diag in ("final_error", "latent_dev", "alpha_occluded", "alpha_clean"):
+                    row[diag] = _mean([r[diag] for r in sel])
+                    metrics[f"{label}/{name}/{diag}"] = row[diag]
+                summary.append(row)
+        metrics["zero_control/cost"] = float(np.mean(zero))
+        summary.append(
+            {
+                "weighting": "zero_control",
+                "setting": "-",
+                "mean": float(np.mean(zero)),
+                "std": float(np.std(zero)),
+                "episodes": len(zero),
+                **dict.fromkeys(
+                    ("final_error", "latent_dev", "alpha_occluded", "alpha_clean"), float("nan")
+                ),
+            }
+        )
         for k, v in metrics.items():
             ctx.log.add_scalar(f"eval/{ctx.key}/{k}", v)
         write_table(summary, ctx.output_dir, "summary")
@@ -240,6 +295,9 @@ class MPCTracking:
                 yerr=[rows[n]["std"] for n in names],
                 capsize=3,
             )
+        zero = [r["mean"] for r in summary if r["weighting"] == "zero_control"]
+        if zero:
+            ax.axhline(zero[0], color="k", ls=":", lw=1, label="u = 0 throughout")
         ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2, names)
         ax.set_ylabel("tracking cost")
         ax.legend(fontsize=7)
@@ -249,21 +307,35 @@ class MPCTracking:
         plt.close(fig)
 
     def _plot_traces(self, ctx, traces, q_goal) -> None:
-        fig, ax = plt.subplots(figsize=(6, 3.2))
+        """Joint trajectories of trial 0 in the last setting, one panel per joint."""
+        joints = len(q_goal)
+        fig, axes = plt.subplots(joints, 1, figsize=(6, 2.4 * joints + 0.6), squeeze=False)
         last = self.settings[-1]
-        for (label, count, duration), (trace, occ) in traces.items():
-            if (count, duration) == last:
-                ax.plot(trace[:, 0], label=label)
-                for k in occ:
-                    ax.axvspan(k - 0.5, k + 0.5, color="grey", alpha=0.15)
-        ax.axhline(q_goal[0], color="k", ls="--", lw=0.8, label="goal")
-        ax.set_xlabel("step")
-        ax.set_ylabel("joint angle")
-        ax.legend(fontsize=7)
+        for j, ax in enumerate(axes[:, 0]):
+            for (label, count, duration), (trace, occ) in traces.items():
+                if (count, duration) == last:
+                    ax.plot(trace[:, j], label=label)
+                    if label == self.weightings[0][0]:
+                        for k in occ:
+                            ax.axvspan(k - 0.5, k + 0.5, color="grey", alpha=0.15)
+            ax.axhline(q_goal[j], color="k", ls="--", lw=0.8, label="goal")
+            ax.set_ylabel(f"joint {self.joints[j]} angle")
+        axes[-1, 0].set_xlabel("step")
+        axes[0, 0].legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(ctx.output_dir / "trajectory.png", dpi=100)
         ctx.log.add_figure(f"eval/{ctx.key}/trajectory", fig)
         plt.close(fig)
+
+
+def _has_weights(model) -> bool:
+    ref = getattr(model, "reference_error", None)
+    return ref is not None and bool(torch.isfinite(ref)) and hasattr(model, "frame_weights")
+
+
+def _mean(values) -> float:
+    values = [v for v in values if np.isfinite(v)]
+    return float(np.mean(values)) if values else float("nan")
 
 
 def _frame(ts) -> torch.Tensor:

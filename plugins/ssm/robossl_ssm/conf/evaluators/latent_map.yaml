@@ -8,3 +8,4 @@ latent_map:
   occlusion_level: 0.3
   max_batches: 4
   max_points: 4000
+  angle_columns: null     # state columns probed through cos/sin (null: columns named "angle")

@@ -28,6 +28,7 @@ evaluators:
     horizon: 11
   latent_map:
     horizon: 11
+    angle_columns: [0, 1]    # shoulder, wrist: probed through cos/sin (the shoulder wraps)
   mpc:
     goal_qpos: [0.5, -0.8]   # shoulder, wrist (rad)
     joint_columns: [0, 1]
