@@ -11,7 +11,10 @@ Posterior ``q(z_i | G) = N(mu_i, diag sigma_i^2)`` (Eq. 4.8); its head reads the
 partial-graph embeddings of each node (the partial graph is part of ``G``). Prior
 ``p(z_i | G~) = sum_k pi_ki N(mu_ki, diag sigma_ki^2)`` with ``K = 16`` (Eq. 4.6). Likelihood
 ``N(p_i | mu_i, sigma_eps I)`` with a fixed small ``sigma_eps`` (Eq. 4.5), which makes the
-reconstruction term a weighted squared error. The KL between a Gaussian and a mixture has
+reconstruction term a weighted squared error. The loss is ``rec_gain * |e|^2 + beta * KL`` in
+metres and nats, so ``sigma_eps = sqrt(beta / (2 rec_gain))``: beta = 1 means a likelihood
+22 cm wide, under which an informative latent does not pay and the posterior collapses onto
+the prior (samples for one goal all alike). The default beta = 1e-3 is sigma_eps = 7 mm. The KL between a Gaussian and a mixture has
 no closed form, so it is a one-sample Monte Carlo estimate, as the authors do.
 
 The training batch is a mapping of dense tensors named as the fields of
@@ -94,7 +97,7 @@ class GGIK(L.LightningModule):
         num_layers: int = 5,
         latent_dim: int = 16,
         num_components: int = 16,
-        beta: float = 1.0,
+        beta: float = 1e-3,
         rec_gain: float = 10.0,
         lr: float = 3e-4,
         weight_decay: float = 1e-2,
@@ -111,7 +114,8 @@ class GGIK(L.LightningModule):
             num_layers: message-passing layers per GNN (5 in the dissertation).
             latent_dim: per-node latent size ``F`` (16).
             num_components: Gaussian components of the prior per node ``K`` (16).
-            beta: weight of the KL term of the ELBO (Eq. 4.7).
+            beta: weight of the KL term of the ELBO (Eq. 4.7); it sets the likelihood width
+                ``sigma_eps = sqrt(beta / (2 rec_gain))`` (1e-3: 7 mm).
             rec_gain: reconstruction weight of nodes with unknown positions; nodes whose
                 position the partial graph fixes (base and end effector) get weight 1.
             lr: AdamW learning rate (3e-4).
