@@ -17,7 +17,7 @@ from robossl_ssm.dataset import RolloutDataModule
 from robossl_ssm.evaluators.latent_map import LatentMap, angle_indices, linear_r2, probe_targets
 from robossl_ssm.evaluators.mpc import MPCTracking
 from robossl_ssm.evaluators.prediction import Prediction
-from robossl_ssm.evaluators.regression import Regression
+from robossl_ssm.evaluators.regression import Regression, fit_predict
 from robossl_ssm.multimodal import MultimodalSSM
 from robossl_ssm.simulators.pendulum import make_pendulum
 from robossl_ssm.simulators.reacher import make_reacher
@@ -155,12 +155,33 @@ def test_regression_and_prediction_on_the_multimodal_model(tmp_path):
     dm = _PushData()
     _fit(model, dm, tmp_path, epochs=1)
     ctx = _ctx(tmp_path, "regression", model, dm)
-    metrics = Regression(num_condition=3, horizon=4)(ctx)
+    metrics = Regression(
+        num_condition=3, horizon=4, probes=["linear", "mlp"], pusher_columns=[0, 1]
+    )(ctx)
     assert _finite(metrics) and metrics["filtered/rmse"] > 0 and metrics["constant/rmse"] > 0
+    assert {"mlp/predicted/rmse", "pusher/filtered/rmse", "pusher/mlp/filtered/rmse"} <= set(
+        metrics
+    )
+    assert "pusher/constant/rmse" in metrics
     assert (ctx.output_dir / "regression.csv").is_file()
     ctx2 = _ctx(tmp_path, "prediction", model, dm)
     pred = Prediction(num_condition=3, horizon=4, conditions={"clean": []}, num_strips=1)(ctx2)
     assert _finite(pred) and "clean/psnr" in pred
+
+
+def test_regression_rejects_an_unknown_probe():
+    with pytest.raises(ConfigError, match="probes must be drawn from"):
+        Regression(probes=["ridge"])
+
+
+def test_linear_probe_recovers_a_linear_map_and_mlp_a_nonlinear_one():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(600, 3))
+    linear, curved = x @ [[1.0, 0.0], [2.0, 1.0], [0.0, -1.0]], np.c_[x[:, 0] ** 2, np.abs(x[:, 1])]
+    assert np.abs(fit_predict("linear", x[:500], linear[:500], x[500:]) - linear[500:]).max() < 1e-9
+    mlp = fit_predict("mlp", x[:500], curved[:500], x[500:])
+    ols = fit_predict("linear", x[:500], curved[:500], x[500:])
+    assert np.abs(mlp - curved[500:]).mean() < 0.5 * np.abs(ols - curved[500:]).mean()
 
 
 def test_latent_map_probes_named_joint_angles_through_cos_sin():

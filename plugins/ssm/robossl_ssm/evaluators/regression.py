@@ -5,6 +5,10 @@ states to the pushed plate's position. Two probes, both fitted on training seque
 on the held-out ones: from *filtered* latents of the conditioning frames, and from *predicted*
 latents (condition on ``k`` frames, roll the learned dynamics with the known controls). Poor
 predicted-latent regression means the latent state lacks the object or its dynamics are off.
+
+Two diagnostics beside Table 3.3's linear probe say *why* one latent space probes worse than
+another: an MLP probe (is the plate there but not linearly arranged?) and a probe for the
+pusher tip from proprioception (what the latent spends its dimensions on).
 """
 
 from __future__ import annotations
@@ -14,9 +18,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from robossl.errors import ConfigError
-from robossl_ssm.evaluators import heldout_batches, require, write_table
+from robossl_ssm.evaluators import heldout_batches, key, require, write_table
 
-__all__ = ["Regression"]
+__all__ = ["Regression", "fit_predict"]
+
+PROBES = ("linear", "mlp")
 
 
 class Regression:
@@ -29,6 +35,10 @@ class Regression:
         unit_scale: factor applied to errors (100: metres to centimetres, as Table 3.3).
         max_train_batches: training batches used to fit the regressors.
         max_batches: held-out batches scored (None: all).
+        probes: ``linear`` (least squares, Table 3.3) and/or ``mlp`` (a small scikit-learn
+            MLP on standardised latents, fixed seed).
+        pusher_columns: also probe these columns of the last proprioceptive sample of each
+            frame (the pusher tip: 0, 1); None: plate only.
     """
 
     def __init__(
@@ -39,13 +49,20 @@ class Regression:
         unit_scale: float = 100.0,
         max_train_batches: int | None = 16,
         max_batches: int | None = None,
+        probes: Sequence[str] = ("linear",),
+        pusher_columns: Sequence[int] | None = None,
     ):
+        bad = [p for p in probes if p not in PROBES]
+        if bad or not probes:
+            raise ConfigError(f"regression: probes must be drawn from {PROBES}, got {list(probes)}")
         self.k, self.horizon = num_condition, horizon
         self.columns, self.scale = list(target_columns), unit_scale
         self.max_train_batches, self.max_batches = max_train_batches, max_batches
+        self.probes = list(probes)
+        self.pusher_columns = None if pusher_columns is None else list(pusher_columns)
 
     def __call__(self, ctx) -> dict[str, float]:
-        """Fit both probes on training latents, report held-out RMSE and mean error."""
+        """Fit the probes on training latents, report held-out RMSE and mean error."""
         require(ctx, what="regression")
         model = ctx.model.eval()
         device = next(model.parameters()).device
@@ -57,46 +74,36 @@ class Regression:
         fit = self._features(model, train)
         test = self._features(model, heldout_batches(ctx, self.max_batches))
         metrics, rows = {}, []
-        for probe in ("filtered", "predicted"):
-            (x_tr, y_tr), (x_te, y_te) = fit[probe], test[probe]
-            X = np.concatenate([x_tr, np.ones((len(x_tr), 1))], 1)
-            coef, *_ = np.linalg.lstsq(X, y_tr, rcond=None)
-            pred = np.concatenate([x_te, np.ones((len(x_te), 1))], 1) @ coef
-            err = np.linalg.norm(pred - y_te, axis=1) * self.scale
-            row = {
-                "probe": probe,
-                "rmse": float(np.sqrt((err**2).mean())),
-                "mean_error": float(err.mean()),
-                "std_error": float(err.std()),
-                "train_points": len(x_tr),
-                "test_points": len(x_te),
-            }
-            rows.append(row)
-            for m in ("rmse", "mean_error", "std_error"):
-                metrics[f"{probe}/{m}"] = row[m]
-                ctx.log.add_scalar(f"eval/{ctx.key}/{probe}/{m}", row[m])
+        for target in fit:
+            for probe in self.probes:
+                for latents in ("filtered", "predicted"):
+                    (x_tr, y_tr), (x_te, y_te) = fit[target][latents], test[target][latents]
+                    err = np.linalg.norm(fit_predict(probe, x_tr, y_tr, x_te) - y_te, axis=1)
+                    row = _error_row(err * self.scale, len(x_tr))
+                    rows.append({"target": target, "probe": probe, "latents": latents, **row})
+                    # Table 3.3's linear plate probe keeps the short names
+                    prefix = key(
+                        "" if target == "plate" else target, "" if probe == "linear" else probe
+                    )
+                    for m in ("rmse", "mean_error", "std_error"):
+                        name = key(prefix, latents, m)
+                        metrics[name] = row[m]
+                        ctx.log.add_scalar(f"eval/{ctx.key}/{name}", row[m])
         # reference: always guessing the mean training position (what a latent without the
         # object would give)
-        base = fit["predicted"][1].mean(0)
-        err = np.linalg.norm(test["predicted"][1] - base, axis=1) * self.scale
-        metrics["constant/rmse"] = float(np.sqrt((err**2).mean()))
-        rows.append(
-            {
-                "probe": "constant",
-                "rmse": metrics["constant/rmse"],
-                "mean_error": float(err.mean()),
-                "std_error": float(err.std()),
-                "train_points": len(fit["predicted"][1]),
-                "test_points": len(err),
-            }
-        )
+        for target in fit:
+            y_tr, y_te = fit[target]["predicted"][1], test[target]["predicted"][1]
+            err = np.linalg.norm(y_te - y_tr.mean(0), axis=1) * self.scale
+            row = _error_row(err, len(y_tr))
+            metrics[key("" if target == "plate" else target, "constant", "rmse")] = row["rmse"]
+            rows.append({"target": target, "probe": "constant", "latents": "-", **row})
         write_table(rows, ctx.output_dir, "regression")
         self._plot(ctx, rows)
         return metrics
 
-    def _features(self, model, batches) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        xs = {"filtered": [], "predicted": []}
-        ys = {"filtered": [], "predicted": []}
+    def _features(self, model, batches) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
+        """``{target: {latents: (X, Y)}}`` over the batches; targets plate (and pusher)."""
+        pairs: dict[tuple[str, str], tuple[list, list]] = {}
         for batch in batches:
             T = batch["image"].shape[1]
             horizon = min(self.horizon, T - self.k)
@@ -106,17 +113,28 @@ class Regression:
                     f"num_condition={self.k}; lower num_condition or use longer sequences"
                 )
             out = model.predict(batch, self.k, horizon)
-            state = batch["state"][..., self.columns]
-            pairs = {
-                "filtered": (out.filtered, state[:, : self.k]),
-                "predicted": (out.predicted, state[:, self.k : self.k + horizon]),
-            }
-            for probe, (z, y) in pairs.items():
-                xs[probe].append(z.reshape(-1, z.shape[-1]).cpu().numpy())
-                ys[probe].append(y.reshape(-1, y.shape[-1]).cpu().numpy())
-        if not xs["filtered"]:
+            targets = {"plate": batch["state"][..., self.columns]}
+            if self.pusher_columns is not None:
+                if "proprio" not in batch:
+                    raise ConfigError(
+                        "regression: pusher_columns needs the proprioception stream of the "
+                        "pushing data set; set pusher_columns: null for other data"
+                    )
+                targets["pusher"] = batch["proprio"][:, :, -1][..., self.pusher_columns]
+            for target, y in targets.items():
+                for latents, z, span in (
+                    ("filtered", out.filtered, slice(0, self.k)),
+                    ("predicted", out.predicted, slice(self.k, self.k + horizon)),
+                ):
+                    xs, ys = pairs.setdefault((target, latents), ([], []))
+                    xs.append(z.reshape(-1, z.shape[-1]).cpu().numpy())
+                    ys.append(y[:, span].reshape(-1, y.shape[-1]).cpu().numpy())
+        if not pairs:
             raise ConfigError("regression: a loader yielded no batches")
-        return {p: (np.concatenate(xs[p]), np.concatenate(ys[p])) for p in xs}
+        result: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
+        for (target, latents), (xs, ys) in pairs.items():
+            result.setdefault(target, {})[latents] = (np.concatenate(xs), np.concatenate(ys))
+        return result
 
     @staticmethod
     def _plot(ctx, rows) -> None:
@@ -126,8 +144,9 @@ class Regression:
         import matplotlib.pyplot as plt
 
         fig, ax = plt.subplots(figsize=(4, 3))
+        rows = [r for r in rows if r["target"] == "plate"]
         ax.bar(
-            [r["probe"] for r in rows],
+            [f"{r['probe']}\n{r['latents']}" for r in rows],
             [r["mean_error"] for r in rows],
             yerr=[r["std_error"] for r in rows],
             capsize=4,
@@ -137,3 +156,27 @@ class Regression:
         fig.savefig(ctx.output_dir / "regression.png", dpi=100)
         ctx.log.add_figure(f"eval/{ctx.key}/errors", fig)
         plt.close(fig)
+
+
+def fit_predict(probe: str, x_tr: np.ndarray, y_tr: np.ndarray, x_te: np.ndarray) -> np.ndarray:
+    """Fit a probe from latents to targets on the training points; predict the test points."""
+    if probe == "linear":
+        coef, *_ = np.linalg.lstsq(np.c_[x_tr, np.ones(len(x_tr))], y_tr, rcond=None)
+        return np.c_[x_te, np.ones(len(x_te))] @ coef
+    from sklearn.neural_network import MLPRegressor
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    mlp = MLPRegressor(hidden_layer_sizes=(64, 64), max_iter=2000, random_state=0)
+    net = make_pipeline(StandardScaler(), mlp)
+    return net.fit(x_tr, y_tr).predict(x_te)
+
+
+def _error_row(err: np.ndarray, train_points: int) -> dict[str, float]:
+    return {
+        "rmse": float(np.sqrt((err**2).mean())),
+        "mean_error": float(err.mean()),
+        "std_error": float(err.std()),
+        "train_points": train_points,
+        "test_points": len(err),
+    }

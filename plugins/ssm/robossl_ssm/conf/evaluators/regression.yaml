@@ -8,3 +8,5 @@ regression:
   unit_scale: 100.0       # metres -> centimetres
   max_train_batches: 16
   max_batches: null
+  probes: [linear]        # linear (Table 3.3) and/or mlp (is the plate there, but not linearly?)
+  pusher_columns: null    # [0, 1]: also probe the pusher tip (what else the latent holds)
