@@ -66,6 +66,7 @@ class LatentMPC:
                 f"definite), got {u_max}, {state_weight}, {control_weight}"
             )
         self.horizon, self.dim_u, self.max_iters, self.tol = horizon, dim_u, max_iters, tol
+        self.u_max = u_max
         self._A = [cp.Parameter((dim_z, dim_z)) for _ in range(horizon)]
         self._B = [cp.Parameter((dim_z, dim_u)) for _ in range(horizon)]
         self._z0, self._goal = cp.Parameter(dim_z), cp.Parameter(dim_z)

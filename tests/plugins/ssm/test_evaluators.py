@@ -229,6 +229,10 @@ def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
         assert metrics[f"{w}/No1_D2/alpha_occluded"] > 0
         assert metrics[f"{w}/No1_D2/alpha_clean"] > 0
         assert metrics[f"{w}/No1_D2/final_error"] >= 0.0
+        assert 0.0 <= metrics[f"{w}/No1_D2/saturation"] <= 1.0
+        joints = metrics[f"{w}/No1_D2/cost_joint0"] + metrics[f"{w}/No1_D2/cost_joint1"]
+        assert joints == pytest.approx(metrics[f"{w}/No1_D2/cost"])
+        assert metrics[f"{w}/No0_D0/goal_dist_start"] > 0.0
     assert metrics["zero_control/cost"] > 0
     summary = (ctx.output_dir / "summary.md").read_text()
     assert "zero_control" in summary and "latent_dev" in summary

@@ -10,11 +10,15 @@ weighting run under the same seeds, so both see identical starts and occlusions.
 Beside the cost, every episode records why a weighting helps or not:
 
 - ``final_error``: ``||q_goal - q_K||`` at the last step (does the controller reach the goal).
+- ``cost_joint<j>``: the cost's share of each joint column ``j`` (they sum to the cost).
 - ``latent_dev``: the mean distance between the belief and a shadow filter that is fed the
   same controls but the clean frames, over the steps from the first occlusion on (how much the
   occlusions corrupt the state estimate; 0 without occlusions).
 - ``alpha_occluded`` / ``alpha_clean``: the mean eq. 3.20 weight the model gives the occluded
   and the clean frames of the loop (what the heteroscedastic filter does with them).
+- ``goal_dist_start`` / ``goal_dist_end``: ``||z - z_goal||`` of the belief before the first
+  and after the last step (does the controller reach its own, latent, goal).
+- ``saturation``: the share of applied control components at the bound.
 
 and each trial gets a ``zero_control`` reference: the cost of applying ``u = 0`` throughout.
 """
@@ -38,6 +42,15 @@ from robossl_ssm.mpc import LatentMPC  # noqa: E402
 __all__ = ["MPCTracking", "occlusion_steps"]
 
 DEFAULT_SETTINGS = ((1, 1), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3))
+DIAGNOSTICS = (
+    "final_error",
+    "latent_dev",
+    "alpha_occluded",
+    "alpha_clean",
+    "goal_dist_start",
+    "goal_dist_end",
+    "saturation",
+)
 
 
 def occlusion_steps(count: int, duration: int, steps: int, rng: np.random.Generator) -> set[int]:
@@ -189,14 +202,19 @@ class MPCTracking:
         shadow = belief  # the same filter fed the clean frames
         gen = torch.Generator().manual_seed(seed)
         plan, cost, trace, devs = None, 0.0, [], []
+        per_joint = np.zeros(len(self.joints))
         alphas = {True: [], False: []}
         first = min(occluded) if occluded else None
         spec = env.action_spec()
+        dist_start = float((belief.mean[0] - goal_z).norm())
+        saturated = []
         for k in range(self.steps):
             result = mpc.plan(model, belief, goal_z, plan)
             u = np.clip(result.controls[0], spec.minimum, spec.maximum)
+            saturated.append(float(np.mean(np.abs(u) >= mpc.u_max * (1 - 1e-3))))
             ts = env.step(u)
             q = np.asarray(ts.observation["state"])[self.joints]
+            per_joint += self._error(q_goal, q) ** 2
             cost += float((self._error(q_goal, q) ** 2).sum())
             trace.append(q.copy())
             clean = _frame(ts)
@@ -213,25 +231,33 @@ class MPCTracking:
                 alphas[k in occluded].append(float(model.frame_weights(image[None])[0]))
             plan = mpc.shift(result.controls)
         diagnostics = {
+            **{f"cost_joint{j}": float(c) for j, c in zip(self.joints, per_joint, strict=True)},
             "final_error": float(np.linalg.norm(self._error(q_goal, trace[-1]))),
             "latent_dev": float(np.mean(devs)) if devs else 0.0,
             "alpha_occluded": _mean(alphas[True]),
             "alpha_clean": _mean(alphas[False]),
+            "goal_dist_start": dist_start,
+            "goal_dist_end": float((belief.mean[0] - goal_z).norm()),
+            "saturation": float(np.mean(saturated)),
         }
         return cost, np.stack(trace), diagnostics
 
-    def _zero_control_cost(self, ctx, q_goal, trial) -> float:
-        """The cost of ``u = 0`` for all K steps from the trial's start (the do-nothing bar)."""
+    def _zero_control_cost(self, ctx, q_goal, trial) -> np.ndarray:
+        """Per-joint cost of ``u = 0`` for all K steps from the trial's start (the do-nothing
+        bar)."""
         env = ctx.simulator(random_state=1_000 + trial)
         m = env.action_spec().shape[0]
         env.reset()
         for _ in range(self.initial_frames - 1):
             env.step(np.zeros(m))
-        cost = 0.0
+        cost = np.zeros(len(self.joints))
         for _ in range(self.steps):
             q = np.asarray(env.step(np.zeros(m)).observation["state"])[self.joints]
-            cost += float((self._error(q_goal, q) ** 2).sum())
+            cost += self._error(q_goal, q) ** 2
         return cost
+
+    def _joint_keys(self) -> list[str]:
+        return [f"cost_joint{j}" for j in self.joints]
 
     def _error(self, q_goal: np.ndarray, q: np.ndarray) -> np.ndarray:
         err = q_goal - q
@@ -256,21 +282,21 @@ class MPCTracking:
                     "std": float(np.std(costs)),
                     "episodes": len(sel),
                 }
-                for diag in ("final_error", "latent_dev", "alpha_occluded", "alpha_clean"):
+                for diag in [*self._joint_keys(), *DIAGNOSTICS]:
                     row[diag] = _mean([r[diag] for r in sel])
                     metrics[f"{label}/{name}/{diag}"] = row[diag]
                 summary.append(row)
-        metrics["zero_control/cost"] = float(np.mean(zero))
+        zero = np.stack(zero)
+        metrics["zero_control/cost"] = float(zero.sum(1).mean())
         summary.append(
             {
                 "weighting": "zero_control",
                 "setting": "-",
-                "mean": float(np.mean(zero)),
-                "std": float(np.std(zero)),
+                "mean": float(zero.sum(1).mean()),
+                "std": float(zero.sum(1).std()),
                 "episodes": len(zero),
-                **dict.fromkeys(
-                    ("final_error", "latent_dev", "alpha_occluded", "alpha_clean"), float("nan")
-                ),
+                **{k: float(c) for k, c in zip(self._joint_keys(), zero.mean(0), strict=True)},
+                **dict.fromkeys(DIAGNOSTICS, float("nan")),
             }
         )
         for k, v in metrics.items():
