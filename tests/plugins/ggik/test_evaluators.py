@@ -258,13 +258,12 @@ def test_missing_model_is_a_clear_error(make_ctx):
 
 # ----------------------------------------------------------------------------- CLI
 def test_quick_experiment_configs_run_end_to_end(tmp_path):
-    """The real configs and entry points: a 1-epoch tiny ggik/quick run with both evaluators."""
+    """The real configs and entry points: a 1-epoch tiny ggik/quick run with its evaluators."""
     robossl = Path(sys.executable).with_name("robossl")
     run_dir = tmp_path / "run"
     args = [
         str(robossl),
         "experiment=ggik/quick",
-        "evaluators=[accuracy_quick,joint_limits_quick]",
         "dataset.num_train=16",
         "dataset.num_val=4",
         "dataset.batch_size=8",
@@ -277,6 +276,10 @@ def test_quick_experiment_configs_run_end_to_end(tmp_path):
         "evaluators.joint_limits.num_problems=2",
         "evaluators.joint_limits.num_samples=4",
         "evaluators.joint_limits.keep=4",
+        "evaluators.refinement.num_problems=2",
+        "evaluators.refinement.num_samples=4",
+        "evaluators.refinement.keep=4",
+        "evaluators.refinement.local_iters=3",
         f"paths.cache_dir={tmp_path / 'cache'}",
         f"hydra.run.dir={run_dir}",
     ]
@@ -285,5 +288,6 @@ def test_quick_experiment_configs_run_end_to_end(tmp_path):
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert math.isfinite(metrics["eval/accuracy/pos_err_mm_mean"])
     assert 0 <= metrics["eval/joint_limits/within_limits_rate"] <= 1
+    assert math.isfinite(metrics["eval/refinement/local_ggik/pos_err_mm_mean"])
     assert (run_dir / "accuracy" / "accuracy.md").is_file()
     assert (run_dir / "joint_limits" / "joint_limits.png").is_file()

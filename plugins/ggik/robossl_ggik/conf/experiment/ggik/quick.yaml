@@ -1,12 +1,14 @@
 # @package _global_
 # GGIK on the Panda in a few CPU minutes: a small EGNN CVAE on 20k problems. Still clearly
-# learning: sampled solutions land far closer to the goal than random configurations.
+# learning: sampled solutions land closer to the goal than random configurations, and they
+# are diverse enough that the local solver seeded with them solves every goal
+# (docs/results/ggik_training.md).
 #   robossl experiment=ggik/quick
 defaults:
   - override /dataset: ik_problems
   - override /model: ggik
   - override /trainer: cpu
-  - override /evaluators: [accuracy_quick, joint_limits_quick]
+  - override /evaluators: [accuracy_quick, refinement_quick, joint_limits_quick]
 
 dataset:
   robots: panda
@@ -21,5 +23,4 @@ model:
   lr_step_epochs: 100
 
 trainer:
-  max_epochs: 2
-  max_time: "00:00:06:00"
+  max_epochs: 2          # 626 steps: 3-6 minutes on 2 cores, a fixed amount of training at any load
