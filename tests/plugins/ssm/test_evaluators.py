@@ -1,5 +1,6 @@
 """Chapter 3 evaluators on tiny trained models: outputs exist, values are finite, TB has them."""
 
+import csv
 import functools
 import math
 
@@ -237,3 +238,30 @@ def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
     summary = (ctx.output_dir / "summary.md").read_text()
     assert "zero_control" in summary and "latent_dev" in summary
     assert (ctx.output_dir / "trajectory.png").is_file()
+
+
+def test_mpc_episode_does_not_depend_on_the_episodes_before_it(tmp_path):
+    # An unoccluded episode is a function of its trial alone, so its repeats must cost the same;
+    # a solver warm start carried over from the previous episode made them differ (and broke
+    # the pairing of the with/without-weighting ablation).
+    torch.manual_seed(0)
+    model = StructuredSSM(action_dim=2, dim_a=4, dim_z=4, num_bases=3, hidden_size=16).eval()
+    model.reference_error.fill_(50.0)
+    ctx = _ctx(tmp_path, "mpc", model, None, simulator=functools.partial(make_reacher))
+    ev = MPCTracking(
+        steps=6,
+        horizon=4,
+        settings=[[0, 0], [2, 2]],
+        trials=1,
+        repeats=3,
+        max_iters=3,
+        goal_qpos=[0.5, -0.8],
+        joint_columns=[0, 1],
+        weightings=["homoscedastic"],
+    )
+    ev(ctx)
+    with open(ctx.output_dir / "episodes.csv") as f:
+        rows = list(csv.DictReader(f))
+    clean = [float(r["cost"]) for r in rows if r["count"] == "0"]
+    assert len(clean) == 3
+    assert clean == [clean[0]] * 3

@@ -25,6 +25,7 @@ and each trial gets a ``zero_control`` reference: the cost of applying ``u = 0``
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import matplotlib
@@ -131,7 +132,10 @@ class MPCTracking:
         u_max = self.u_max or float(
             np.min(np.abs(np.concatenate([spec.minimum.ravel(), spec.maximum.ravel()])))
         )
-        mpc = LatentMPC(
+        # A fresh controller per episode: the solver's warm start must not carry over from the
+        # previous episode, or an episode (and the with/without pairing) depends on its order.
+        new_mpc = functools.partial(
+            LatentMPC,
             model.dim_z,
             model.hparams.action_dim,
             self.horizon,
@@ -150,7 +154,7 @@ class MPCTracking:
                         rng = np.random.default_rng(seed)
                         occluded = occlusion_steps(count, duration, self.steps, rng)
                         cost, trace, diag = self._episode(
-                            ctx, model, mpc, goal_z, q_goal, trial, occluded, flag, seed
+                            ctx, model, new_mpc(), goal_z, q_goal, trial, occluded, flag, seed
                         )
                         rows.append(
                             {
