@@ -12,9 +12,11 @@ partial-graph embeddings of each node (the partial graph is part of ``G``). Prio
 ``p(z_i | G~) = sum_k pi_ki N(mu_ki, diag sigma_ki^2)`` with ``K = 16`` (Eq. 4.6). Likelihood
 ``N(p_i | mu_i, sigma_eps I)`` with a fixed small ``sigma_eps`` (Eq. 4.5), which makes the
 reconstruction term a weighted squared error. The loss is ``rec_gain * |e|^2 + beta * KL`` in
-metres and nats, so ``sigma_eps = sqrt(beta / (2 rec_gain))``: beta = 1 means a likelihood
-22 cm wide, under which an informative latent does not pay and the posterior collapses onto
-the prior (samples for one goal all alike). The default beta = 1e-3 is sigma_eps = 7 mm. The KL between a Gaussian and a mixture has
+metres and nats, so ``sigma_eps = sqrt(beta / (2 rec_gain))``. With beta = 1 the likelihood is
+22 cm wide: an informative latent does not pay, the posterior collapses onto the prior and
+the samples for one goal are all alike. The default beta = 1e-3 (sigma_eps = 7 mm) keeps
+them diverse, which is what lets the local solver polish them into exact solutions
+(docs/results/ggik_training.md). The KL between a Gaussian and a mixture has
 no closed form, so it is a one-sample Monte Carlo estimate, as the authors do.
 
 The training batch is a mapping of dense tensors named as the fields of

@@ -1,8 +1,8 @@
 # @package _global_
 # GGIK on the Panda in a few CPU minutes: a small EGNN CVAE on 20k problems. Still clearly
-# learning: sampled solutions land closer to the goal than random configurations, and they
-# are diverse enough that the local solver seeded with them solves every goal
-# (docs/results/ggik_training.md).
+# learning: sampled solutions land closer to the goal than random configurations, and the
+# refinement table compares local-solver runs seeded by them and at random (Table 4.4).
+# Measured figures and the beta trade-off: docs/results/ggik_training.md.
 #   robossl experiment=ggik/quick
 defaults:
   - override /dataset: ik_problems
