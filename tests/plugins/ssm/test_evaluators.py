@@ -204,22 +204,24 @@ def test_latent_map_probes_named_joint_angles_through_cos_sin():
         angle_indices(names, [4])
 
 
-def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
-    """Both joints reach the goal pose, the diagnostics are recorded, u = 0 is the bar."""
+def _reacher_mpc(tmp_path, **options):
+    """A tiny untrained reacher model (calibrated as if trained) and an MPC evaluator."""
     torch.manual_seed(0)
     model = StructuredSSM(action_dim=2, dim_a=4, dim_z=4, num_bases=3, hidden_size=16).eval()
     model.reference_error.fill_(50.0)  # as if calibrated on training frames
     ctx = _ctx(tmp_path, "mpc", model, None, simulator=functools.partial(make_reacher))
-    ev = MPCTracking(
-        steps=4,
-        horizon=3,
-        settings=[[0, 0], [1, 2]],
-        trials=1,
-        repeats=1,
-        max_iters=2,
-        goal_qpos=[0.5, -0.8],
-        joint_columns=[0, 1],
-    )
+    options = {
+        "trials": 1,
+        "max_iters": 2,
+        "goal_qpos": [0.5, -0.8],
+        "joint_columns": [0, 1],
+    } | options
+    return ctx, MPCTracking(**options)
+
+
+def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
+    """Both joints reach the goal pose, the diagnostics are recorded, u = 0 is the bar."""
+    ctx, ev = _reacher_mpc(tmp_path, steps=4, horizon=3, settings=[[0, 0], [1, 2]], repeats=1)
     _, q_goal = ev._goal(make_reacher(random_state=0))
     np.testing.assert_allclose(q_goal, [0.5, -0.8], atol=1e-9)
     metrics = ev(ctx)
@@ -244,19 +246,13 @@ def test_mpc_episode_does_not_depend_on_the_episodes_before_it(tmp_path):
     # An unoccluded episode is a function of its trial alone, so its repeats must cost the same;
     # a solver warm start carried over from the previous episode made them differ (and broke
     # the pairing of the with/without-weighting ablation).
-    torch.manual_seed(0)
-    model = StructuredSSM(action_dim=2, dim_a=4, dim_z=4, num_bases=3, hidden_size=16).eval()
-    model.reference_error.fill_(50.0)
-    ctx = _ctx(tmp_path, "mpc", model, None, simulator=functools.partial(make_reacher))
-    ev = MPCTracking(
+    ctx, ev = _reacher_mpc(
+        tmp_path,
         steps=6,
         horizon=4,
         settings=[[0, 0], [2, 2]],
-        trials=1,
         repeats=3,
         max_iters=3,
-        goal_qpos=[0.5, -0.8],
-        joint_columns=[0, 1],
         weightings=["homoscedastic"],
     )
     ev(ctx)
