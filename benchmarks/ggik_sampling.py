@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 
 import torch
+from timing import best_time
 from torch.utils.flop_counter import FlopCounterMode
 
 from robossl_ggik import graph as graphs
@@ -71,19 +71,9 @@ def decode_scatter(model: GGIK, g, h_partial, z):
     return x.reshape(s, *pos.shape[:-2], n, 3)
 
 
-def timed(fn, repeats: int) -> float:
-    fn()  # warm-up
-    best = float("inf")
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
-
-
 def matmul_peak() -> float:
     a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    t = timed(lambda: a @ b, 5)
+    t = best_time(lambda: a @ b, 5, warmup=1)
     return 2 * 1024**3 / t / 1e9
 
 
@@ -103,19 +93,25 @@ def row(robot, n: int, args) -> dict:
     h_partial, prior = model.encode_prior(g)
     z = prior.sample(n)
     out = {"dof": robot.dof, "N": n}
-    out["dense_dec"] = timed(lambda: model.decode(g, h_partial, z), args.repeats)
-    out["chunked"] = timed(lambda: model.sample_points(g, n), args.repeats)
+    out["dense_dec"] = best_time(lambda: model.decode(g, h_partial, z), args.repeats, warmup=1)
+    out["chunked"] = best_time(lambda: model.sample_points(g, n), args.repeats, warmup=1)
     if n <= args.max_loop:
-        out["loop_dec"] = timed(
-            lambda: [model.decode(g, h_partial, z[i : i + 1]) for i in range(n)], args.repeats
+        out["loop_dec"] = best_time(
+            lambda: [model.decode(g, h_partial, z[i : i + 1]) for i in range(n)],
+            args.repeats,
+            warmup=1,
         )
     if n <= args.max_scatter:
         dense = model.decode(g, h_partial, z)
         sparse = decode_scatter(model, g, h_partial, z)
         assert torch.allclose(dense, sparse, atol=1e-4), "scatter variant disagrees"
-        out["scatter_dec"] = timed(lambda: decode_scatter(model, g, h_partial, z), args.repeats)
-    out["solve"] = timed(
-        lambda: sample_solutions(model, robot, goals, num_samples=n, keep=1), args.repeats
+        out["scatter_dec"] = best_time(
+            lambda: decode_scatter(model, g, h_partial, z), args.repeats, warmup=1
+        )
+    out["solve"] = best_time(
+        lambda: sample_solutions(model, robot, goals, num_samples=n, keep=1),
+        args.repeats,
+        warmup=1,
     )
     with FlopCounterMode(display=False) as fc:
         model.decode(g, h_partial, z)
@@ -143,7 +139,7 @@ def train_throughput(hidden: int, layers: int, batch: int, repeats: int) -> tupl
 
     with FlopCounterMode(display=False) as fc:
         step()
-    return batch / timed(step, repeats), fc.get_total_flops() / 1e9 / batch
+    return batch / best_time(step, repeats, warmup=1), fc.get_total_flops() / 1e9 / batch
 
 
 def print_table(rows: list[dict], goals: int, peak: float) -> None:

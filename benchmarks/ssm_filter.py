@@ -13,9 +13,9 @@ On a shared 2-core machine two intra-op threads made these tiny batched matmuls 
 from __future__ import annotations
 
 import argparse
-import time
 
 import torch
+from timing import best_time
 
 from robossl_ssm.lgssm import filter_smooth
 
@@ -49,16 +49,6 @@ def one_by_one(batch: dict, fn=None) -> list:
     """The baseline: one call per sequence (``filter_smooth`` unless ``fn`` is given)."""
     fn = fn or (lambda b: filter_smooth(**b))
     return [fn(sequence(batch, i)) for i in range(batch["y"].shape[0])]
-
-
-def timed(fn, repeats: int) -> float:
-    """Best wall time of ``repeats`` calls (seconds)."""
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def forward_backward(batch: dict) -> None:
@@ -105,8 +95,8 @@ def main() -> None:
             "fwd+backward": (forward_backward, lambda b: one_by_one(b, forward_backward)),
         }
         for label, (fast, slow) in rows.items():
-            t_fast = timed(lambda f=fast, b=batch: f(b), args.repeats)
-            t_slow = timed(lambda f=slow, b=batch: f(b), args.repeats)
+            t_fast = best_time(lambda f=fast, b=batch: f(b), args.repeats)
+            t_slow = best_time(lambda f=slow, b=batch: f(b), args.repeats)
             print(
                 f"{name:<24}{label:<16}{N / t_fast:>14.0f}{N / t_slow:>12.0f}"
                 f"{t_slow / t_fast:>9.1f}x"

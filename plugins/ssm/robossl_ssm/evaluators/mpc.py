@@ -169,7 +169,8 @@ class MPCTracking:
                         )
                         if rep == 0 and trial == 0:
                             traces[(label, count, duration)] = (trace, sorted(occluded))
-        zero = [self._zero_control_cost(ctx, q_goal, trial) for trial in range(self.trials)]
+        m = model.hparams.action_dim
+        zero = [self._zero_control_cost(ctx, q_goal, trial, m) for trial in range(self.trials)]
         return self._report(ctx, rows, traces, q_goal, zero)
 
     def _goal(self, env) -> tuple[torch.Tensor, np.ndarray]:
@@ -193,19 +194,14 @@ class MPCTracking:
 
     def _episode(self, ctx, model, mpc, goal_z, q_goal, trial, occluded, flag, seed):
         """One closed-loop episode; returns its cost, joint trace and diagnostics."""
-        env = ctx.simulator(random_state=1_000 + trial)
         m = model.hparams.action_dim
-        ts = env.reset()
-        frames = [_frame(ts)]
-        for _ in range(self.initial_frames - 1):
-            ts = env.step(np.zeros(m))
-            frames.append(_frame(ts))
+        env, frames = self._start_trial(ctx, trial, m)
         belief = model.start_belief(
             torch.stack(frames)[None], torch.zeros(1, self.initial_frames - 1, m), flag
         )
         shadow = belief  # the same filter fed the clean frames
         gen = torch.Generator().manual_seed(seed)
-        plan, cost, trace, devs = None, 0.0, [], []
+        plan, trace, devs = None, [], []
         per_joint = np.zeros(len(self.joints))
         alphas = {True: [], False: []}
         first = min(occluded) if occluded else None
@@ -219,7 +215,6 @@ class MPCTracking:
             ts = env.step(u)
             q = np.asarray(ts.observation["state"])[self.joints]
             per_joint += self._error(q_goal, q) ** 2
-            cost += float((self._error(q_goal, q) ** 2).sum())
             trace.append(q.copy())
             clean = _frame(ts)
             image = clean
@@ -244,16 +239,20 @@ class MPCTracking:
             "goal_dist_end": float((belief.mean[0] - goal_z).norm()),
             "saturation": float(np.mean(saturated)),
         }
-        return cost, np.stack(trace), diagnostics
+        return float(per_joint.sum()), np.stack(trace), diagnostics
 
-    def _zero_control_cost(self, ctx, q_goal, trial) -> np.ndarray:
+    def _start_trial(self, ctx, trial: int, m: int):
+        """The trial's environment after its ``initial_frames`` (u = 0), and those frames."""
+        env = ctx.simulator(random_state=1_000 + trial)
+        frames = [_frame(env.reset())]
+        for _ in range(self.initial_frames - 1):
+            frames.append(_frame(env.step(np.zeros(m))))
+        return env, frames
+
+    def _zero_control_cost(self, ctx, q_goal, trial, m: int) -> np.ndarray:
         """Per-joint cost of ``u = 0`` for all K steps from the trial's start (the do-nothing
         bar)."""
-        env = ctx.simulator(random_state=1_000 + trial)
-        m = env.action_spec().shape[0]
-        env.reset()
-        for _ in range(self.initial_frames - 1):
-            env.step(np.zeros(m))
+        env, _ = self._start_trial(ctx, trial, m)
         cost = np.zeros(len(self.joints))
         for _ in range(self.steps):
             q = np.asarray(env.step(np.zeros(m)).observation["state"])[self.joints]
