@@ -175,15 +175,12 @@ def summarize(
     )
     rand_q = robot.sample(num_goals * keep, gen).reshape(num_goals, keep, -1)
     rand_pos, rand_rot = kin.pose_error(robot.fk(rand_q), goals[:, None])
+    from robossl_ggik.evaluators.tables import error_stats  # the evaluators' table statistics
+
     out: dict[str, float] = {}
     for name, pos, rot in (("", res.pos_err, res.rot_err), ("random_", rand_pos, rand_rot)):
         for unit, err in (("pos_mm", 1e3 * pos), ("rot_deg", torch.rad2deg(rot))):
-            per_goal = err.mean(-1)
-            out[f"{name}{unit}_mean"] = float(per_goal.mean())
-            out[f"{name}{unit}_min"] = float(err.min(-1).values.mean())
-            out[f"{name}{unit}_max"] = float(err.max(-1).values.mean())
-            out[f"{name}{unit}_q1"] = float(per_goal.quantile(0.25))
-            out[f"{name}{unit}_q3"] = float(per_goal.quantile(0.75))
+            out.update({f"{name}{unit}_{k}": v for k, v in error_stats(err).items()})
     best_ok = (res.pos_err[:, 0] < 1e-3) & (torch.rad2deg(res.rot_err[:, 0]) < 1.0)
     out["best_within_1mm_1deg"] = float(best_ok.double().mean())
     return out
