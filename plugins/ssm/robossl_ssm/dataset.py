@@ -17,24 +17,45 @@ pushing, ``proprio``/``force_torque (B, T, 32, 6)``.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import lightning as L
 import numpy as np
 import torch
+from annotated_types import Ge, Gt, Lt
 from torch.utils.data import DataLoader, Dataset
 
 from robossl.cache import get_or_build
 from robossl.errors import ConfigError
+from robossl.validation import FiniteFloat, NonNegativeFloat, NonNegativeInt, PositiveInt
 from robossl_ssm.simulators.rollouts import collect_rollouts, describe_factory, probe_simulator
 
-__all__ = ["RolloutDataModule", "RolloutDataset", "check_modalities"]
+__all__ = ["RolloutDataModule", "RolloutDataset", "batches", "check_modalities"]
 
 #: Bump when the collection code changes what is written (invalidates cached entries).
 DATA_VERSION = "1"
 WINDOW_KEYS = ("proprio", "force_torque")
+
+AtLeastTwo = Annotated[int, Ge(2)]
+OpenFraction = Annotated[float, Gt(0), Lt(1)]
+
+
+def batches(
+    loader: Iterable[dict], max_batches: int | None = None, device: Any = None
+) -> Iterator[dict]:
+    """The first ``max_batches`` batches of ``loader`` (None: all), tensors on ``device``.
+
+    ``device`` None leaves them where the loader made them (the CPU).
+    """
+    for i, batch in enumerate(loader):
+        if max_batches is not None and i >= max_batches:
+            return
+        yield {
+            k: v.to(device) if torch.is_tensor(v) and device is not None else v
+            for k, v in batch.items()
+        }
 
 
 def check_modalities(arrays: Mapping[str, Any], window: int | None = None) -> tuple[int, int]:
@@ -127,34 +148,25 @@ class RolloutDataModule(L.LightningDataModule):
         simulator: Callable[[], Any] | None = None,
         cache_dir: str = "data/cache",
         seed: int = 0,
-        num_episodes: int = 64,
-        episode_length: int = 16,
-        val_fraction: float = 0.1,
-        batch_size: int = 32,
-        train_window: int | None = None,
-        action_mean: float | list[float] = 0.0,
-        action_std: float | list[float] = 0.5,
-        window: int | None = None,
-        num_workers: int = 2,
-        loader_workers: int = 0,
+        num_episodes: AtLeastTwo = 64,
+        episode_length: AtLeastTwo = 16,
+        val_fraction: OpenFraction = 0.1,
+        batch_size: PositiveInt = 32,
+        train_window: AtLeastTwo | None = None,
+        action_mean: FiniteFloat | list[FiniteFloat] = 0.0,
+        action_std: NonNegativeFloat | list[NonNegativeFloat] = 0.5,
+        window: PositiveInt | None = None,
+        num_workers: NonNegativeInt = 2,
+        loader_workers: NonNegativeInt = 0,
         data_seed: int | None = None,
     ):
         super().__init__()
         if simulator is None:
             raise ConfigError(
-                "dataset ssm.rollouts needs a simulator: select one with simulator=pendulum "
-                "(or reacher, pushing)"
+                "dataset ssm.rollouts needs a simulator: select one with simulator=ssm_pendulum "
+                "(or ssm_reacher, ssm_pushing)"
             )
-        _check_sizes(
-            num_episodes,
-            episode_length,
-            val_fraction,
-            batch_size,
-            train_window,
-            num_workers,
-            loader_workers,
-            action_std,
-        )
+        _check_relations(num_episodes, episode_length, val_fraction, train_window)
         self.simulator, self.cache_dir = simulator, cache_dir
         self.num_episodes, self.episode_length = num_episodes, episode_length
         self.val_fraction, self.batch_size = val_fraction, batch_size
@@ -258,6 +270,18 @@ class RolloutDataModule(L.LightningDataModule):
         """The held-out episodes (the dissertation evaluates on its 10% held out)."""
         return self.val_dataloader()
 
+    def test_batches(self, max_batches: int | None = None, device: Any = None) -> Iterator[dict]:
+        """What evaluators score on: held-out batches on ``device``, at most ``max_batches``.
+
+        Loads the cached data first if the run has not (``fit=false`` runs).
+        """
+        return batches(self.test_dataloader(), max_batches, device)
+
+    def train_batches(self, max_batches: int | None = None, device: Any = None) -> Iterator[dict]:
+        """What evaluators fit probes on: training batches (shuffled, seeded: the same
+        batches on every call) on ``device``, at most ``max_batches``."""
+        return batches(self.train_dataloader(), max_batches, device)
+
     def _loader(self, data: Dataset, shuffle: bool) -> DataLoader:
         generator = torch.Generator().manual_seed(self.seed)
         return DataLoader(
@@ -270,38 +294,15 @@ class RolloutDataModule(L.LightningDataModule):
         )
 
 
-def _check_sizes(
-    num_episodes,
-    episode_length,
-    val_fraction,
-    batch_size,
-    train_window,
-    num_workers,
-    loader_workers,
-    action_std,
-) -> None:
-    def positive(value, name, minimum=1):
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise ConfigError(f"dataset.{name} must be an integer >= {minimum}, got {value!r}")
-
-    positive(num_episodes, "num_episodes", 2)
-    positive(episode_length, "episode_length", 2)
-    positive(batch_size, "batch_size")
-    positive(num_workers, "num_workers", 0)
-    positive(loader_workers, "loader_workers", 0)
-    if train_window is not None:
-        positive(train_window, "train_window", 2)
-        if train_window > episode_length:
-            raise ConfigError(
-                f"dataset.train_window={train_window} exceeds dataset.episode_length="
-                f"{episode_length}; use a window no longer than the episodes (or null)"
-            )
-    if not isinstance(val_fraction, int | float) or not 0 < val_fraction < 1:
-        raise ConfigError(f"dataset.val_fraction must be in (0, 1), got {val_fraction!r}")
+def _check_relations(num_episodes, episode_length, val_fraction, train_window) -> None:
+    """The checks between arguments (each argument alone is checked by its annotation)."""
+    if train_window is not None and train_window > episode_length:
+        raise ConfigError(
+            f"dataset.train_window={train_window} exceeds dataset.episode_length="
+            f"{episode_length}; use a window no longer than the episodes (or null)"
+        )
     if round(val_fraction * num_episodes) >= num_episodes:
         raise ConfigError(
             f"dataset.val_fraction={val_fraction} of {num_episodes} episodes leaves no "
             "episode to train on; lower it or collect more episodes"
         )
-    if np.any(np.asarray(action_std, float) < 0):
-        raise ConfigError(f"dataset.action_std must be >= 0, got {action_std!r}")

@@ -23,7 +23,22 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-__all__ = ["FilterSmoothResult", "filter_smooth"]
+__all__ = ["FilterSmoothResult", "default_jitter", "filter_smooth", "matvec"]
+
+#: Default relative jitter in units of the dtype's machine epsilon: about 1e-6 in float32
+#: (what keeps long float32 sequences positive definite) and 2e-15 in float64, where a fixed
+#: 1e-6 would bias the moments by ~1e-5 relative for no gain in robustness.
+JITTER_EPS = 8.0
+
+
+def default_jitter(dtype: torch.dtype) -> float:
+    """The relative jitter :func:`filter_smooth` uses for ``dtype`` unless told otherwise."""
+    return JITTER_EPS * torch.finfo(dtype).eps
+
+
+def matvec(M: Tensor, v: Tensor) -> Tensor:
+    """Batched matrix-vector product ``M v`` for ``M (..., a, b)`` and ``v (..., b)``."""
+    return (M @ v.unsqueeze(-1)).squeeze(-1)
 
 
 @dataclass(frozen=True)
@@ -90,7 +105,7 @@ def filter_smooth(
     P0: Tensor,
     *,
     mask: Tensor | None = None,
-    jitter: float = 1e-6,
+    jitter: float | None = None,
 ) -> FilterSmoothResult:
     """Kalman-filter and RTS-smooth a batch of time-varying linear Gaussian sequences.
 
@@ -110,7 +125,8 @@ def filter_smooth(
         mask: optional ``(N, T)`` bool, False where the measurement is missing: that step keeps
             its prediction (no update). Steps with non-finite ``y`` are missing as well.
         jitter: relative jitter added to the diagonal of every matrix that is factorised
-            (times ``1 + mean |diagonal|``); 0 disables it.
+            (times ``1 + mean |diagonal|``); None: :func:`default_jitter` of the dtype of
+            ``y``; 0 disables it.
 
     Returns:
         A :class:`FilterSmoothResult` in the dtype of ``y``.
@@ -120,6 +136,7 @@ def filter_smooth(
     """
     N, T, n, l, m = _check_shapes(y, u, A, B, C, mu0)
     dtype, device = y.dtype, y.device
+    jitter = default_jitter(dtype) if jitter is None else jitter
     cast = lambda x: torch.as_tensor(x, dtype=dtype, device=device)  # noqa: E731
     u, A, B, C = cast(u), cast(A), cast(B), cast(C)
     Q = _broadcast(cast(Q), (N, T, n, n), "Q")
@@ -192,10 +209,6 @@ def _with_jitter(P: Tensor, jitter: float) -> Tensor:
     return P + (jitter * scale)[..., None, None] * eye
 
 
-def _mv(M: Tensor, v: Tensor) -> Tensor:
-    return (M @ v.unsqueeze(-1)).squeeze(-1)
-
-
 def _filter(y, u, A, B, C, Q, R, mu0, P0, weight, jitter) -> dict[str, Tensor]:
     """Forward pass: predict, then a Joseph-form update weighted by ``weight`` (0 = missing)."""
     T, n, l = y.shape[1], mu0.shape[-1], y.shape[-1]
@@ -205,17 +218,17 @@ def _filter(y, u, A, B, C, Q, R, mu0, P0, weight, jitter) -> dict[str, Tensor]:
     m, P = mu0, _sym(P0)
     for t in range(T):
         if t > 0:
-            m = _mv(A[:, t - 1], m) + _mv(B[:, t - 1], u[:, t - 1])
+            m = matvec(A[:, t - 1], m) + matvec(B[:, t - 1], u[:, t - 1])
             P = _sym(A[:, t - 1] @ P @ A[:, t - 1].transpose(-1, -2) + Q[:, t - 1])
         m_pred.append(m)
         P_pred.append(P)
         Ct, Rt, w = C[:, t], R[:, t], weight[:, t]
         S = _with_jitter(_sym(Ct @ P @ Ct.transpose(-1, -2) + Rt), jitter)
         L = torch.linalg.cholesky(S)
-        innov = y[:, t] - _mv(Ct, m)
+        innov = y[:, t] - matvec(Ct, m)
         # K^T = S^{-1} C P  (S and P symmetric); zero gain where the measurement is missing.
         K = torch.cholesky_solve(Ct @ P, L).transpose(-1, -2) * w[:, None, None]
-        m = m + _mv(K, innov)
+        m = m + matvec(K, innov)
         IKC = eye_n - K @ Ct
         P = _sym(IKC @ P @ IKC.transpose(-1, -2) + K @ Rt @ K.transpose(-1, -2))
         m_filt.append(m)
@@ -254,7 +267,7 @@ def _smooth(fwd: dict[str, Tensor], A: Tensor, Q: Tensor, jitter: float) -> Filt
         J = torch.cholesky_solve(At @ Pf, L).transpose(-1, -2)  # J = P_f A^T P_p^{-1}
         IJA = eye_n - J @ At
         back = _sym(IJA @ Pf @ IJA.transpose(-1, -2) + J @ Q[:, t] @ J.transpose(-1, -2))
-        m_s.append(m_f[:, t] + _mv(J, m_s[-1] - m_p[:, t + 1]))
+        m_s.append(m_f[:, t] + matvec(J, m_s[-1] - m_p[:, t + 1]))
         P_s.append(_sym(back + J @ P_s[-1] @ J.transpose(-1, -2)))
         gains.append(J)
         back_covs.append(back)
@@ -276,12 +289,13 @@ def _smooth(fwd: dict[str, Tensor], A: Tensor, Q: Tensor, jitter: float) -> Filt
 def _sample_backward(res: FilterSmoothResult, eps: Tensor) -> Tensor:
     """Map standard normals ``eps (S, N, T, n)`` to joint smoothing-posterior samples."""
     T = res.filtered_mean.shape[1]
-    chol = lambda P: torch.linalg.cholesky(_with_jitter(P, 1e-6))  # noqa: E731
-    z = res.smoothed_mean[:, -1] + _mv(chol(res.smoothed_cov[:, -1]), eps[:, :, -1])
+    jitter = default_jitter(eps.dtype)
+    chol = lambda P: torch.linalg.cholesky(_with_jitter(P, jitter))  # noqa: E731
+    z = res.smoothed_mean[:, -1] + matvec(chol(res.smoothed_cov[:, -1]), eps[:, :, -1])
     samples = [z]
     for t in range(T - 2, -1, -1):
         J = res.smoother_gain[:, t]
-        mean = res.filtered_mean[:, t] + _mv(J, z - res.predicted_mean[:, t + 1])
-        z = mean + _mv(chol(res._backward_cov[:, t]), eps[:, :, t])
+        mean = res.filtered_mean[:, t] + matvec(J, z - res.predicted_mean[:, t + 1])
+        z = mean + matvec(chol(res._backward_cov[:, t]), eps[:, :, t])
         samples.append(z)
     return torch.stack(samples[::-1], 2)

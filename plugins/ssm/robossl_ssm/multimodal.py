@@ -18,14 +18,19 @@ modality from a posterior sample, minus the per-step KL between posterior and tr
 from __future__ import annotations
 
 import math
+from typing import Annotated, Literal
 
 import lightning as L
 import torch
 import torch.nn.functional as F
+from annotated_types import Gt, MultipleOf
 from torch import Tensor, nn
 
 from robossl.errors import ConfigError
+from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt
 from robossl_ssm.experts import gaussian_kl, product_of_experts
+from robossl_ssm.latent import LatentSSM, Weighting
+from robossl_ssm.lgssm import matvec
 from robossl_ssm.networks import (
     Gaussian,
     GaussianHead,
@@ -51,9 +56,12 @@ MODALITY_SETS: dict[str, tuple[tuple[str, ...], bool]] = {
     "VHP": (("proprio", "force_torque"), False),
     "VHP-C": (("proprio", "force_torque"), True),
 }
+ModalitySet = Literal["V", "VP", "VH", "VHP", "VHP-C"]
+#: The window encoder halves the length three times.
+WindowLength = Annotated[int, Gt(0), MultipleOf(8)]
 
 
-class MultimodalSSM(L.LightningModule):
+class MultimodalSSM(L.LightningModule, LatentSSM):
     """Product-of-experts latent SSM over images, proprioception and force-torque.
 
     Args:
@@ -77,40 +85,23 @@ class MultimodalSSM(L.LightningModule):
 
     def __init__(
         self,
-        modalities: str = "VHP",
-        action_dim: int = 2,
-        dim_z: int = 16,
-        num_bases: int = 15,
-        hidden_size: int = 256,
-        lr: float = 3e-4,
-        rnn_grad_clip: float | None = 0.5,
+        modalities: ModalitySet = "VHP",
+        action_dim: PositiveInt = 2,
+        dim_z: PositiveInt = 16,
+        num_bases: PositiveInt = 15,
+        hidden_size: PositiveInt = 256,
+        lr: PositiveFloat = 3e-4,
+        rnn_grad_clip: PositiveFloat | None = 0.5,
         weight_norm: bool = True,
-        window_length: int = 32,
-        window_channels: int = 6,
-        proprio_scale: float = 1.0,
-        force_torque_scale: float = 0.01,
-        image_channels: int = 1,
-        kl_weight: float = 1.0,
-        kl_warmup_steps: int = 0,
+        window_length: WindowLength = 32,
+        window_channels: PositiveInt = 6,
+        proprio_scale: PositiveFloat = 1.0,
+        force_torque_scale: PositiveFloat = 0.01,
+        image_channels: PositiveInt = 1,
+        kl_weight: NonNegativeFloat = 1.0,
+        kl_warmup_steps: NonNegativeInt = 0,
     ):
         super().__init__()
-        if modalities not in MODALITY_SETS:
-            raise ConfigError(
-                f"model.modalities must be one of {sorted(MODALITY_SETS)}, got {modalities!r}"
-            )
-        for key, value in dict(
-            action_dim=action_dim,
-            dim_z=dim_z,
-            num_bases=num_bases,
-            hidden_size=hidden_size,
-            window_length=window_length,
-            window_channels=window_channels,
-            lr=lr,
-        ).items():
-            if value is None or value <= 0:
-                raise ConfigError(f"model.{key} must be positive, got {value!r}")
-        if window_length % 8:
-            raise ConfigError(f"model.window_length must be a multiple of 8, got {window_length}")
         self.save_hyperparameters()
         self.windows, self.concatenate = MODALITY_SETS[modalities]
         wn, ch = weight_norm, window_channels * len(self.windows)
@@ -130,6 +121,22 @@ class MultimodalSSM(L.LightningModule):
         self.dynamics = MatrixMixture(
             dim_z, action_dim, None, num_bases, hidden_size, learn_variance=True
         )
+
+    # ----------------------------------------------------------------- interface
+    @property
+    def dim_z(self) -> int:
+        """Latent size n."""
+        return self.hparams.dim_z
+
+    @property
+    def action_dim(self) -> int:
+        """Control size m."""
+        return self.hparams.action_dim
+
+    @property
+    def weightings(self) -> tuple[str, ...]:
+        """None: the experts' own variances weight each modality (eq. 3.27)."""
+        return ()
 
     # ----------------------------------------------------------------- inputs
     def _check_batch(self, batch: dict) -> None:
@@ -214,7 +221,7 @@ class MultimodalSSM(L.LightningModule):
             if t > 0:
                 step = self.dynamics(z, actions[:, t - 1], hidden)
                 hidden = step.hidden
-                mean = _mv(step.A, z) + _mv(step.B, actions[:, t - 1])
+                mean = matvec(step.A, z) + matvec(step.B, actions[:, t - 1])
                 prior = Gaussian(mean, step.logvar)
             step_experts = [Gaussian(e.mean[:, t], e.logvar[:, t]) for e in experts]
             post = product_of_experts(
@@ -232,8 +239,9 @@ class MultimodalSSM(L.LightningModule):
         }
 
     @torch.no_grad()
-    def latents(self, batch: dict, heteroscedastic: bool | None = None) -> Tensor:
+    def latents(self, batch: dict, weighting: Weighting | None = None) -> Tensor:
         """Filtered posterior means ``(N, T, n)`` (the multimodal model filters, eq. 3.27)."""
+        self.check_weighting(weighting)
         self._check_batch(batch)
         experts, mask, _ = self.experts(batch)
         return self._filter(experts, mask, batch["action"], sample=False)["mean"]
@@ -244,14 +252,14 @@ class MultimodalSSM(L.LightningModule):
         batch: dict,
         num_condition: int,
         horizon: int,
-        heteroscedastic: bool | None = None,
+        weighting: Weighting | None = None,
         images: Tensor | None = None,
     ) -> LatentRollout:
         """Filter ``k`` steps with every modality, roll the transition means, decode images.
 
-        ``heteroscedastic`` is accepted for a common evaluator interface and ignored: the
-        experts' own variances weight each modality here.
+        ``weighting`` must be None: this model offers no choice (:attr:`weightings`).
         """
+        self.check_weighting(weighting)
         self._check_batch(batch)
         actions = batch["action"]
         k, T = num_condition, actions.shape[1]
@@ -268,7 +276,7 @@ class MultimodalSSM(L.LightningModule):
         for j in range(horizon):
             t = k - 1 + j
             step = self.dynamics(z, actions[:, t], hidden)
-            z, hidden = _mv(step.A, z) + _mv(step.B, actions[:, t]), step.hidden
+            z, hidden = matvec(step.A, z) + matvec(step.B, actions[:, t]), step.hidden
             zs.append(z)
         predicted = torch.stack(zs, 1)
         return LatentRollout(torch.sigmoid(self.image_decoder(predicted)), out["mean"], predicted)
@@ -325,7 +333,3 @@ class MultimodalSSM(L.LightningModule):
     def configure_optimizers(self):
         """Adam, lr 3e-4 (section 3.8)."""
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
-
-
-def _mv(M: Tensor, v: Tensor) -> Tensor:
-    return (M @ v.unsqueeze(-1)).squeeze(-1)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import lightning as L
 import torch
@@ -30,7 +31,9 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from robossl.errors import ConfigError
-from robossl_ssm.lgssm import FilterSmoothResult, filter_smooth
+from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
+from robossl_ssm.latent import WEIGHTINGS, LatentSSM, Weighting
+from robossl_ssm.lgssm import FilterSmoothResult, filter_smooth, matvec
 from robossl_ssm.networks import (
     Gaussian,
     ImageDecoder,
@@ -43,8 +46,6 @@ from robossl_ssm.networks import (
 )
 
 __all__ = ["Belief", "StructuredInference", "StructuredSSM"]
-
-_LIKELIHOODS = ("bernoulli", "gaussian")
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,7 @@ class StructuredInference:
     belief: Belief
 
 
-class StructuredSSM(L.LightningModule):
+class StructuredSSM(L.LightningModule, LatentSSM):
     """Structured SLV model: conv VAE around an RNN-weighted LGSSM with Kalman/RTS inference.
 
     Args:
@@ -113,38 +114,24 @@ class StructuredSSM(L.LightningModule):
 
     def __init__(
         self,
-        action_dim: int = 1,
-        dim_a: int = 2,
-        dim_z: int = 3,
-        num_bases: int = 15,
-        hidden_size: int = 128,
-        lr: float = 3e-4,
-        window: int = 16,
+        action_dim: PositiveInt = 1,
+        dim_a: PositiveInt = 2,
+        dim_z: PositiveInt = 3,
+        num_bases: PositiveInt = 15,
+        hidden_size: PositiveInt = 128,
+        lr: PositiveFloat = 3e-4,
+        window: PositiveInt = 16,
         heteroscedastic: bool = True,
-        transition_noise: float = 0.08,
-        emission_noise: float = 1.0,
-        initial_cov: float = 20.0,
-        image_channels: int = 1,
-        likelihood: str = "bernoulli",
-        calibration_batches: int | None = 16,
-        rnn_grad_clip: float | None = None,
-        kl_warmup_steps: int = 0,
+        transition_noise: PositiveFloat = 0.08,
+        emission_noise: PositiveFloat = 1.0,
+        initial_cov: PositiveFloat = 20.0,
+        image_channels: PositiveInt = 1,
+        likelihood: Literal["bernoulli", "gaussian"] = "bernoulli",
+        calibration_batches: PositiveInt | None = 16,
+        rnn_grad_clip: PositiveFloat | None = None,
+        kl_warmup_steps: NonNegativeInt = 0,
     ):
         super().__init__()
-        _check_positive(
-            action_dim=action_dim,
-            dim_a=dim_a,
-            dim_z=dim_z,
-            num_bases=num_bases,
-            hidden_size=hidden_size,
-            window=window,
-            lr=lr,
-            transition_noise=transition_noise,
-            emission_noise=emission_noise,
-            initial_cov=initial_cov,
-        )
-        if likelihood not in _LIKELIHOODS:
-            raise ConfigError(f"model.likelihood must be one of {_LIKELIHOODS}, got {likelihood!r}")
         self.save_hyperparameters()
         self.encoder = ImageEncoder(dim_a, image_channels)
         self.decoder = ImageDecoder(dim_a, image_channels)
@@ -156,6 +143,22 @@ class StructuredSSM(L.LightningModule):
     def dim_z(self) -> int:
         """Latent state size n."""
         return self.hparams.dim_z
+
+    @property
+    def action_dim(self) -> int:
+        """Control size m."""
+        return self.hparams.action_dim
+
+    @property
+    def weightings(self) -> tuple[str, ...]:
+        """Both weightings once ``Lbar_train`` is measured; before, only the homoscedastic."""
+        if self._calibrated():
+            return ("heteroscedastic", "homoscedastic")
+        return ("homoscedastic",)
+
+    def _calibrated(self) -> bool:
+        ref = self.reference_error
+        return bool(torch.isfinite(ref)) and bool(ref > 0)
 
     def process_noise(self, like: Tensor) -> Tensor:
         """Q, ``(n, n)``."""
@@ -175,14 +178,13 @@ class StructuredSSM(L.LightningModule):
         Raises:
             ConfigError: if ``Lbar_train`` was never measured (model not fitted).
         """
-        ref = self.reference_error
-        if not torch.isfinite(ref) or ref <= 0:
+        if not self._calibrated():
             raise ConfigError(
                 "StructuredSSM: the training reconstruction error Lbar (eq. 3.20) is not set; "
                 "fit the model first or call model.calibrate(train_loader), or set "
                 "model.heteroscedastic=false"
             )
-        return torch.log1p(ref / error.clamp_min(1e-6)).clamp_min(1e-6)
+        return torch.log1p(self.reference_error / error.clamp_min(1e-6)).clamp_min(1e-6)
 
     def measurement_noise(self, alpha: Tensor) -> Tensor:
         """``R_t = R / alpha_t`` (precision scaled by alpha, eq. 3.19), ``(N, T, l, l)``."""
@@ -211,7 +213,7 @@ class StructuredSSM(L.LightningModule):
         return res.filtered_mean[:, 0], res.filtered_cov[:, 0], res.log_likelihood
 
     def _predict(self, step: LocalMatrices, mean, cov, u) -> tuple[Tensor, Tensor]:
-        mean = _mv(step.A, mean) + _mv(step.B, u)
+        mean = matvec(step.A, mean) + matvec(step.B, u)
         cov = step.A @ cov @ step.A.transpose(-1, -2) + self.process_noise(mean)
         return mean, 0.5 * (cov + cov.transpose(-1, -2))
 
@@ -280,9 +282,15 @@ class StructuredSSM(L.LightningModule):
             a, R, alpha, error, observed, out["A"], out["B"], out["C"], res, out["belief"]
         )
 
-    def latents(self, batch: dict, heteroscedastic: bool | None = None) -> Tensor:
+    def latents(self, batch: dict, weighting: Weighting | None = None) -> Tensor:
         """Smoothed latent means ``(N, T, n)`` of a batch (Fig. 3.3)."""
-        return self.infer(batch["image"], batch["action"], heteroscedastic).result.smoothed_mean
+        flag = self._flag(weighting)
+        return self.infer(batch["image"], batch["action"], flag).result.smoothed_mean
+
+    def _flag(self, weighting: str | None) -> bool | None:
+        """The ``heteroscedastic`` flag of :meth:`infer` for a weighting name (None: as set)."""
+        self.check_weighting(weighting)
+        return None if weighting is None else WEIGHTINGS[weighting]
 
     # ----------------------------------------------------------------- prediction / control
     @torch.no_grad()
@@ -291,7 +299,7 @@ class StructuredSSM(L.LightningModule):
         batch: dict,
         num_condition: int,
         horizon: int,
-        heteroscedastic: bool | None = None,
+        weighting: Weighting | None = None,
         images: Tensor | None = None,
     ) -> LatentRollout:
         """Condition on ``k`` frames, roll the dynamics with the recorded controls, decode.
@@ -304,22 +312,23 @@ class StructuredSSM(L.LightningModule):
             batch: dict with ``"image"`` ``(N, T, C, 64, 64)`` and ``"action"`` ``(N, T, m)``.
             num_condition: k frames to condition on.
             horizon: H frames to predict (needs ``k + H <= T``).
-            heteroscedastic: override ``model.heteroscedastic``.
+            weighting: ``heteroscedastic`` / ``homoscedastic`` to override
+                ``model.heteroscedastic`` (None: as configured).
             images: optional conditioning frames replacing ``batch["image"][:, :k]`` (e.g.
                 corrupted copies).
         """
         actions = batch["action"]
         cond = batch["image"][:, :num_condition] if images is None else images[:, :num_condition]
         _check_horizon(num_condition, horizon, actions.shape[1])
-        inf = self.infer(cond, actions[:, :num_condition], heteroscedastic)
+        inf = self.infer(cond, actions[:, :num_condition], self._flag(weighting))
         z = inf.result.filtered_mean[:, -1]
         step = self.dynamics(z, actions[:, num_condition - 1], inf.belief.hidden)
         zs, as_ = [], []
         for j in range(horizon):
             t = num_condition - 1 + j
-            z = _mv(step.A, z) + _mv(step.B, actions[:, t])
+            z = matvec(step.A, z) + matvec(step.B, actions[:, t])
             zs.append(z)
-            as_.append(_mv(step.C, z))
+            as_.append(matvec(step.C, z))
             if t + 1 < actions.shape[1]:
                 step = self.dynamics(z, actions[:, t + 1], step.hidden)
         predicted, a_pred = torch.stack(zs, 1), torch.stack(as_, 1)
@@ -345,9 +354,9 @@ class StructuredSSM(L.LightningModule):
 
     @torch.no_grad()
     def frame_weights(self, images: Tensor) -> Tensor:
-        """The eq. 3.20 weights ``alpha (N,)`` of frames ``(N, C, 64, 64)``, whatever the
+        """The eq. 3.20 weights ``alpha (N, T)`` of frames ``(N, T, C, 64, 64)``, whatever the
         configured weighting (for diagnostics: what the heteroscedastic filter would do)."""
-        return self._measure(images[:, None], True)[2][:, 0]
+        return self._measure(images, True)[2]
 
     @torch.no_grad()
     def linearize_plan(self, belief: Belief, plan: Tensor) -> tuple[Tensor, Tensor, Tensor]:
@@ -360,7 +369,7 @@ class StructuredSSM(L.LightningModule):
         As, Bs, zs = [], [], [z]
         for j in range(plan.shape[1]):
             step = self.dynamics(z, plan[:, j], hidden)
-            z = _mv(step.A, z) + _mv(step.B, plan[:, j])
+            z = matvec(step.A, z) + matvec(step.B, plan[:, j])
             hidden = step.hidden
             As.append(step.A)
             Bs.append(step.B)
@@ -490,10 +499,6 @@ class StructuredSSM(L.LightningModule):
             )
 
 
-def _mv(M: Tensor, v: Tensor) -> Tensor:
-    return (M @ v.unsqueeze(-1)).squeeze(-1)
-
-
 def _crop(images: Tensor, actions: Tensor, window: int, random_crop: bool):
     T = images.shape[1]
     if window >= T:
@@ -515,9 +520,3 @@ def _check_horizon(num_condition: int, horizon: int, length: int) -> None:
             f"num_condition={num_condition} + horizon={horizon} must be >= 2 and fit the "
             f"sequence length {length}; lower them or use longer sequences"
         )
-
-
-def _check_positive(**values) -> None:
-    for key, value in values.items():
-        if value is None or value <= 0:
-            raise ConfigError(f"model.{key} must be positive, got {value!r}")

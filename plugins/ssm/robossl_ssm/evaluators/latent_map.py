@@ -25,8 +25,10 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from robossl.errors import ConfigError  # noqa: E402
+from robossl.evaluation import generator, rng, save_figure, write_table  # noqa: E402
+from robossl.validation import NonNegativeInt, PositiveInt, Probability  # noqa: E402
 from robossl_ssm.corruptions import corrupt  # noqa: E402
-from robossl_ssm.evaluators import heldout_batches, require, write_table  # noqa: E402
+from robossl_ssm.latent import latent_model  # noqa: E402
 
 __all__ = ["LatentMap", "angle_indices", "linear_r2", "probe_targets"]
 
@@ -81,14 +83,19 @@ class LatentMap:
 
     def __init__(
         self,
-        num_condition: int = 4,
-        horizon: int = 20,
-        occluded_frames: int = 2,
-        occlusion_level: float = 0.3,
-        max_batches: int | None = 4,
-        max_points: int = 4000,
-        angle_columns: Sequence[int] | None = None,
+        num_condition: PositiveInt = 4,
+        horizon: PositiveInt = 20,
+        occluded_frames: NonNegativeInt = 2,
+        occlusion_level: Probability = 0.3,
+        max_batches: PositiveInt | None = 4,
+        max_points: PositiveInt = 4000,
+        angle_columns: Sequence[NonNegativeInt] | None = None,
     ):
+        if occluded_frames > num_condition:
+            raise ConfigError(
+                f"latent_map occluded_frames={occluded_frames} exceeds num_condition="
+                f"{num_condition}: only conditioning frames are occluded"
+            )
         self.k, self.horizon = num_condition, horizon
         self.occluded, self.level = occluded_frames, occlusion_level
         self.max_batches, self.max_points = max_batches, max_points
@@ -96,20 +103,19 @@ class LatentMap:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Collect latents, fit the R^2 probes, draw the maps."""
-        require(ctx, what="latent_map")
-        model = ctx.model.eval()
-        names = list(getattr(ctx.datamodule, "state_names", []) or [])
+        model = latent_model(ctx)
+        names = list(ctx.datamodule.state_names)
         inferred, states, predicted = [], [], {}
-        gen = torch.Generator().manual_seed(ctx.seed)
-        for batch in heldout_batches(ctx, self.max_batches):
+        gen = generator(ctx)
+        for batch in ctx.datamodule.test_batches(self.max_batches, ctx.device):
             N, T = batch["image"].shape[:2]
             names = names or [f"state{i}" for i in range(batch["state"].shape[-1])]
             inferred.append(model.latents(batch).reshape(N * T, -1).cpu())
             states.append(batch["state"].reshape(N * T, -1).cpu())
             horizon = min(self.horizon, T - self.k)
             truth = batch["state"][:, self.k : self.k + horizon].reshape(N * horizon, -1).cpu()
-            for label, images, flag in self._variants(model, batch, gen):
-                out = model.predict(batch, self.k, horizon, flag, images=images)
+            for label, images, weighting in self._variants(model, batch, gen):
+                out = model.predict(batch, self.k, horizon, weighting, images=images)
                 acc = predicted.setdefault(label, ([], []))
                 acc[0].append(out.predicted.reshape(N * horizon, -1).cpu())
                 acc[1].append(truth)
@@ -123,7 +129,6 @@ class LatentMap:
                 metrics[f"predicted/{label}/r2/{name}"] = linear_r2(zp, target)
         for k, v in metrics.items():
             rows.append({"metric": k, "value": v})
-            ctx.log.add_scalar(f"eval/{ctx.key}/{k}", v)
         write_table(rows, ctx.output_dir, "r2")
         angles = angle_indices(names, self.angle_columns)
         self._draw(ctx, "inferred", {"inferred": (z, s)}, names, angles)
@@ -137,9 +142,9 @@ class LatentMap:
         yield "clean", cond, None
         frames = torch.randperm(self.k, generator=gen)[: self.occluded].tolist()
         occluded = corrupt(cond, "occlusion", self.level, gen, frames=frames)
-        if hasattr(model, "reference_error") and torch.isfinite(model.reference_error):
-            yield "occluded_homoscedastic", occluded, False
-            yield "occluded_heteroscedastic", occluded, True
+        if "heteroscedastic" in model.weightings:
+            yield "occluded_homoscedastic", occluded, "homoscedastic"
+            yield "occluded_heteroscedastic", occluded, "heteroscedastic"
         else:
             yield "occluded", occluded, None
 
@@ -148,9 +153,9 @@ class LatentMap:
         cols, rows = len(panels), max(1, len(names))
         three_d = next(iter(panels.values()))[0].shape[1] == 3
         fig = plt.figure(figsize=(4.2 * cols, 3.6 * rows))
-        rng = np.random.default_rng(0)
+        points = rng(ctx, f"draw/{title}")
         for c, (label, (z, s)) in enumerate(panels.items()):
-            idx = rng.permutation(len(z))[: self.max_points]
+            idx = points.permutation(len(z))[: self.max_points]
             proj = _project(z)[idx]
             for r, name in enumerate(names or ["state"]):
                 ax = fig.add_subplot(
@@ -166,9 +171,7 @@ class LatentMap:
                 ax.set_title(f"{label}: {name}", fontsize=8)
                 fig.colorbar(sc, ax=ax, shrink=0.6)
         fig.tight_layout()
-        fig.savefig(ctx.output_dir / f"{title}.png", dpi=90)
-        ctx.log.add_figure(f"eval/{ctx.key}/{title}", fig)
-        plt.close(fig)
+        save_figure(ctx, fig, title, dpi=90)
 
 
 def _project(z: np.ndarray) -> np.ndarray:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
+from typing import Annotated
 
 import matplotlib
 
@@ -34,11 +35,28 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+from annotated_types import MinLen  # noqa: E402
 
 from robossl.errors import ConfigError  # noqa: E402
+from robossl.evaluation import (  # noqa: E402
+    generator,
+    model_state,
+    require,
+    rng,
+    save_figure,
+    write_table,
+)
+from robossl.validation import (  # noqa: E402
+    FiniteFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    Probability,
+)
 from robossl_ssm.corruptions import corrupt  # noqa: E402
-from robossl_ssm.evaluators import require, write_table  # noqa: E402
+from robossl_ssm.latent import WEIGHTINGS, Weighting  # noqa: E402
 from robossl_ssm.mpc import LatentMPC  # noqa: E402
+from robossl_ssm.structured import StructuredSSM  # noqa: E402
 
 __all__ = ["MPCTracking", "occlusion_steps"]
 
@@ -86,32 +104,32 @@ class MPCTracking:
 
     def __init__(
         self,
-        steps: int = 24,
-        horizon: int = 9,
-        settings: Sequence[Sequence[int]] = DEFAULT_SETTINGS,
-        trials: int = 6,
-        repeats: int = 5,
-        initial_frames: int = 4,
-        goal_frames: int = 4,
-        goal_qpos: Sequence[float] | None = None,
-        goal_seed: int = 12345,
-        joint_columns: Sequence[int] = (0,),
+        steps: PositiveInt = 24,
+        horizon: PositiveInt = 9,
+        settings: Sequence[tuple[NonNegativeInt, NonNegativeInt]] = DEFAULT_SETTINGS,
+        trials: PositiveInt = 6,
+        repeats: PositiveInt = 5,
+        initial_frames: PositiveInt = 4,
+        goal_frames: PositiveInt = 4,
+        goal_qpos: Sequence[FiniteFloat] | None = None,
+        goal_seed: NonNegativeInt = 12345,
+        joint_columns: Sequence[NonNegativeInt] = (0,),
         wrap_angles: bool = True,
-        occlusion_level: float = 0.35,
-        u_max: float | None = None,
-        max_iters: int = 10,
-        tol: float = 1e-3,
-        weightings: Sequence[str] = ("heteroscedastic", "homoscedastic"),
+        occlusion_level: Probability = 0.35,
+        u_max: PositiveFloat | None = None,
+        max_iters: PositiveInt = 10,
+        tol: PositiveFloat = 1e-3,
+        weightings: Annotated[Sequence[Weighting], MinLen(1)] = (
+            "heteroscedastic",
+            "homoscedastic",
+        ),
     ):
         self.settings = [tuple(int(v) for v in s) for s in settings]
-        if any(len(s) != 2 or min(s) < 0 or s[1] > steps for s in self.settings):
-            raise ConfigError(f"mpc settings must be [count, duration <= steps], got {settings}")
-        valid = {"heteroscedastic": True, "homoscedastic": False}
-        if not weightings or any(w not in valid for w in weightings):
+        if any(duration > steps for _, duration in self.settings):
             raise ConfigError(
-                f"mpc weightings must be drawn from {sorted(valid)}, got {weightings}"
+                f"mpc settings {settings}: an occlusion of duration D needs D <= steps={steps}"
             )
-        self.weightings = [(w, valid[w]) for w in weightings]
+        self.weightings = [(w, WEIGHTINGS[w]) for w in weightings]
         self.steps, self.horizon, self.trials, self.repeats = steps, horizon, trials, repeats
         self.initial_frames, self.goal_frames = initial_frames, goal_frames
         self.goal_qpos, self.goal_seed = goal_qpos, goal_seed
@@ -120,13 +138,23 @@ class MPCTracking:
 
     # ----------------------------------------------------------------- the experiment
     def __call__(self, ctx) -> dict[str, float]:
-        """Run every trial x setting x repeat with each weighting; tabulate the costs."""
-        require(ctx, datamodule=False, what="mpc")
-        if ctx.simulator is None:
-            raise ConfigError("evaluator mpc needs a simulator (simulator=pendulum)")
-        model = ctx.model.eval().cpu()
-        if not hasattr(model, "linearize_plan"):
-            raise ConfigError("evaluator mpc needs the structured model (model=structured)")
+        """Run every trial x setting x repeat with each weighting; tabulate the costs.
+
+        The controller runs on the CPU (CVXPY solves there); the shared model is moved back
+        afterwards.
+        """
+        require(ctx, model=True, simulator=True)
+        if not isinstance(ctx.model, StructuredSSM):
+            raise ConfigError(
+                f"Evaluator `evaluators.{ctx.key}` plans with the structured model's local "
+                f"linearisation (model=ssm_structured), got {type(ctx.model).__name__}"
+            )
+        for label, _ in self.weightings:
+            ctx.model.check_weighting(label)
+        with model_state(ctx.model, device="cpu") as model:
+            return self._run(ctx, model)
+
+    def _run(self, ctx, model: StructuredSSM) -> dict[str, float]:
         env = ctx.simulator(random_state=self.goal_seed)
         spec = env.action_spec()
         u_max = self.u_max or float(
@@ -137,7 +165,7 @@ class MPCTracking:
         new_mpc = functools.partial(
             LatentMPC,
             model.dim_z,
-            model.hparams.action_dim,
+            model.action_dim,
             self.horizon,
             u_max,
             max_iters=self.max_iters,
@@ -148,13 +176,14 @@ class MPCTracking:
         for label, flag in self.weightings:
             goal_z = self._goal_latent(model, goal_image, flag)
             for trial in range(self.trials):
-                for s, (count, duration) in enumerate(self.settings):
+                for count, duration in self.settings:
                     for rep in range(self.repeats):
-                        seed = ctx.seed * 100_000 + trial * 1000 + s * 10 + rep
-                        rng = np.random.default_rng(seed)
-                        occluded = occlusion_steps(count, duration, self.steps, rng)
+                        # one stream per episode, shared by the weightings: identical occlusions
+                        stream = f"trial{trial}/No{count}_D{duration}/repeat{rep}"
+                        occluded = occlusion_steps(count, duration, self.steps, rng(ctx, stream))
+                        boxes = generator(ctx, stream)
                         cost, trace, diag = self._episode(
-                            ctx, model, new_mpc(), goal_z, q_goal, trial, occluded, flag, seed
+                            ctx, model, new_mpc(), goal_z, q_goal, trial, occluded, flag, boxes
                         )
                         rows.append(
                             {
@@ -169,7 +198,7 @@ class MPCTracking:
                         )
                         if rep == 0 and trial == 0:
                             traces[(label, count, duration)] = (trace, sorted(occluded))
-        m = model.hparams.action_dim
+        m = model.action_dim
         zero = [self._zero_control_cost(ctx, q_goal, trial, m) for trial in range(self.trials)]
         return self._report(ctx, rows, traces, q_goal, zero)
 
@@ -189,18 +218,21 @@ class MPCTracking:
 
     def _goal_latent(self, model, goal_image: torch.Tensor, flag) -> torch.Tensor:
         images = goal_image[None, None].expand(1, self.goal_frames, *goal_image.shape)
-        zeros = torch.zeros(1, self.goal_frames, model.hparams.action_dim)
+        zeros = torch.zeros(1, self.goal_frames, model.action_dim)
         return model.infer(images, zeros, flag).result.smoothed_mean[0, -1]
 
-    def _episode(self, ctx, model, mpc, goal_z, q_goal, trial, occluded, flag, seed):
-        """One closed-loop episode; returns its cost, joint trace and diagnostics."""
-        m = model.hparams.action_dim
+    def _episode(self, ctx, model, mpc, goal_z, q_goal, trial, occluded, flag, gen):
+        """One closed-loop episode; returns its cost, joint trace and diagnostics.
+
+        ``gen`` places the occluding boxes.
+        """
+        m = model.action_dim
         env, frames = self._start_trial(ctx, trial, m)
         belief = model.start_belief(
             torch.stack(frames)[None], torch.zeros(1, self.initial_frames - 1, m), flag
         )
         shadow = belief  # the same filter fed the clean frames
-        gen = torch.Generator().manual_seed(seed)
+        weighted = "heteroscedastic" in model.weightings
         plan, trace, devs = None, [], []
         per_joint = np.zeros(len(self.joints))
         alphas = {True: [], False: []}
@@ -226,8 +258,8 @@ class MPCTracking:
                 shadow = model.advance(shadow, u_t, clean[None], flag)
                 if k >= first:
                     devs.append(float((belief.mean - shadow.mean).norm()))
-            if _has_weights(model):
-                alphas[k in occluded].append(float(model.frame_weights(image[None])[0]))
+            if weighted:
+                alphas[k in occluded].append(float(model.frame_weights(image[None, None])[0, 0]))
             plan = mpc.shift(result.controls)
         diagnostics = {
             **{f"cost_joint{j}": float(c) for j, c in zip(self.joints, per_joint, strict=True)},
@@ -302,8 +334,6 @@ class MPCTracking:
                 **dict.fromkeys(DIAGNOSTICS, float("nan")),
             }
         )
-        for k, v in metrics.items():
-            ctx.log.add_scalar(f"eval/{ctx.key}/{k}", v)
         write_table(summary, ctx.output_dir, "summary")
         self._plot_costs(ctx, summary)
         self._plot_traces(ctx, traces, q_goal)
@@ -331,9 +361,7 @@ class MPCTracking:
         ax.set_ylabel("tracking cost")
         ax.legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(ctx.output_dir / "costs.png", dpi=100)
-        ctx.log.add_figure(f"eval/{ctx.key}/costs", fig)
-        plt.close(fig)
+        save_figure(ctx, fig, "costs", dpi=100)
 
     def _plot_traces(self, ctx, traces, q_goal) -> None:
         """Joint trajectories of trial 0 in the last setting, one panel per joint."""
@@ -352,14 +380,7 @@ class MPCTracking:
         axes[-1, 0].set_xlabel("step")
         axes[0, 0].legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(ctx.output_dir / "trajectory.png", dpi=100)
-        ctx.log.add_figure(f"eval/{ctx.key}/trajectory", fig)
-        plt.close(fig)
-
-
-def _has_weights(model) -> bool:
-    ref = getattr(model, "reference_error", None)
-    return ref is not None and bool(torch.isfinite(ref)) and hasattr(model, "frame_weights")
+        save_figure(ctx, fig, "trajectory", dpi=100)
 
 
 def _mean(values) -> float:

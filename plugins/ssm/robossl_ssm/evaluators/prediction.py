@@ -12,6 +12,7 @@ a model that knows the scene but not its motion.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Literal, NotRequired
 
 import matplotlib
 
@@ -19,18 +20,25 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import torch  # noqa: E402
 from torchmetrics.functional.image import structural_similarity_index_measure  # noqa: E402
+from typing_extensions import TypedDict  # noqa: E402  (pydantic needs it before Python 3.12)
 
 from robossl.errors import ConfigError  # noqa: E402
+from robossl.evaluation import generator, save_figure, write_table  # noqa: E402
+from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt  # noqa: E402
 from robossl_ssm.corruptions import corrupt  # noqa: E402
-from robossl_ssm.evaluators import (  # noqa: E402
-    heldout_batches,
-    key,
-    require,
-    weighting_modes,
-    write_table,
-)
+from robossl_ssm.evaluators.weighting import metric_key, weighting_modes  # noqa: E402
+from robossl_ssm.latent import Weighting, latent_model  # noqa: E402
 
-__all__ = ["Prediction", "image_metrics"]
+__all__ = ["Corruption", "Prediction", "image_metrics"]
+
+
+class Corruption(TypedDict):
+    """One corruption of the conditioning frames (:func:`robossl_ssm.corruptions.corrupt`)."""
+
+    kind: Literal["noise", "occlusion", "dropped"]
+    level: NonNegativeFloat
+    frames: NotRequired[list[NonNegativeInt]]
+
 
 DEFAULT_CONDITIONS = {
     "clean": [],
@@ -69,35 +77,27 @@ class Prediction:
 
     def __init__(
         self,
-        num_condition: int = 4,
-        horizon: int = 20,
-        conditions: Mapping[str, Sequence[Mapping]] | None = None,
-        weightings: Sequence[str] | None = None,
-        max_batches: int | None = None,
-        num_strips: int = 2,
+        num_condition: PositiveInt = 4,
+        horizon: PositiveInt = 20,
+        conditions: Mapping[str, Sequence[Corruption]] | None = None,
+        weightings: Sequence[Weighting] | None = None,
+        max_batches: PositiveInt | None = None,
+        num_strips: NonNegativeInt = 2,
     ):
-        if num_condition < 1 or horizon < 1:
-            raise ConfigError(
-                f"num_condition and horizon must be >= 1, got {num_condition}, {horizon}"
-            )
         self.k, self.horizon = num_condition, horizon
         self.conditions = dict(DEFAULT_CONDITIONS if conditions is None else conditions)
-        for name, spec in self.conditions.items():
-            for c in spec:
-                if not {"kind", "level"} <= set(c):
-                    raise ConfigError(f"conditions.{name}: each corruption needs kind and level")
         self.weightings, self.max_batches, self.num_strips = weightings, max_batches, num_strips
 
     def __call__(self, ctx) -> dict[str, float]:
         """Run every condition and weighting on the held-out set; write tables and figures."""
-        require(ctx, what="prediction")
-        model = ctx.model.eval()
+        model = latent_model(ctx)
         modes = weighting_modes(model, self.weightings)
+        weighted = "heteroscedastic" in model.weightings
         scores: dict[tuple[str, str], dict[str, list]] = {}
         strips, alphas = {}, {}
-        for b, batch in enumerate(heldout_batches(ctx, self.max_batches)):
+        for b, batch in enumerate(ctx.datamodule.test_batches(self.max_batches, ctx.device)):
             for c, (name, spec) in enumerate(self.conditions.items()):
-                gen = torch.Generator().manual_seed(ctx.seed * 1000 + b * 31 + c)
+                gen = generator(ctx, f"batch{b}/{name}")  # the same boxes for every weighting
                 cond = self._corrupt(batch["image"][:, : self.k], spec, gen)
                 target = batch["image"][:, self.k : self.k + self.horizon]
                 if c == 0:  # reference: repeat the last clean conditioning frame
@@ -105,11 +105,10 @@ class Prediction:
                     acc = scores.setdefault(("last_frame", ""), {"se": [], "ssim": [], "psnr": []})
                     for k, v in image_metrics(last, target).items():
                         acc[k].append(v.cpu())
-                if _has_weights(model):
-                    alpha = model.infer(cond, batch["action"][:, : self.k], True).alpha
-                    alphas.setdefault(name, []).append(alpha.cpu())
-                for label, flag in modes:
-                    out = model.predict(batch, self.k, self.horizon, flag, images=cond)
+                if weighted:
+                    alphas.setdefault(name, []).append(model.frame_weights(cond).cpu())
+                for label, weighting in modes:
+                    out = model.predict(batch, self.k, self.horizon, weighting, images=cond)
                     m = image_metrics(out.images.clamp(0, 1), target)
                     acc = scores.setdefault((name, label), {"se": [], "ssim": [], "psnr": []})
                     for k, v in m.items():
@@ -158,8 +157,7 @@ class Prediction:
             }
             summary.append(row)
             for metric in ("rmse", "se", "ssim", "psnr"):
-                metrics[key(name, label, metric)] = row[metric]
-                ctx.log.add_scalar(f"eval/{ctx.key}/{key(name, label, metric)}", row[metric])
+                metrics[metric_key(name, label, metric)] = row[metric]
             for h in range(se.shape[1]):
                 per_step.append(
                     {
@@ -188,9 +186,7 @@ class Prediction:
                 ax.set_xlabel("prediction step")
         axes[0].legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(ctx.output_dir / "per_step.png", dpi=100)
-        ctx.log.add_figure(f"eval/{ctx.key}/per_step", fig)
-        plt.close(fig)
+        save_figure(ctx, fig, "per_step", dpi=100)
 
     def _plot_strips(self, ctx, strips) -> None:
         for name, rows in strips.items():
@@ -199,14 +195,7 @@ class Prediction:
             for i in range(min(self.num_strips, cond.shape[0])):
                 gt = torch.cat([cond[i], target[i]]).nan_to_num(0.0)
                 fig = _strip(gt, {k or "model": v[i] for k, v in preds.items()}, self.k)
-                fig.savefig(ctx.output_dir / f"strip_{name}_{i}.png", dpi=80)
-                ctx.log.add_figure(f"eval/{ctx.key}/strip/{name}/{i}", fig)
-                plt.close(fig)
-
-
-def _has_weights(model) -> bool:
-    ref = getattr(model, "reference_error", None)
-    return ref is not None and bool(torch.isfinite(ref))
+                save_figure(ctx, fig, f"strip_{name}_{i}", dpi=80)
 
 
 def _strip(gt: torch.Tensor, preds: dict[str, torch.Tensor], k: int):

@@ -14,15 +14,20 @@ pusher tip from proprioception (what the latent spends its dimensions on).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Annotated, Literal
 
 import numpy as np
+from annotated_types import MinLen
 
 from robossl.errors import ConfigError
-from robossl_ssm.evaluators import heldout_batches, key, require, write_table
+from robossl.evaluation import save_figure, write_table
+from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
+from robossl_ssm.evaluators.weighting import metric_key
+from robossl_ssm.latent import latent_model
 
 __all__ = ["Regression", "fit_predict"]
 
-PROBES = ("linear", "mlp")
+Probe = Literal["linear", "mlp"]
 
 
 class Regression:
@@ -43,18 +48,15 @@ class Regression:
 
     def __init__(
         self,
-        num_condition: int = 4,
-        horizon: int = 11,
-        target_columns: Sequence[int] = (0, 1),
-        unit_scale: float = 100.0,
-        max_train_batches: int | None = 16,
-        max_batches: int | None = None,
-        probes: Sequence[str] = ("linear",),
-        pusher_columns: Sequence[int] | None = None,
+        num_condition: PositiveInt = 4,
+        horizon: PositiveInt = 11,
+        target_columns: Sequence[NonNegativeInt] = (0, 1),
+        unit_scale: PositiveFloat = 100.0,
+        max_train_batches: PositiveInt | None = 16,
+        max_batches: PositiveInt | None = None,
+        probes: Annotated[Sequence[Probe], MinLen(1)] = ("linear",),
+        pusher_columns: Sequence[NonNegativeInt] | None = None,
     ):
-        bad = [p for p in probes if p not in PROBES]
-        if bad or not probes:
-            raise ConfigError(f"regression: probes must be drawn from {PROBES}, got {list(probes)}")
         self.k, self.horizon = num_condition, horizon
         self.columns, self.scale = list(target_columns), unit_scale
         self.max_train_batches, self.max_batches = max_train_batches, max_batches
@@ -63,16 +65,10 @@ class Regression:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Fit the probes on training latents, report held-out RMSE and mean error."""
-        require(ctx, what="regression")
-        model = ctx.model.eval()
-        device = next(model.parameters()).device
-        train = (
-            {k: v.to(device) for k, v in b.items()}
-            for i, b in enumerate(ctx.datamodule.train_dataloader())
-            if self.max_train_batches is None or i < self.max_train_batches
-        )
-        fit = self._features(model, train)
-        test = self._features(model, heldout_batches(ctx, self.max_batches))
+        model = latent_model(ctx)
+        data = ctx.datamodule
+        fit = self._features(model, data.train_batches(self.max_train_batches, ctx.device))
+        test = self._features(model, data.test_batches(self.max_batches, ctx.device))
         metrics, rows = {}, []
         for target in fit:
             for probe in self.probes:
@@ -82,20 +78,20 @@ class Regression:
                     row = _error_row(err * self.scale, len(x_tr))
                     rows.append({"target": target, "probe": probe, "latents": latents, **row})
                     # Table 3.3's linear plate probe keeps the short names
-                    prefix = key(
+                    prefix = metric_key(
                         "" if target == "plate" else target, "" if probe == "linear" else probe
                     )
                     for m in ("rmse", "mean_error", "std_error"):
-                        name = key(prefix, latents, m)
+                        name = metric_key(prefix, latents, m)
                         metrics[name] = row[m]
-                        ctx.log.add_scalar(f"eval/{ctx.key}/{name}", row[m])
         # reference: always guessing the mean training position (what a latent without the
         # object would give)
         for target in fit:
             y_tr, y_te = fit[target]["predicted"][1], test[target]["predicted"][1]
             err = np.linalg.norm(y_te - y_tr.mean(0), axis=1) * self.scale
             row = _error_row(err, len(y_tr))
-            metrics[key("" if target == "plate" else target, "constant", "rmse")] = row["rmse"]
+            name = metric_key("" if target == "plate" else target, "constant", "rmse")
+            metrics[name] = row["rmse"]
             rows.append({"target": target, "probe": "constant", "latents": "-", **row})
         write_table(rows, ctx.output_dir, "regression")
         self._plot(ctx, rows)
@@ -153,9 +149,7 @@ class Regression:
         )
         ax.set_ylabel("position error")
         fig.tight_layout()
-        fig.savefig(ctx.output_dir / "regression.png", dpi=100)
-        ctx.log.add_figure(f"eval/{ctx.key}/errors", fig)
-        plt.close(fig)
+        save_figure(ctx, fig, "regression", dpi=100)
 
 
 def fit_predict(probe: str, x_tr: np.ndarray, y_tr: np.ndarray, x_te: np.ndarray) -> np.ndarray:

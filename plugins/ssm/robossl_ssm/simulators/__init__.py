@@ -10,13 +10,17 @@ Importing this package imports no simulator (and no MuJoCo): the modules load on
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
+from annotated_types import Gt
 
-from robossl.errors import ConfigError
+__all__ = ["Duration", "RandomState", "random_state_of", "reseed", "state_names", "to_gray"]
 
-__all__ = ["check_positive_int", "random_state_of", "reseed", "state_names", "to_gray"]
+#: What every factory's ``random_state`` accepts: a seed, a RandomState, or None (fresh).
+RandomState = int | np.random.RandomState | None
+#: Seconds > 0, infinity allowed (an episode without a time limit).
+Duration = Annotated[float, Gt(0)]
 
 # ITU-R BT.601 luma weights: the usual RGB -> grayscale conversion.
 _LUMA = np.array([0.299, 0.587, 0.114])
@@ -41,10 +45,3 @@ def state_names(env: Any) -> list[str]:
 def reseed(env: Any, seed: int) -> None:
     """Restart the randomness of ``env`` so the next ``reset`` is a function of ``seed``."""
     random_state_of(env).seed(seed)
-
-
-def check_positive_int(value: Any, name: str) -> int:
-    """Return ``value`` as an int, or raise ConfigError naming the simulator argument."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        raise ConfigError(f"simulator.{name} must be a positive integer, got {value!r}")
-    return int(value)

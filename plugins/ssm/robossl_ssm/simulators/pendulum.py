@@ -13,7 +13,8 @@ import numpy as np
 from dm_control.rl import control
 from dm_control.suite import pendulum as suite_pendulum
 
-from robossl_ssm.simulators import check_positive_int, to_gray
+from robossl.validation import PositiveInt, validated
+from robossl_ssm.simulators import Duration, RandomState, to_gray
 
 __all__ = ["VisualSwingUp", "make_pendulum"]
 
@@ -51,11 +52,12 @@ class VisualSwingUp(suite_pendulum.SwingUp):
         )
 
 
+@validated
 def make_pendulum(
-    random_state: int | np.random.RandomState | None = None,
-    action_repeat: int = 3,
-    image_size: int = 64,
-    time_limit: float = float("inf"),
+    random_state: RandomState = None,
+    action_repeat: PositiveInt = 3,
+    image_size: PositiveInt = 64,
+    time_limit: Duration = float("inf"),
 ) -> control.Environment:
     """Build a fresh visual pendulum environment.
 
@@ -68,8 +70,6 @@ def make_pendulum(
     Returns:
         A ``dm_env.Environment`` with observations ``image`` and ``state``.
     """
-    action_repeat = check_positive_int(action_repeat, "action_repeat")
-    image_size = check_positive_int(image_size, "image_size")
     xml, assets = suite_pendulum.get_model_and_assets()
     xml = xml.replace(b"<worldbody>", b"<worldbody>" + _SIDE_CAMERA.encode(), 1)
     physics = suite_pendulum.Physics.from_xml_string(xml, assets)

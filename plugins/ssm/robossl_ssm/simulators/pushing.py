@@ -20,8 +20,8 @@ import numpy as np
 from dm_control import mjcf
 from dm_env import StepType, TimeStep, specs
 
-from robossl.errors import ConfigError
-from robossl_ssm.simulators import check_positive_int, to_gray
+from robossl.validation import PositiveFloat, PositiveInt, validated
+from robossl_ssm.simulators import Duration, RandomState, to_gray
 
 __all__ = ["Arena", "Plate", "PushEnvironment", "PushTask", "Pusher", "make_pushing"]
 
@@ -340,12 +340,13 @@ class PushEnvironment(dm_env.Environment):
         self.physics.free()
 
 
+@validated
 def make_pushing(
-    random_state: int | np.random.RandomState | None = None,
-    substeps: int = 32,
-    control_timestep: float = 0.25,
-    image_size: int = 64,
-    time_limit: float = float("inf"),
+    random_state: RandomState = None,
+    substeps: PositiveInt = 32,
+    control_timestep: PositiveFloat = 0.25,
+    image_size: PositiveInt = 64,
+    time_limit: Duration = float("inf"),
 ) -> PushEnvironment:
     """Build a fresh planar-pushing environment.
 
@@ -359,9 +360,5 @@ def make_pushing(
     Returns:
         A :class:`PushEnvironment`.
     """
-    substeps = check_positive_int(substeps, "substeps")
-    image_size = check_positive_int(image_size, "image_size")
-    if not control_timestep > 0:
-        raise ConfigError(f"simulator.control_timestep must be > 0 s, got {control_timestep!r}")
     task = PushTask(substeps=substeps, control_timestep=control_timestep, image_size=image_size)
     return PushEnvironment(task, random_state=random_state, time_limit=time_limit)

@@ -15,7 +15,8 @@ import numpy as np
 from dm_control.rl import control
 from dm_control.suite import reacher as suite_reacher
 
-from robossl_ssm.simulators import check_positive_int, to_gray
+from robossl.validation import PositiveInt, validated
+from robossl_ssm.simulators import Duration, RandomState, to_gray
 
 __all__ = ["VisualReacher", "make_reacher"]
 
@@ -50,11 +51,12 @@ class VisualReacher(suite_reacher.Reacher):
         )
 
 
+@validated
 def make_reacher(
-    random_state: int | np.random.RandomState | None = None,
-    action_repeat: int = 5,
-    image_size: int = 64,
-    time_limit: float = float("inf"),
+    random_state: RandomState = None,
+    action_repeat: PositiveInt = 5,
+    image_size: PositiveInt = 64,
+    time_limit: Duration = float("inf"),
 ) -> control.Environment:
     """Build a fresh visual reacher environment.
 
@@ -67,8 +69,6 @@ def make_reacher(
     Returns:
         A ``dm_env.Environment`` with observations ``image`` and ``state``.
     """
-    action_repeat = check_positive_int(action_repeat, "action_repeat")
-    image_size = check_positive_int(image_size, "image_size")
     physics = suite_reacher.Physics.from_xml_string(*suite_reacher.get_model_and_assets())
     # Software (Mesa) shadow maps cost ~10x a 64x64 frame; drawn without shadows.
     physics.model.light_castshadow[:] = 0

@@ -6,10 +6,10 @@
 # (training is identical for both: the weighting acts at inference, eq. 3.20), or cheaper, one
 # model evaluated both ways with evaluators.prediction.weightings=[heteroscedastic,homoscedastic].
 defaults:
-  - override /simulator: pendulum
-  - override /dataset: pendulum
-  - override /model: structured
-  - override /evaluators: [prediction, latent_map, mpc]
+  - override /simulator: ssm_pendulum
+  - override /dataset: ssm_pendulum
+  - override /model: ssm_structured
+  - override /evaluators: [ssm_prediction, ssm_latent_map, ssm_mpc]
 
 dataset:
   num_episodes: 2048

@@ -6,10 +6,10 @@
 #   robossl -m experiment=ssm/pushing model.modalities=V,VP,VH,VHP,VHP-C seed=0,1,2
 #   robossl report outputs/multirun/<stamp>
 defaults:
-  - override /simulator: pushing
-  - override /dataset: pushing
-  - override /model: multimodal
-  - override /evaluators: [prediction, regression]
+  - override /simulator: ssm_pushing
+  - override /dataset: ssm_pushing
+  - override /model: ssm_multimodal
+  - override /evaluators: [ssm_prediction, ssm_regression]
 
 dataset:
   num_episodes: 4800

@@ -3,11 +3,11 @@
 # prediction (clean and corrupted, both weightings of one model), latent maps and a short MPC.
 #   OMP_NUM_THREADS=1 robossl experiment=ssm/quick   (one thread per run is fastest on a shared CPU)
 defaults:
-  - override /simulator: pendulum
-  - override /dataset: pendulum
-  - override /model: structured
+  - override /simulator: ssm_pendulum
+  - override /dataset: ssm_pendulum
+  - override /model: ssm_structured
   - override /trainer: cpu
-  - override /evaluators: [prediction, latent_map, mpc]
+  - override /evaluators: [ssm_prediction, ssm_latent_map, ssm_mpc]
 
 dataset:
   num_episodes: 96

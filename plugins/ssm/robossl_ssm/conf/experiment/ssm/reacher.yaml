@@ -4,10 +4,10 @@
 # on image 4 (Fig. 3.8), latent MPC over both joint angles (Fig. 3.10).
 #   robossl -m experiment=ssm/reacher model.heteroscedastic=true,false seed=0,1,2
 defaults:
-  - override /simulator: reacher
-  - override /dataset: reacher
-  - override /model: structured
-  - override /evaluators: [prediction, latent_map, mpc]
+  - override /simulator: ssm_reacher
+  - override /dataset: ssm_reacher
+  - override /model: ssm_structured
+  - override /evaluators: [ssm_prediction, ssm_latent_map, ssm_mpc]
 
 dataset:
   num_episodes: 1024

@@ -6,6 +6,8 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from robossl.errors import ConfigError
+from robossl.validation import check_kwargs
+from robossl_ssm.latent import LatentSSM
 from robossl_ssm.multimodal import MODALITY_SETS, MultimodalSSM
 
 
@@ -102,7 +104,27 @@ def test_mismatched_modalities_give_clear_errors():
     missing = {k: v for k, v in batch.items() if k != "proprio"}
     with pytest.raises(ConfigError, match="proprio"):
         model.elbo(missing)
-    with pytest.raises(ConfigError, match="modalities"):
-        MultimodalSSM(modalities="VX")
     with pytest.raises(ConfigError, match="action_dim"):
         model.elbo(dict(batch, action=batch["action"][..., :1]))
+
+
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"modalities": "VX"}, "model.modalities"),
+        ({"window_length": 30}, "multiple of 8"),
+        ({"lr": float("nan")}, "model.lr=nan"),
+        ({"kl_warmup_steps": -5}, "model.kl_warmup_steps"),
+    ],
+)
+def test_bad_model_config_is_a_config_error_before_building(change, key):
+    with pytest.raises(ConfigError, match=key):
+        check_kwargs(MultimodalSSM, change, "model")
+
+
+def test_the_multimodal_model_offers_no_weighting():
+    batch = next(iter(DataLoader(Pushes(2, 6), batch_size=2)))
+    model = _model("V")
+    assert isinstance(model, LatentSSM) and model.weightings == ()
+    with pytest.raises(ConfigError, match="offers: none"):
+        model.predict(batch, 3, 2, weighting="homoscedastic")

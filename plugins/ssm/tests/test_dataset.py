@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from robossl.build import build
 from robossl.errors import ConfigError
 from robossl_ssm.corruptions import corrupt
 from robossl_ssm.dataset import RolloutDataModule, check_modalities
@@ -120,14 +121,31 @@ def test_check_modalities_names_the_mismatch():
 @pytest.mark.parametrize(
     "change, key",
     [
-        ({"simulator": None}, "needs a simulator"),
-        ({"train_window": 20}, "train_window"),
-        ({"val_fraction": 1.5}, "val_fraction"),
-        ({"num_episodes": 1}, "num_episodes"),
-        ({"action_std": -1.0}, "action_std"),
+        ({"batch_size": 0}, "dataset.batch_size=0"),
+        ({"val_fraction": 1.5}, "dataset.val_fraction"),
+        ({"num_episodes": 1}, "dataset.num_episodes"),
+        ({"action_std": -1.0}, "dataset.action_std"),
+        ({"action_mean": [0.1, float("nan")]}, "dataset.action_mean"),
+        ({"num_workers": -1}, "dataset.num_workers"),
+        ({"bach_size": 4}, "Did you mean `dataset.batch_size`"),
     ],
 )
-def test_bad_dataset_config_raises_config_error(tmp_path, change, key):
+def test_bad_dataset_config_is_a_config_error_before_building(tmp_path, change, key):
+    node = {"name": "ssm.rollouts", "num_episodes": 4, "episode_length": 4, **change}
+    available = {"simulator": PENDULUM, "cache_dir": str(tmp_path), "seed": 0}
+    with pytest.raises(ConfigError, match=key):
+        build("dataset", node, "dataset", available)
+
+
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"simulator": None}, "needs a simulator"),
+        ({"train_window": 20}, "train_window"),
+        ({"val_fraction": 0.9, "num_episodes": 2}, "leaves no episode"),
+    ],
+)
+def test_relations_between_dataset_arguments_are_checked(tmp_path, change, key):
     kwargs = dict(simulator=PENDULUM, cache_dir=str(tmp_path), num_episodes=4, episode_length=4)
     with pytest.raises(ConfigError, match=key):
         RolloutDataModule(**{**kwargs, **change})

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from robossl.errors import ConfigError
+from robossl.validation import check_kwargs
 from robossl_ssm.simulators import reseed
 from robossl_ssm.simulators.pendulum import make_pendulum
 from robossl_ssm.simulators.pushing import make_pushing
@@ -101,4 +102,6 @@ def test_pushing_tip_drives_the_plate_and_the_wrist_feels_it():
 )
 def test_bad_arguments_raise_config_error_naming_them(make, kwargs, key):
     with pytest.raises(ConfigError, match=key):
-        make(**kwargs)
+        make(**kwargs)  # called directly: the factories validate their own arguments
+    with pytest.raises(ConfigError, match=f"simulator.{key}"):
+        check_kwargs(make, kwargs, "simulator")  # what the core does before building

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from robossl_ssm.lgssm import filter_smooth
+from robossl_ssm.lgssm import default_jitter, filter_smooth
 
 
 def _random_system(N=3, T=6, n=3, l=2, m=2, seed=0):
@@ -215,3 +215,62 @@ def test_single_step_and_broadcast_noise_shapes():
     full = filter_smooth(**{**sys, "R": R.expand(3, 6, 2, 2), "Q": sys["Q"].expand(3, 6, 3, 3)})
     short = filter_smooth(**{**sys, "R": R})
     torch.testing.assert_close(full.smoothed_cov, short.smoothed_cov)
+
+
+def _textbook_kalman_rts(sys):
+    """Kalman filter and RTS smoother in plain numpy float64, the textbook equations.
+
+    An independent reference for the default jitter: explicit inverses, the standard
+    covariance update ``(I - K C) P`` and ``P_f + J (P_s' - P_p') J^T``, no jitter at all.
+    """
+    np_sys = {k: v.numpy() for k, v in sys.items()}
+    N, T, _ = np_sys["y"].shape
+    n = np_sys["mu0"].shape[1]
+    Q = np.broadcast_to(np_sys["Q"], (N, T, n, n))
+    fm, fc, sm, sc = (np.zeros((N, T, n)), np.zeros((N, T, n, n)), None, None)
+    pm, pc = np.zeros((N, T, n)), np.zeros((N, T, n, n))
+    for i in range(N):
+        A, B, C, R = (np_sys[k][i] for k in ("A", "B", "C", "R"))
+        y, u = np_sys["y"][i], np_sys["u"][i]
+        m, P = np_sys["mu0"][i], np_sys["P0"][i]
+        for t in range(T):
+            if t > 0:
+                m = A[t - 1] @ m + B[t - 1] @ u[t - 1]
+                P = A[t - 1] @ P @ A[t - 1].T + Q[i, t - 1]
+            pm[i, t], pc[i, t] = m, P
+            K = P @ C[t].T @ np.linalg.inv(C[t] @ P @ C[t].T + R[t])
+            m = m + K @ (y[t] - C[t] @ m)
+            P = (np.eye(n) - K @ C[t]) @ P
+            fm[i, t], fc[i, t] = m, P
+    sm, sc = fm.copy(), fc.copy()
+    for i in range(N):
+        A = np_sys["A"][i]
+        for t in range(T - 2, -1, -1):
+            J = fc[i, t] @ A[t].T @ np.linalg.inv(pc[i, t + 1])
+            sm[i, t] = fm[i, t] + J @ (sm[i, t + 1] - pm[i, t + 1])
+            sc[i, t] = fc[i, t] + J @ (sc[i, t + 1] - pc[i, t + 1]) @ J.T
+    return {"fm": fm, "fc": fc, "sm": sm, "sc": sc}
+
+
+def _relative_error(actual, expected):
+    return float(np.abs(actual - expected).max() / np.abs(expected).max())
+
+
+def test_default_jitter_in_float64_agrees_with_a_textbook_filter_to_1e_9():
+    # The default jitter scales with the dtype: in float64 it must not bias the moments (a
+    # fixed 1e-6 relative jitter did, by 3.6e-5), yet it is the float32 default of ~1e-6.
+    sys = _random_system(N=4, T=12, seed=7)
+    sys["P0"] = 20.0 * torch.eye(3, dtype=torch.float64).expand(4, 3, 3)  # the model's prior
+    ref = _textbook_kalman_rts(sys)
+    res = filter_smooth(**sys)
+    moments = {
+        "fm": res.filtered_mean,
+        "fc": res.filtered_cov,
+        "sm": res.smoothed_mean,
+        "sc": res.smoothed_cov,
+    }
+    for name, value in moments.items():
+        assert _relative_error(value.numpy(), ref[name]) < 1e-9, name
+    biased = filter_smooth(**sys, jitter=1e-6)
+    assert _relative_error(biased.smoothed_cov.numpy(), ref["sc"]) > 1e-7  # the test can fail
+    assert default_jitter(torch.float32) == pytest.approx(1e-6, rel=0.1)

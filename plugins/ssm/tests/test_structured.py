@@ -6,7 +6,9 @@ import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 from torch.utils.data import DataLoader, Dataset
 
+from robossl.build import build
 from robossl.errors import ConfigError
+from robossl_ssm.latent import LatentSSM
 from robossl_ssm.structured import StructuredSSM
 
 
@@ -95,7 +97,7 @@ def test_blank_and_nan_frames_never_crash_and_are_downweighted(fitted):
     assert not inf.observed[:, 2].any() and inf.observed[:, 0].all()
     clean_alpha = inf.alpha[:, [0, 4, 5]].mean()
     assert inf.alpha[:, 3].mean() < clean_alpha
-    out = model.predict(batch, 4, 4, heteroscedastic=True, images=images)
+    out = model.predict(batch, 4, 4, weighting="heteroscedastic", images=images)
     assert out.images.shape == (16, 4, 1, 64, 64) and torch.isfinite(out.images).all()
     homo = model.infer(images, batch["action"], heteroscedastic=False)
     assert torch.equal(homo.alpha, torch.ones_like(homo.alpha))
@@ -119,8 +121,30 @@ def test_bad_input_gives_clear_errors(fitted):
         model.predict(batch, 4, 10)
     with pytest.raises(ValueError, match="64"):
         model.infer(torch.zeros(2, 3, 1, 32, 32), torch.zeros(2, 3, 1))
-    with pytest.raises(ConfigError, match="likelihood"):
-        StructuredSSM(likelihood="poisson")
     fresh = StructuredSSM(num_bases=2, hidden_size=8)
     with pytest.raises(ConfigError, match="Lbar"):
         fresh.infer(batch["image"], batch["action"], heteroscedastic=True)
+    assert fresh.weightings == ("homoscedastic",) and "heteroscedastic" in model.weightings
+    with pytest.raises(ConfigError, match="offers: homoscedastic"):
+        fresh.predict(batch, 4, 4, weighting="heteroscedastic")
+
+
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"lr": float("nan")}, "model.lr=nan"),
+        ({"dim_z": 0}, "model.dim_z=0"),
+        ({"likelihood": "poisson"}, "model.likelihood"),
+        ({"calibration_batches": -1}, "model.calibration_batches"),
+        ({"heteroscedastic": "sometimes"}, "model.heteroscedastic"),
+    ],
+)
+def test_bad_model_config_is_a_config_error_before_building(change, key):
+    with pytest.raises(ConfigError, match=key):
+        build("model", {"name": "ssm.structured", **change}, "model", {})
+
+
+def test_the_built_model_is_a_latent_ssm():
+    node = {"name": "ssm.structured", "num_bases": 2, "hidden_size": 8}
+    model = build("model", node, "model", {})
+    assert isinstance(model, LatentSSM) and model.dim_z == 3 and model.action_dim == 1

@@ -1,4 +1,5 @@
-"""Chapter 3 evaluators on tiny trained models: outputs exist, values are finite, TB has them."""
+"""Chapter 3 evaluators on tiny trained models: outputs exist, values are finite, figures are
+logged and the returned metrics are not (the core logs those, once)."""
 
 import csv
 import functools
@@ -14,7 +15,8 @@ from torch.utils.tensorboard import SummaryWriter
 
 from robossl.context import EvalContext
 from robossl.errors import ConfigError
-from robossl_ssm.dataset import RolloutDataModule
+from robossl.validation import check_kwargs
+from robossl_ssm.dataset import RolloutDataModule, batches
 from robossl_ssm.evaluators.latent_map import LatentMap, angle_indices, linear_r2, probe_targets
 from robossl_ssm.evaluators.mpc import MPCTracking
 from robossl_ssm.evaluators.prediction import Prediction
@@ -78,29 +80,38 @@ class _Pushes(Dataset):
 
 
 class _PushData(L.LightningDataModule):
+    """Synthetic pushes with the public interface of ``RolloutDataModule`` the evaluators use."""
+
     state_names = ["x", "y", "yaw"]
 
     def train_dataloader(self):
-        return DataLoader(_Pushes(8, 8, 0), batch_size=4, shuffle=True)
+        gen = torch.Generator().manual_seed(0)
+        return DataLoader(_Pushes(8, 8, 0), batch_size=4, shuffle=True, generator=gen)
 
     def val_dataloader(self):
         return DataLoader(_Pushes(4, 8, 1), batch_size=4)
 
-    def test_dataloader(self):
-        return self.val_dataloader()
+    def test_batches(self, max_batches=None, device=None):
+        return batches(self.val_dataloader(), max_batches, device)
+
+    def train_batches(self, max_batches=None, device=None):
+        return batches(self.train_dataloader(), max_batches, device)
 
 
 def _ctx(tmp_path, key, model, dm, simulator=None):
     out = tmp_path / key
     out.mkdir()
     writer = SummaryWriter(str(tmp_path / "tb"))
-    return EvalContext(None, model, dm, simulator, None, out, writer, 0, key)
+    device = None if model is None else torch.device("cpu")
+    return EvalContext(None, model, dm, simulator, None, out, writer, 0, key, device)
 
 
-def _scalars(tmp_path):
-    acc = EventAccumulator(str(tmp_path / "tb"))
+def _logged(ctx):
+    """``(scalar tags, image tags)`` the evaluator wrote to TensorBoard."""
+    ctx.log.close()
+    acc = EventAccumulator(str(ctx.output_dir.parent / "tb"))
     acc.Reload()
-    return set(acc.Tags()["scalars"])
+    return set(acc.Tags()["scalars"]), set(acc.Tags()["images"])
 
 
 def _finite(metrics):
@@ -112,7 +123,6 @@ def test_prediction_writes_tables_strips_and_tensorboard(pendulum, tmp_path):
     ctx = _ctx(tmp_path, "prediction", model, dm)
     ev = Prediction(horizon=5, weightings=["heteroscedastic", "homoscedastic"], num_strips=1)
     metrics = ev(ctx)
-    ctx.log.close()
     assert _finite(metrics)
     for cond in ("clean", "noise", "occlusion", "dropped"):
         for w in ("heteroscedastic", "homoscedastic"):
@@ -121,7 +131,9 @@ def test_prediction_writes_tables_strips_and_tensorboard(pendulum, tmp_path):
     assert metrics["noise/alpha_min"] < metrics["clean/alpha_min"]
     for name in ("summary.csv", "summary.md", "per_step.csv", "per_step.png", "alpha.csv"):
         assert (ctx.output_dir / name).is_file()
-    assert "eval/prediction/clean/heteroscedastic/psnr" in _scalars(tmp_path)
+    scalars, images = _logged(ctx)
+    assert not scalars  # returned metrics are logged by the core, not again here
+    assert {"eval/prediction/per_step", "eval/prediction/strip_noise_0"} <= images
     assert metrics["clean/homoscedastic/rmse"] > 0 and metrics["last_frame/rmse"] > 0
 
 
@@ -143,11 +155,17 @@ def test_mpc_tracks_on_the_real_pendulum(pendulum, tmp_path):
     ev = MPCTracking(
         steps=4, horizon=3, settings=[[1, 2]], trials=1, repeats=1, max_iters=3, goal_qpos=[3.1]
     )
-    metrics = ev(ctx)
+    model.train()  # whatever state it gets, the evaluator hands the shared model back so
+    try:
+        metrics = ev(ctx)
+        assert model.training
+    finally:
+        model.eval()
     assert _finite(metrics)
     assert set(metrics) >= {"heteroscedastic/cost", "homoscedastic/No1_D2/cost"}
     for name in ("episodes.csv", "summary.md", "costs.png", "trajectory.png"):
         assert (ctx.output_dir / name).is_file()
+    assert _logged(ctx) == (set(), {"eval/mpc/costs", "eval/mpc/trajectory"})
 
 
 def test_regression_and_prediction_on_the_multimodal_model(tmp_path):
@@ -170,9 +188,36 @@ def test_regression_and_prediction_on_the_multimodal_model(tmp_path):
     assert _finite(pred) and "clean/psnr" in pred
 
 
-def test_regression_rejects_an_unknown_probe():
-    with pytest.raises(ConfigError, match="probes must be drawn from"):
-        Regression(probes=["ridge"])
+@pytest.mark.parametrize(
+    "target, kwargs, key",
+    [
+        (Regression, {"probes": ["ridge"]}, "probes"),
+        (Regression, {"probes": []}, "probes"),
+        (Prediction, {"horizon": 0}, "horizon"),
+        (Prediction, {"conditions": {"fog": [{"kind": "blur", "level": 0.3}]}}, "conditions"),
+        (Prediction, {"weightings": ["robust"]}, "weightings"),
+        (MPCTracking, {"occlusion_level": 1.5}, "occlusion_level"),
+        (MPCTracking, {"settings": [[1, -1]]}, "settings"),
+        (LatentMap, {"max_batches": 0}, "max_batches"),
+    ],
+)
+def test_bad_evaluator_arguments_are_config_errors_naming_the_key(target, kwargs, key):
+    with pytest.raises(ConfigError, match=f"evaluators.x.{key}"):
+        check_kwargs(target, kwargs, "evaluators.x")
+
+
+def test_evaluator_relations_are_checked_by_the_constructor():
+    with pytest.raises(ConfigError, match="duration"):
+        MPCTracking(steps=4, settings=[[1, 5]])
+    with pytest.raises(ConfigError, match="occluded_frames"):
+        LatentMap(num_condition=2, occluded_frames=3)
+
+
+def test_weightings_the_model_does_not_offer_are_config_errors(tmp_path):
+    model = MultimodalSSM(modalities="V", dim_z=4, num_bases=3, hidden_size=16).eval()
+    ctx = _ctx(tmp_path, "prediction", model, _PushData())
+    with pytest.raises(ConfigError, match="offers: none"):
+        Prediction(num_condition=3, horizon=4, weightings=["heteroscedastic"])(ctx)
 
 
 def test_linear_probe_recovers_a_linear_map_and_mlp_a_nonlinear_one():
