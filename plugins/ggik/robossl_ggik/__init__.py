@@ -1,24 +1,20 @@
 """robossl-ggik: generative graphical inverse kinematics (dissertation chapter 4).
 
-Importing the package is cheap: ``solve`` loads the model code on its first call, so users
-of ``robossl_ggik.robots`` or ``robossl_ggik.kinematics`` never pay for the networks.
+Importing the package is cheap: ``robossl_ggik.solve`` (:func:`robossl_ggik.solver.solve`)
+loads the model code on first use, so users of ``robossl_ggik.robots`` or
+``robossl_ggik.kinematics`` never pay for the networks.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 __all__ = ["solve"]
 
 
-def solve(
-    robot,
-    goals,
-    num_samples: int = 32,
-    keep: int = 32,
-    refine: bool = False,
-    checkpoint=None,
-    **kwargs,
-):
-    """Sample IK solutions with GGIK; see :func:`robossl_ggik.api.solve` for the arguments."""
-    from robossl_ggik.api import solve as _solve
+def __getattr__(name: str) -> Any:
+    if name == "solve":
+        from robossl_ggik.solver import solve
 
-    return _solve(robot, goals, num_samples, keep, refine, checkpoint, **kwargs)
+        return solve
+    raise AttributeError(f"module 'robossl_ggik' has no attribute {name!r}")

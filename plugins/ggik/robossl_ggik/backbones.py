@@ -13,6 +13,7 @@ EGNN's parameter count as the layer family allows, as the dissertation's ablatio
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Literal, get_args
 
 import torch
 from torch import nn
@@ -20,7 +21,9 @@ from torch import nn
 from robossl.errors import ConfigError
 from robossl_ggik.egnn import EGNN, mlp, pair_mask
 
-BACKBONES = ("egnn", "mpnn", "gat", "gcn", "sage")
+#: The GNN families of ``model.backbone``: the EGNN and the four ablation baselines.
+Backbone = Literal["egnn", "mpnn", "gat", "gcn", "sage"]
+BACKBONES: tuple[str, ...] = get_args(Backbone)
 
 
 def _dense_to_sparse(

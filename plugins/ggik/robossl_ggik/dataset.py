@@ -12,10 +12,15 @@ forward kinematics gives the goal, so every problem is feasible. Three kinds of 
 The cache holds only what determines a problem (robot index or DH table, and ``q``: tens of
 bytes each), so the paper's 4.096 M problems stay a few hundred MB. Graphs are built per
 batch in ``collate`` with the batched builders of ``graph.py``.
+
+What evaluators read is public and documented here: :attr:`IKProblems.robots`,
+:meth:`IKProblems.sampling_robot` (the limits the problems were drawn in) and
+:meth:`IKProblems.held_out_goals`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,10 +30,11 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from robossl.errors import ConfigError
+from robossl.validation import NonNegativeInt, PositiveInt, validated
 from robossl_ggik import kinematics as kin
 from robossl_ggik import robots as robots_mod
-from robossl_ggik.graph import graph_from_config
-from robossl_ggik.model import graph_batch
+from robossl_ggik.arguments import DOFs
+from robossl_ggik.graph import graph_batch, graph_from_config
 
 DATA_VERSION = "1"
 
@@ -70,15 +76,16 @@ def chains_from_dh(
 class IKProblems(L.LightningDataModule):
     """IK problems of one robot, a list of robots, or random robots; cached by the core."""
 
+    @validated
     def __init__(
         self,
         robots: str | Sequence[str] = "panda",
-        random_dof: Sequence[int] = (6, 7),
+        random_dof: DOFs = (6, 7),
         joint_limits: bool = True,
-        num_train: int = 512_000,
-        num_val: int = 10_000,
-        batch_size: int = 128,
-        num_workers: int = 0,
+        num_train: PositiveInt = 512_000,
+        num_val: NonNegativeInt = 10_000,
+        batch_size: PositiveInt = 128,
+        num_workers: NonNegativeInt = 0,
         cache_dir: str | None = None,
         seed: int = 0,
     ):
@@ -102,13 +109,6 @@ class IKProblems(L.LightningDataModule):
             raise ConfigError("dataset.robots is empty: give a robot name, a list, or 'random'")
         self.robot_list = [robots_mod.get(n) for n in names]  # ConfigError on unknown names
         self.random_dof = [int(k) for k in random_dof]
-        if self.random and (not self.random_dof or min(self.random_dof) < 2):
-            raise ConfigError(f"dataset.random_dof must list DOFs >= 2, got {list(random_dof)}")
-        for key, value in (("num_train", num_train), ("batch_size", batch_size)):
-            if int(value) < 1:
-                raise ConfigError(f"dataset.{key} must be >= 1, got {value}")
-        if int(num_val) < 0:
-            raise ConfigError(f"dataset.num_val must be >= 0, got {num_val}")
         self.names = names
         self.joint_limits = bool(joint_limits)
         self.num_train, self.num_val = int(num_train), int(num_val)
@@ -120,6 +120,34 @@ class IKProblems(L.LightningDataModule):
         else:
             self.max_dof = max(r.dof for r in self.robot_list)
             self._chains, self._lower, self._upper, self._dofs = robots_mod.stack(self.robot_list)
+
+    # ----------------------------------------------------------------- for evaluators
+    @property
+    def robots(self) -> list[robots_mod.Robot]:
+        """The named robots of the problems; [] for ``robots: random`` (a new one each)."""
+        return list(self.robot_list)
+
+    def sampling_robot(self, robot: robots_mod.Robot) -> robots_mod.Robot:
+        """``robot`` with the limits these problems were drawn in: its own, or the whole
+        circle with ``joint_limits: false`` (so fresh test goals come from the same law)."""
+        if self.joint_limits:
+            return robot
+        full = torch.full((robot.dof,), math.pi, dtype=torch.float64)
+        return dataclasses.replace(robot, lower=-full, upper=full)
+
+    def held_out_goals(self, robot_name: str, num: int) -> torch.Tensor | None:
+        """Up to ``num`` validation goals ``(P, 4, 4)`` of one named robot, in split order.
+
+        None when the dataset lacks that robot or has no validation split. Generates (or
+        reads the cache) on first use, like :meth:`setup`.
+        """
+        index = next((i for i, r in enumerate(self.robot_list) if r.name == robot_name), None)
+        if index is None or self.num_val == 0:
+            return None
+        self.setup("test")
+        idx, goals = self.problems("val")
+        mine = (self.data["robot"][idx] == index).nonzero().flatten()[:num]
+        return goals[mine] if mine.numel() else None
 
     # ----------------------------------------------------------------- generation
     def config(self) -> dict:

@@ -10,10 +10,15 @@ pn, qn from the goal pose, hence every distance between nodes of known position.
 Graphs are small and complete, so everything is dense: ``(B, N, N)`` tensors, no edge lists.
 Robots of different DOF share a batch through padding (``node_mask``), nodes of robot b are
 ``0 .. 2 dof_b + 3`` and the end-effector nodes sit at ``2 dof_b + 2`` and ``2 dof_b + 3``.
+The networks take a graph as the plain dict of :func:`graph_batch`.
+
+Goal poses are checked once, by the public entry points that take them from a user
+(``robossl_ggik.solve``, ``local_solver.solve_local``); the builders here trust them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import torch
@@ -25,6 +30,8 @@ from robossl_ggik.kinematics import KinematicChain
 from robossl_ggik.robots import Robot
 
 BASE, ROBOT, OBSTACLE = 0, 1, 2  # columns of node_type
+#: The fields of :class:`DistanceGraph` a network reads; :func:`graph_batch` adds ``dof``.
+GRAPH_FIELDS = ("pos", "dist", "known", "anchor", "node_type", "goal", "node_mask")
 
 
 def num_nodes(dof: int) -> int:
@@ -80,6 +87,16 @@ class DistanceGraph:
         pos = torch.where(self.anchor.unsqueeze(-1), self.pos, torch.zeros_like(self.pos))
         dist = torch.where(self.known, self.dist, torch.zeros_like(self.dist))
         return replace(self, pos=pos, dist=dist)
+
+
+def graph_batch(graph: DistanceGraph | Mapping[str, Tensor]) -> dict[str, Tensor]:
+    """A ``DistanceGraph`` (or a mapping of its fields) as a plain dict of tensors.
+
+    Lightning moves dicts of tensors between devices; a frozen dataclass it cannot rebuild.
+    """
+    if isinstance(graph, Mapping):
+        return {k: graph[k] for k in graph}
+    return {k: getattr(graph, k) for k in (*GRAPH_FIELDS, "dof")}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -192,9 +209,9 @@ def partial_graph(
     """What inference sees for goals ``(B, 4, 4)``: anchors, structure distances, no angles.
 
     Structure distances do not depend on q, so they are read off the zero configuration; the
-    distances among anchors come from the base points and the goal's pn, qn.
+    distances among anchors come from the base points and the goal's pn, qn. ``goal_T`` must
+    hold rigid transforms (see the module docstring: the caller has checked them).
     """
-    kin.check_poses(goal_T, "goal_T")
     if goal_T.ndim != 3:
         raise ConfigError(f"goal_T must have shape (B, 4, 4), got {tuple(goal_T.shape)}")
     chain, dof = _as_chain(robot, dof)
@@ -275,7 +292,6 @@ def joint_angles_from_points(
     to_world = base @ kin.rigid_inverse(_frame_from_base_points(pos))
     pts = (to_world[:, None, :3, :3] @ pos.unsqueeze(-1)).squeeze(-1) + to_world[:, None, :3, 3]
     if goal is not None:
-        kin.check_poses(goal, "goal")
         goal = goal.to(pos.dtype).expand(B, 4, 4)
     J = base
     angles = []

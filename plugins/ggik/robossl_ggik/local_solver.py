@@ -14,12 +14,19 @@ solved by an unrolled Cholesky, and converged problems leave the active set.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import torch
 from torch import Tensor
 
 from robossl.errors import ConfigError
+from robossl.validation import (
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    validated,
+)
 from robossl_ggik import kinematics as kin
 from robossl_ggik.robots import Robot
 
@@ -152,10 +159,12 @@ def _damped_step(J: Tensor, e: Tensor, lam: Tensor) -> Tensor:
     return (J * torch.stack(x).unsqueeze(1)).sum(0)  # (dof, A)
 
 
-def _check_inputs(robot: Robot, goals: Tensor, q0: Tensor | None, iters: int) -> None:
+def _check_inputs(robot: Robot, goals: Tensor, q0: Tensor | None, goals_checked: bool) -> None:
+    # robossl.validation leaves dataclass annotations such as Robot unchecked
     if not isinstance(robot, Robot):
         raise ConfigError(f"robot must be a robossl_ggik.robots.Robot, got {type(robot).__name__}")
-    kin.check_poses(goals, "goals")
+    if not goals_checked:
+        kin.check_poses(goals, "goals")
     if goals.ndim != 3:
         raise ConfigError(f"goals must have shape (G, 4, 4), got {tuple(goals.shape)}")
     if q0 is not None:
@@ -171,23 +180,23 @@ def _check_inputs(robot: Robot, goals: Tensor, q0: Tensor | None, iters: int) ->
             )
         if not torch.isfinite(q0).all():
             raise ConfigError("q0 contains NaN or inf")
-    if int(iters) < 0:
-        raise ConfigError(f"iters must be >= 0, got {iters}")
 
 
+@validated
 def solve_local(
     robot: Robot,
     goals: Tensor,
     q0: Tensor | None = None,
-    iters: int = 100,
+    iters: NonNegativeInt = 100,
     *,
-    num_seeds: int = 32,
+    num_seeds: PositiveInt = 32,
     generator: torch.Generator | None = None,
-    pos_tol: float = 1e-5,
-    rot_tol: float = 1e-5,
-    rot_weight: float = 0.2,
-    damping: float = 0.1,
-    stop: str = "each",
+    pos_tol: NonNegativeFloat = 1e-5,
+    rot_tol: NonNegativeFloat = 1e-5,
+    rot_weight: NonNegativeFloat = 0.2,
+    damping: PositiveFloat = 0.1,
+    stop: Literal["each", "any"] = "each",
+    goals_checked: bool = False,
 ) -> LocalSolution:
     """Refine seeds ``q0 (G, S, dof)`` (or ``num_seeds`` uniform random ones) towards goals.
 
@@ -203,22 +212,19 @@ def solve_local(
         damping: initial LM damping; it adapts per seed (x0.3 on success, x4 on failure).
         stop: "each" (every seed runs to convergence) or "any" (a goal stops all its seeds as
             soon as one converged: the cheapest way to get one solution per goal).
+        goals_checked: the caller has checked ``goals`` already (``robossl_ggik.solve``
+            does), so they are not checked a second time.
 
     Returns:
         :class:`LocalSolution` with ``q (G, S, dof)`` and its errors.
     """
-    _check_inputs(robot, goals, q0, iters)
-    if stop not in ("each", "any"):
-        raise ConfigError(f"stop={stop!r} must be 'each' or 'any'")
+    _check_inputs(robot, goals, q0, goals_checked)
     dtype = goals.dtype if goals.dtype.is_floating_point else torch.float64
     goals = goals.to(dtype)
     G = goals.shape[0]
     lo, hi = robot.lower.to(dtype), robot.upper.to(dtype)
     if q0 is None:
-        if int(num_seeds) < 1:
-            raise ConfigError(f"num_seeds must be >= 1, got {num_seeds}")
-        u = torch.rand(G, num_seeds, robot.dof, generator=generator, dtype=torch.float64)
-        q0 = (robot.lower + u * (robot.upper - robot.lower)).to(dtype)
+        q0 = robot.sample(G * num_seeds, generator, dtype).reshape(G, num_seeds, robot.dof)
     S = q0.shape[1]
     q_all = torch.clamp(q0.to(dtype), lo, hi).reshape(G * S, robot.dof).T.contiguous()
     iters_all = torch.zeros(G * S, dtype=torch.long)

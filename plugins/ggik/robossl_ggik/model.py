@@ -20,7 +20,10 @@ them diverse, which is what lets the local solver polish them into exact solutio
 no closed form, so it is a one-sample Monte Carlo estimate, as the authors do.
 
 The training batch is a mapping of dense tensors named as the fields of
-``robossl_ggik.graph.DistanceGraph`` (see :func:`graph_batch`).
+``robossl_ggik.graph.DistanceGraph`` (see :func:`robossl_ggik.graph.graph_batch`).
+
+``pretrained`` starts the networks from a shipped model (``robossl_ggik/weights/``), so
+``robossl experiment=ggik/shipped`` finds its weights in any install, wheel included.
 """
 
 from __future__ import annotations
@@ -33,24 +36,14 @@ import lightning as L
 import torch
 
 from robossl.errors import ConfigError
-from robossl_ggik.backbones import BACKBONES, build_backbone, matched_hidden
+from robossl.validation import NonNegativeFloat, PositiveFloat, PositiveInt, validated
+from robossl_ggik.backbones import Backbone, build_backbone, matched_hidden
+from robossl_ggik.checkpoints import Shipped, read_shipped
 from robossl_ggik.egnn import mlp
 
-GRAPH_FIELDS = ("pos", "dist", "known", "anchor", "node_type", "goal", "node_mask")
 _LOG_2PI = math.log(2.0 * math.pi)
-
-
-def graph_batch(graph) -> dict[str, torch.Tensor]:
-    """A ``DistanceGraph`` (or any object with its fields) as a plain dict of tensors.
-
-    Lightning moves dicts of tensors between devices; a frozen dataclass it cannot rebuild.
-    """
-    if isinstance(graph, Mapping):
-        return {k: graph[k] for k in graph}
-    out = {k: getattr(graph, k) for k in GRAPH_FIELDS}
-    if hasattr(graph, "dof"):
-        out["dof"] = graph.dof
-    return out
+#: Hyperparameters that fix the shapes of the weights (a pretrained model must match them).
+ARCHITECTURE = ("backbone", "hidden", "num_layers", "latent_dim", "num_components")
 
 
 def _normal_log_prob(z: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
@@ -92,20 +85,22 @@ class MixturePrior:
 class GGIK(L.LightningModule):
     """Generative graphical inverse kinematics: a CVAE over distance-geometric robot graphs."""
 
+    @validated
     def __init__(
         self,
-        backbone: str = "egnn",
-        hidden: int = 128,
-        num_layers: int = 5,
-        latent_dim: int = 16,
-        num_components: int = 16,
-        beta: float = 1e-3,
-        rec_gain: float = 10.0,
-        lr: float = 3e-4,
-        weight_decay: float = 1e-2,
-        lr_step_epochs: int = 60,
-        lr_gamma: float = 0.5,
+        backbone: Backbone = "egnn",
+        hidden: PositiveInt = 128,
+        num_layers: PositiveInt = 5,
+        latent_dim: PositiveInt = 16,
+        num_components: PositiveInt = 16,
+        beta: NonNegativeFloat = 1e-3,
+        rec_gain: PositiveFloat = 10.0,
+        lr: PositiveFloat = 3e-4,
+        weight_decay: NonNegativeFloat = 1e-2,
+        lr_step_epochs: PositiveInt = 60,
+        lr_gamma: PositiveFloat = 0.5,
         match_parameters: bool = True,
+        pretrained: Shipped | None = None,
     ):
         """Build the three GNNs and the distribution heads.
 
@@ -126,10 +121,12 @@ class GGIK(L.LightningModule):
             lr_gamma: StepLR factor (0.5).
             match_parameters: for a baseline backbone, pick its width so its parameter
                 count matches the EGNN of width ``hidden`` (the ablation's protocol).
+            pretrained: start from the weights of a shipped model (``panda``,
+                ``multi_robot``); the architecture arguments must match it. Not saved as a
+                hyperparameter: a checkpoint of this model holds its own weights.
         """
         super().__init__()
-        _check_hparams(backbone, hidden, num_layers, latent_dim, num_components, beta, rec_gain)
-        self.save_hyperparameters()
+        self.save_hyperparameters(ignore=["pretrained"])
         node_dim = 3 + 6  # node type one-hot + goal se(3) log on every node
         width = hidden
         if backbone != "egnn" and match_parameters:
@@ -140,6 +137,20 @@ class GGIK(L.LightningModule):
         self.decoder = build_backbone(backbone, latent_dim + width + node_dim, 1, width, num_layers)
         self.posterior_head = mlp([2 * width, hidden, 2 * latent_dim])
         self.prior_head = mlp([width, hidden, num_components * (2 * latent_dim + 1)])
+        if pretrained is not None:
+            self._load_shipped(pretrained)
+
+    def _load_shipped(self, name: str) -> None:
+        """Load the weights of shipped model ``name``; a different architecture is an error."""
+        hparams, state = read_shipped(name)
+        wrong = [k for k in ARCHITECTURE if hparams.get(k) != self.hparams[k]]
+        if wrong:
+            shown = ", ".join(f"model.{k}={hparams.get(k)!r}" for k in wrong)
+            raise ConfigError(
+                f"model.pretrained={name!r} was trained with {shown}; this model has "
+                f"{', '.join(f'{k}={self.hparams[k]!r}' for k in wrong)}. Set those keys."
+            )
+        self.load_state_dict(state)
 
     # ----------------------------------------------------------------- networks
     @staticmethod
@@ -281,23 +292,3 @@ class GGIK(L.LightningModule):
             sub = {k: v[idx] for k, v in g.items()}
             out.append(self.decode(sub, h_partial[idx], flat[start : start + per_chunk]))
         return torch.cat(out).reshape(*z.shape[:2], n, 3)
-
-
-def _check_hparams(backbone, hidden, num_layers, latent_dim, num_components, beta, rec_gain):
-    """Reject bad model config values before any network is built."""
-    if backbone not in BACKBONES:
-        raise ConfigError(
-            f"model.backbone={backbone!r} is unknown; choose one of {', '.join(BACKBONES)}"
-        )
-    for key, value in (
-        ("hidden", hidden),
-        ("num_layers", num_layers),
-        ("latent_dim", latent_dim),
-        ("num_components", num_components),
-    ):
-        if not isinstance(value, int) or value < 1:
-            raise ConfigError(f"model.{key} must be a positive integer, got {value!r}")
-    if beta < 0 or rec_gain <= 0:
-        raise ConfigError(
-            f"model.beta must be >= 0 and model.rec_gain > 0 (got {beta}, {rec_gain})"
-        )

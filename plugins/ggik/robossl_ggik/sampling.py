@@ -2,19 +2,22 @@
 
 ``Z_N ~ p(Z | G~)``, ``P_N = GNN_dec(G~, Z_N)``, ``theta_N = fromPoints(P_N)``, then keep the
 ``M`` configurations with the lowest pose error ``|Log(T^-1 T_goal)|``. All goals and all
-samples go through the networks, the joint recovery and FK as one batch.
+samples go through the networks, the joint recovery and FK as one batch, or as a few
+batches of ``max_graphs`` graphs when that bounds the memory (:func:`sample_solutions`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import torch
 
 from robossl.errors import ConfigError
+from robossl.validation import PositiveInt, validated
 from robossl_ggik import graph as graphs
 from robossl_ggik import kinematics as kin
-from robossl_ggik.model import GGIK, graph_batch
+from robossl_ggik.graph import graph_batch
+from robossl_ggik.model import GGIK
 
 
 @dataclass(frozen=True)
@@ -55,14 +58,10 @@ def select_best(robot, q: torch.Tensor, goals: torch.Tensor, keep: int) -> Solut
     return Solutions(take(q), take(pos_err), take(rot_err), take(pose_err))
 
 
-def check_counts(num_samples: int, keep: int) -> None:
-    """Reject sample counts that cannot be honoured, naming the argument."""
-    if not isinstance(num_samples, int) or num_samples < 1:
-        raise ConfigError(f"num_samples must be a positive integer, got {num_samples!r}")
-    if not isinstance(keep, int) or not 1 <= keep <= num_samples:
-        raise ConfigError(
-            f"keep must be an integer in [1, num_samples={num_samples}], got {keep!r}"
-        )
+def check_keep(num_samples: int, keep: int) -> None:
+    """Reject keeping more samples than are drawn (each count's own range is annotated)."""
+    if keep > num_samples:
+        raise ConfigError(f"keep={keep} must be at most num_samples={num_samples}")
 
 
 @torch.no_grad()
@@ -97,15 +96,34 @@ def sample_configurations(
     return q.reshape(num_goals, n, -1)
 
 
+@validated
 def sample_solutions(
     model: GGIK,
     robot,
     goals: torch.Tensor,
-    num_samples: int = 32,
-    keep: int = 32,
+    num_samples: PositiveInt = 32,
+    keep: PositiveInt = 32,
     generator: torch.Generator | None = None,
+    max_graphs: PositiveInt | None = None,
 ) -> Solutions:
-    """Algorithm 1: ``num_samples`` per goal in one pass, the best ``keep`` by pose error."""
-    check_counts(num_samples, keep)
+    """Algorithm 1: ``num_samples`` per goal, the best ``keep`` by pose error.
+
+    One pass decodes (goals x samples) graphs at once; ``max_graphs`` bounds that to
+    ``max(1, max_graphs // num_samples)`` goals per pass (the dense EGNN holds N^2 messages
+    of width ``hidden`` per graph). None: all goals in one pass.
+    """
+    check_keep(num_samples, keep)
+    step = goals.shape[0] if max_graphs is None else max(1, max_graphs // num_samples)
+    parts = [
+        _sample_chunk(model, robot, goals[i : i + step], num_samples, keep, generator)
+        for i in range(0, goals.shape[0], max(step, 1))
+    ]
+    if len(parts) == 1:
+        return parts[0]
+    names = [f.name for f in fields(Solutions)]
+    return Solutions(*(torch.cat([getattr(p, n) for p in parts]) for n in names))
+
+
+def _sample_chunk(model, robot, goals, num_samples, keep, generator) -> Solutions:
     q = sample_configurations(model, robot, goals, num_samples, generator)
     return select_best(robot, q, goals.to(q.dtype), keep)

@@ -7,6 +7,8 @@
 - :mod:`~robossl_ggik.evaluators.refinement`: Table 4.4 (GGIK, local solver + GGIK / random);
 - :mod:`~robossl_ggik.evaluators.joint_limits`: Fig 4.8 (samples inside the joint limits).
 
-Each is an entry point of group ``robossl.evaluators``; :mod:`.tables` writes their CSV,
-Markdown and PNG files and :mod:`.problems` draws their test problems and samples in chunks.
+Each is an entry point of group ``robossl.evaluators`` and follows ``robossl.evaluation``
+(its tables, figures, per-evaluator generator and the shared model left as it was);
+:mod:`.table_statistics` computes the dissertation's table columns and :mod:`.problems`
+picks the test robots and goals.
 """

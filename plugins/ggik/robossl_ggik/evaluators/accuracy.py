@@ -16,30 +16,23 @@ from collections.abc import Sequence
 import torch
 from matplotlib.figure import Figure
 
-from robossl_ggik.evaluators.problems import (
-    check_positive,
-    check_source,
-    generator,
-    require,
-    resolve_robots,
-    solve,
-    test_goals,
-)
-from robossl_ggik.evaluators.tables import accuracy_stats, save_figure, table_row, write_table
+from robossl.evaluation import generator, require, save_figure, write_table
+from robossl.validation import NonNegativeFloat, PositiveInt
+from robossl_ggik.arguments import Source
+from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
+from robossl_ggik.evaluators.table_statistics import accuracy_stats, table_row
 from robossl_ggik.robots import Robot
-from robossl_ggik.sampling import check_counts, select_best
+from robossl_ggik.sampling import check_keep, select_best
+from robossl_ggik.solver import solve
 
 __all__ = ["Accuracy", "evaluate_robots"]
-
-_OFFSET = 41  # keeps this evaluator's draws apart from the others' and from the training data
 
 
 def random_baseline(
     robot: Robot, goals: torch.Tensor, num_samples: int, keep: int, gen: torch.Generator
 ):
     """The best ``keep`` of ``num_samples`` uniform random configurations per goal."""
-    u = torch.rand(goals.shape[0], num_samples, robot.dof, generator=gen, dtype=torch.float64)
-    q = robot.lower + u * (robot.upper - robot.lower)
+    q = robot.sample(goals.shape[0] * num_samples, gen).reshape(goals.shape[0], num_samples, -1)
     return select_best(robot, q, goals, keep)
 
 
@@ -70,7 +63,9 @@ def evaluate_robots(
     sample_label = f"{keep} of {num_samples}"
     for robot in robots:
         goals, where = test_goals(ctx, robot, num_problems, source, gen)
-        sol = solve(ctx.model, robot, goals, num_samples, keep, gen, max_graphs)
+        sol = solve(
+            robot, goals, num_samples, keep, model=ctx.model, generator=gen, max_graphs=max_graphs
+        )
         stats = accuracy_stats(sol.pos_err, sol.rot_err, pos_tol_mm, rot_tol_deg)
         info = {"problems": goals.shape[0], "samples": sample_label, "source": where}
         info.update((extra or {}).get(robot.name, {}))
@@ -132,33 +127,29 @@ class Accuracy:
         pos_tol_mm, rot_tol_deg: success thresholds of ``success_rate``.
         baseline_random: also score uniformly random configurations (same N and M).
         max_graphs: graphs per decoder pass (memory bound).
-        seed: the run seed (injected).
     """
 
     def __init__(
         self,
         robots: Sequence[str] | str | None = None,
-        num_problems: int = 2000,
-        num_samples: int = 32,
-        keep: int = 32,
-        problems: str = "val",
-        pos_tol_mm: float = 1.0,
-        rot_tol_deg: float = 1.0,
+        num_problems: PositiveInt = 2000,
+        num_samples: PositiveInt = 32,
+        keep: PositiveInt = 32,
+        problems: Source = "val",
+        pos_tol_mm: NonNegativeFloat = 1.0,
+        rot_tol_deg: NonNegativeFloat = 1.0,
         baseline_random: bool = True,
-        max_graphs: int = 2048,
-        seed: int = 0,
+        max_graphs: PositiveInt = 2048,
     ):
-        check_positive(num_problems=num_problems, max_graphs=max_graphs)
-        check_counts(num_samples, keep)
-        check_source(problems)
-        self.robots, self.num_problems = robots, num_problems
+        check_keep(num_samples, keep)
+        self.robots, self.num_problems = named_robots(robots), num_problems
         self.num_samples, self.keep, self.problems = num_samples, keep, problems
         self.tol = (float(pos_tol_mm), float(rot_tol_deg))
-        self.baseline_random, self.max_graphs, self.seed = baseline_random, max_graphs, seed
+        self.baseline_random, self.max_graphs = baseline_random, max_graphs
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``accuracy.csv/.md``, ``accuracy_box.png``; return the pooled statistics."""
-        require(ctx, "accuracy")
+        require(ctx)
         robots = resolve_robots(ctx, self.robots)
         rows, metrics, boxes = evaluate_robots(
             ctx,
@@ -171,13 +162,13 @@ class Accuracy:
             rot_tol_deg=self.tol[1],
             baseline_random=self.baseline_random,
             max_graphs=self.max_graphs,
-            gen=generator(self.seed, _OFFSET),
+            gen=generator(ctx),
         )
         title = (
             f"GGIK accuracy (Table 4.{'2' if len(robots) > 1 else '1'} layout): per problem the "
             f"mean/min/max over the kept samples, then mean, Q1, Q3 over problems. Success: best "
             f"sample within {self.tol[0]:g} mm and {self.tol[1]:g} deg."
         )
-        write_table(rows, ctx.output_dir, "accuracy", title)
+        write_table(rows, ctx.output_dir, "accuracy", title=title, float_format=".2f")
         box_plot(ctx, boxes, "accuracy_box", "GGIK per-problem mean position error")
         return metrics

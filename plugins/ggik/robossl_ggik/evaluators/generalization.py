@@ -1,10 +1,10 @@
 """Generalisation to robots not seen in training, Table 4.3 (dissertation section 4.8.2).
 
 The test robots are named robots (the dissertation: KUKA, LWA4D, LWA4P, UR10 for a model
-trained on random robots) and, optionally, robots drawn by Algorithm 2 with a generator offset
-from the run seed, so they are not the training robots (which the dataset draws from the seed
-itself). Each is scored as in :mod:`~robossl_ggik.evaluators.accuracy`, on fresh problems.
-A test robot that the dataset trains on is flagged ``seen: yes`` in the table.
+trained on random robots) and, optionally, robots drawn by Algorithm 2 with the evaluator's own
+generator (stream ``robots``), so they are not the training robots (which the dataset draws
+from the run seed itself). Each is scored as in :mod:`~robossl_ggik.evaluators.accuracy`, on
+fresh problems. A test robot that the dataset trains on is flagged ``seen: yes`` in the table.
 """
 
 from __future__ import annotations
@@ -12,21 +12,16 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from robossl.errors import ConfigError
+from robossl.evaluation import generator, require, write_table
+from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
 from robossl_ggik import robots as robots_mod
+from robossl_ggik.arguments import DOFs
 from robossl_ggik.evaluators.accuracy import box_plot, evaluate_robots
-from robossl_ggik.evaluators.problems import (
-    check_positive,
-    dataset_robots,
-    generator,
-    require,
-)
-from robossl_ggik.evaluators.tables import write_table
+from robossl_ggik.evaluators.problems import dataset_robots, named_robots
 from robossl_ggik.robots import Robot
-from robossl_ggik.sampling import check_counts
+from robossl_ggik.sampling import check_keep
 
 __all__ = ["Generalization"]
-
-_OFFSET = 43
 
 
 class Generalization:
@@ -42,41 +37,32 @@ class Generalization:
         pos_tol_mm, rot_tol_deg: success thresholds.
         baseline_random: also score uniformly random configurations.
         max_graphs: graphs per decoder pass.
-        seed: the run seed (injected).
     """
 
     def __init__(
         self,
-        robots: Sequence[str] = ("kuka", "lwa4d", "lwa4p", "ur10"),
-        random_robots: int = 0,
-        random_dof: Sequence[int] = (6, 7),
-        num_problems: int = 2000,
-        num_samples: int = 50,
-        keep: int = 50,
-        pos_tol_mm: float = 1.0,
-        rot_tol_deg: float = 1.0,
+        robots: Sequence[str] | str = ("kuka", "lwa4d", "lwa4p", "ur10"),
+        random_robots: NonNegativeInt = 0,
+        random_dof: DOFs = (6, 7),
+        num_problems: PositiveInt = 2000,
+        num_samples: PositiveInt = 50,
+        keep: PositiveInt = 50,
+        pos_tol_mm: NonNegativeFloat = 1.0,
+        rot_tol_deg: NonNegativeFloat = 1.0,
         baseline_random: bool = True,
-        max_graphs: int = 2048,
-        seed: int = 0,
+        max_graphs: PositiveInt = 2048,
     ):
-        check_positive(num_problems=num_problems, max_graphs=max_graphs)
-        check_counts(num_samples, keep)
-        if isinstance(robots, str):
-            robots = [robots]
-        self.robots = [robots_mod.get(n) for n in robots or []]  # ConfigError on unknown names
-        if int(random_robots) < 0:
-            raise ConfigError(f"random_robots must be >= 0, got {random_robots}")
-        self.random_robots, self.random_dof = int(random_robots), [int(d) for d in random_dof]
-        if self.random_robots and (not self.random_dof or min(self.random_dof) < 2):
-            raise ConfigError(f"random_dof must list DOFs >= 2, got {list(random_dof)}")
-        if not self.robots and not self.random_robots:
+        check_keep(num_samples, keep)
+        self.robots = named_robots(robots)
+        if not self.robots and not random_robots:
             raise ConfigError("no test robots: give robots=[...] or random_robots > 0")
+        self.random_robots, self.random_dof = random_robots, [int(d) for d in random_dof]
         self.num_problems, self.num_samples, self.keep = num_problems, num_samples, keep
         self.tol = (float(pos_tol_mm), float(rot_tol_deg))
-        self.baseline_random, self.max_graphs, self.seed = baseline_random, max_graphs, seed
+        self.baseline_random, self.max_graphs = baseline_random, max_graphs
 
-    def _random_robots(self) -> list[Robot]:
-        gen = generator(self.seed, _OFFSET + 1)
+    def _random_robots(self, ctx) -> list[Robot]:
+        gen = generator(ctx, "robots")
         out = []
         for i in range(self.random_robots):
             dof = self.random_dof[i % len(self.random_dof)]
@@ -86,8 +72,8 @@ class Generalization:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``generalization.csv/.md`` and a box plot; return pooled and per-robot stats."""
-        require(ctx, "generalization")
-        robots = self.robots + self._random_robots()
+        require(ctx)
+        robots = self.robots + self._random_robots(ctx)
         trained = {r.name for r in dataset_robots(ctx)}
         seen = {r.name: {"seen": "yes" if r.name in trained else "no"} for r in robots}
         rows, metrics, boxes = evaluate_robots(
@@ -101,7 +87,7 @@ class Generalization:
             rot_tol_deg=self.tol[1],
             baseline_random=self.baseline_random,
             max_graphs=self.max_graphs,
-            gen=generator(self.seed, _OFFSET),
+            gen=generator(ctx),
             extra=seen,
         )
         if len(robots) == 1:  # evaluate_robots prefixes per robot only when there are several
@@ -111,6 +97,6 @@ class Generalization:
             "GGIK on robots not seen in training (Table 4.3 layout); `seen: yes` marks a robot "
             "that is in the training data after all."
         )
-        write_table(rows, ctx.output_dir, "generalization", title)
+        write_table(rows, ctx.output_dir, "generalization", title=title, float_format=".2f")
         box_plot(ctx, boxes, "generalization_box", "GGIK on unseen robots")
         return metrics

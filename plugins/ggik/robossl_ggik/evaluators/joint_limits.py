@@ -15,23 +15,15 @@ import torch
 from matplotlib.figure import Figure
 
 from robossl.errors import ConfigError
-from robossl_ggik import robots as robots_mod
-from robossl_ggik.evaluators.problems import (
-    check_positive,
-    check_source,
-    dataset_robots,
-    generator,
-    require,
-    solve,
-    test_goals,
-)
-from robossl_ggik.evaluators.tables import save_figure, write_table
+from robossl.evaluation import generator, require, save_figure, write_table
+from robossl.validation import NonNegativeFloat, PositiveInt
+from robossl_ggik.arguments import Source
+from robossl_ggik.evaluators.problems import dataset_robots, named_robots, test_goals
 from robossl_ggik.robots import Robot
-from robossl_ggik.sampling import check_counts
+from robossl_ggik.sampling import check_keep
+from robossl_ggik.solver import solve
 
 __all__ = ["JointLimits", "nearest_in_limits", "uniform_within_rate"]
-
-_OFFSET = 47
 
 
 def uniform_within_rate(robot: Robot) -> float:
@@ -53,9 +45,9 @@ def nearest_in_limits(q: torch.Tensor, lower: torch.Tensor, upper: torch.Tensor)
     return torch.gather(cand, -1, dist.argmin(-1, keepdim=True)).squeeze(-1)
 
 
-def _choose(ctx, name: str | None) -> Robot:
-    if name is not None:
-        return robots_mod.get(name)
+def _choose(ctx, robot: Robot | None) -> Robot:
+    if robot is not None:
+        return robot
     robots = dataset_robots(ctx)
     panda = next((r for r in robots if r.name == "panda"), None)
     if panda is None and not robots:
@@ -75,37 +67,40 @@ class JointLimits:
         tol: radians a joint may exceed its limit and still count as inside.
         max_points: configurations drawn in the figure (a random subset).
         max_graphs: graphs per decoder pass.
-        seed: the run seed (injected).
     """
 
     def __init__(
         self,
         robot: str | None = None,
-        num_problems: int = 1000,
-        num_samples: int = 32,
-        keep: int = 32,
-        problems: str = "val",
-        tol: float = 1e-6,
-        max_points: int = 4000,
-        max_graphs: int = 2048,
-        seed: int = 0,
+        num_problems: PositiveInt = 1000,
+        num_samples: PositiveInt = 32,
+        keep: PositiveInt = 32,
+        problems: Source = "val",
+        tol: NonNegativeFloat = 1e-6,
+        max_points: PositiveInt = 4000,
+        max_graphs: PositiveInt = 2048,
     ):
-        check_positive(num_problems=num_problems, max_points=max_points, max_graphs=max_graphs)
-        check_counts(num_samples, keep)
-        check_source(problems)
-        if not tol >= 0:
-            raise ConfigError(f"tol must be >= 0 radians, got {tol}")
-        self.robot, self.num_problems, self.problems = robot, num_problems, problems
+        check_keep(num_samples, keep)
+        self.robot = next(iter(named_robots(robot)), None)
+        self.num_problems, self.problems = num_problems, problems
         self.num_samples, self.keep, self.tol = num_samples, keep, float(tol)
-        self.max_points, self.max_graphs, self.seed = max_points, max_graphs, seed
+        self.max_points, self.max_graphs = max_points, max_graphs
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``joint_limits.csv/.md`` and ``joint_limits.png``; return the shares."""
-        require(ctx, "joint_limits")
+        require(ctx)
         robot = _choose(ctx, self.robot)
-        gen = generator(self.seed, _OFFSET)
+        gen = generator(ctx)
         goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)
-        sol = solve(ctx.model, robot, goals, self.num_samples, self.keep, gen, self.max_graphs)
+        sol = solve(
+            robot,
+            goals,
+            self.num_samples,
+            self.keep,
+            model=ctx.model,
+            generator=gen,
+            max_graphs=self.max_graphs,
+        )
         lo, hi = robot.lower.to(sol.q), robot.upper.to(sol.q)
         q = nearest_in_limits(sol.q.reshape(-1, robot.dof), lo, hi)
         inside = (q >= lo - self.tol) & (q <= hi + self.tol)  # (S, dof)
@@ -135,7 +130,7 @@ class JointLimits:
             f"{self.keep} of {self.num_samples} kept) inside the joint limits (Fig 4.8). "
             f"Uniform random configurations: {uniform_within_rate(robot):.4f}."
         )
-        write_table(rows, ctx.output_dir, "joint_limits", title, digits=4)
+        write_table(rows, ctx.output_dir, "joint_limits", title=title, float_format=".4f")
         self._plot(ctx, robot, q, gen)
         metrics = {"within_limits_rate": float(all_in)}
         metrics["uniform_within_rate"] = uniform_within_rate(robot)

@@ -12,30 +12,20 @@ pose error (metres + radians, lighter = more accurate).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 import torch
 from matplotlib.figure import Figure
 
 from robossl.errors import ConfigError
-from robossl_ggik import robots as robots_mod
-from robossl_ggik.evaluators.problems import (
-    check_positive,
-    check_source,
-    dataset_robots,
-    generator,
-    require,
-    solve,
-    test_goals,
-)
-from robossl_ggik.evaluators.tables import save_figure, write_table
+from robossl.evaluation import generator, require, save_figure, write_table
+from robossl.validation import NonNegativeInt, PositiveInt
+from robossl_ggik.arguments import PositiveFloats, Source
+from robossl_ggik.evaluators.problems import dataset_robots, named_robots, test_goals
 from robossl_ggik.robots import Robot
-from robossl_ggik.sampling import check_counts
+from robossl_ggik.solver import solve
 
 __all__ = ["Multimodality", "count_clusters", "torus_embedding"]
-
-_OFFSET = 53
 
 
 def torus_embedding(q: np.ndarray | torch.Tensor) -> np.ndarray:
@@ -58,9 +48,9 @@ def count_clusters(q: np.ndarray | torch.Tensor, eps: float) -> int:
     return int(len(set(labels.tolist())))
 
 
-def _choose(ctx, name: str | None) -> Robot:
-    if name is not None:
-        return robots_mod.get(name)
+def _choose(ctx, robot: Robot | None) -> Robot:
+    if robot is not None:
+        return robot
     robots = dataset_robots(ctx)
     if not robots:
         raise ConfigError("multimodality: give robot=<name>; the dataset has no named robot")
@@ -79,41 +69,36 @@ class Multimodality:
         scatter_samples: samples drawn for the pairwise scatter of one goal (1,000; 0: none).
         problems: ``"val"`` or ``"fresh"`` (see :mod:`.problems`).
         max_graphs: graphs per decoder pass.
-        seed: the run seed (injected).
     """
 
     def __init__(
         self,
         robot: str | None = None,
-        num_problems: int = 2000,
-        num_samples: int = 32,
-        eps: Sequence[float] = (0.01, 0.1, 1.0),
-        scatter_samples: int = 1000,
-        problems: str = "val",
-        max_graphs: int = 2048,
-        seed: int = 0,
+        num_problems: PositiveInt = 2000,
+        num_samples: PositiveInt = 32,
+        eps: PositiveFloats = (0.01, 0.1, 1.0),
+        scatter_samples: NonNegativeInt = 1000,
+        problems: Source = "val",
+        max_graphs: PositiveInt = 2048,
     ):
-        check_positive(num_problems=num_problems, max_graphs=max_graphs)
-        check_counts(num_samples, num_samples)
-        check_source(problems)
+        self.robot = next(iter(named_robots(robot)), None)
+        self.num_problems, self.num_samples = num_problems, num_samples
         self.eps = [float(e) for e in eps]
-        if not self.eps or min(self.eps) <= 0:
-            raise ConfigError(f"eps must list positive radii, got {list(eps)}")
-        if int(scatter_samples) < 0:
-            raise ConfigError(f"scatter_samples must be >= 0, got {scatter_samples}")
-        self.robot, self.num_problems, self.num_samples = robot, num_problems, num_samples
-        self.scatter_samples, self.problems = int(scatter_samples), problems
-        self.max_graphs, self.seed = max_graphs, seed
+        self.scatter_samples, self.problems, self.max_graphs = scatter_samples, problems, max_graphs
+
+    def _solve(self, ctx, robot: Robot, goals: torch.Tensor, n: int, gen: torch.Generator):
+        """All ``n`` samples of each goal (none dropped: the clusters are of every sample)."""
+        return solve(robot, goals, n, n, model=ctx.model, generator=gen, max_graphs=self.max_graphs)
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``clusters.csv/.md``, ``cluster_counts.csv``, ``clusters.png``,
         ``pairwise.png``; return the mean and median cluster count per radius."""
-        require(ctx, "multimodality")
+        require(ctx)
         robot = _choose(ctx, self.robot)
-        gen = generator(self.seed, _OFFSET)
+        gen = generator(ctx)
         goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)
         n = self.num_samples
-        sol = solve(ctx.model, robot, goals, n, n, gen, self.max_graphs)
+        sol = self._solve(ctx, robot, goals, n, gen)
         q = sol.q.numpy()
         counts = np.array([[count_clusters(qi, e) for e in self.eps] for qi in q])
         self._write_counts(ctx, counts)
@@ -137,7 +122,7 @@ class Multimodality:
             f"{robot.name}: DBSCAN clusters (min_samples=1, chordal torus metric) of {n} GGIK "
             f"samples for each of {goals.shape[0]} goals (Fig 4.6)."
         )
-        write_table(rows, ctx.output_dir, "clusters", title)
+        write_table(rows, ctx.output_dir, "clusters", title=title, float_format=".2f")
         self._histograms(ctx, robot, counts)
         if self.scatter_samples:
             self._scatter(ctx, robot, goals[:1], gen)
@@ -165,7 +150,7 @@ class Multimodality:
     def _scatter(self, ctx, robot: Robot, goal: torch.Tensor, gen: torch.Generator) -> None:
         """Figs 4.4 / 4.5: all joint pairs of ``scatter_samples`` samples for one goal."""
         s = self.scatter_samples
-        sol = solve(ctx.model, robot, goal, s, s, gen, self.max_graphs)
+        sol = self._solve(ctx, robot, goal, s, gen)
         q = sol.q[0].numpy()
         err = (sol.pos_err[0] + sol.rot_err[0]).numpy()
         np.savetxt(

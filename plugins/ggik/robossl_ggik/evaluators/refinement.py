@@ -7,7 +7,7 @@ Three ways to produce ``keep`` solutions per goal, on the same goals:
   :mod:`robossl_ggik.local_solver` (our counterpart of TRAC-IK), time of both included;
 - ``local+random``: the same solver from ``keep`` uniform random configurations.
 
-Errors use the table layout of :mod:`.tables`; the time per solution is the wall time of a
+Errors use the table layout of :mod:`.table_statistics`; the time per solution is the wall time of a
 chunk of goals divided by its number of solutions, with mean and std over chunks.
 """
 
@@ -18,23 +18,16 @@ from collections.abc import Sequence
 
 import torch
 
-from robossl.errors import ConfigError
-from robossl_ggik.evaluators.problems import (
-    check_positive,
-    check_source,
-    generator,
-    require,
-    resolve_robots,
-    test_goals,
-)
-from robossl_ggik.evaluators.tables import accuracy_stats, table_row, write_table
+from robossl.evaluation import generator, require, write_table
+from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
+from robossl_ggik.arguments import Source
+from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
+from robossl_ggik.evaluators.table_statistics import accuracy_stats, table_row
 from robossl_ggik.local_solver import solve_local
 from robossl_ggik.robots import Robot
-from robossl_ggik.sampling import check_counts, sample_solutions
+from robossl_ggik.sampling import check_keep, sample_solutions
 
 __all__ = ["METHODS", "Refinement"]
-
-_OFFSET = 61
 METHODS = ("ggik", "local+ggik", "local+random")
 
 
@@ -56,31 +49,25 @@ class Refinement:
         problems: ``"val"`` or ``"fresh"`` (see :mod:`.problems`).
         pos_tol_mm, rot_tol_deg: success thresholds (1 mm, 1 deg).
         max_graphs: graphs per decoder pass; a chunk holds ``max_graphs // num_samples`` goals.
-        seed: the run seed (injected).
     """
 
     def __init__(
         self,
         robots: Sequence[str] | str | None = None,
-        num_problems: int = 2000,
-        num_samples: int = 32,
-        keep: int = 32,
-        local_iters: int = 100,
-        problems: str = "val",
-        pos_tol_mm: float = 1.0,
-        rot_tol_deg: float = 1.0,
-        max_graphs: int = 2048,
-        seed: int = 0,
+        num_problems: PositiveInt = 2000,
+        num_samples: PositiveInt = 32,
+        keep: PositiveInt = 32,
+        local_iters: NonNegativeInt = 100,
+        problems: Source = "val",
+        pos_tol_mm: NonNegativeFloat = 1.0,
+        rot_tol_deg: NonNegativeFloat = 1.0,
+        max_graphs: PositiveInt = 2048,
     ):
-        check_positive(num_problems=num_problems, max_graphs=max_graphs)
-        check_counts(num_samples, keep)
-        check_source(problems)
-        if isinstance(local_iters, bool) or not isinstance(local_iters, int) or local_iters < 0:
-            raise ConfigError(f"local_iters must be an integer >= 0, got {local_iters!r}")
-        self.robots, self.num_problems, self.problems = robots, num_problems, problems
+        check_keep(num_samples, keep)
+        self.robots, self.num_problems, self.problems = named_robots(robots), num_problems, problems
         self.num_samples, self.keep, self.local_iters = num_samples, keep, local_iters
         self.tol = (float(pos_tol_mm), float(rot_tol_deg))
-        self.max_graphs, self.seed = max_graphs, seed
+        self.max_graphs = max_graphs
 
     def _chunk(self, model, robot: Robot, goals: torch.Tensor, gen, device) -> dict:
         """All three methods on one chunk: errors ``(G, keep)`` and ms per solution."""
@@ -100,10 +87,10 @@ class Refinement:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``refinement.csv/.md`` (per robot and pooled); return the pooled rows."""
-        require(ctx, "refinement")
+        require(ctx)
         model = ctx.model
         device = next(model.parameters()).device
-        gen = generator(self.seed, _OFFSET)
+        gen = generator(ctx)
         step = max(1, self.max_graphs // self.num_samples)
         pooled = {m: ([], [], []) for m in METHODS}
         rows = []
@@ -130,7 +117,7 @@ class Refinement:
             f"{self.tol[0]:g} mm and {self.tol[1]:g} deg."
         )
         shown = [{k: v for k, v in r.items() if k != "_stats"} for r in rows]
-        write_table(shown, ctx.output_dir, "refinement", title, digits=3)
+        write_table(shown, ctx.output_dir, "refinement", title=title, float_format=".3f")
         metrics = {}
         for r, m in zip(total, METHODS, strict=True):
             name = m.replace("+", "_")

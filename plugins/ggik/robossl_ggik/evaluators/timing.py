@@ -9,21 +9,20 @@ mean with a 95% confidence interval of the mean (normal approximation).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
-from collections.abc import Sequence
 
 import torch
 from matplotlib.figure import Figure
 
-from robossl.errors import ConfigError
+from robossl.evaluation import generator, require, save_figure, write_table
+from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_ggik import robots as robots_mod
-from robossl_ggik.evaluators.problems import check_positive, generator, require, solve
-from robossl_ggik.evaluators.tables import save_figure, write_table
+from robossl_ggik.arguments import DOFs, PositiveInts
+from robossl_ggik.solver import solve
 
 __all__ = ["Timing", "time_call"]
-
-_OFFSET = 59
 
 
 def _sync(device: torch.device) -> None:
@@ -45,13 +44,6 @@ def time_call(fn, repeats: int, warmup: int, device: torch.device) -> list[float
     return out
 
 
-def _int_list(values: Sequence[int], name: str, low: int) -> list[int]:
-    out = [int(v) for v in values]
-    if not out or min(out) < low:
-        raise ConfigError(f"{name} must list integers >= {low}, got {list(values)}")
-    return out
-
-
 class Timing:
     """Evaluator ``ggik.timing``: Fig 4.7.
 
@@ -61,46 +53,35 @@ class Timing:
         repeats: timed runs per point.
         warmup: untimed runs per point before them.
         max_graphs: graphs per decoder pass (larger N runs in several passes).
-        seed: the run seed (injected).
     """
 
     def __init__(
         self,
-        samples: Sequence[int] = (1, 4, 16, 64, 256, 1024),
-        dofs: Sequence[int] = (6, 12, 18, 24, 30, 36),
-        repeats: int = 5,
-        warmup: int = 1,
-        max_graphs: int = 1024,
-        seed: int = 0,
+        samples: PositiveInts = (1, 4, 16, 64, 256, 1024),
+        dofs: DOFs = (6, 12, 18, 24, 30, 36),
+        repeats: PositiveInt = 5,
+        warmup: NonNegativeInt = 1,
+        max_graphs: PositiveInt = 1024,
     ):
-        self.samples = _int_list(samples, "samples", 1)
-        self.dofs = _int_list(dofs, "dofs", 2)
-        check_positive(repeats=repeats, max_graphs=max_graphs)
-        if int(warmup) < 0:
-            raise ConfigError(f"warmup must be >= 0, got {warmup}")
-        self.repeats, self.warmup, self.max_graphs, self.seed = repeats, warmup, max_graphs, seed
+        self.samples, self.dofs = [int(n) for n in samples], [int(d) for d in dofs]
+        self.repeats, self.warmup, self.max_graphs = repeats, warmup, max_graphs
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``timing.csv/.md`` and ``timing.png``; return ms per point and per sample."""
-        require(ctx, "timing")
+        require(ctx)
         model = ctx.model
         device = next(model.parameters()).device
-        gen = generator(self.seed, _OFFSET)
+        gen = generator(ctx)
         rows, metrics = [], {}
         for dof in self.dofs:
             robot = robots_mod.random(dof, gen)
             goal = robot.fk(robot.sample(1, gen))
             for n in self.samples:
+                run = functools.partial(
+                    solve, robot, goal, n, n, model=model, generator=gen, max_graphs=self.max_graphs
+                )
                 ms = torch.tensor(
-                    time_call(
-                        lambda n=n, robot=robot, goal=goal: solve(
-                            model, robot, goal, n, n, gen, self.max_graphs
-                        ),
-                        self.repeats,
-                        self.warmup,
-                        device,
-                    ),
-                    dtype=torch.float64,
+                    time_call(run, self.repeats, self.warmup, device), dtype=torch.float64
                 )
                 mean = float(ms.mean())
                 half = 1.96 * float(ms.std()) / math.sqrt(len(ms)) if len(ms) > 1 else 0.0
@@ -116,7 +97,6 @@ class Timing:
                     }
                 )
                 metrics[f"dof{dof}/n{n}/ms"] = mean
-                ctx.log.add_scalar(f"eval/{ctx.key}/dof{dof}/ms", mean, n)
         for n in self.samples:
             mine = [r["ms_mean"] for r in rows if r["samples"] == n]
             metrics[f"n{n}/ms_mean"] = sum(mine) / len(mine)
@@ -124,7 +104,7 @@ class Timing:
             f"Time of Algorithm 1 for one goal on {device} ({torch.get_num_threads()} CPU "
             f"threads), {self.repeats} runs after {self.warmup} warm-up (Fig 4.7)."
         )
-        write_table(rows, ctx.output_dir, "timing", title, digits=3)
+        write_table(rows, ctx.output_dir, "timing", title=title, float_format=".3f")
         self._plot(ctx, rows, device)
         return metrics
 

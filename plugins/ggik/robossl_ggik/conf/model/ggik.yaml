@@ -13,3 +13,4 @@ weight_decay: 0.01
 lr_step_epochs: 60     # StepLR period (epochs) and factor
 lr_gamma: 0.5
 match_parameters: true # baselines: width matched to the EGNN's parameter count
+pretrained: null       # start from shipped weights: panda | multi_robot (sizes must match)

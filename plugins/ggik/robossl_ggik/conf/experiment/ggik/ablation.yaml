@@ -6,10 +6,10 @@
 #   robossl -m experiment=ggik/ablation model.backbone=egnn,mpnn,gat,gcn,sage
 # then `robossl report outputs/multirun/<stamp>` tabulates val/loss (the negative ELBO).
 defaults:
-  - override /dataset: ik_problems
+  - override /dataset: ggik_ik_problems
   - override /model: ggik
   - override /trainer: default
-  - override /evaluators: [accuracy]
+  - override /evaluators: [ggik_accuracy]
 
 dataset:
   robots: [ur10, kuka, lwa4d, lwa4p, panda]

@@ -4,10 +4,10 @@
 # never saw (dissertation section 4.8.2). GPU-sized.
 #   robossl experiment=ggik/generalization
 defaults:
-  - override /dataset: ik_problems
+  - override /dataset: ggik_ik_problems
   - override /model: ggik
   - override /trainer: default
-  - override /evaluators: [generalization]
+  - override /evaluators: [ggik_generalization]
 
 dataset:
   robots: random

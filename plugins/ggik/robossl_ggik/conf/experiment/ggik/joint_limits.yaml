@@ -3,10 +3,10 @@
 # joint limits; its samples should (almost always) respect the limits (section 4.8.7).
 #   robossl experiment=ggik/joint_limits
 defaults:
-  - override /dataset: ik_problems
+  - override /dataset: ggik_ik_problems
   - override /model: ggik
   - override /trainer: default
-  - override /evaluators: [joint_limits, accuracy]
+  - override /evaluators: [ggik_joint_limits, ggik_accuracy]
 
 dataset:
   robots: panda

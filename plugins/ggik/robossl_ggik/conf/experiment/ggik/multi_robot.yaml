@@ -3,10 +3,10 @@
 # them, 360 epochs at batch 128 (dissertation section 4.8.1, "Multiple Robots"). GPU-sized.
 #   robossl experiment=ggik/multi_robot
 defaults:
-  - override /dataset: ik_problems
+  - override /dataset: ggik_ik_problems
   - override /model: ggik
   - override /trainer: default
-  - override /evaluators: [accuracy, multimodality, refinement, timing]
+  - override /evaluators: [ggik_accuracy, ggik_multimodality, ggik_refinement, ggik_timing]
 
 dataset:
   robots: [ur10, kuka, lwa4d, lwa4p, panda]

@@ -4,10 +4,10 @@
 #   robossl experiment=ggik/panda
 # Other robots of Table 4.1: dataset.robots=kuka (ur10, lwa4d, lwa4p).
 defaults:
-  - override /dataset: ik_problems
+  - override /dataset: ggik_ik_problems
   - override /model: ggik
   - override /trainer: default
-  - override /evaluators: [accuracy, refinement, joint_limits, timing]
+  - override /evaluators: [ggik_accuracy, ggik_refinement, ggik_joint_limits, ggik_timing]
 
 dataset:
   robots: panda

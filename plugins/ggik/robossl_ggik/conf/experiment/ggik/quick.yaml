@@ -5,10 +5,10 @@
 # Measured figures and the beta trade-off: docs/results/ggik_training.md.
 #   robossl experiment=ggik/quick
 defaults:
-  - override /dataset: ik_problems
+  - override /dataset: ggik_ik_problems
   - override /model: ggik
   - override /trainer: cpu
-  - override /evaluators: [accuracy_quick, refinement_quick, joint_limits_quick]
+  - override /evaluators: [ggik_accuracy, ggik_refinement, ggik_joint_limits]
 
 dataset:
   robots: panda
@@ -24,3 +24,8 @@ model:
 
 trainer:
   max_epochs: 2          # 626 steps: 3-6 minutes on 2 cores, a fixed amount of training at any load
+
+evaluators:              # CPU-sized: 200 / 100 / 100 goals instead of the dissertation's 2,000
+  accuracy: {num_problems: 200, max_graphs: 1024}
+  refinement: {num_problems: 100, max_graphs: 1024}
+  joint_limits: {num_problems: 100, max_points: 3200, max_graphs: 1024}

@@ -1,5 +1,6 @@
 """GGIK evaluators (section 4.8) on a tiny model and tiny data: files, ranges, TensorBoard,
-statistics against hand computations, DBSCAN on a constructed two-solution set, bad input."""
+statistics against hand computations, DBSCAN on a constructed two-solution set, bad config
+through the core's builder, and the same metrics in any evaluator order."""
 
 import json
 import math
@@ -12,6 +13,7 @@ import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 from torch.utils.tensorboard import SummaryWriter
 
+from robossl.build import build
 from robossl.context import EvalContext
 from robossl.errors import ConfigError
 from robossl_ggik import robots
@@ -25,7 +27,7 @@ from robossl_ggik.evaluators.joint_limits import (
 )
 from robossl_ggik.evaluators.multimodality import Multimodality, count_clusters
 from robossl_ggik.evaluators.refinement import Refinement
-from robossl_ggik.evaluators.tables import accuracy_stats, error_stats
+from robossl_ggik.evaluators.table_statistics import accuracy_stats, error_stats
 from robossl_ggik.evaluators.timing import Timing
 from robossl_ggik.model import GGIK
 
@@ -49,8 +51,8 @@ def data():
 def make_ctx(model, data, tmp_path):
     writer = SummaryWriter(tmp_path / "tb")
 
-    def make(key, datamodule=data, the_model=model):
-        folder = tmp_path / key
+    def make(folder_name, datamodule=data, the_model=model, key=None):
+        folder = tmp_path / folder_name
         folder.mkdir()
         return EvalContext(
             cfg=None,
@@ -61,7 +63,8 @@ def make_ctx(model, data, tmp_path):
             output_dir=folder,
             log=writer,
             seed=0,
-            key=key,
+            key=key or folder_name,
+            device=torch.device("cpu"),
         )
 
     yield make
@@ -233,27 +236,72 @@ def test_refinement_local_solver_improves_ggik(make_ctx):
 
 # ----------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize(
-    ("build", "match"),
+    ("key", "node", "match"),
     [
-        (lambda: Accuracy(num_samples=4, keep=5), "keep"),
-        (lambda: Accuracy(problems="test"), "problems"),
-        (lambda: Accuracy(num_problems=0), "num_problems"),
-        (lambda: Generalization(robots=["r2d2"]), "r2d2"),
-        (lambda: Generalization(robots=[], random_robots=0), "test robots"),
-        (lambda: Multimodality(eps=[0.1, -1]), "eps"),
-        (lambda: Timing(dofs=[1]), "dofs"),
-        (lambda: Refinement(local_iters=-1), "local_iters"),
-        (lambda: JointLimits(tol=-1.0), "tol"),
+        ("accuracy", {"num_problems": 0}, r"evaluators\.accuracy\.num_problems=0"),
+        ("accuracy", {"problems": "vall"}, r"evaluators\.accuracy\.problems='vall'"),
+        ("accuracy", {"num_samples": 4, "keep": 5}, "keep=5 must be at most num_samples=4"),
+        ("accuracy", {"robots": ["r2d2"]}, "r2d2"),
+        ("generalization", {"robots": [], "random_robots": 0}, "no test robots"),
+        ("generalization", {"random_dof": [1]}, "random_dof"),
+        ("multimodality", {"eps": [0.1, -1]}, "eps"),
+        ("timing", {"dofs": [1]}, "dofs"),
+        ("timing", {"samples": []}, "samples"),
+        ("refinement", {"local_iters": -1}, "local_iters"),
+        ("joint_limits", {"tol": -1.0}, "tol"),
+        ("joint_limits", {"max_points": 2.5}, "max_points"),
     ],
 )
-def test_bad_config_is_named(build, match):
+def test_bad_config_is_a_config_error_from_the_core_builder(key, node, match):
+    """What a user's typo meets: the real entry point built by ``robossl.build.build``."""
+    where = f"evaluators.{key}"
     with pytest.raises(ConfigError, match=match):
-        build()
+        build("evaluator", {"name": f"ggik.{key}", **node}, where, {"seed": 0})
 
 
 def test_missing_model_is_a_clear_error(make_ctx):
-    with pytest.raises(ConfigError, match="needs a trained GGIK model"):
+    with pytest.raises(ConfigError, match="needs a trained model"):
         Accuracy(num_problems=1, num_samples=1, keep=1)(make_ctx("nomodel", the_model=None))
+
+
+# ----------------------------------------------------------------------------- order
+def _run_all(make_ctx, keys: list[str], tag: str) -> dict[str, dict[str, float]]:
+    """Each evaluator of ``keys`` in that order, sharing one model and dataset, as a run does."""
+    evaluators = {
+        "accuracy": Accuracy(num_problems=3, num_samples=4, keep=2),
+        "joint_limits": JointLimits(num_problems=2, num_samples=3, keep=3, max_points=10),
+        "multimodality": Multimodality(
+            robot="ur10", num_problems=2, num_samples=4, scatter_samples=0
+        ),
+        "refinement": Refinement(
+            robots=["ur10"], num_problems=2, num_samples=3, keep=2, local_iters=3
+        ),
+        "generalization": Generalization(
+            robots=["kuka"],
+            random_robots=1,
+            random_dof=[4],
+            num_problems=2,
+            num_samples=3,
+            keep=3,
+            baseline_random=False,
+        ),
+    }
+    out = {}
+    for key in keys:
+        metrics = evaluators[key](make_ctx(f"{tag}-{key}", key=key))
+        out[key] = {k: v for k, v in metrics.items() if "ms_per_solution" not in k}
+    return out
+
+
+def test_evaluators_give_the_same_metrics_in_any_order(make_ctx, model):
+    keys = ["accuracy", "joint_limits", "multimodality", "refinement", "generalization"]
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    forward = _run_all(make_ctx, keys, "forward")
+    backward = _run_all(make_ctx, keys[::-1], "backward")
+    assert forward == backward
+    assert not model.training  # no evaluator changed the shared model
+    for key, value in model.state_dict().items():
+        torch.testing.assert_close(value, before[key])
 
 
 # ----------------------------------------------------------------------------- CLI

@@ -1,4 +1,4 @@
-"""Error statistics in the layout of Tables 4.1-4.4, and the CSV / Markdown / PNG writers.
+"""Error statistics in the layout of Tables 4.1-4.4 (written with ``robossl.evaluation``).
 
 The dissertation's tables read, per problem, the mean, minimum and maximum error over the
 kept samples; the columns are then the mean over problems of each (``mean``, ``min``,
@@ -8,14 +8,10 @@ kept samples; the columns are then the mean over problems of each (``mean``, ``m
 
 from __future__ import annotations
 
-import csv
-import math
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Mapping
 from typing import Any
 
 import torch
-from matplotlib.figure import Figure
 
 from robossl.errors import ConfigError
 
@@ -68,34 +64,6 @@ def accuracy_stats(
     return row
 
 
-def _fmt(value: Any, digits: int) -> str:
-    if isinstance(value, float):
-        return "nan" if math.isnan(value) else f"{value:.{digits}f}"
-    return str(value)
-
-
-def write_table(
-    rows: Sequence[Mapping[str, Any]],
-    folder: Path,
-    name: str,
-    title: str = "",
-    digits: int = 2,
-) -> None:
-    """Write ``rows`` (dicts with the same keys) as ``<name>.csv`` (full precision) and
-    ``<name>.md`` (``digits`` decimals, an optional title line above the table)."""
-    if not rows:
-        return
-    cols = list(rows[0])
-    with open(folder / f"{name}.csv", "w", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=cols)
-        writer.writeheader()
-        writer.writerows(rows)
-    lines = [title, ""] if title else []
-    lines += ["| " + " | ".join(cols) + " |", "|" + " --- |" * len(cols)]
-    lines += ["| " + " | ".join(_fmt(r[c], digits) for c in cols) + " |" for r in rows]
-    (folder / f"{name}.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
-
-
 def table_row(label: str, stats: Mapping[str, float], extra: Mapping[str, Any] = ()) -> dict:
     """A row in the dissertation's column order: label, position stats, rotation stats, rest."""
     row: dict[str, Any] = {"robot": label, **dict(extra)}
@@ -106,11 +74,3 @@ def table_row(label: str, stats: Mapping[str, float], extra: Mapping[str, Any] =
         if k in stats:
             row[k] = stats[k]
     return row
-
-
-def save_figure(ctx, fig: Figure, name: str) -> Path:
-    """Save ``fig`` as ``<output_dir>/<name>.png`` and log it to TensorBoard."""
-    path = Path(ctx.output_dir) / f"{name}.png"
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    ctx.log.add_figure(f"eval/{ctx.key}/{name}", fig)
-    return path

@@ -4,6 +4,7 @@ import lightning as L
 import pytest
 import torch
 
+from robossl.build import build
 from robossl.errors import ConfigError
 from robossl_ggik.backbones import BACKBONES, build_backbone, count_parameters, matched_hidden
 from robossl_ggik.dataset import IKProblems
@@ -70,10 +71,19 @@ def test_baseline_widths_match_the_egnn_parameter_count(kind):
 
 
 def test_bad_hyperparameters_are_named():
-    with pytest.raises(ConfigError, match="model.backbone"):
+    with pytest.raises(ConfigError, match=r"backbone='transformer'.*'egnn' \| 'mpnn'"):
         GGIK(backbone="transformer")
-    with pytest.raises(ConfigError, match="model.hidden"):
+    with pytest.raises(ConfigError, match="hidden=0"):
         GGIK(hidden=0)
+    with pytest.raises(ConfigError, match="pretrained='r2d2'"):
+        GGIK(pretrained="r2d2")
+
+
+def test_bad_config_is_a_config_error_from_the_core_builder():
+    with pytest.raises(ConfigError, match=r"model\.lr=nan"):
+        build("model", {"name": "ggik", "lr": float("nan")}, "model", {})
+    with pytest.raises(ConfigError, match=r"dataset\.batch_size=0"):
+        build("dataset", {"name": "ggik.ik_problems", "batch_size": 0}, "dataset", {"seed": 0})
 
 
 def test_loss_decreases_on_a_tiny_real_fit():

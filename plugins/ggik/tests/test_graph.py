@@ -108,12 +108,8 @@ def test_float32_recovery_is_accurate_enough(panda, generator):
     assert pos.max() < 1e-4 and rot.max() < 1e-3
 
 
-def test_bad_points_and_goals_are_config_errors(panda):
+def test_bad_points_are_config_errors(panda):
     with pytest.raises(ConfigError, match="pos must have shape"):
         gr.joint_angles_from_points(torch.zeros(2, 10, 3), panda)
     with pytest.raises(ConfigError, match="NaN"):
         gr.joint_angles_from_points(torch.full((1, 18, 3), float("nan")), panda)
-    bad = torch.eye(4).repeat(2, 1, 1)
-    bad[0, 3, 0] = 1
-    with pytest.raises(ConfigError, match="goal_T"):
-        gr.partial_graph(panda, bad)

@@ -1,5 +1,7 @@
 """IK problem data sets: one robot, several, random robots; limits, goals, cache."""
 
+import math
+
 import pytest
 import torch
 
@@ -63,6 +65,20 @@ def test_cache_builds_once_and_reloads_identically(tmp_path):
     c.setup()
     assert len(list(tmp_path.glob("ggik-ik-problems-*/"))) == 2
     assert not torch.equal(a.data["q"], c.data["q"])
+
+
+def test_evaluators_read_held_out_goals_and_sampling_limits():
+    dm = IKProblems(robots=["ur10", "panda"], num_train=8, num_val=6, joint_limits=False, seed=0)
+    goals = dm.held_out_goals("panda", 10)  # generates on first use
+    idx, every = dm.problems("val")
+    torch.testing.assert_close(goals, every[dm.data["robot"][idx] == 1])
+    assert dm.held_out_goals("panda", 1).shape == (1, 4, 4)
+    assert dm.held_out_goals("kuka", 10) is None  # not one of its robots
+    panda = robots.get("panda")
+    assert (dm.sampling_robot(panda).upper == math.pi).all()  # drawn on the whole circle
+    assert IKProblems(robots="panda", num_train=1, num_val=0).sampling_robot(panda) is panda
+    assert [r.name for r in dm.robots] == ["ur10", "panda"]
+    assert IKProblems(robots="random", num_train=1, num_val=0).robots == []
 
 
 def test_bad_config_is_named():

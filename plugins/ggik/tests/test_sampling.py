@@ -49,5 +49,5 @@ def test_bad_counts_are_named(model, panda, generator):
     goals = panda.fk(panda.sample(1, generator))
     with pytest.raises(ConfigError, match="keep"):
         sample_solutions(model, panda, goals, num_samples=4, keep=5)
-    with pytest.raises(ConfigError, match="num_samples"):
+    with pytest.raises(ConfigError, match="num_samples=0"):
         sample_solutions(model, panda, goals, num_samples=0, keep=1)

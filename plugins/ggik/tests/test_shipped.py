@@ -1,7 +1,8 @@
-"""The shipped models in ``data/ggik/`` load through the platform and beat random configurations.
+"""The shipped models (package data) load through the platform and beat random configurations.
 
 This is ``robossl experiment=ggik/shipped`` (the second half of ``make demo``) run the way a
-user runs it: the real CLI from the repository root, the checkpoint path from the config.
+user runs it: the real CLI, from a folder outside the repository, the weights named by
+``model.pretrained`` and found inside the installed package.
 """
 
 from __future__ import annotations
@@ -13,8 +14,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[3]
-
 
 def shipped_run(tmp_path: Path, *overrides: str) -> Path:
     """Run ``experiment=ggik/shipped`` with overrides; returns its run dir."""
@@ -23,7 +22,7 @@ def shipped_run(tmp_path: Path, *overrides: str) -> Path:
     args = ["experiment=ggik/shipped", f"hydra.run.dir={run_dir}", *overrides]
     result = subprocess.run(
         [sys.executable, "-m", "robossl.cli", *args],
-        cwd=REPO,
+        cwd=tmp_path,
         env=env,
         capture_output=True,
         text=True,
@@ -48,9 +47,9 @@ def test_shipped_panda_model_is_far_closer_than_random_configurations(tmp_path):
 def test_shipped_multi_robot_model_serves_all_five_robots(tmp_path):
     run_dir = shipped_run(
         tmp_path,
-        "ckpt=data/ggik/multi_robot.ckpt",
+        "model.pretrained=multi_robot",
         "dataset.robots=[ur10,kuka,lwa4d,lwa4p,panda]",
-        "evaluators=[accuracy_quick]",
+        "evaluators=[ggik_accuracy]",
         "evaluators.accuracy.num_problems=40",
     )
     with open(run_dir / "accuracy" / "accuracy.csv", newline="") as f:

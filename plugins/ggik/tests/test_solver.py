@@ -5,8 +5,7 @@ import torch
 
 import robossl_ggik
 from robossl.errors import ConfigError
-from robossl_ggik import robots
-from robossl_ggik.api import load_model, save_shipped
+from robossl_ggik.checkpoints import save_shipped
 from robossl_ggik.model import GGIK
 
 
@@ -24,13 +23,6 @@ def test_solve_shapes_and_sorted_errors(ckpt, panda, generator):
     assert res.q.shape == (3, 3, 7)
     assert res.pos_err.shape == res.rot_err.shape == (3, 3)
     assert (res.pose_err.diff(dim=-1) >= 0).all()
-
-
-def test_checkpoint_loads_weights_only_and_roundtrips(ckpt):
-    data = torch.load(ckpt, weights_only=True)
-    assert set(data) == {"hyper_parameters", "state_dict"}
-    model = load_model(ckpt)
-    assert model.hparams.hidden == 16
 
 
 def test_refine_polishes_samples(ckpt, panda, generator):
@@ -58,16 +50,21 @@ def test_refine_polishes_samples(ckpt, panda, generator):
     assert (fine.pose_err.diff(dim=-1) >= 0).all()
 
 
-def test_shipped_model_lookup_falls_back_to_multi_robot(ckpt, tmp_path, monkeypatch, generator):
-    monkeypatch.setenv("ROBOSSL_DATA", str(tmp_path))
-    kuka = robots.get("kuka")
-    goals = kuka.fk(kuka.sample(1, generator))
-    with pytest.raises(ConfigError, match="no GGIK checkpoint for robot 'kuka'"):
-        robossl_ggik.solve(kuka, goals, num_samples=2, keep=1)
-    (tmp_path / "ggik").mkdir()
-    (tmp_path / "ggik" / "multi_robot.ckpt").write_bytes(ckpt.read_bytes())
-    res = robossl_ggik.solve(kuka, goals, num_samples=2, keep=1)
-    assert res.q.shape == (1, 1, 7)
+def test_a_model_samples_like_its_checkpoint(ckpt, panda, generator):
+    """The evaluators pass their model; it must give what its checkpoint gives."""
+    from robossl_ggik.checkpoints import load_model
+
+    goals = panda.fk(panda.sample(2, generator))
+    kwargs = dict(num_samples=6, keep=3, max_graphs=6)  # max_graphs: one goal per pass
+    by_path = robossl_ggik.solve(
+        panda, goals, checkpoint=ckpt, generator=torch.Generator().manual_seed(1), **kwargs
+    )
+    by_model = robossl_ggik.solve(
+        panda, goals, model=load_model(ckpt), generator=torch.Generator().manual_seed(1), **kwargs
+    )
+    torch.testing.assert_close(by_path.q, by_model.q)
+    with pytest.raises(ConfigError, match="not both"):
+        robossl_ggik.solve(panda, goals, checkpoint=ckpt, model=load_model(ckpt))
 
 
 def test_unreachable_goal_returns_best_effort(ckpt, panda):
