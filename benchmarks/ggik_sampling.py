@@ -30,7 +30,8 @@ from torch.utils.flop_counter import FlopCounterMode
 from robossl_ggik import graph as graphs
 from robossl_ggik import robots
 from robossl_ggik.egnn import EGNN, pair_mask
-from robossl_ggik.model import GGIK, graph_batch
+from robossl_ggik.graph import graph_batch
+from robossl_ggik.model import GGIK
 from robossl_ggik.sampling import sample_solutions
 
 
