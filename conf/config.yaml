@@ -6,12 +6,12 @@ defaults:
   - hydra: default
   - trainer: default
   - logger: tensorboard
-  - optional simulator: null
-  - optional dataset: null
-  - optional model: null
+  - simulator: null
+  - dataset: null
+  - model: null
   - evaluators: []
-  - optional experiment: null
-  - optional hparams_search: null
+  - experiment: null
+  - hparams_search: null
 
 # Seed of everything (data generation, initialisation, evaluators).
 seed: 0
@@ -27,6 +27,14 @@ optimized_metric: val/loss
 # Metric the checkpoint callback watches to keep checkpoints/best.ckpt.
 monitor: val/loss
 monitor_mode: min
+# CPU threads of this job: a number, or auto = (cores - 1) / parallel jobs of a joblib sweep,
+# at least 1. Small networks on a shared CPU run fastest on few threads (docs/configs.md).
+threads: auto
+# A NaN or infinite training loss: warn (the run goes on) or stop (exit non-zero).
+on_nonfinite: warn
+# Also save checkpoints/last.ckpt every this many minutes inside an epoch (null: epoch ends,
+# SIGTERM and Ctrl-C only). Useful with long epochs or trainer.max_time.
+checkpoint_every_minutes: null
 
 simulator: null
 dataset: null

@@ -9,6 +9,7 @@ from typing import Any
 
 from robossl import registry
 from robossl.errors import ConfigError, PluginError
+from robossl.validation import check_kwargs
 
 #: Constructor parameters the core fills in when a plugin asks for them by name.
 INJECTABLE = ("simulator", "cache_dir", "seed")
@@ -56,6 +57,7 @@ def build(kind: str, node: Any, where: str, available: Mapping[str, Any]) -> Any
             f"Config node {where!r} sets {clash}, which the core injects into {kind} {name!r}. "
             f"Remove those keys (set the top-level `seed` or `paths.cache_dir` instead)."
         )
+    kwargs = check_kwargs(target, kwargs, where)
     kwargs.update(injected_kwargs(target, available))
     try:
         return target(**kwargs)
@@ -71,7 +73,7 @@ def simulator_factory(node: Any, where: str = "simulator") -> Callable[[], Any]:
     """A partial of the simulator plugin: each call makes a fresh environment."""
     name, kwargs = split_node(node, where)
     _, target = _load("simulator", name, where)
-    return functools.partial(target, **kwargs)
+    return functools.partial(target, **check_kwargs(target, kwargs, where))
 
 
 def _load(kind: str, name: str, where: str) -> tuple[registry.PluginSpec, Any]:

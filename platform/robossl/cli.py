@@ -1,7 +1,8 @@
 """The ``robossl`` command: subcommands, or a Hydra run when the first word is an override.
 
-Subcommands import only what they need: ``robossl plugins list`` reads metadata
-and never imports torch.
+Subcommands import only what they need: ``robossl plugins list`` reads metadata and never
+imports torch. Plugins add subcommands through the entry-point group ``robossl.commands``
+(a module with ``main(argv) -> int``); ``robossl --help`` lists them.
 """
 
 from __future__ import annotations
@@ -10,9 +11,9 @@ import importlib
 import os
 import sys
 
-from robossl.errors import RobosslError
+from robossl.errors import PluginError, RobosslError
 
-#: subcommand -> module with ``main(argv) -> int``, imported only when that command runs.
+#: the core's subcommands -> module with ``main(argv) -> int``, imported only when run.
 SUBCOMMANDS: dict[str, str] = {
     "plugins": "robossl.listing",
     "report": "robossl.report",
@@ -23,10 +24,11 @@ SUBCOMMANDS: dict[str, str] = {
 USAGE = """\
 usage: robossl [OVERRIDE ...] [-m] [--cfg job] [--info searchpath] ...   run (Hydra)
        robossl plugins list [--kind KIND] [--json] [--check]             installed plugins
+       robossl plugins check                                             import and validate all
        robossl report DIR [DIR ...] [--format md|csv] [--metric M ...] [--sort M] [--desc]
                                                                          sweep/run tables
        robossl new-plugin NAME [--dir D]                                 scaffold a plugin
-       robossl resume RUN_DIR [OVERRIDE ...]                             continue a killed run
+       robossl resume RUN_DIR [OVERRIDE ...]                             continue a stopped run
 
 Examples: robossl experiment=ggik/quick
           robossl -m experiment=ggik/quick seed=0,1,2 && robossl report outputs/multirun/<stamp>
@@ -36,27 +38,69 @@ Examples: robossl experiment=ggik/quick
 def main(argv: list[str] | None = None) -> int | None:
     """Entry point of the console script."""
     args = list(sys.argv[1:] if argv is None else argv)
-    if args in (["-h"], ["--help"]):
-        print(USAGE)
-        args = ["--help"]  # then Hydra's app help: the config groups and their options
-    if args and args[0] in SUBCOMMANDS:
-        try:
-            return importlib.import_module(SUBCOMMANDS[args[0]]).main(args[1:])
-        except RobosslError as exc:
-            print(f"robossl {args[0]}: error: {exc}", file=sys.stderr)
-            return 2
-    if args and not args[0].startswith("-") and "=" not in args[0]:
-        known = ", ".join(SUBCOMMANDS)
-        raise SystemExit(
-            f"robossl: unknown command {args[0]!r}. Commands: {known}; anything else is a Hydra "
-            f"override such as `experiment=ggik/quick`.\n\n{USAGE}"
-        )
     # Rendering backend chosen once, before any simulator module imports mujoco.
     os.environ.setdefault("MUJOCO_GL", "egl")
+    if args in (["-h"], ["--help"]):
+        print(USAGE + _plugin_commands_help())
+        args = ["--help"]  # then Hydra's app help: the config groups and their options
+    elif args and not args[0].startswith("-") and "=" not in args[0]:
+        return _subcommand(args[0], args[1:])
+    try:
+        from robossl.preflight import check_command_line
+
+        check_command_line(args)
+    except RobosslError as exc:
+        print(f"robossl: error: {exc}", file=sys.stderr)
+        return 2
     from robossl.app import hydra_main
 
     sys.argv = [sys.argv[0] or "robossl", *args]
     return hydra_main()
+
+
+def _subcommand(name: str, argv: list[str]) -> int:
+    """Run a core or plugin subcommand; a user error is one line on stderr, status 2."""
+    try:
+        module = _command_module(name)
+        code = module.main(argv)
+    except RobosslError as exc:
+        print(f"robossl {name}: error: {exc}", file=sys.stderr)
+        return 2
+    return code if isinstance(code, int) else 0
+
+
+def _command_module(name: str):
+    if name in SUBCOMMANDS:
+        return importlib.import_module(SUBCOMMANDS[name])
+    from robossl import registry
+
+    try:
+        return registry.load("command", name)
+    except PluginError as exc:
+        if name not in {s.name for s in registry.list_plugins("command")}:
+            commands = ", ".join(
+                [*SUBCOMMANDS, *(s.name for s in registry.list_plugins("command"))]
+            )
+            raise SystemExit(
+                f"robossl: unknown command {name!r}. Commands: {commands}; anything else is a "
+                f"Hydra override such as `experiment=ggik/quick`.\n\n{USAGE}"
+            ) from None
+        raise exc
+
+
+def _plugin_commands_help() -> str:
+    """Lines for ``--help`` naming each plugin command and its one-line summary."""
+    from robossl import registry
+
+    specs = registry.list_plugins("command")
+    if not specs:
+        return ""
+    width = max(len(s.name) for s in specs)
+    lines = ["", "Plugin commands (robossl NAME --help for each):"]
+    for spec in specs:
+        summary = registry.inspect_spec(spec)[1]
+        lines.append(f"  {spec.name.ljust(width)}  {summary}  [{spec.distribution}]".rstrip())
+    return "\n".join(lines) + "\n"
 
 
 def console() -> None:

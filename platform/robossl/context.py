@@ -23,6 +23,7 @@ class EvalContext:
         log: a TensorBoard ``SummaryWriter``; tags under ``eval/<key>/`` by convention.
         seed: the run seed; evaluators seed their own randomness from it.
         key: the evaluator's key under ``evaluators`` (its metric prefix).
+        device: the device ``model`` is on (in eval mode); None without a model.
     """
 
     cfg: Any
@@ -34,3 +35,4 @@ class EvalContext:
     log: Any
     seed: int
     key: str = ""
+    device: Any = None

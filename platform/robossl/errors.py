@@ -39,3 +39,11 @@ class PluginValidationError(PluginError, TypeError):
 
 class EvaluatorError(RobosslError):
     """An evaluator raised; the metrics of the evaluators that ran are still written."""
+
+
+class RunInterrupted(RobosslError):
+    """SIGTERM or Ctrl-C stopped training; the latest state was saved for a resume."""
+
+
+class RunDiverged(RobosslError):
+    """The training loss became NaN or infinite and the run was asked to stop on it."""

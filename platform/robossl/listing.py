@@ -1,14 +1,27 @@
-"""``robossl plugins list``: the installed plugins as a table or JSON, from metadata alone."""
+"""``robossl plugins list|check``: the installed plugins and their configs, from metadata alone.
+
+``list`` reads entry-point metadata and source files (nothing is imported) and fits the
+table to the terminal; ``check`` (or ``list --check``) also imports and validates every
+plugin. Both report config files that two plugins ship (one would silently hide the
+other) and options not namespaced by their plugin.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
+import sys
+import textwrap
 
-from robossl import registry
+from robossl import configs, registry
 from robossl.errors import PluginError
 
-COLUMNS = ("kind", "name", "distribution", "version", "target", "summary", "status")
+COLUMNS = ("kind", "name", "distribution", "version", "summary", "status")
+#: columns that shrink, most first, when the table is wider than the terminal
+_SHRINKABLE = ("summary", "distribution", "name")
+_MIN_WIDTH = {"summary": 20, "distribution": 12, "name": 12}
+_CUT = "…"
 
 
 def rows(kind: str | None = None, check: bool = False) -> list[dict[str, str]]:
@@ -48,32 +61,84 @@ def rows(kind: str | None = None, check: bool = False) -> list[dict[str, str]]:
     return out
 
 
-def format_table(items: list[dict[str, str]]) -> str:
-    """A fixed-width table; errors of broken plugins follow on indented lines."""
+def config_problems() -> list[str]:
+    """One line per config path shipped twice and per plugin with non-namespaced options."""
+    lines = [
+        f"config {path} is shipped by {' and '.join(providers)}: the first hides the others"
+        for path, providers in configs.collisions().items()
+    ]
+    for provider, files in configs.namespace_problems().items():
+        shown = ", ".join(files[:4]) + (f" and {len(files) - 4} more" if len(files) > 4 else "")
+        lines.append(
+            f"{provider}: options not namespaced by the plugin (<group>/<plugin>_<name>.yaml): "
+            f"{shown}"
+        )
+    return lines
+
+
+def format_table(items: list[dict[str, str]], width: int | None = None) -> str:
+    """The plugins as a table at most ``width`` columns wide (default: the terminal's).
+
+    Cells that do not fit end in ``…``; the errors of broken plugins follow on indented,
+    wrapped lines.
+    """
     if not items:
         return "No robossl plugins installed. `robossl new-plugin NAME` scaffolds one."
-    widths = {c: max(len(c), *(len(i[c]) for i in items)) for c in COLUMNS}
-    widths["summary"] = min(widths["summary"], 60)
-    line = "  ".join(c.upper().ljust(widths[c]) for c in COLUMNS)
-    lines = [line.rstrip()]
+    width = width or shutil.get_terminal_size((120, 24)).columns
+    widths = _fit({c: max(len(c), *(len(i[c]) for i in items)) for c in COLUMNS}, width)
+    lines = ["  ".join(c.upper().ljust(widths[c]) for c in COLUMNS).rstrip()]
     for item in items:
-        cells = [item[c][: widths[c]].ljust(widths[c]) for c in COLUMNS]
-        lines.append("  ".join(cells).rstrip())
+        lines.append("  ".join(_cell(item[c], widths[c]) for c in COLUMNS).rstrip())
         if item["error"]:
-            lines.append(f"    ! {item['error']}")
+            lines += textwrap.wrap(
+                item["error"], width, initial_indent="    ! ", subsequent_indent="      "
+            )
     return "\n".join(lines)
+
+
+def _fit(widths: dict[str, int], total: int) -> dict[str, int]:
+    """Shrink the shrinkable columns, in order, until the table fits ``total`` columns."""
+    widths = dict(widths)
+    for column in _SHRINKABLE:
+        excess = sum(widths.values()) + 2 * (len(widths) - 1) - total
+        if excess <= 0:
+            break
+        widths[column] = max(_MIN_WIDTH[column], widths[column] - excess)
+    return widths
+
+
+def _cell(text: str, width: int) -> str:
+    """``text`` padded to ``width``, or cut at a word boundary and marked with ``…``."""
+    if len(text) <= width:
+        return text.ljust(width)
+    short = textwrap.shorten(text, width, placeholder=_CUT)
+    if len(short) <= 1:  # a single long word: cut inside it
+        short = text[: width - 1] + _CUT
+    return short.ljust(width)
 
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="robossl plugins", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    lister = sub.add_parser("list", help="list installed plugins")
+    lister = sub.add_parser("list", help="list installed plugins (imports nothing)")
     lister.add_argument("--kind", choices=sorted(registry.GROUPS), help="only this kind")
     lister.add_argument("--json", action="store_true", help="print a JSON list of objects")
     lister.add_argument(
         "--check", action="store_true", help="import and validate every plugin (slower)"
     )
+    sub.add_parser("check", help="import and validate every plugin and config; 1 on any fault")
     args = parser.parse_args(argv)
-    items = rows(args.kind, check=args.check)
-    print(json.dumps(items, indent=2) if args.json else format_table(items))
-    return 1 if any(i["status"] == "broken" for i in items) and args.check else 0
+    check = args.command == "check" or args.check
+    items = rows(getattr(args, "kind", None), check=check)
+    problems = config_problems()
+    if getattr(args, "json", False):
+        print(json.dumps(items, indent=2))
+        for line in problems:
+            print(f"! {line}", file=sys.stderr)
+    else:
+        print(format_table(items))
+        columns = shutil.get_terminal_size((120, 24)).columns
+        for line in problems:
+            print(textwrap.fill(line, columns, initial_indent="! ", subsequent_indent="  "))
+    faults = any(i["status"] in ("broken", "duplicate") for i in items) or bool(problems)
+    return 1 if check and faults else 0

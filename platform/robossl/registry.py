@@ -25,6 +25,7 @@ GROUPS: dict[str, str] = {
     "simulator": "robossl.simulators",
     "evaluator": "robossl.evaluators",
     "config": "robossl.configs",
+    "command": "robossl.commands",
 }
 
 
@@ -177,6 +178,8 @@ def _contract_problem(kind: str, obj: object) -> str | None:
             return f"is {_describe(obj)}, not a class whose instances are called as evaluator(ctx)"
     elif kind == "config" and not hasattr(obj, "__path__"):
         return f"is {_describe(obj)}, not a package of config groups"
+    elif kind == "command" and not callable(getattr(obj, "main", None)):
+        return f"is {_describe(obj)}, not a module with a main(argv) function"
     return None
 
 
@@ -199,7 +202,7 @@ def inspect_spec(spec: PluginSpec) -> tuple[str, str, str]:
         return "broken", "", f"module {module!r} not found: {exc}"
     if path is None:
         return "found", "", ""
-    if spec.kind == "config" or not attr:
+    if spec.kind in ("config", "command") or not attr:
         return "found", _docstring_line(path, None), ""
     try:
         summary = _docstring_line(path, attr.split(".")[0])
@@ -225,6 +228,15 @@ def _module_source(module: str) -> Path | None:
             if path.is_file():
                 return path
     raise ImportError(f"no submodule {'.'.join(rest)!r} in {top}")
+
+
+def locate_package(package: str) -> Path | None:
+    """The folder of a package, found without executing any ``__init__``; None if absent."""
+    try:
+        source = _module_source(package)
+    except (ImportError, ValueError):
+        return None
+    return source.parent if source is not None and source.name == "__init__.py" else None
 
 
 def _docstring_line(path: Path, name: str | None) -> str:

@@ -4,7 +4,8 @@ Each run dir holds ``metrics.json`` (flat floats) and ``.hydra/overrides.yaml`` 
 run's command-line overrides, as Hydra writes them). Runs whose overrides agree once
 ``seed`` is removed form one row, so a sweep over ``seed=0,1,2`` reads like the
 dissertation's tables: one line per setting, the spread over seeds beside the mean.
-Reading only; nothing is written into the run dirs. Imports neither torch nor plugins.
+Reading only; nothing is written into the run dirs. Imports neither torch nor plugins;
+run dirs are read through :class:`robossl.rundir.RunDir`, overrides parsed by Hydra.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import csv
 import difflib
 import fnmatch
 import io
-import json
 import math
 import os
 import re
@@ -23,9 +23,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
 from robossl.errors import ConfigError
+from robossl.rundir import RunDir
 
 __all__ = [
     "Row",
@@ -41,7 +40,6 @@ __all__ = [
 ]
 
 METRICS = "metrics.json"
-OVERRIDES = Path(".hydra") / "overrides.yaml"
 NO_METRICS = "no metrics.json (failed or unfinished)"
 _IGNORED = {("ckpt", "last")}  # a resumed run is the same run as before it was killed
 
@@ -272,53 +270,25 @@ def _walk(path: Path) -> list[Path]:
 
 
 def _is_run(path: Path) -> bool:
-    return (path / METRICS).is_file() or (path / ".hydra").is_dir()
+    return RunDir(path).is_run()
 
 
 def _read_run(run: Path) -> _Run:
     """``(overrides without seed, metrics)`` of one run dir."""
-    if not (run / METRICS).is_file():
+    rundir = RunDir(run)
+    if not rundir.is_finished():
         raise _Unreadable(NO_METRICS)
     try:
-        raw = json.loads((run / METRICS).read_text(encoding="utf-8"))
-    except (OSError, ValueError) as err:
-        raise _Unreadable(f"{METRICS} is not readable JSON ({err})") from err
-    if not isinstance(raw, dict):
-        raise _Unreadable(f"{METRICS} is not a mapping of metric names to numbers")
-    return _read_overrides(run), {k: _number(v) for k, v in raw.items() if _is_number(v)}
-
-
-def _read_overrides(run: Path) -> dict[str, str]:
-    path = run / OVERRIDES
-    if not path.is_file():
-        return {}
-    try:
-        items = yaml.safe_load(path.read_text(encoding="utf-8")) or []
-    except (OSError, yaml.YAMLError) as err:
-        raise _Unreadable(f"{OVERRIDES} is not readable YAML ({err})") from err
-    if not isinstance(items, list):
-        raise _Unreadable(f"{OVERRIDES} is not a list of key=value strings")
-    pairs = (_parse_override(str(item)) for item in items)
-    return {k: v for k, v in pairs if not _ignored(k, v)}
+        metrics = rundir.metrics()
+        overrides = rundir.parsed_overrides()
+    except ConfigError as err:
+        raise _Unreadable(str(err)) from err
+    return {o.key: o.value for o in overrides if not _ignored(o.key, o.value)}, metrics
 
 
 def _ignored(key: str, value: str) -> bool:
     """Overrides that do not change a run's result: the seed, resuming, Hydra's own keys."""
     return key == "seed" or (key, value) in _IGNORED or key.startswith(("hydra.", "hydra/"))
-
-
-def _parse_override(text: str) -> tuple[str, str]:
-    """``"+model.lr=1e-3"`` -> ``("model.lr", "1e-3")``: Hydra's ``+``/``++`` mean nothing here."""
-    key, _, value = text.partition("=")
-    return (key.lstrip("+") if not key.startswith("~") else key), value
-
-
-def _is_number(value: object) -> bool:
-    return value is None or (isinstance(value, int | float) and not isinstance(value, bool))
-
-
-def _number(value: float | None) -> float:
-    return math.nan if value is None else float(value)  # the core writes NaN as null
 
 
 # --- summarising ------------------------------------------------------------------------------

@@ -10,6 +10,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from robossl.rundir import RunDir
+
 
 def atomic_write_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file and a rename (never half-written)."""
@@ -24,33 +26,24 @@ def atomic_write_text(path: Path, text: str) -> None:
         raise
 
 
-def write_results(
-    output_dir: Path, cfg: Any, metrics: Mapping[str, float], failed: Iterable[str] = ()
-) -> None:
-    """``metrics.json`` (flat floats, NaN as null) and a Markdown summary of the run."""
+def write_results(rundir: RunDir, metrics: Mapping[str, float], failed: Iterable[str] = ()) -> None:
+    """``metrics.json`` (flat floats, NaN as null) and a Markdown summary of the run.
+
+    ``metrics.json`` is written last: its presence marks the run as finished.
+    """
     clean = {k: (v if math.isfinite(v) else None) for k, v in sorted(metrics.items())}
-    atomic_write_text(output_dir / "metrics.json", json.dumps(clean, indent=2) + "\n")
-    atomic_write_text(output_dir / "results.md", _markdown(output_dir, cfg, clean, list(failed)))
+    atomic_write_text(rundir.results_file, _markdown(rundir, clean, list(failed)))
+    atomic_write_text(rundir.metrics_file, json.dumps(clean, indent=2) + "\n")
 
 
-def _markdown(output_dir: Path, cfg: Any, metrics: Mapping[str, Any], failed: list[str]) -> str:
-    overrides = _overrides(output_dir)
-    lines = [f"# Results of {output_dir}", ""]
-    lines += ["Command:", "", "```", " ".join(["robossl", *overrides]), "```", ""]
+def _markdown(rundir: RunDir, metrics: Mapping[str, Any], failed: list[str]) -> str:
+    lines = [f"# Results of {rundir.path}", ""]
+    lines += ["Command:", "", "```", " ".join(["robossl", *rundir.overrides()]), "```", ""]
     if failed:
         lines += [f"Failed evaluators: {', '.join(failed)} (see `<evaluator>/error.txt`).", ""]
     lines += ["| metric | value |", "| --- | --- |"]
     lines += [f"| {k} | {_fmt(v)} |" for k, v in metrics.items()]
     return "\n".join(lines) + "\n"
-
-
-def _overrides(output_dir: Path) -> list[str]:
-    path = output_dir / ".hydra" / "overrides.yaml"
-    if not path.is_file():
-        return []
-    import yaml
-
-    return [str(o) for o in yaml.safe_load(path.read_text(encoding="utf-8")) or []]
 
 
 def _fmt(value: Any) -> str:
@@ -79,16 +72,29 @@ def flat_hparams(cfg: Any) -> dict[str, Any]:
     return flat
 
 
-def log_hparams(writer: Any, params: Mapping[str, Any], metrics: Mapping[str, float]) -> None:
-    """Write TensorBoard's hparams session of the run, linked to its final metrics.
+def log_hparams(
+    writer: Any,
+    params: Mapping[str, Any],
+    metrics: Mapping[str, float],
+    optimized_metric: str | None,
+    step: int,
+) -> None:
+    """Write TensorBoard's hparams session of the run, linked to its headline metrics.
 
-    The metric scalars themselves are already in the event files (logged during training
-    and by the evaluators), so only the hparams summaries are added here.
+    The headline metrics are the final training/validation metrics (their curves are
+    already in the event files) and ``optimized_metric``, logged here as one scalar when
+    an evaluator produced it. Every other evaluator metric is in that evaluator's text
+    table, not in a single-point chart of its own.
     """
     from torch.utils.tensorboard.summary import hparams
 
-    finite = {k: v for k, v in metrics.items() if math.isfinite(v)}
+    headline = {k: v for k, v in metrics.items() if not k.startswith("eval/") and math.isfinite(v)}
+    value = metrics.get(optimized_metric or "")
+    if optimized_metric and value is not None and math.isfinite(value):
+        headline[optimized_metric] = value
+        if optimized_metric.startswith("eval/"):
+            writer.add_scalar(optimized_metric, value, step)
     file_writer = writer._get_file_writer()  # reopens it: Lightning closes the writer after fit
-    for summary in hparams(dict(params), finite):
+    for summary in hparams(dict(params), headline):
         file_writer.add_summary(summary)
     writer.flush()

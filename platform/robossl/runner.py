@@ -1,22 +1,29 @@
-"""One run, straight through: seed, build, fit, load the best weights, evaluate, write.
+"""One run, straight through: check, seed, build, fit, load the best weights, evaluate, write.
 
-``run(cfg)`` is a plain function of a composed config (the CLI only wraps it), so
-tests and other programs call it directly.
+``run(cfg)`` is a plain function of a composed config (the CLI only wraps it), so tests
+and other programs call it directly. Everything a user can get wrong is checked before
+training starts: the top-level keys, every plugin's arguments (evaluators included), the
+checkpoint to resume or evaluate.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import traceback
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from robossl.build import build, simulator_factory
-from robossl.context import EvalContext
-from robossl.errors import ConfigError, EvaluatorError, RobosslError
+from robossl.checkpoints import load_weights, read_checkpoint
+from robossl.configs import check_choices
+from robossl.errors import ConfigError, EvaluatorError
+from robossl.evaluation import check_metrics, derived_seed, markdown_table, restore_model
+from robossl.options import RunOptions, read_options
 from robossl.results import flat_hparams, log_hparams, write_results
+from robossl.rundir import RunDir
+from robossl.threads import apply_threads, parallel_jobs, resolve_threads
 
 log = logging.getLogger(__name__)
 
@@ -29,31 +36,37 @@ def run(cfg: Any) -> float | None:
     """
     import lightning as L
 
-    output_dir = Path(cfg.paths.output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
-    seed = _check_seed(cfg.get("seed"))
-    L.seed_everything(seed, workers=True, verbose=False)
+    rundir = RunDir(Path(cfg.paths.output_dir))
+    options = read_options(cfg)
+    _check_shadowed_choices()
+    apply_threads(resolve_threads(options.threads, parallel_jobs()))
+    plan = _checkpoint_plan(options, rundir, cfg)
+    if plan.nothing_to_do:
+        return _already_finished(rundir, options)
+    rundir.path.mkdir(parents=True, exist_ok=True)
+    L.seed_everything(options.seed, workers=True, verbose=False)
 
-    available: dict[str, Any] = {"seed": seed, "cache_dir": str(cfg.paths.cache_dir)}
+    available: dict[str, Any] = {"seed": options.seed, "cache_dir": str(cfg.paths.cache_dir)}
     simulator = simulator_factory(cfg.simulator) if cfg.get("simulator") else None
     available["simulator"] = simulator
     datamodule = build("dataset", cfg.dataset, "dataset", available) if cfg.get("dataset") else None
     model = build("model", cfg.model, "model", available) if cfg.get("model") else None
+    evaluators = build_evaluators(cfg, available)
 
-    trainer, checkpointer = _make_trainer(cfg, output_dir)
-    evaluate_only, ckpt_path = _checkpoint_plan(cfg, output_dir)
-    init_weights = _init_weights_plan(cfg, evaluate_only, ckpt_path)
-    if evaluate_only:
-        if ckpt_path is not None:
-            _require(model, "ckpt", "evaluating a checkpoint needs a `model` to load it into")
-            load_weights(model, ckpt_path)
+    from robossl.training import make_trainer
+
+    trainer, watch = make_trainer(cfg, options, rundir, resume_step=plan.resume_step)
+    if plan.evaluate_only:
+        if plan.path is not None:
+            _require_model(model, "ckpt", "evaluating a checkpoint needs a `model` to load it into")
+            load_weights(model, plan.path)
     else:
-        _require(model, "fit", "training needs a `model`; set `fit=false` for evaluation only")
-        if init_weights is not None:
-            load_weights(model, init_weights)
-            log.info("Training starts from the weights of %s", init_weights)
-        trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
-        best = checkpointer.best_model_path or checkpointer.last_model_path
+        _require_model(model, "fit", "training needs a `model`; set `fit=false` to only evaluate")
+        if plan.init_weights is not None:
+            load_weights(model, plan.init_weights)
+            log.info("Training starts from the weights of %s", plan.init_weights)
+        watch.fit(trainer, model, datamodule, plan.path)
+        best = watch.best_path()
         if best:
             load_weights(model, best)
 
@@ -63,181 +76,143 @@ def run(cfg: Any) -> float | None:
         ctx_args = dict(
             cfg=cfg, model=model, datamodule=datamodule, simulator=simulator, trainer=trainer
         )
-        eval_metrics, failures = run_evaluators(
-            cfg, ctx_args, trainer.logger, output_dir, available
-        )
+        writer = trainer.logger.experiment
+        eval_metrics, failures = run_evaluators(evaluators, ctx_args, writer, rundir.path, options)
         metrics.update(eval_metrics)
-        write_results(output_dir, cfg, metrics, [key for key, _ in failures])
-        log_hparams(trainer.logger.experiment, flat_hparams(cfg), metrics)
+        write_results(rundir, metrics, [key for key, _ in failures])
+        log_hparams(
+            writer, flat_hparams(cfg), metrics, options.optimized_metric, trainer.global_step
+        )
         trainer.logger.finalize("failed" if failures else "success")
+    watch.report_divergence()
     if failures:
         names = "; ".join(f"{key}: {type(exc).__name__}: {exc}" for key, exc in failures)
         raise EvaluatorError(
-            f"Evaluator(s) failed in {output_dir}: {names}. The metrics of the evaluators that ran "
-            f"are in {output_dir / 'metrics.json'}; each failure's traceback is in "
+            f"Evaluator(s) failed in {rundir.path}: {names}. The metrics of the evaluators that "
+            f"ran are in {rundir.metrics_file}; each failure's traceback is in "
             f"<run dir>/<evaluator>/error.txt."
         )
-    log.info("Results in %s (metrics.json, results.md)", output_dir)
-    log.info("TensorBoard: tensorboard --logdir %s", output_dir / "tensorboard")
-    return _optimized(cfg, metrics)
+    log.info("Results in %s (metrics.json, results.md)", rundir.path)
+    log.info("TensorBoard: tensorboard --logdir %s", rundir.tensorboard)
+    return _optimized(options, metrics)
 
 
-def _check_seed(seed: Any) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise ConfigError(f"`seed` must be an integer, got {seed!r}. Example: `seed=0`.")
-    return seed
+def _check_shadowed_choices() -> None:
+    """Fail when the composed run selected a config file that two plugins ship."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if HydraConfig.initialized():
+        check_choices(dict(HydraConfig.get().runtime.choices))
 
 
-def _require(obj: Any, key: str, why: str) -> None:
+def _require_model(obj: Any, key: str, why: str) -> None:
     if obj is None:
         raise ConfigError(f"`{key}`: {why}. Select one with `model=<name>`.")
 
 
-def _make_trainer(cfg: Any, output_dir: Path) -> tuple[Any, Any]:
-    """The Lightning Trainer of ``cfg.trainer`` with the core's logger and checkpointing."""
-    from hydra.utils import instantiate
-    from lightning.pytorch.callbacks import ModelCheckpoint
+@dataclass(frozen=True)
+class CheckpointPlan:
+    """What the run does with checkpoints, decided (and checked) before anything is built.
 
-    checkpointer = ModelCheckpoint(
-        dirpath=output_dir / "checkpoints",
-        filename="best",
-        monitor=cfg.get("monitor"),
-        mode=cfg.get("monitor_mode", "min"),
-        save_last=True,
-        enable_version_counter=False,
-    )
-    _check_trainer_args(cfg.trainer)
-    try:
-        logger = instantiate(cfg.logger, save_dir=str(output_dir))
-        trainer = instantiate(
-            cfg.trainer, logger=logger, callbacks=[checkpointer], default_root_dir=str(output_dir)
-        )
-    except Exception as exc:
-        raise ConfigError(
-            f"Building the Trainer from config node 'trainer' failed: {_root_cause(exc)}. "
-            f"Check the `trainer.*` overrides (Lightning Trainer arguments)."
-        ) from exc
-    return trainer, checkpointer
-
-
-def _check_trainer_args(node: Any) -> None:
-    """Type-check ``trainer.*`` against the Trainer's annotations before Lightning sees them.
-
-    Lightning accepts e.g. ``max_epochs="many"`` at construction and fails deep inside
-    ``fit``; checking here turns that into one error naming the key.
+    Attributes:
+        evaluate_only: skip training (``fit=false``, or ``ckpt=<path>``).
+        path: the checkpoint to resume (``ckpt=last``) or evaluate; None for neither.
+        init_weights: the checkpoint whose weights a new training run starts from.
+        resume_step: the logger step the resumed run continues from (its TensorBoard
+            events from there on are replaced, so the curves stay continuous).
+        nothing_to_do: ``ckpt=last`` of a run that already finished all its epochs.
     """
-    import typing
 
-    import lightning as L
-
-    hints = typing.get_type_hints(L.Trainer.__init__)
-    for key, value in node.items():
-        if key == "_target_" or key not in hints or value is None:
-            continue
-        allowed = _accepted(hints[key])
-        if allowed is not None and not any(ok(value) for ok in allowed):
-            raise ConfigError(
-                f"`trainer.{key}={value!r}` does not fit the Trainer argument's type "
-                f"{hints[key]}. Fix the override (see Lightning's Trainer documentation)."
-            )
+    evaluate_only: bool
+    path: Path | None = None
+    init_weights: Path | None = None
+    resume_step: int | None = None
+    nothing_to_do: bool = False
 
 
-def _accepted(annotation: Any) -> list[Any] | None:
-    """Predicates for the plain types of an annotation; None when it cannot be checked."""
-    import typing
-
-    checks: list[Any] = []
-    for arg in typing.get_args(annotation) or (annotation,):
-        origin = typing.get_origin(arg)
-        if origin is typing.Literal:
-            options = typing.get_args(arg)
-            checks.append(lambda v, options=options: v in options)
-        elif arg is bool:
-            checks.append(lambda v: isinstance(v, bool))
-        elif arg is int:
-            checks.append(lambda v: isinstance(v, int) and not isinstance(v, bool))
-        elif arg is float:
-            checks.append(lambda v: isinstance(v, int | float) and not isinstance(v, bool))
-        elif arg is str:
-            checks.append(lambda v: isinstance(v, str))
-        elif arg is type(None):
-            continue
-        elif origin in (list, tuple) or arg in (list, tuple):
-            checks.append(lambda v: not isinstance(v, str | int | float))
-        else:
-            return None
-    return checks or None
-
-
-def _root_cause(exc: BaseException) -> str:
-    while exc.__cause__ is not None:
-        exc = exc.__cause__
-    return f"{type(exc).__name__}: {exc}"
-
-
-def _checkpoint_plan(cfg: Any, output_dir: Path) -> tuple[bool, Path | None]:
-    """``(evaluate_only, checkpoint)`` from ``fit`` and ``ckpt``.
+def _checkpoint_plan(options: RunOptions, rundir: RunDir, cfg: Any) -> CheckpointPlan:
+    """The :class:`CheckpointPlan` of ``fit``, ``ckpt`` and ``init_weights``.
 
     ``ckpt=last`` resumes training from this run dir's ``checkpoints/last.ckpt``;
-    ``ckpt=<path>`` evaluates that checkpoint without training.
+    ``ckpt=<path>`` evaluates that checkpoint without training; ``init_weights=<path>``
+    fine-tunes (fresh optimiser and schedule). Every checkpoint is read once here, so a
+    missing or corrupt file is one clear error before anything is built.
     """
-    fit, ckpt = cfg.get("fit", True), cfg.get("ckpt")
-    if not isinstance(fit, bool):
-        raise ConfigError(f"`fit` must be true or false, got {fit!r}.")
-    if ckpt is None:
-        return not fit, None
-    if str(ckpt) == "last":
-        path = output_dir / "checkpoints" / "last.ckpt"
-        if not path.is_file():
+    if options.init_weights is not None:
+        if not options.fit or options.ckpt is not None:
             raise ConfigError(
-                f"`ckpt=last`: there is no {path}. Resume an interrupted run in its own dir with "
-                f"`robossl resume <run dir>` (or add `hydra.run.dir=<run dir>`)."
+                f"`init_weights={options.init_weights}` starts a new training run from those "
+                "weights; it cannot be combined with `fit=false` or `ckpt=...`. Use "
+                "`ckpt=<path>` alone to evaluate a checkpoint, `ckpt=last` alone to resume."
             )
-        return not fit, path
-    path = Path(str(ckpt)).expanduser()
-    if not path.is_file():
-        raise ConfigError(f"`ckpt={ckpt}`: no such checkpoint file. Give the path of a .ckpt file.")
-    return True, path
-
-
-def _init_weights_plan(cfg: Any, evaluate_only: bool, ckpt_path: Path | None) -> Path | None:
-    """The checkpoint whose weights a new training run starts from (``init_weights``).
-
-    Fine-tuning starts a fresh optimiser and schedule, unlike ``ckpt=last``, which restores
-    them; asking for both, or for ``init_weights`` without training, is a mistake.
-    """
-    init = cfg.get("init_weights")
-    if init is None:
-        return None
-    if evaluate_only or ckpt_path is not None:
-        raise ConfigError(
-            f"`init_weights={init}` starts a new training run from those weights; it cannot be "
-            "combined with `fit=false` or `ckpt=...`. Use `ckpt=<path>` alone to evaluate a "
-            "checkpoint, `ckpt=last` alone to resume."
+        init = _existing(options.init_weights, "init_weights")
+        read_checkpoint(init)
+        return CheckpointPlan(evaluate_only=False, init_weights=init)
+    if options.ckpt is None:
+        return CheckpointPlan(evaluate_only=not options.fit)
+    if options.ckpt == "last":
+        if not rundir.last_checkpoint.is_file():
+            raise ConfigError(
+                f"`ckpt=last`: there is no {rundir.last_checkpoint}. Resume an interrupted run in "
+                f"its own dir with `robossl resume <run dir>` (or add `hydra.run.dir=<run dir>`)."
+            )
+        state = read_checkpoint(rundir.last_checkpoint)
+        done = rundir.is_finished() and _trained_out(state, cfg.trainer)
+        return CheckpointPlan(
+            evaluate_only=not options.fit,
+            path=rundir.last_checkpoint,
+            resume_step=_logger_step(state),
+            nothing_to_do=done,
         )
-    path = Path(str(init)).expanduser()
+    path = _existing(options.ckpt, "ckpt")
+    read_checkpoint(path)
+    return CheckpointPlan(evaluate_only=True, path=path)
+
+
+def _existing(value: str, key: str) -> Path:
+    path = Path(value).expanduser()
     if not path.is_file():
         raise ConfigError(
-            f"`init_weights={init}`: no such checkpoint file. Give the path of a .ckpt file."
+            f"`{key}={value}`: no such checkpoint file. Give the path of a .ckpt file."
         )
     return path
 
 
-def load_weights(model: Any, path: str | Path) -> None:
-    """Load a Lightning checkpoint's weights into ``model`` (tensors only: weights_only)."""
-    import pickle
+def _trained_out(state: Mapping[str, Any], trainer_cfg: Any) -> bool:
+    """Whether a checkpoint already holds every epoch (and step) the trainer config asks for."""
+    max_epochs, max_steps = trainer_cfg.get("max_epochs"), trainer_cfg.get("max_steps", -1)
+    if max_steps is not None and max_steps > 0:
+        return int(state.get("global_step", 0)) >= max_steps
+    return max_epochs is not None and int(state.get("epoch", -1)) + 1 >= max_epochs
 
-    import torch
 
-    try:
-        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
-        model.on_load_checkpoint(checkpoint)
-        model.load_state_dict(checkpoint["state_dict"])
-    except (pickle.UnpicklingError, RuntimeError, KeyError, EOFError, OSError) as exc:
-        raise ConfigError(
-            f"Checkpoint {path} could not be loaded into {type(model).__name__}: "
-            f"{type(exc).__name__}: {str(exc).splitlines()[0]}. Is it a checkpoint of this model?"
-        ) from exc
+def _logger_step(state: Mapping[str, Any]) -> int:
+    """The step the TensorBoard logger writes next after resuming from ``state``."""
+    loops = state.get("loops", {}).get("fit_loop", {}).get("epoch_loop.state_dict", {})
+    return int(loops.get("_batches_that_stepped", state.get("global_step", 0)))
+
+
+def _already_finished(rundir: RunDir, options: RunOptions) -> float | None:
+    log.info(
+        "%s already finished every epoch it was asked for; nothing to resume, its results are "
+        "unchanged. To train longer, resume with a larger `trainer.max_epochs`.",
+        rundir.path,
+    )
+    return _optimized(options, rundir.metrics())
+
+
+def build_evaluators(cfg: Any, available: Mapping[str, Any]) -> list[tuple[str, Any]]:
+    """Every selected evaluator, built (and its arguments checked) before training starts."""
+    built = []
+    for key, node in (cfg.get("evaluators") or {}).items():
+        if node is None:
+            continue
+        if "name" not in node:
+            # An experiment may tune an evaluator the command line did not select.
+            log.warning("evaluators.%s sets options but names no plugin; not run", key)
+            continue
+        built.append((str(key), build("evaluator", node, f"evaluators.{key}", available)))
+    return built
 
 
 def _scalar_metrics(values: Mapping[str, Any]) -> dict[str, float]:
@@ -251,58 +226,71 @@ def _scalar_metrics(values: Mapping[str, Any]) -> dict[str, float]:
 
 
 def run_evaluators(
-    cfg: Any,
+    evaluators: list[tuple[str, Any]],
     ctx_args: dict[str, Any],
-    logger: Any,
+    writer: Any,
     output_dir: Path,
-    available: Mapping[str, Any],
+    options: RunOptions,
 ) -> tuple[dict[str, float], list[tuple[str, BaseException]]]:
-    """Call each evaluator of ``cfg.evaluators`` in order; one failing never stops the rest."""
+    """Call each evaluator in turn; one failing never stops the rest.
+
+    Each one sees the model in eval mode on the same device and global generators seeded
+    from the run seed and its key, so their order does not change their results; its
+    metrics go to TensorBoard once, as one Markdown table.
+    """
+    import traceback
+
+    import lightning as L
+
+    from robossl.context import EvalContext
+
     metrics: dict[str, float] = {}
     failures: list[tuple[str, BaseException]] = []
     model = ctx_args.get("model")
-    if model is not None:
-        model.eval()
-    writer = logger.experiment
-    step = int(getattr(ctx_args["trainer"], "global_step", 0))
-    for key, node in (cfg.get("evaluators") or {}).items():
-        if node is None:
-            continue
-        if "name" not in node:
-            # An experiment may tune an evaluator the command line did not select.
-            log.warning("evaluators.%s sets options but names no plugin; not run", key)
-            continue
-        folder = output_dir / str(key)
+    device = _prepare(model)
+    for key, evaluator in evaluators:
+        folder = output_dir / key
         folder.mkdir(parents=True, exist_ok=True)
+        L.seed_everything(derived_seed(options.seed, key) % 2**32, verbose=False)
+        ctx = EvalContext(
+            **ctx_args, output_dir=folder, log=writer, seed=options.seed, key=key, device=device
+        )
         try:
-            evaluator = build("evaluator", node, f"evaluators.{key}", available)
-            ctx = EvalContext(
-                **ctx_args, output_dir=folder, log=writer, seed=available["seed"], key=str(key)
-            )
-            result = _check_result(evaluator(ctx), str(key))
+            result = check_metrics(evaluator(ctx), key)
         except Exception as exc:
             log.error("evaluator %s failed: %s", key, exc)
             (folder / "error.txt").write_text(traceback.format_exc(), encoding="utf-8")
-            failures.append((str(key), exc))
+            failures.append((key, exc))
             continue
-        for name, value in result.items():
-            metrics[f"eval/{key}/{name}"] = value
-            writer.add_scalar(f"eval/{key}/{name}", value, step)
+        finally:
+            if model is not None:
+                changed = restore_model(model, device)
+                if changed:
+                    log.warning(
+                        "evaluator %s %s; the core restored it. Use robossl.evaluation.model_state "
+                        "to change the shared model's mode or device.",
+                        key,
+                        " and ".join(changed),
+                    )
+        metrics.update({f"eval/{key}/{name}": value for name, value in result.items()})
+        rows = [{"metric": name, "value": value} for name, value in result.items()]
+        if rows:
+            writer.add_text(f"eval/{key}", markdown_table(rows, ".6g"))
     writer.flush()
     return metrics, failures
 
 
-def _check_result(result: Any, key: str) -> dict[str, float]:
-    if not isinstance(result, Mapping):
-        raise RobosslError(f"evaluator {key!r} returned {type(result).__name__}, not a dict")
-    try:
-        return {str(k): float(v) for k, v in result.items()}
-    except (TypeError, ValueError) as exc:
-        raise RobosslError(f"evaluator {key!r} returned a non-numeric metric: {exc}") from exc
+def _prepare(model: Any) -> Any:
+    """Put the model in eval mode; return the device it is on (None without parameters)."""
+    if model is None:
+        return None
+    model.eval()
+    parameter = next(iter(model.parameters()), None)
+    return None if parameter is None else parameter.device
 
 
-def _optimized(cfg: Any, metrics: Mapping[str, float]) -> float | None:
-    name = cfg.get("optimized_metric")
+def _optimized(options: RunOptions, metrics: Mapping[str, float]) -> float | None:
+    name = options.optimized_metric
     if not name:
         return None
     if name not in metrics:
