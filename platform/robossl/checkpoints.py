@@ -131,9 +131,17 @@ def load_weights(model: Any, path: str | Path) -> dict[str, Any]:
 
 
 def _unreadable(path: str | Path, exc: BaseException) -> str:
-    reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    import pickle
+
+    if isinstance(exc, pickle.UnpicklingError):
+        reason = "its contents are not a saved checkpoint"
+    elif isinstance(exc, EOFError):
+        reason = "it ends early (truncated)"
+    else:
+        text = str(exc).strip()
+        reason = text.splitlines()[0] if text else type(exc).__name__
     return (
-        f"Checkpoint {path} could not be read: {type(exc).__name__}: {reason}. It is not a "
-        f"Lightning checkpoint, or it is truncated or corrupt. Give another .ckpt file (for a "
-        f"resume, `checkpoints/best.ckpt` of the same run may still be intact)."
+        f"Checkpoint {path} could not be read: {reason}. It is not a Lightning checkpoint, or "
+        f"it is truncated or corrupt. Give another .ckpt file (for a resume, "
+        f"`checkpoints/best.ckpt` of the same run may still be intact)."
     )

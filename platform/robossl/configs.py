@@ -50,7 +50,6 @@ class ConfigSource:
     files: tuple[str, ...]
 
 
-@cache
 def sources() -> tuple[ConfigSource, ...]:
     """The core's config package and every ``robossl.configs`` entry point's, in search order."""
     found = [ConfigSource(CORE_PROVIDER, "", "robossl.conf", _yaml_files("robossl.conf"))]
@@ -60,11 +59,7 @@ def sources() -> tuple[ConfigSource, ...]:
     return tuple(found)
 
 
-def clear_cache() -> None:
-    """Forget the listed files (after installing a plugin in-process)."""
-    sources.cache_clear()
-
-
+@cache
 def _yaml_files(package: str) -> tuple[str, ...]:
     folder = registry.locate_package(package)
     if folder is None:

@@ -108,7 +108,11 @@ def describe(annotation: Any) -> str:
         return " | ".join(describe(a) for a in typing.get_args(annotation))
     if annotation is type(None):
         return "None"
-    if isinstance(annotation, type) and not typing.get_args(annotation):
+    args = typing.get_args(annotation)
+    if isinstance(origin, type) and args:
+        inner = ", ".join("..." if a is Ellipsis else describe(a) for a in args)
+        return f"{origin.__name__}[{inner}]"
+    if isinstance(annotation, type):
         return annotation.__name__
     return str(annotation).replace("typing.", "").replace("collections.abc.", "")
 
@@ -159,10 +163,17 @@ def _check_names(params: dict[str, inspect.Parameter], kwargs: Mapping[str, Any]
 
 @functools.cache
 def _adapter(annotation: Any) -> TypeAdapter | None:
-    try:
-        return TypeAdapter(annotation, config=_CONFIG)
-    except Exception:  # an annotation pydantic cannot build a schema for: left unchecked
-        return None
+    """A pydantic adapter of the annotation; None when pydantic cannot check it.
+
+    Types with a config of their own (dataclasses, models) refuse an outer config; other
+    classes are checked with ``isinstance`` (``arbitrary_types_allowed``).
+    """
+    for config in (_CONFIG, None):
+        try:
+            return TypeAdapter(annotation, config=config)
+        except Exception:
+            continue
+    return None
 
 
 def _check_value(annotation: Any, value: Any, where: str, name: str, convert: bool = True) -> Any:
@@ -171,6 +182,8 @@ def _check_value(annotation: Any, value: Any, where: str, name: str, convert: bo
     except TypeError:  # unhashable annotation object
         adapter = None
     if adapter is None:
+        if isinstance(annotation, type) and not isinstance(value, annotation):
+            _fail(annotation, value, where, name, f"got a {type(value).__name__}")
         return value
     if isinstance(value, bool) and _numeric(annotation):
         _fail(annotation, value, where, name, "a boolean is not a number")
@@ -207,6 +220,7 @@ def _numeric(annotation: Any) -> bool:
     return annotation in (int, float)
 
 
+@functools.cache
 def _hints(target: Callable) -> dict[str, Any]:
     """Resolved annotations of a function or of a class's ``__init__`` (extras kept).
 

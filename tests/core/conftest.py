@@ -59,6 +59,9 @@ BAD_PLUGIN = {
         "bad.kind" = "robossl_badplugins.parts:not_a_class"
         "bad.raises" = "robossl_badplugins.parts:RaisingEvaluator"
 
+        [project.entry-points."robossl.commands"]
+        echo = "robossl_badplugins.echo"
+
         [tool.setuptools]
         packages = ["robossl_badplugins"]
     """,
@@ -70,6 +73,14 @@ BAD_PLUGIN = {
 
         class Model:
             """Never importable."""
+    ''',
+    "robossl_badplugins/echo.py": '''
+        """Print the arguments back: a plugin command for the core's tests."""
+
+
+        def main(argv):
+            print("echo:", " ".join(argv))
+            return 3
     ''',
     "robossl_badplugins/parts.py": '''
         """Plugins that fail in each way the core must report."""
@@ -122,6 +133,33 @@ def bad_site(tmp_path_factory) -> Path:
     site = root / "site"
     pip_install_target(root / "src", site)
     return site
+
+
+@pytest.fixture
+def run_in_process(plugin_site, in_process_sites, tmp_path):
+    """Compose the real config with overrides and call ``robossl.runner.run`` in this process.
+
+    Returns the run dir (errors propagate); much faster than a CLI subprocess, for the
+    checks that need a composed run but no process boundary.
+    """
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from robossl.runner import run
+
+    in_process_sites(plugin_site)
+    counter = iter(range(1000))
+
+    def _run(*overrides: str):
+        out = tmp_path / f"run{next(counter)}"
+        paths = [f"paths.output_dir={out}", f"paths.cache_dir={tmp_path / 'cache'}"]
+        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
+            cfg = compose("config", overrides=[*overrides, *paths])
+        run(cfg)
+        return out
+
+    yield _run
+    GlobalHydra.instance().clear()
 
 
 @pytest.fixture

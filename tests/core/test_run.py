@@ -3,14 +3,10 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import time
 from pathlib import Path
 
 import pytest
-from cli_runner import ROBOSSL, env_with, robossl
+from cli_runner import robossl
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 QUICK = ["experiment=coretest/quick", "trainer.max_epochs=2", "dataset.num_samples=600"]
@@ -106,26 +102,6 @@ def test_fit_false_runs_evaluators_only(trained, plugin_site, tmp_path):
     assert "eval/coretest_mse/mse" in json.loads((run_dir / "metrics.json").read_text())
 
 
-@pytest.mark.parametrize(
-    ("args", "expected"),
-    [
-        (["model.hidden=abc"], "Building model 'coretest'"),
-        (["ckpt=/nonexistent/model.ckpt"], "no such checkpoint file"),
-        (["model.name=coretset"], "Did you mean 'coretest'"),
-        (["trainer.max_epochs=many"], "trainer.max_epochs='many'"),
-        (["seed=1.5"], "`seed` must be an integer"),
-        (["init_weights=/nonexistent/w.ckpt"], "`init_weights=/nonexistent/w.ckpt`: no such"),
-        (["init_weights=/nonexistent/w.ckpt", "fit=false"], "cannot be combined with `fit=false`"),
-    ],
-)
-def test_bad_input_is_one_clear_error(plugin_site, tmp_path, args, expected):
-    result = robossl([*QUICK, *args], tmp_path, plugin_site)
-    assert result.returncode != 0
-    assert expected in result.stderr
-    assert "Traceback" not in result.stderr
-    assert not list(tmp_path.rglob("metrics.json"))
-
-
 def test_failing_evaluator_keeps_the_metrics_of_the_others(plugin_site, bad_site, tmp_path):
     args = [*QUICK, "model.name=robossl-coretest:coretest", "+evaluators.boom.name=bad.raises"]
     result = robossl(args, tmp_path, plugin_site, bad_site)
@@ -143,43 +119,6 @@ def test_model_raising_in_init_names_the_plugin(plugin_site, bad_site, tmp_path)
     assert result.returncode != 0
     assert "model 'bad.init'" in result.stderr and "robossl-badplugins" in result.stderr
     assert "model refuses to be built" in result.stderr
-
-
-def test_sigkilled_run_resumes_in_place(plugin_site, tmp_path):
-    run_dir = tmp_path / "killed"
-    args = [
-        "experiment=coretest/quick",
-        "trainer.max_epochs=400",
-        "dataset.num_samples=4000",
-        f"hydra.run.dir={run_dir}",
-    ]
-    env = env_with(plugin_site, ROBOSSL_CACHE=str(tmp_path / "cache"))
-    proc = subprocess.Popen(
-        [*ROBOSSL, *args],
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    last = run_dir / "checkpoints" / "last.ckpt"
-    deadline = time.monotonic() + 120
-    while not last.exists() and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.2)
-    time.sleep(1.0)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert last.exists() and not (run_dir / "metrics.json").exists()
-
-    import torch
-
-    epoch_at_kill = torch.load(last, weights_only=True)["epoch"]
-    result = robossl(
-        ["resume", str(run_dir), f"trainer.max_epochs={epoch_at_kill + 3}"], tmp_path, plugin_site
-    )
-    assert result.returncode == 0, result.stderr[-3000:]
-    assert "Restored all states" in result.stdout + result.stderr
-    assert torch.load(last, weights_only=True)["epoch"] == epoch_at_kill + 2  # 0-based
-    assert "eval/coretest_mse/mse" in json.loads((run_dir / "metrics.json").read_text())
 
 
 def test_evaluator_options_without_a_selection_are_not_run(plugin_site, tmp_path):

@@ -1,0 +1,124 @@
+"""Runs that stop and runs that are resumed behave as on a cluster.
+
+``last.ckpt`` is the latest state whatever the monitored metric did: each test monitors
+``val/loss`` with ``monitor_mode=max``, so the best epoch is the first and every later one
+is "worse", the case where a best-only ``last.ckpt`` used to send a resume back in time.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from cli_runner import ROBOSSL, env_with, robossl
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+WORSENING = ["experiment=coretest/quick", "dataset.num_samples=600", "monitor_mode=max"]
+BATCHES_PER_EPOCH = 4  # 480 training samples in batches of 128
+
+
+def state(path: Path) -> tuple[int, int]:
+    checkpoint = torch.load(path, weights_only=True)
+    return checkpoint["epoch"], checkpoint["global_step"]
+
+
+def train_loss_steps(run_dir: Path) -> list[int]:
+    events = EventAccumulator(str(run_dir / "tensorboard"))
+    events.Reload()
+    return [s.step for s in events.Scalars("train/loss")]
+
+
+@pytest.fixture(scope="module")
+def finished(plugin_site, tmp_path_factory) -> Path:
+    """A 3-epoch run whose best epoch is its first."""
+    cwd = tmp_path_factory.mktemp("finished")
+    run_dir = cwd / "run"
+    result = robossl(
+        [*WORSENING, "trainer.max_epochs=3", f"hydra.run.dir={run_dir}"], cwd, plugin_site
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    return run_dir
+
+
+def test_last_is_the_latest_epoch_and_a_resume_matches_an_uninterrupted_run(
+    finished, plugin_site, tmp_path
+):
+    assert state(finished / "checkpoints" / "best.ckpt")[0] == 0
+    assert state(finished / "checkpoints" / "last.ckpt") == (2, 3 * BATCHES_PER_EPOCH)
+    run_dir = tmp_path / "extended"
+    shutil.copytree(finished, run_dir)
+    result = robossl(["resume", str(run_dir), "trainer.max_epochs=5"], tmp_path, plugin_site)
+    assert result.returncode == 0, result.stderr[-3000:]
+    # continued after epoch 2 (not the best, epoch 0): 5 epochs' steps in all, once each
+    assert state(run_dir / "checkpoints" / "last.ckpt") == (4, 5 * BATCHES_PER_EPOCH)
+    steps = train_loss_steps(run_dir)
+    assert len(steps) == len(set(steps)) == 5
+
+
+def test_resuming_a_finished_run_changes_nothing(finished, plugin_site, tmp_path):
+    before = {p: p.read_bytes() for p in finished.rglob("*") if p.is_file()}
+    result = robossl(["resume", str(finished)], tmp_path, plugin_site)
+    assert result.returncode == 0
+    assert "nothing to resume" in result.stdout
+    assert {p: p.read_bytes() for p in finished.rglob("*") if p.is_file()} == before
+
+
+def test_a_corrupt_checkpoint_is_the_same_clear_error_everywhere(finished, plugin_site, tmp_path):
+    run_dir = tmp_path / "corrupt"
+    shutil.copytree(finished, run_dir)
+    (run_dir / "metrics.json").unlink()  # as if killed before it finished
+    (run_dir / "checkpoints" / "last.ckpt").write_bytes(b"\x80\x02 half a pickle")
+    text_file = tmp_path / "notes.txt"
+    text_file.write_text("not a checkpoint")
+    for args in (["resume", str(run_dir)], [*WORSENING, f"ckpt={text_file}"]):
+        result = robossl(args, tmp_path, plugin_site)
+        assert result.returncode != 0
+        assert (
+            "could not be read" in result.stderr and "not a Lightning checkpoint" in result.stderr
+        )
+        assert "Traceback" not in result.stderr and "weights_only" not in result.stderr
+
+
+def test_sigterm_saves_a_resumable_checkpoint_and_exits_nonzero(plugin_site, tmp_path):
+    run_dir = tmp_path / "preempted"
+    args = [
+        *WORSENING,
+        "dataset.num_samples=4000",
+        "trainer.max_epochs=400",
+        f"hydra.run.dir={run_dir}",
+    ]
+    proc = subprocess.Popen(
+        [*ROBOSSL, *args],
+        cwd=tmp_path,
+        env=env_with(plugin_site, ROBOSSL_CACHE=str(tmp_path / "cache")),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    last = run_dir / "checkpoints" / "last.ckpt"
+    deadline = time.monotonic() + 120
+    while not last.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.1)
+    time.sleep(0.5)  # into a later epoch
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode != 0
+    assert "stopped by SIGTERM" in stderr and f"robossl resume {run_dir}" in stderr
+    epoch, step = state(last)
+    assert epoch >= 1 and not (run_dir / "metrics.json").exists()
+
+    result = robossl(
+        ["resume", str(run_dir), f"trainer.max_epochs={epoch + 2}"], tmp_path, plugin_site
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    per_epoch = 25  # 3200 training samples in batches of 128
+    assert state(last) == (epoch + 1, (epoch + 2) * per_epoch)
+    steps = train_loss_steps(run_dir)
+    assert len(steps) == len(set(steps)) == epoch + 2  # one continuous curve
+    assert json.loads((run_dir / "metrics.json").read_text())["eval/coretest_mse/mse"] < 1.0
