@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import sys
 import textwrap
@@ -84,7 +85,7 @@ def format_table(items: list[dict[str, str]], width: int | None = None) -> str:
     """
     if not items:
         return "No robossl plugins installed. `robossl new-plugin NAME` scaffolds one."
-    width = width or shutil.get_terminal_size((120, 24)).columns
+    width = width or terminal_width()
     widths = _fit({c: max(len(c), *(len(i[c]) for i in items)) for c in COLUMNS}, width)
     lines = ["  ".join(c.upper().ljust(widths[c]) for c in COLUMNS).rstrip()]
     for item in items:
@@ -94,6 +95,13 @@ def format_table(items: list[dict[str, str]], width: int | None = None) -> str:
                 item["error"], width, initial_indent="    ! ", subsequent_indent="      "
             )
     return "\n".join(lines)
+
+
+def terminal_width() -> int:
+    """The terminal's width; ``COLUMNS`` when set; unlimited when piped into another program."""
+    if os.environ.get("COLUMNS", "").isdigit() or sys.stdout.isatty():
+        return shutil.get_terminal_size().columns
+    return 10_000
 
 
 def _fit(widths: dict[str, int], total: int) -> dict[str, int]:
@@ -137,7 +145,7 @@ def main(argv: list[str]) -> int:
             print(f"! {line}", file=sys.stderr)
     else:
         print(format_table(items))
-        columns = shutil.get_terminal_size((120, 24)).columns
+        columns = terminal_width()
         for line in problems:
             print(textwrap.fill(line, columns, initial_indent="! ", subsequent_indent="  "))
     faults = any(i["status"] in ("broken", "duplicate") for i in items) or bool(problems)

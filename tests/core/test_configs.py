@@ -8,6 +8,9 @@ from cli_runner import robossl
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
+from conftest import pip_install_target
+from robossl.scaffold import scaffold
+
 
 @pytest.fixture
 def composed(plugin_site, in_process_sites):
@@ -79,3 +82,34 @@ def test_cli_shows_search_path_and_job_config(plugin_site, tmp_path):
     job = robossl(["--cfg", "job", "experiment=coretest/quick"], tmp_path, plugin_site)
     assert job.returncode == 0, job.stderr
     assert yaml.safe_load(job.stdout)["model"]["name"] == "coretest"
+
+
+@pytest.fixture(scope="module")
+def colliding_site(tmp_path_factory):
+    """Two scaffolded plugins that both ship ``model/shared.yaml``, installed side by side."""
+    root = tmp_path_factory.mktemp("collide")
+    site = root / "site"
+    for name in ("alpha", "beta"):
+        source = scaffold(name, root / "src")
+        conf = source / f"robossl_{name}" / "conf"
+        (conf / "model" / "shared.yaml").write_text(f"name: {name}\n")
+        shadowed = "# @package _global_\ndefaults:\n  - override /model: shared\n"
+        (conf / "experiment" / name / "shadowed.yaml").write_text(shadowed)
+        pip_install_target(source, site)
+    return site
+
+
+def test_a_config_path_shipped_twice_is_reported_and_refused(colliding_site, tmp_path):
+    listing = robossl(["plugins", "list"], tmp_path, colliding_site, COLUMNS="400")
+    assert "config model/shared.yaml is shipped by robossl-alpha and robossl-beta" in listing.stdout
+    assert "robossl-alpha: options not namespaced by the plugin" in listing.stdout
+    assert robossl(["plugins", "check"], tmp_path, colliding_site).returncode == 1
+    # chosen on the command line: refused before Hydra runs
+    chosen = robossl(["experiment=alpha/quick", "model=shared"], tmp_path, colliding_site)
+    assert chosen.returncode == 2
+    assert "shipped by robossl-alpha and robossl-beta" in chosen.stderr
+    # chosen inside an experiment file: refused by the run before anything is built
+    inside = robossl(["experiment=beta/shadowed"], tmp_path, colliding_site)
+    assert inside.returncode != 0
+    assert "shipped by robossl-alpha and robossl-beta" in inside.stderr
+    assert not list(tmp_path.rglob("metrics.json"))

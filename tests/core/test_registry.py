@@ -46,7 +46,9 @@ def test_json_listing_has_every_key_and_filters_by_kind(plugin_site, tmp_path):
 
 
 def test_table_lists_broken_plugin_with_its_error_and_the_rest(plugin_site, bad_site, tmp_path):
-    result = robossl(["plugins", "list", "--check"], tmp_path, plugin_site, bad_site)
+    result = robossl(
+        ["plugins", "list", "--check"], tmp_path, plugin_site, bad_site, COLUMNS="1000"
+    )
     assert result.returncode == 1  # --check reports broken plugins through the exit status
     assert "No module named 'robossl_badplugins.missing_dependency'" in result.stdout
     good = [ln for ln in result.stdout.splitlines() if "coretest.mse" in ln]
@@ -85,3 +87,17 @@ def test_broken_import_and_wrong_kind_are_clear(bad_site, in_process_sites):
 def test_unknown_kind_is_an_error():
     with pytest.raises(PluginNotFoundError, match="Kinds are: model, dataset"):
         registry.list_plugins("robot")
+
+
+def test_plugin_commands_are_listed_and_dispatched(bad_site, tmp_path):
+    help_text = robossl(["--help"], tmp_path, bad_site).stdout
+    assert "echo" in help_text and "Print the arguments back" in help_text
+    result = robossl(["echo", "a", "b"], tmp_path, bad_site)
+    assert result.returncode == 3 and "echo: a b" in result.stdout
+
+
+def test_listing_fits_the_terminal_and_marks_cut_cells(plugin_site, bad_site, tmp_path):
+    result = robossl(["plugins", "list"], tmp_path, plugin_site, bad_site, COLUMNS="80")
+    lines = result.stdout.splitlines()
+    assert lines and all(len(line) <= 80 for line in lines)
+    assert any("…" in line for line in lines)  # some summary was cut, visibly

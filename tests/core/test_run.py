@@ -53,19 +53,26 @@ def test_metrics_json_is_flat_floats_with_eval_and_final_metrics(trained):
     assert "robossl experiment=coretest/quick" in (trained / "results.md").read_text()
 
 
-def test_tensorboard_has_scalars_figures_and_hparams(trained):
+def test_tensorboard_has_curves_one_table_per_evaluator_figures_and_hparams(trained):
     acc = events(trained)
     tags = acc.Tags()
+    metrics = json.loads((trained / "metrics.json").read_text())
+    # training curves, plus the optimized metric (for the hparams view); no single-point
+    # chart per evaluator metric: those are in the evaluator's text table
     assert {"train/loss", "val/loss", "eval/coretest_mse/mse"} <= set(tags["scalars"])
+    assert "eval/coretest_mse/r2" not in tags["scalars"]
+    (table,) = acc.Tensors("eval/coretest_mse/text_summary")
+    text = table.tensor_proto.string_val[0].decode()
+    assert "| r2 |" in text and "| mse |" in text
     assert "eval/coretest_mse/prediction" in tags["images"]
     assert acc.Scalars("eval/coretest_mse/mse")[0].value == pytest.approx(
-        json.loads((trained / "metrics.json").read_text())["eval/coretest_mse/mse"], rel=1e-5
+        metrics["eval/coretest_mse/mse"], rel=1e-5
     )
     from tensorboard.plugins.hparams import plugin_data_pb2
 
     content = acc.PluginTagToContent("hparams")["_hparams_/experiment"]
     experiment = plugin_data_pb2.HParamsPluginData.FromString(content).experiment
-    assert "eval/coretest_mse/mse" in {m.name.tag for m in experiment.metric_infos}
+    assert {"eval/coretest_mse/mse", "val/loss"} <= {m.name.tag for m in experiment.metric_infos}
     assert "model/hidden" in {h.name for h in experiment.hparam_infos}
 
 

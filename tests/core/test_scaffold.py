@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -87,19 +86,3 @@ def test_existing_folder_is_never_overwritten(tmp_path):
     with pytest.raises(ConfigError, match="already exists"):
         scaffold("taken", tmp_path)
     assert (tmp_path / "taken" / "mine.txt").read_text() == "keep"
-
-
-def test_core_wheel_ships_configs_templates_and_the_hydra_plugin(tmp_path):
-    built = pip(
-        "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(tmp_path), str(REPO)
-    )
-    assert built.returncode == 0, built.stderr
-    (wheel,) = tmp_path.glob("robossl-*.whl")
-    names = set(zipfile.ZipFile(wheel).namelist())
-    assert {
-        "robossl/conf/config.yaml",
-        "robossl/conf/trainer/ddp.yaml",
-        "robossl/conf/hydra/launcher/ray.yaml",
-        "robossl/templates/plugin/pyproject.toml.tmpl",
-        "hydra_plugins/robossl_searchpath/__init__.py",
-    } <= names

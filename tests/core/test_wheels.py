@@ -1,0 +1,122 @@
+"""A plugin is a distribution wherever it is installed: wheels in a fresh venv run each chapter.
+
+The core and every plugin are built as wheels and installed non-editable into a new venv
+that sees none of this checkout (third-party packages come from the development venv
+through a ``.pth`` line, since installing torch again is minutes of download). Each
+chapter's quick evaluation then runs there, from a folder outside the repo, so configs,
+shipped weights and entry points must all come from the installed packages.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import site
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+PLUGINS = sorted(p.parent for p in (REPO / "plugins").glob("*/pyproject.toml"))
+
+
+def run(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    result = subprocess.run(args, capture_output=True, text=True, **kwargs)
+    assert result.returncode == 0, (result.stdout + result.stderr)[-3000:]
+    return result
+
+
+@pytest.fixture(scope="module")
+def wheels(tmp_path_factory) -> list[Path]:
+    out = tmp_path_factory.mktemp("wheels")
+    sources = [str(REPO), *map(str, PLUGINS)]
+    pip = [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation"]
+    run(*pip, "-w", str(out), *sources)
+    return sorted(out.glob("*.whl"))
+
+
+@pytest.fixture(scope="module")
+def fresh_python(wheels, tmp_path_factory) -> Path:
+    venv = tmp_path_factory.mktemp("fresh") / "venv"
+    run(sys.executable, "-m", "venv", "--without-pip", str(venv))
+    python = venv / "bin" / "python"
+    target = Path(
+        run(str(python), "-c", "import site; print(site.getsitepackages()[0])").stdout.strip()
+    )
+    run(
+        sys.executable,
+        "-m",
+        "pip",
+        "install",
+        "--quiet",
+        "--no-deps",
+        "--target",
+        str(target),
+        *map(str, wheels),
+    )
+    third_party = site.getsitepackages()[0]  # the dev venv; its editable path hooks stay off
+    (target / "zz_third_party.pth").write_text(third_party + "\n")
+    return python
+
+
+def test_wheels_ship_configs_templates_weights_and_the_hydra_plugin(wheels):
+    names = {name for wheel in wheels for name in zipfile.ZipFile(wheel).namelist()}
+    assert {
+        "robossl/conf/config.yaml",
+        "robossl/conf/trainer/ddp.yaml",
+        "robossl/templates/plugin/pyproject.toml.tmpl",
+        "hydra_plugins/robossl_searchpath/__init__.py",
+        "robossl_ggik/weights/panda.ckpt",
+        "robossl_ggik/conf/experiment/ggik/shipped.yaml",
+        "robossl_ssm/conf/experiment/ssm/quick.yaml",
+    } <= names
+    assert len(wheels) == 1 + len(PLUGINS)
+
+
+def robossl(python: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["ROBOSSL_CACHE"] = str(cwd / "cache")
+    return run(str(python), "-m", "robossl.cli", *args, cwd=cwd, env=env, timeout=600)
+
+
+def test_installed_wheels_run_each_chapter_from_outside_the_repo(fresh_python, tmp_path):
+    where = robossl(fresh_python, tmp_path, "plugins", "check").stdout
+    assert "robossl-ggik" in where and "robossl-ssm" in where and "broken" not in where
+    origin = run(
+        str(fresh_python),
+        "-c",
+        "import robossl, robossl_ggik; print(robossl.__file__, robossl_ggik.__file__)",
+    )
+    assert str(REPO) not in origin.stdout  # the wheels' copies, not this checkout
+
+    ggik = tmp_path / "ggik"
+    robossl(
+        fresh_python,
+        tmp_path,
+        "experiment=ggik/shipped",
+        f"hydra.run.dir={ggik}",
+        "dataset.num_train=64",
+        "dataset.num_val=64",
+        "evaluators.accuracy.num_problems=16",
+        "evaluators.joint_limits.num_problems=8",
+    )
+    assert json.loads((ggik / "metrics.json").read_text())["eval/accuracy/pos_err_mm_mean"] > 0
+
+    ssm = tmp_path / "ssm"
+    robossl(
+        fresh_python,
+        tmp_path,
+        "experiment=ssm/quick",
+        f"hydra.run.dir={ssm}",
+        "dataset.num_episodes=12",
+        "trainer.max_epochs=1",
+        "evaluators=[ssm_prediction]",
+        "evaluators.prediction.max_batches=1",
+    )
+    psnr = json.loads((ssm / "metrics.json").read_text())[
+        "eval/prediction/clean/heteroscedastic/psnr"
+    ]
+    assert psnr > 0
