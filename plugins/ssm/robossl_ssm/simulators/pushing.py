@@ -8,45 +8,93 @@ proprioception (tip position and velocity, 6) and the wrist force-torque sensor 
 so every frame carries ``(32, 6)`` windows, the layout of the dissertation's concatenated
 measurements. The plate pose is recorded for evaluation only.
 
-Entities say what things are (:class:`Arena`, :class:`Plate`, :class:`Pusher` build MJCF),
-:class:`PushTask` says what happens (episode initialisation, commands, reward), every hook takes
-``(physics, random_state)``, and :class:`PushEnvironment` steps them as a ``dm_env``.
+Built on ``dm_control.composer``. The entities say what things are and what can be sensed on
+them (:class:`Arena` with the table and the top camera, :class:`Plate`, :class:`Pusher`; each
+builds its MJCF in ``_build`` and its observables in an ``Observables`` class beside it).
+:class:`PushTask` says what happens: it places the tip from ``random_state``, turns actions
+into servo commands, ends the episode, and picks and names the four observations, setting how
+often each is sampled; composer's ``Environment`` (:class:`PushEnvironment`) steps them.
+
+Sampling: a physics step here is MuJoCo's split step (``mj_step2`` of the previous state, then
+``mj_step1`` of the new one, dm_control's ``legacy_step``), so after step ``k`` the position and
+velocity sensors describe the new state while the force-torque sensor holds what
+``mj_step2`` computed for the state before it, under the current command. The windows keep
+exactly those readings. Nothing may call ``mj_forward`` between a step and its reading, or the
+force-torque sample is recomputed at the new state (and equals the next step's): that is why
+commands are written into ``physics.data`` rather than through an MJCF binding (a binding write
+of ``ctrl`` marks ``mjcf.Physics`` dirty and its next bound read runs ``forward()``), and why
+the sensor observables read ``physics.data.sensordata`` directly.
 """
 
 from __future__ import annotations
 
-import dm_env
+import collections
+
 import numpy as np
-from dm_control import mjcf
-from dm_env import StepType, TimeStep, specs
+from dm_control import composer, mjcf
+from dm_control.composer.observation import observable
+from dm_env import specs
 
 from robossl.validation import PositiveFloat, PositiveInt, validated
 from robossl_ssm.simulators import Duration, RandomState, to_gray
 
-__all__ = ["Arena", "Plate", "PushEnvironment", "PushTask", "Pusher", "make_pushing"]
+__all__ = [
+    "Arena",
+    "ArenaObservables",
+    "GrayCamera",
+    "Plate",
+    "PlateObservables",
+    "PushEnvironment",
+    "PushTask",
+    "Pusher",
+    "PusherObservables",
+    "SensorReadings",
+    "make_pushing",
+]
 
 _CONTACT_BIT = 2  # only the tip and the plate collide (floor contact is modelled as friction)
 
 
-def _per_physics(owner, name: str, physics, compute) -> np.ndarray:
-    """``compute()`` as an index array, cached on ``owner`` for this physics.
+class SensorReadings(observable.Observable):
+    """The readings of some MJCF sensors, concatenated, straight from ``physics.data``.
 
-    Binding MJCF elements costs more than a physics step, so entities resolve their indices
-    into MuJoCo's arrays once per physics instead of at every one of the 32 substeps.
+    Their indices into ``sensordata`` are resolved once per episode (when composer asks for
+    the callable), not at every physics step, and the read goes around ``mjcf.Physics``'s
+    bindings, which would run ``forward()`` on a dirty physics (see the module docstring).
     """
-    cache = getattr(owner, name, None)
-    if cache is None or cache[0] is not physics:
-        cache = (physics, np.array(compute()))
-        setattr(owner, name, cache)
-    return cache[1]
+
+    def __init__(self, sensors, update_interval=1, buffer_size=None, delay=None, aggregator=None):
+        super().__init__(update_interval, buffer_size, delay, aggregator, corruptor=None)
+        self._sensors = list(sensors)
+
+    def _callable(self, physics):
+        bound = physics.bind(self._sensors)
+        index = np.concatenate(
+            [np.arange(a, a + d) for a, d in zip(bound.adr, bound.dim, strict=True)]
+        )
+        data = physics.data
+        return lambda: data.sensordata[index]
 
 
-class Plate:
+class GrayCamera(observable.MJCFCamera):
+    """A camera rendered to ``(H, W)`` uint8 luma, the frames the models see."""
+
+    @property
+    def array_spec(self) -> specs.BoundedArray:
+        """``(H, W)`` uint8 (declared, so composer need not render to learn the shape)."""
+        return specs.BoundedArray((self.height, self.width), np.uint8, 0, 255)
+
+    def _callable(self, physics):
+        render = super()._callable(physics)
+        return lambda: to_gray(render())
+
+
+class Plate(composer.Entity):
     """A square plate that slides and turns on the table (planar joints, Coulomb friction)."""
 
-    def __init__(self, half_size: float = 0.05, mass: float = 0.4, friction: float = 0.3):
-        self.mjcf_model = mjcf.RootElement(model="plate")
-        body = self.mjcf_model.worldbody.add("body", name="plate", pos=[0, 0, 0.01])
+    def _build(self, half_size: float = 0.05, mass: float = 0.4, friction: float = 0.3):
+        self._mjcf_root = mjcf.RootElement(model="plate")
+        body = self._mjcf_root.worldbody.add("body", name="plate", pos=[0, 0, 0.01])
         weight = mass * 9.81
         # Table friction acts on the planar joints: a force mu m g on the slides and, for a
         # uniform square, a torque of about mu m g times 0.38 of the side about the vertical.
@@ -80,17 +128,35 @@ class Plate:
         )
         self.joints = [body.find("joint", name) for name in ("x", "y", "yaw")]
 
-    def qpos_indices(self, physics) -> np.ndarray:
-        """Indices into ``physics.data.qpos`` of x, y and yaw (each joint has one)."""
-        return _per_physics(self, "_qpos", physics, lambda: physics.bind(self.joints).qposadr)
+    def _build_observables(self) -> PlateObservables:
+        return PlateObservables(self)
+
+    @property
+    def mjcf_model(self) -> mjcf.RootElement:
+        """The plate's MJCF model."""
+        return self._mjcf_root
 
     def pose(self, physics) -> np.ndarray:
         """``[x, y, yaw]`` of the plate (yaw wrapped to [-pi, pi))."""
-        x, y, yaw = physics.data.qpos[self.qpos_indices(physics)]
+        x, y, yaw = physics.bind(self.joints).qpos
         return np.array([x, y, (yaw + np.pi) % (2 * np.pi) - np.pi])
 
+    def set_pose(self, physics, pose) -> None:
+        """Place the plate at ``[x, y, yaw]``, at rest."""
+        physics.bind(self.joints).qpos = pose
+        physics.bind(self.joints).qvel = 0.0
 
-class Pusher:
+
+class PlateObservables(composer.Observables):
+    """What can be observed of the plate: its pose (ground truth, for evaluation)."""
+
+    @composer.observable
+    def pose(self) -> observable.Generic:
+        """``[x, y, yaw]``."""
+        return observable.Generic(self._entity.pose)
+
+
+class Pusher(composer.Entity):
     """A spherical tip on a planar gantry, velocity-controlled, with a wrist force-torque sensor.
 
     The tip is a child body welded to the gantry carriage; the ``force``/``torque`` sensors at
@@ -98,9 +164,9 @@ class Pusher:
     the tip's weight and inertia).
     """
 
-    def __init__(self, radius: float = 0.015, max_speed: float = 0.1, gain: float = 60.0):
-        self.mjcf_model = mjcf.RootElement(model="pusher")
-        carriage = self.mjcf_model.worldbody.add("body", name="carriage", pos=[0, 0, 0.01])
+    def _build(self, radius: float = 0.015, max_speed: float = 0.1, gain: float = 60.0):
+        self._mjcf_root = mjcf.RootElement(model="pusher")
+        carriage = self._mjcf_root.worldbody.add("body", name="carriage", pos=[0, 0, 0.01])
         self.joints = [
             carriage.add("joint", name=name, type="slide", axis=axis, damping=0.1)
             for name, axis in (("x", [1, 0, 0]), ("y", [0, 1, 0]))
@@ -126,8 +192,8 @@ class Pusher:
             conaffinity=_CONTACT_BIT,
         )
         site = tip.add("site", name="wrist", size=[0.002])
-        for joint in self.joints:
-            self.mjcf_model.actuator.add(
+        self.actuators = [
+            self._mjcf_root.actuator.add(
                 "velocity",
                 joint=joint,
                 kv=gain,
@@ -136,7 +202,9 @@ class Pusher:
                 forcelimited=True,
                 ctrllimited=True,
             )
-        sensors = self.mjcf_model.sensor
+            for joint in self.joints
+        ]
+        sensors = self._mjcf_root.sensor
         self.proprio_sensors = [
             sensors.add("framepos", objtype="site", objname=site),
             sensors.add("framelinvel", objtype="site", objname=site),
@@ -145,41 +213,57 @@ class Pusher:
             sensors.add("force", site=site),
             sensors.add("torque", site=site),
         ]
+        self._ctrl_index: np.ndarray | None = None
 
-    def sensor_indices(self, physics) -> tuple[np.ndarray, np.ndarray]:
-        """Indices into ``physics.data.sensordata`` of proprioception and force-torque.
+    def _build_observables(self) -> PusherObservables:
+        return PusherObservables(self)
 
-        Resolved once per physics (see :func:`_per_physics`).
+    @property
+    def mjcf_model(self) -> mjcf.RootElement:
+        """The pusher's MJCF model (gantry, tip, servos and sensors)."""
+        return self._mjcf_root
+
+    def after_compile(self, physics, random_state) -> None:
+        """Resolve the servos' indices into ``physics.data.ctrl`` (binding costs a step)."""
+        self._ctrl_index = np.array(physics.bind(self.actuators).element_id)
+
+    def command(self, physics, velocity: np.ndarray) -> None:
+        """Set the x and y servos' velocity targets.
+
+        Written into ``physics.data``, not through a binding (which would make the next
+        sensor read recompute the force-torque reading; see the module docstring).
         """
-
-        def indices(sensors):
-            bound = physics.bind(sensors)
-            return np.concatenate(
-                [np.arange(a, a + d) for a, d in zip(bound.adr, bound.dim, strict=True)]
-            )
-
-        return indices(self.proprio_sensors), indices(self.force_torque_sensors)
-
-    def actuator_indices(self, physics) -> np.ndarray:
-        """Indices into ``physics.data.ctrl`` of the x and y servos."""
-        actuators = self.mjcf_model.find_all("actuator")
-        return _per_physics(self, "_ctrl", physics, lambda: physics.bind(actuators).element_id)
+        physics.data.ctrl[self._ctrl_index] = velocity
 
     def set_position(self, physics, xy: np.ndarray) -> None:
-        """Place the tip at ``xy`` at rest."""
+        """Place the tip at ``xy``, at rest."""
         physics.bind(self.joints).qpos = xy
         physics.bind(self.joints).qvel = 0.0
 
 
-class Arena:
+class PusherObservables(composer.Observables):
+    """What the pusher senses: proprioception and the wrist force-torque sensor."""
+
+    @composer.observable
+    def proprio(self) -> SensorReadings:
+        """Tip position and velocity in the world frame, 6."""
+        return SensorReadings(self._entity.proprio_sensors)
+
+    @composer.observable
+    def force_torque(self) -> SensorReadings:
+        """Wrist force and torque in the site frame, 6."""
+        return SensorReadings(self._entity.force_torque_sensors)
+
+
+class Arena(composer.Arena):
     """The table: a plain floor, a light and the fixed top camera; holds the other entities."""
 
-    def __init__(self, view_center=(0.05, 0.0), view_height: float = 0.55):
-        self.mjcf_model = mjcf.RootElement(model="push_arena")
-        self.mjcf_model.option.integrator = "implicitfast"  # stiff velocity servos
-        headlight = self.mjcf_model.visual.headlight
+    def _build(self, view_center=(0.05, 0.0), view_height: float = 0.55):
+        self._mjcf_root = mjcf.RootElement(model="push_arena")
+        self._mjcf_root.option.integrator = "implicitfast"  # stiff velocity servos
+        headlight = self._mjcf_root.visual.headlight
         headlight.ambient, headlight.diffuse, headlight.specular = [0.3] * 3, [0.3] * 3, [0] * 3
-        self.mjcf_model.worldbody.add(
+        self._mjcf_root.worldbody.add(
             "geom",
             type="plane",
             size=[1, 1, 0.1],
@@ -187,7 +271,7 @@ class Arena:
             contype=0,
             conaffinity=0,
         )
-        self.mjcf_model.worldbody.add(
+        self._mjcf_root.worldbody.add(
             "light",
             pos=[0, 0, 2],
             dir=[0, 0, -1],
@@ -197,147 +281,139 @@ class Arena:
         )
         fovy = 45.0  # camera distance so the view spans view_height metres
         distance = view_height / 2 / np.tan(np.deg2rad(fovy / 2))
-        self.camera = self.mjcf_model.worldbody.add(
+        self.camera = self._mjcf_root.worldbody.add(
             "camera", name="top", pos=[view_center[0], view_center[1], distance], fovy=fovy
         )
 
-    def attach(self, entity) -> None:
-        """Attach an entity's MJCF model at the world origin."""
-        self.mjcf_model.attach(entity.mjcf_model)
+    def _build_observables(self) -> ArenaObservables:
+        return ArenaObservables(self)
 
 
-class PushTask:
+class ArenaObservables(composer.Observables):
+    """What the arena sees: the top camera, in grayscale."""
+
+    @composer.observable
+    def top_camera(self) -> GrayCamera:
+        """The top view (64x64 unless the task says otherwise)."""
+        return GrayCamera(self._entity.camera, height=64, width=64)
+
+
+class PushTask(composer.Task):
     """Push the plate from a fixed start with the tip placed just behind it.
 
     The plate always starts at the origin (as in the dissertation); the tip starts on the
     plate's -x side at a random lateral offset and gap, so a random policy with a forward
-    mean makes contact in most episodes.
+    mean makes contact in most episodes. The episode ends (truncated, discount 1) after
+    ``time_limit`` seconds' worth of control steps.
+
+    Observations: ``image (64, 64) uint8`` and ``state`` = plate ``[x, y, yaw]`` after the
+    last physics step of a control step; ``proprio (32, 6)`` and ``force_torque (32, 6)``
+    sampled after each of its physics steps (at reset the current reading repeated, as there
+    is no history yet).
     """
 
     state_names = ("plate_x", "plate_y", "plate_yaw")
 
-    def __init__(self, substeps: int = 32, control_timestep: float = 0.25, image_size: int = 64):
-        self.substeps = substeps
-        self.control_timestep = control_timestep
-        self.image_size = image_size
+    def __init__(
+        self,
+        substeps: int = 32,
+        control_timestep: float = 0.25,
+        image_size: int = 64,
+        time_limit: float = float("inf"),
+    ):
+        self.substeps, self.image_size = substeps, image_size
         self.arena, self.plate, self.pusher = Arena(), Plate(), Pusher()
         self.arena.attach(self.plate)
         self.arena.attach(self.pusher)
-        self.arena.mjcf_model.option.timestep = control_timestep / substeps
+        self.set_timesteps(control_timestep, control_timestep / substeps)
+        self._max_steps = time_limit / control_timestep
+        self._observables = self._choose_observables()
+
+    def _choose_observables(self) -> collections.OrderedDict:
+        camera = self.arena.observables.top_camera
+        camera.configure(height=self.image_size, width=self.image_size)
+        n = self.substeps
+        windows = {
+            "update_interval": 1,
+            "buffer_size": n,
+            # keeps the window axis when n == 1 (the environment strips singleton buffers)
+            "aggregator": lambda buffer: buffer.reshape(n, -1),
+        }
+        self.pusher.observables.proprio.configure(**windows)
+        self.pusher.observables.force_torque.configure(**windows)
+        chosen = collections.OrderedDict(
+            image=camera,
+            state=self.plate.observables.pose,
+            proprio=self.pusher.observables.proprio,
+            force_torque=self.pusher.observables.force_torque,
+        )
+        for item in chosen.values():
+            item.enabled = True
+        return chosen
+
+    @property
+    def root_entity(self) -> Arena:
+        """The arena, holding the plate and the pusher."""
+        return self.arena
+
+    @property
+    def observables(self) -> collections.OrderedDict:
+        """The four observations, under the names the rollout data store them.
+
+        Composer would add every entity observable under a prefixed name
+        (``pusher/force_torque``); the data's names are part of the cache and the models.
+        """
+        return self._observables
+
+    def action_spec(self, physics) -> specs.BoundedArray:
+        """Planar tip velocity command in m/s, bounded by the servos' control range."""
+        ranges = physics.bind(self.pusher.actuators).ctrlrange
+        return specs.BoundedArray(
+            (2,), np.float64, ranges[:, 0].copy(), ranges[:, 1].copy(), name="velocity"
+        )
+
+    def after_compile(self, physics, random_state) -> None:
+        """Keep the action bounds (binding costs about a physics step)."""
+        self._action_bounds = physics.bind(self.pusher.actuators).ctrlrange.T.copy()
 
     def initialize_episode(self, physics, random_state: np.random.RandomState) -> None:
         """Plate at the origin; tip behind it with a random lateral offset and gap."""
-        physics.bind(self.plate.joints).qpos = 0.0
-        physics.bind(self.plate.joints).qvel = 0.0
+        self.plate.set_pose(physics, 0.0)
         gap = random_state.uniform(0.005, 0.03)
         lateral = random_state.uniform(-0.04, 0.04)
         self.pusher.set_position(physics, np.array([-0.05 - 0.015 - gap, lateral]))
 
-    def before_step(self, physics, action: np.ndarray, random_state) -> None:
-        """Velocity command for the tip, already clipped to the action spec."""
-        physics.data.ctrl[self.pusher.actuator_indices(physics)] = action
-
-    def sense(self, physics) -> tuple[np.ndarray, np.ndarray]:
-        """One high-rate sample: tip position and velocity (world), wrist force and torque."""
-        proprio = _per_physics(
-            self, "_proprio", physics, lambda: self.pusher.sensor_indices(physics)[0]
-        )
-        force_torque = _per_physics(
-            self, "_ft", physics, lambda: self.pusher.sensor_indices(physics)[1]
-        )
-        data = physics.data.sensordata
-        return data[proprio], data[force_torque]
-
-    def render(self, physics) -> np.ndarray:
-        """The top-camera grayscale frame."""
-        size = self.image_size
-        return to_gray(physics.render(size, size, camera_id="top"))
+    def before_step(self, physics, action, random_state) -> None:
+        """Velocity command for the tip, clipped to the action spec."""
+        low, high = self._action_bounds
+        action = np.clip(np.asarray(action, dtype=np.float64).reshape(low.shape), low, high)
+        self.pusher.command(physics, action)
 
     def get_reward(self, physics) -> float:
         """Distance the plate has travelled from its start (not used for learning)."""
         return float(np.linalg.norm(self.plate.pose(physics)[:2]))
 
+    def should_terminate_episode(self, physics) -> bool:
+        """After ``time_limit`` seconds of control steps (counted in steps, not summed time)."""
+        return round(physics.time() / self.control_timestep) >= self._max_steps
 
-class PushEnvironment(dm_env.Environment):
-    """Steps a :class:`PushTask`: one action, ``substeps`` physics steps, one frame.
 
-    Observations: ``image (64, 64) uint8``, ``proprio (32, 6)`` and ``force_torque (32, 6)``
-    (the samples taken during the step that led to the frame; at reset the current reading
-    repeated, as there is no history yet) and ``state`` = plate ``[x, y, yaw]``.
+class PushEnvironment(composer.Environment):
+    """Composer's environment with the settings a :class:`PushTask` needs.
+
+    The model never changes between episodes (compiled once), windows at reset are padded
+    with the first reading, single-sample buffers (image, state) carry no buffer axis, and
+    the episode length is the task's (composer's own time limit is off).
     """
 
-    def __init__(self, task: PushTask, random_state=None, time_limit: float = float("inf")):
-        self.task = task
-        self.random_state = (
-            random_state
-            if isinstance(random_state, np.random.RandomState)
-            else np.random.RandomState(random_state)
+    def __init__(self, task: PushTask, random_state: RandomState = None):
+        super().__init__(
+            task,
+            random_state=random_state,
+            strip_singleton_obs_buffer_dim=True,
+            recompile_mjcf_every_episode=False,
+            delayed_observation_padding=composer.ObservationPadding.INITIAL_VALUE,
         )
-        self.physics = mjcf.Physics.from_mjcf_model(task.arena.mjcf_model)
-        self._max_steps = time_limit / task.control_timestep
-        ranges = self.physics.bind(task.pusher.mjcf_model.find_all("actuator")).ctrlrange
-        self._action_spec = specs.BoundedArray(
-            (2,), np.float64, ranges[:, 0].copy(), ranges[:, 1].copy(), name="velocity"
-        )
-        self._steps = 0
-        self._reset_next = True
-
-    def reset(self) -> TimeStep:
-        """Start an episode from the task's initial state."""
-        with self.physics.reset_context():
-            self.task.initialize_episode(self.physics, self.random_state)
-        self._steps, self._reset_next = 0, False
-        proprio, force_torque = self.task.sense(self.physics)
-        windows = [np.repeat(x[None], self.task.substeps, 0) for x in (proprio, force_torque)]
-        return dm_env.restart(self._observation(*windows))
-
-    def step(self, action) -> TimeStep:
-        """Apply the (clipped) velocity command for one control step."""
-        if self._reset_next:
-            return self.reset()
-        spec = self.action_spec()
-        action = np.clip(
-            np.asarray(action, dtype=np.float64).reshape(spec.shape), spec.minimum, spec.maximum
-        )
-        self.task.before_step(self.physics, action, self.random_state)
-        samples = []
-        for _ in range(self.task.substeps):
-            self.physics.step()
-            samples.append(self.task.sense(self.physics))
-        proprio, force_torque = (np.stack(x) for x in zip(*samples, strict=True))
-        self._steps += 1
-        observation = self._observation(proprio, force_torque)
-        reward = self.task.get_reward(self.physics)
-        if self._steps >= self._max_steps:
-            self._reset_next = True
-            return dm_env.truncation(reward, observation)
-        return TimeStep(StepType.MID, reward, 1.0, observation)
-
-    def _observation(self, proprio: np.ndarray, force_torque: np.ndarray) -> dict:
-        return {
-            "image": self.task.render(self.physics),
-            "state": self.task.plate.pose(self.physics),
-            "proprio": proprio,
-            "force_torque": force_torque,
-        }
-
-    def action_spec(self) -> specs.BoundedArray:
-        """Planar tip velocity command in m/s, bounded by the servos' control range."""
-        return self._action_spec
-
-    def observation_spec(self) -> dict:
-        """Shapes and dtypes of the four observations."""
-        size, window = self.task.image_size, self.task.substeps
-        return {
-            "image": specs.Array((size, size), np.uint8, name="image"),
-            "state": specs.Array((3,), np.float64, name="state"),
-            "proprio": specs.Array((window, 6), np.float64, name="proprio"),
-            "force_torque": specs.Array((window, 6), np.float64, name="force_torque"),
-        }
-
-    def close(self) -> None:
-        """Release the renderer."""
-        self.physics.free()
 
 
 @validated
@@ -358,7 +434,13 @@ def make_pushing(
         time_limit: episode length in seconds (infinite: the caller decides when to stop).
 
     Returns:
-        A :class:`PushEnvironment`.
+        A :class:`PushEnvironment` observing ``image``, ``state``, ``proprio`` and
+        ``force_torque``.
     """
-    task = PushTask(substeps=substeps, control_timestep=control_timestep, image_size=image_size)
-    return PushEnvironment(task, random_state=random_state, time_limit=time_limit)
+    task = PushTask(
+        substeps=substeps,
+        control_timestep=control_timestep,
+        image_size=image_size,
+        time_limit=time_limit,
+    )
+    return PushEnvironment(task, random_state=random_state)
