@@ -5,24 +5,36 @@ cd "$(dirname "$0")/.."
 BIN=.venv/bin
 OUT=outputs/demo
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
-# The demo's networks are small: one thread is fastest, and on a busy CPU far faster than two.
-export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
+LOG="$OUT/demo-install.log"
+mkdir -p "$OUT"
 
 # The scaffolded example plugin: a sweep over seeds and widths, then its table.
 if [ ! -d build/demo/example ]; then
-    "$BIN/robossl" new-plugin example --dir build/demo
+    "$BIN/robossl" new-plugin example --dir build/demo > /dev/null
 fi
-"$BIN/python" -m pip install --quiet --no-deps --no-build-isolation -e build/demo/example
-"$BIN/robossl" -m experiment=example/quick seed=0,1 model.hidden=16,64 paths.output_root="$OUT"
-
+if ! "$BIN/python" -m pip install --quiet --no-deps --no-build-isolation -e build/demo/example \
+    > "$LOG" 2>&1; then
+    cat "$LOG"
+    exit 1
+fi
+echo "== 1. The example plugin (robossl new-plugin example): a sweep of 2 seeds x 2 widths"
+"$BIN/robossl" -m experiment=example/quick seed=0,1 model.hidden=16,64 paths.output_root="$OUT" \
+    hydra/job_logging=disabled hydra/hydra_logging=disabled > /dev/null
 sweep=$(ls -d "$OUT"/multirun/* | tail -n 1)
+echo "   robossl report $sweep: test-set MSE and R^2 of the regressor, mean ± std over seeds"
 echo
-"$BIN/robossl" report "$sweep"
+"$BIN/robossl" report "$sweep" --metric eval val/loss
 echo
 
-# Chapter 4: the shipped GGIK Panda model solving 200 held-out IK problems (no training).
+# Chapter 4: the shipped GGIK Panda model on 200 held-out IK problems (no training).
 ggik="$OUT/ggik_shipped"
-"$BIN/robossl" experiment=ggik/shipped hydra.run.dir="$ggik"
+echo "== 2. Chapter 4: the shipped GGIK Panda model sampling IK solutions for 200 held-out goals"
+"$BIN/robossl" experiment=ggik/shipped hydra.run.dir="$ggik" \
+    hydra/job_logging=disabled hydra/hydra_logging=disabled > /dev/null
+echo "   Errors of GGIK's own samples (no local solver), beside uniformly random configurations."
+echo "   The CPU-trained model lands hundreds of mm closer than random but not within 1 mm, so"
+echo "   success_rate (best sample within 1 mm and 1 deg) is 0 for both. Seeded by these samples"
+echo "   the local solver solves 99.9% of goals, as it does from random seeds (docs/results/ggik.md)."
 echo
 cat "$ggik/accuracy/accuracy.md"
 echo

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -29,13 +30,25 @@ def run(*args: str, **kwargs) -> subprocess.CompletedProcess:
     return result
 
 
+def source_copy(project: Path, into: Path) -> Path:
+    """A copy of a distribution's sources, so building leaves no build/ in the checkout."""
+    skip = shutil.ignore_patterns("build", "tests", "*.egg-info", "__pycache__")
+    return Path(shutil.copytree(project, into / project.name, symlinks=True, ignore=skip))
+
+
 @pytest.fixture(scope="module")
 def wheels(tmp_path_factory) -> list[Path]:
-    out = tmp_path_factory.mktemp("wheels")
-    sources = [str(REPO), *map(str, PLUGINS)]
+    root = tmp_path_factory.mktemp("wheels")
+    core = root / "core"
+    core.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(REPO / name, core)
+    for name in ("platform", "conf"):
+        source_copy(REPO / name, core)
+    sources = [core, *(source_copy(p, root) for p in PLUGINS)]
     pip = [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation"]
-    run(*pip, "-w", str(out), *sources)
-    return sorted(out.glob("*.whl"))
+    run(*pip, "-w", str(root / "dist"), *map(str, sources))
+    return sorted((root / "dist").glob("*.whl"))
 
 
 @pytest.fixture(scope="module")

@@ -160,9 +160,6 @@ def _damped_step(J: Tensor, e: Tensor, lam: Tensor) -> Tensor:
 
 
 def _check_inputs(robot: Robot, goals: Tensor, q0: Tensor | None, goals_checked: bool) -> None:
-    # robossl.validation leaves dataclass annotations such as Robot unchecked
-    if not isinstance(robot, Robot):
-        raise ConfigError(f"robot must be a robossl_ggik.robots.Robot, got {type(robot).__name__}")
     if not goals_checked:
         kin.check_poses(goals, "goals")
     if goals.ndim != 3:

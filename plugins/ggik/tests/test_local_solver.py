@@ -90,7 +90,7 @@ def test_bad_inputs_name_the_argument(panda, generator):
         solve_local(panda, goals, torch.full((2, 3, 7), float("nan")))
     with pytest.raises(ConfigError, match="stop="):
         solve_local(panda, goals, stop="first")
-    with pytest.raises(ConfigError, match="robot must be"):
+    with pytest.raises(ConfigError, match="Expected Robot"):
         solve_local("panda", goals)
 
 

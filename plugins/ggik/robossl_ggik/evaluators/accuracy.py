@@ -115,7 +115,7 @@ def box_plot(ctx, boxes: dict[str, torch.Tensor], name: str, title: str) -> None
 
 
 class Accuracy:
-    """Evaluator ``ggik.accuracy``: Tables 4.1 / 4.2.
+    """Position and rotation errors of the kept IK samples per robot (Tables 4.1 / 4.2).
 
     Args:
         robots: robot names; None: the dataset's robots (all five for a random-robot dataset).

@@ -25,7 +25,7 @@ __all__ = ["Generalization"]
 
 
 class Generalization:
-    """Evaluator ``ggik.generalization``: Table 4.3.
+    """IK errors on robots never seen in training (Table 4.3).
 
     Args:
         robots: named test robots (``[kuka, lwa4d, lwa4p, ur10]`` as in the dissertation).

@@ -56,7 +56,7 @@ def _choose(ctx, robot: Robot | None) -> Robot:
 
 
 class JointLimits:
-    """Evaluator ``ggik.joint_limits``: Fig 4.8.
+    """Share of sampled configurations inside the joint limits, per joint (Fig 4.8).
 
     Args:
         robot: robot name; None: the dataset's Panda, else its first robot.

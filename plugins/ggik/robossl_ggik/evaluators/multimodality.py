@@ -58,7 +58,7 @@ def _choose(ctx, robot: Robot | None) -> Robot:
 
 
 class Multimodality:
-    """Evaluator ``ggik.multimodality``: Fig 4.6 histograms and Figs 4.4 / 4.5 scatter.
+    """Distinct IK solutions per goal by DBSCAN on the joint torus (Figs 4.4-4.6).
 
     Args:
         robot: robot name; None: the dataset's first robot (the dissertation clusters the

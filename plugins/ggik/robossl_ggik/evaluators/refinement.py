@@ -38,7 +38,7 @@ def _clock(device: torch.device) -> float:
 
 
 class Refinement:
-    """Evaluator ``ggik.refinement``: Table 4.4.
+    """Local-solver refinement from GGIK samples against random seeds (Table 4.4).
 
     Args:
         robots: robot names; None: the dataset's robots (all five for random-robot data).

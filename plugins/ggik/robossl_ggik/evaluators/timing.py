@@ -45,7 +45,7 @@ def time_call(fn, repeats: int, warmup: int, device: torch.device) -> list[float
 
 
 class Timing:
-    """Evaluator ``ggik.timing``: Fig 4.7.
+    """Sampling time against the number of samples and the robot's DOF (Fig 4.7).
 
     Args:
         samples: numbers of samples ``N`` per goal (1 ... 1024).

@@ -69,7 +69,7 @@ def probe_targets(
 
 
 class LatentMap:
-    """Evaluator ``ssm.latent_map``.
+    """Linear probes of the true state from the latents, and latent-space plots (Figs 3.3, 3.6).
 
     Args:
         num_condition: conditioning frames of the predicted latents.

@@ -81,7 +81,7 @@ def occlusion_steps(count: int, duration: int, steps: int, rng: np.random.Genera
 
 
 class MPCTracking:
-    """Evaluator ``ssm.mpc``.
+    """Latent MPC tracking cost on the simulator, with and without the weighting (Figs 3.10-3.11).
 
     Args:
         steps: control steps K per episode (24).

@@ -62,7 +62,7 @@ def image_metrics(pred: torch.Tensor, target: torch.Tensor) -> dict[str, torch.T
 
 
 class Prediction:
-    """Evaluator ``ssm.prediction``.
+    """Prediction error (SE, SSIM, PSNR) by horizon from clean and corrupted frames (Table 3.1).
 
     Args:
         num_condition: frames to condition on (4 in the dissertation).

@@ -31,7 +31,7 @@ Probe = Literal["linear", "mlp"]
 
 
 class Regression:
-    """Evaluator ``ssm.regression``.
+    """Object-position regression from the latents of each modality set (Table 3.3).
 
     Args:
         num_condition: conditioning frames (4 synthetic pushing).

@@ -1,7 +1,7 @@
 # @package _global_
 # Chapter 3 in a few CPU minutes: the structured SLV model on a small visual-pendulum set, then
 # prediction (clean and corrupted, both weightings of one model), latent maps and a short MPC.
-#   OMP_NUM_THREADS=1 robossl experiment=ssm/quick   (one thread per run is fastest on a shared CPU)
+#   robossl experiment=ssm/quick   (threads=auto: one thread on a 2-core machine, the fastest there)
 defaults:
   - override /simulator: ssm_pendulum
   - override /dataset: ssm_pendulum
