@@ -1,4 +1,5 @@
-"""Running the real ``robossl`` CLI in subprocesses that see chosen plugin folders."""
+"""Running the real ``robossl`` CLI in subprocesses that see chosen plugin folders, and
+installing plugin distributions into such folders."""
 
 from __future__ import annotations
 
@@ -27,4 +28,24 @@ def robossl(args: list[str], cwd: Path, *sites: Path, timeout: float = 300, **ex
         capture_output=True,
         text=True,
         timeout=timeout,
+    )
+
+
+def pip_install_target(project: Path, target: Path) -> None:
+    """Build ``project`` and install it (no dependencies) into ``target``."""
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(project),
+        ],
+        check=True,
+        capture_output=True,
     )

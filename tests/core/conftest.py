@@ -8,36 +8,14 @@ venv stays untouched and parallel test workers never collide.
 from __future__ import annotations
 
 import importlib
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
 import pytest
+from cli_runner import pip_install_target
 
 from robossl import registry
 from robossl.scaffold import scaffold
-
-
-def pip_install_target(project: Path, target: Path) -> None:
-    """Build ``project`` and install it (no dependencies) into ``target``."""
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--no-deps",
-            "--no-build-isolation",
-            "--target",
-            str(target),
-            str(project),
-        ],
-        check=True,
-        capture_output=True,
-    )
-
 
 BAD_PLUGIN = {
     "pyproject.toml": """

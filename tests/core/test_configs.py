@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 import yaml
 from cli_runner import robossl
+from conftest import pip_install_target
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
-from conftest import pip_install_target
 from robossl.scaffold import scaffold
 
 
