@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 import hydra
 from hydra.errors import CompactHydraException
 
-from robossl.errors import RobosslError
+from robossl.errors import RobosslError, RunInterrupted
 
 
 class RunFailed(CompactHydraException):
@@ -21,5 +22,10 @@ def hydra_main(cfg: Any) -> float | None:
 
     try:
         return run(cfg)
+    except RunInterrupted as exc:
+        # A signal stops the whole process, a sweep included: SystemExit passes through
+        # Hydra's launchers, which would otherwise go on with the next job.
+        print(f"robossl: {exc}", file=sys.stderr)
+        raise SystemExit(128 + exc.signal) from None
     except RobosslError as exc:
         raise RunFailed(f"robossl: {type(exc).__name__}: {exc}") from None

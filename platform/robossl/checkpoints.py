@@ -9,6 +9,7 @@ killed while saving never leaves a half-written checkpoint behind.
 from __future__ import annotations
 
 import os
+import signal
 import time
 from datetime import timedelta
 from pathlib import Path
@@ -66,7 +67,8 @@ class LatestCheckpoint(Checkpoint):
         self.interval = None if every_minutes is None else timedelta(minutes=every_minutes)
         self._last_save = time.monotonic()
         self._saved_step: int | None = None
-        self.saved_on_interrupt: str | None = None
+        self.saved = False
+        self.interrupted_by: signal.Signals | None = None
 
     def _save(self, trainer: Trainer) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -88,9 +90,12 @@ class LatestCheckpoint(Checkpoint):
             self._save(trainer)
 
     def on_exception(self, trainer: Trainer, pl_module: LightningModule, exc: BaseException):
-        if isinstance(exc, SIGTERMException | KeyboardInterrupt) and trainer.global_step:
+        if not isinstance(exc, SIGTERMException | KeyboardInterrupt):
+            return
+        self.interrupted_by = signal.SIGTERM if isinstance(exc, SIGTERMException) else signal.SIGINT
+        if trainer.global_step:
             self._save(trainer)
-            self.saved_on_interrupt = "SIGTERM" if isinstance(exc, SIGTERMException) else "Ctrl-C"
+            self.saved = True
 
 
 def read_checkpoint(path: str | Path) -> dict[str, Any]:

@@ -42,7 +42,14 @@ class EvaluatorError(RobosslError):
 
 
 class RunInterrupted(RobosslError):
-    """SIGTERM or Ctrl-C stopped training; the latest state was saved for a resume."""
+    """SIGTERM or Ctrl-C stopped training; the latest state was saved for a resume.
+
+    ``signal`` is the signal's number, so the process can exit as ``128 + signal``.
+    """
+
+    def __init__(self, message: str, signal: int):
+        super().__init__(message)
+        self.signal = signal
 
 
 class RunDiverged(RobosslError):

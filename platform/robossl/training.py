@@ -8,6 +8,7 @@ resume, and a resumed run continues the TensorBoard curves where the checkpoint 
 from __future__ import annotations
 
 import logging
+import signal
 from pathlib import Path
 from typing import Any
 
@@ -47,16 +48,18 @@ class TrainingWatch:
         try:
             trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
         except SystemExit as exc:  # Lightning ends SIGTERM and Ctrl-C this way
-            how = self.latest.saved_on_interrupt or "a signal"
+            stopped_by = self.latest.interrupted_by or signal.SIGTERM
             where = (
                 f"the latest state (epoch {trainer.current_epoch}, step {trainer.global_step}) "
                 f"is in {self.latest.path}"
-                if self.latest.saved_on_interrupt
+                if self.latest.saved
                 else "no checkpoint was saved (no training step had finished)"
             )
+            name = "Ctrl-C" if stopped_by == signal.SIGINT else stopped_by.name
             raise RunInterrupted(
-                f"Training was stopped by {how}; {where}. Continue it with "
-                f"`robossl resume {self.rundir.path}`."
+                f"Training was stopped by {name}; {where}. Continue it with "
+                f"`robossl resume {self.rundir.path}`.",
+                signal=int(stopped_by),
             ) from exc
         except MisconfigurationException as exc:
             raise ConfigError(f"Lightning refused the run: {exc}") from exc

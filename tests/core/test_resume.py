@@ -85,22 +85,20 @@ def test_a_corrupt_checkpoint_is_the_same_clear_error_everywhere(finished, plugi
         assert "Traceback" not in result.stderr and "weights_only" not in result.stderr
 
 
-def test_sigterm_saves_a_resumable_checkpoint_and_exits_nonzero(plugin_site, tmp_path):
-    run_dir = tmp_path / "preempted"
-    args = [
-        *WORSENING,
-        "dataset.num_samples=4000",
-        "trainer.max_epochs=400",
-        f"hydra.run.dir={run_dir}",
-    ]
+def test_sigterm_stops_the_sweep_saves_a_resumable_checkpoint_and_exits_nonzero(
+    plugin_site, tmp_path
+):
+    sweep = tmp_path / "preempted"
+    args = ["-m", *WORSENING, "dataset.num_samples=4000", "trainer.max_epochs=400", "seed=0,1"]
     proc = subprocess.Popen(
-        [*ROBOSSL, *args],
+        [*ROBOSSL, *args, f"hydra.sweep.dir={sweep}"],
         cwd=tmp_path,
         env=env_with(plugin_site, ROBOSSL_CACHE=str(tmp_path / "cache")),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+    run_dir = sweep / "0"
     last = run_dir / "checkpoints" / "last.ckpt"
     deadline = time.monotonic() + 120
     while not last.exists() and time.monotonic() < deadline and proc.poll() is None:
@@ -108,8 +106,9 @@ def test_sigterm_saves_a_resumable_checkpoint_and_exits_nonzero(plugin_site, tmp
     time.sleep(0.5)  # into a later epoch
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode != 0
+    assert proc.returncode == 128 + signal.SIGTERM
     assert "stopped by SIGTERM" in stderr and f"robossl resume {run_dir}" in stderr
+    assert not (sweep / "1").exists()  # the sweep stopped with its job
     epoch, step = state(last)
     assert epoch >= 1 and not (run_dir / "metrics.json").exists()
 
@@ -122,3 +121,8 @@ def test_sigterm_saves_a_resumable_checkpoint_and_exits_nonzero(plugin_site, tmp
     steps = train_loss_steps(run_dir)
     assert len(steps) == len(set(steps)) == epoch + 2  # one continuous curve
     assert json.loads((run_dir / "metrics.json").read_text())["eval/coretest_mse/mse"] < 1.0
+
+
+def test_a_run_stopped_inside_an_epoch_keeps_its_latest_step(run_in_process):
+    run_dir = run_in_process(*WORSENING, "trainer.max_epochs=5", "+trainer.max_steps=6")
+    assert state(run_dir / "checkpoints" / "last.ckpt") == (1, 6)  # epoch 1, batch 2 of 4
