@@ -70,9 +70,18 @@ def fresh_python(wheels, tmp_path_factory) -> Path:
         str(target),
         *map(str, wheels),
     )
-    third_party = site.getsitepackages()[0]  # the dev venv; its editable path hooks stay off
-    (target / "zz_third_party.pth").write_text(third_party + "\n")
+    (target / "zz_third_party.pth").write_text(f"{third_party_view(venv.parent / 'deps')}\n")
     return python
+
+
+def third_party_view(folder: Path) -> Path:
+    """The dev venv's packages as links, less this project's own (editable) distributions."""
+    folder.mkdir()
+    for entry in Path(site.getsitepackages()[0]).iterdir():
+        name = entry.name.lower()
+        if not name.startswith(("robossl", "__editable__", "_robossl")) and entry.suffix != ".pth":
+            (folder / entry.name).symlink_to(entry)
+    return folder
 
 
 def test_wheels_ship_configs_templates_weights_and_the_hydra_plugin(wheels):
