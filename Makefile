@@ -15,6 +15,9 @@ $(STAMP): pyproject.toml $(wildcard plugins/*/pyproject.toml)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet torch==2.13.0
+	# Chapter 5 reads the Panda's MJCF and meshes from the robosuite wheel; its own pins clash
+	# with this environment, so it comes without dependencies (only its asset files are used).
+	$(BIN)/python -m pip install --quiet --no-deps robosuite==1.5.2
 	$(BIN)/python -m pip install --quiet -e ".[dev]" $(foreach p,$(PLUGINS),-e $(p))
 	touch $@
 

@@ -1,0 +1,1 @@
+"""Hydra config groups of robossl-pvp (simulator/, dataset/, model/, evaluators/, experiment/pvp/)."""
