@@ -59,43 +59,60 @@ class LatestCheckpoint(Checkpoint):
     Saved at every training-epoch end (after validation), every ``every_minutes`` of
     training when set, when training ends early (``max_time``, ``max_steps``), and when a
     SIGTERM (Slurm, ``timeout``, preemption) or Ctrl-C stops the run, so a resumed run
-    continues where this one stopped.
+    continues where this one stopped. A stop during validation keeps the previous save:
+    a state saved there would resume after the epoch's training batches but without their
+    epoch-level metrics, leaving a gap in the curves; the resumed run redoes that epoch.
     """
 
     def __init__(self, dirpath: Path, every_minutes: float | None = None):
         self.path = Path(dirpath) / "last.ckpt"
         self.interval = None if every_minutes is None else timedelta(minutes=every_minutes)
         self._last_save = time.monotonic()
-        self._saved_step: int | None = None
-        self.saved = False
+        self._validating = False
+        #: ``(epoch, global step)`` of the state in ``last.ckpt`` saved by this process
+        self.saved_at: tuple[int, int] | None = None
         self.interrupted_by: signal.Signals | None = None
 
     def _save(self, trainer: Trainer) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         save_atomically(trainer, self.path)
         self._last_save = time.monotonic()
-        self._saved_step = trainer.global_step
+        self.saved_at = (trainer.current_epoch, trainer.global_step)
 
     def on_train_batch_end(self, trainer: Trainer, *args: Any, **kwargs: Any) -> None:
         due = self.interval and time.monotonic() - self._last_save >= self.interval.total_seconds()
         if due:
             self._save(trainer)
 
+    def on_validation_start(self, trainer: Trainer, pl_module: LightningModule) -> None:
+        self._validating = True
+
+    def on_validation_end(self, trainer: Trainer, pl_module: LightningModule) -> None:
+        self._validating = False
+
     def on_train_epoch_end(self, trainer: Trainer, pl_module: LightningModule) -> None:
         if not trainer.sanity_checking:
             self._save(trainer)
 
     def on_train_end(self, trainer: Trainer, pl_module: LightningModule) -> None:
-        if trainer.global_step and self._saved_step != trainer.global_step:
+        if trainer.global_step and (self.saved_at or (0, -1))[1] != trainer.global_step:
             self._save(trainer)
 
     def on_exception(self, trainer: Trainer, pl_module: LightningModule, exc: BaseException):
         if not isinstance(exc, SIGTERMException | KeyboardInterrupt):
             return
         self.interrupted_by = signal.SIGTERM if isinstance(exc, SIGTERMException) else signal.SIGINT
-        if trainer.global_step:
+        if trainer.global_step and not self._validating:
             self._save(trainer)
-            self.saved = True
+
+    def saved_state(self) -> tuple[int, int] | None:
+        """``(epoch, global step)`` held by ``last.ckpt`` now, or None when there is none."""
+        if self.saved_at is not None:
+            return self.saved_at
+        if not self.path.is_file():
+            return None
+        state = read_checkpoint(self.path)
+        return int(state.get("epoch", 0)), int(state.get("global_step", 0))
 
 
 def read_checkpoint(path: str | Path) -> dict[str, Any]:

@@ -49,10 +49,11 @@ class TrainingWatch:
             trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
         except SystemExit as exc:  # Lightning ends SIGTERM and Ctrl-C this way
             stopped_by = self.latest.interrupted_by or signal.SIGTERM
+            saved = self.latest.saved_state()
             where = (
-                f"the latest state (epoch {trainer.current_epoch}, step {trainer.global_step}) "
-                f"is in {self.latest.path}"
-                if self.latest.saved
+                f"the latest saved state (epoch {saved[0]}, step {saved[1]}) is in "
+                f"{self.latest.path}"
+                if saved
                 else "no checkpoint was saved (no training step had finished)"
             )
             name = "Ctrl-C" if stopped_by == signal.SIGINT else stopped_by.name
