@@ -34,18 +34,18 @@ class LatentSSM(abc.ABC):
     """The interface of a chapter-3 latent model, as the evaluators use it.
 
     ``weighting`` arguments take a name of :attr:`weightings`, or None for the model as
-    configured.
+    configured. Both models save ``dim_z`` and ``action_dim`` among their hyperparameters.
     """
 
     @property
-    @abc.abstractmethod
     def dim_z(self) -> int:
         """Latent state size n."""
+        return self.hparams.dim_z
 
     @property
-    @abc.abstractmethod
     def action_dim(self) -> int:
         """Control size m."""
+        return self.hparams.action_dim
 
     @property
     @abc.abstractmethod

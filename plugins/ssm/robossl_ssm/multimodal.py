@@ -124,16 +124,6 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
 
     # ----------------------------------------------------------------- interface
     @property
-    def dim_z(self) -> int:
-        """Latent size n."""
-        return self.hparams.dim_z
-
-    @property
-    def action_dim(self) -> int:
-        """Control size m."""
-        return self.hparams.action_dim
-
-    @property
     def weightings(self) -> tuple[str, ...]:
         """None: the experts' own variances weight each modality (eq. 3.27)."""
         return ()

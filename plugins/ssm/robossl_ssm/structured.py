@@ -140,16 +140,6 @@ class StructuredSSM(L.LightningModule, LatentSSM):
 
     # ----------------------------------------------------------------- model pieces
     @property
-    def dim_z(self) -> int:
-        """Latent state size n."""
-        return self.hparams.dim_z
-
-    @property
-    def action_dim(self) -> int:
-        """Control size m."""
-        return self.hparams.action_dim
-
-    @property
     def weightings(self) -> tuple[str, ...]:
         """Both weightings once ``Lbar_train`` is measured; before, only the homoscedastic."""
         if self._calibrated():
