@@ -43,6 +43,7 @@ def run(cfg: Any) -> float | None:
     plan = _checkpoint_plan(options, rundir, cfg)
     if plan.nothing_to_do:
         return _already_finished(rundir, options)
+    _require_model(cfg, plan)
     rundir.path.mkdir(parents=True, exist_ok=True)
     L.seed_everything(options.seed, workers=True, verbose=False)
 
@@ -58,10 +59,8 @@ def run(cfg: Any) -> float | None:
     trainer, watch = make_trainer(cfg, options, rundir, resume_step=plan.resume_step)
     if plan.evaluate_only:
         if plan.path is not None:
-            _require_model(model, "ckpt", "evaluating a checkpoint needs a `model` to load it into")
             load_weights(model, plan.path)
     else:
-        _require_model(model, "fit", "training needs a `model`; set `fit=false` to only evaluate")
         if plan.init_weights is not None:
             load_weights(model, plan.init_weights)
             log.info("Training starts from the weights of %s", plan.init_weights)
@@ -105,9 +104,17 @@ def _check_shadowed_choices() -> None:
         check_choices(dict(HydraConfig.get().runtime.choices))
 
 
-def _require_model(obj: Any, key: str, why: str) -> None:
-    if obj is None:
-        raise ConfigError(f"`{key}`: {why}. Select one with `model=<name>`.")
+def _require_model(cfg: Any, plan: CheckpointPlan) -> None:
+    """Fail before anything is built when training or a checkpoint needs a model the run lacks."""
+    if cfg.get("model"):
+        return
+    if not plan.evaluate_only:
+        key, why = "fit", "training needs a `model`; set `fit=false` to only evaluate"
+    elif plan.path is not None:
+        key, why = "ckpt", "evaluating a checkpoint needs a `model` to load it into"
+    else:
+        return
+    raise ConfigError(f"`{key}`: {why}. Select one with `model=<name>`.")
 
 
 @dataclass(frozen=True)

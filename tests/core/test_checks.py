@@ -94,3 +94,9 @@ def test_a_diverging_run_warns_and_stops_when_asked(run_in_process, caplog):
     assert "the run diverged" in caplog.text
     with pytest.raises(RunDiverged, match="the run diverged"):
         run_in_process(*QUICK, "model.lr=1e12", "on_nonfinite=stop")
+
+
+def test_a_run_without_a_model_fails_before_any_data_is_made(run_in_process, tmp_path):
+    with pytest.raises(ConfigError, match="training needs a `model`"):
+        run_in_process("dataset=coretest")
+    assert not (tmp_path / "cache").exists()
