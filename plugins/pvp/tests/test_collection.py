@@ -1,0 +1,119 @@
+"""The PvP cycle: eqs 5.2-5.5 exactly, the noise of eqs 5.6-5.7, and real episodes."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from robossl_pvp.collection import (
+    interpolate_poses,
+    place_actions,
+    relative_actions,
+    resample_nearest,
+)
+from robossl_pvp.noise import NoiseConfig, command_to_pose, perturb, place_commands
+
+
+def pose(t, rotvec=(0, 0, 0)):
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    out[:3, 3] = t
+    return out
+
+
+def test_resample_takes_the_nearest_pose_in_time():
+    """Eq 5.2 on a 120 Hz trajectory of 0.95 s: M̄ = ceil(0.95 / 0.2) = 5, six samples."""
+    times = np.arange(115) / 120.0  # t_M = 114/120 = 0.95
+    poses = [pose([t, 0, 0]) for t in times]
+    out = resample_nearest(times, poses, 0.2)
+    assert len(out) == 6
+    expected = [0, 24, 48, 72, 96, 114]  # 0.2 s is sample 24; 1.0 s is nearest to the last
+    assert [round(p[0, 3] * 120) for p in out] == expected
+    # irregular times: nearest, the earlier one on a tie
+    times = [0.0, 0.05, 0.15, 0.3, 0.41]  # M̄ = ceil(2.05) = 3; 0.6 s is past the end
+    out = resample_nearest(times, [pose([t, 0, 0]) for t in times], 0.2)
+    assert [p[0, 3] for p in out] == [0.0, 0.15, 0.41, 0.41]
+    times = [0.0, 0.125, 0.375, 0.5]  # 0.25 s lies halfway between two samples
+    out = resample_nearest(times, [pose([t, 0, 0]) for t in times], 0.25)
+    assert [p[0, 3] for p in out] == [0.0, 0.125, 0.5]
+    assert len(resample_nearest([0.0], [pose([1, 2, 3])], 0.2)) == 1
+
+
+def test_actions_are_relative_moves_along_the_reversed_trajectory():
+    """Eqs 5.3-5.5: composing the actions from the clearance pose ends at the grasp pose."""
+    rng = np.random.default_rng(0)
+    retrieval = [pose(rng.normal(size=3), rng.normal(size=3)) for _ in range(6)]
+    place = retrieval[::-1]
+    moves = relative_actions(place)
+    assert moves.shape == (5, 6)
+    for i, move in enumerate(moves):  # ΔT_i = T̄_{M̄-i}^-1 T̄_{M̄-i-1}
+        expected = np.linalg.inv(retrieval[5 - i]) @ retrieval[4 - i]
+        np.testing.assert_allclose(command_to_pose(move), expected, atol=1e-12)
+    reached = place[0]
+    for move in moves:
+        reached = reached @ command_to_pose(move)
+    np.testing.assert_allclose(reached, retrieval[0], atol=1e-12)
+    actions = place_actions(moves, num_open=5)
+    assert actions.shape == (10, 7) and actions.dtype == np.float32
+    np.testing.assert_array_equal(actions[:5, 6], 1)
+    np.testing.assert_array_equal(actions[5:], 0)
+
+
+def test_translation_is_in_the_end_effector_frame():
+    start = pose([0, 0, 1], [0, 0, math.pi / 2])  # x of the end effector is world y
+    move = relative_actions([start, pose([0, 0.1, 1], [0, 0, math.pi / 2])])[0]
+    np.testing.assert_allclose(move, [0.1, 0, 0, 0, 0, 0], atol=1e-12)
+
+
+def test_interpolation_is_linear_and_slerp():
+    start, goal = pose([0, 0, 0]), pose([1, 0, 0], [0, 0, 1.0])
+    path = interpolate_poses(start, goal, 4)
+    assert len(path) == 4
+    np.testing.assert_allclose(path[-1], goal, atol=1e-12)
+    np.testing.assert_allclose(path[1][:3, 3], [0.5, 0, 0])
+    np.testing.assert_allclose(Rotation.from_matrix(path[1][:3, :3]).as_rotvec(), [0, 0, 0.5])
+
+
+def test_perturbation_follows_eqs_5_6_and_5_7():
+    config = NoiseConfig()
+    command = np.array([0.01, 0.0, -0.02, 0.0, 0.0, math.radians(3)])
+    rng = np.random.default_rng(1)
+    draws = np.array([perturb(command, rng, config) for _ in range(4000)])
+    np.testing.assert_allclose(draws[:, :3].mean(0), command[:3], atol=4e-4)
+    np.testing.assert_allclose(draws[:, :3].std(0), 0.005, rtol=0.05)
+    # the same draws by hand: (θ + δθ)(e + δe)
+    rng = np.random.default_rng(7)
+    dt, de = rng.normal(0, 0.005, 3), rng.normal(0, 0.5, 3)
+    dtheta = rng.normal(0, config.sigma_theta)
+    out = perturb(command, np.random.default_rng(7), config)
+    np.testing.assert_allclose(out[:3], command[:3] + dt)
+    np.testing.assert_allclose(out[3:], (math.radians(3) + dtheta) * (np.array([0, 0, 1]) + de))
+
+
+def test_noisy_rollout_records_corrections_back_to_the_expert():
+    rng = np.random.default_rng(3)
+    retrieval = [pose(0.05 * rng.normal(size=3), 0.05 * rng.normal(size=3)) for _ in range(9)]
+    place = retrieval[::-1]
+    executed, recorded = place_commands(place)
+    np.testing.assert_allclose(executed, relative_actions(place), atol=1e-12)
+    np.testing.assert_array_equal(executed, recorded)
+    config = NoiseConfig()
+    executed, recorded = place_commands(place, np.random.default_rng(0), config)
+    noisy = config.noisy_steps(8)
+    assert noisy == 6
+    assert not np.allclose(executed[:noisy], recorded[:noisy])
+    np.testing.assert_array_equal(executed[noisy:], recorded[noisy:])
+    commanded = place[0]
+    for i in range(8):  # each recorded action leads from the commanded pose to the expert's
+        reached = commanded @ command_to_pose(recorded[i])
+        np.testing.assert_allclose(reached, place[i + 1], atol=1e-9)
+        commanded = commanded @ command_to_pose(executed[i])
+    np.testing.assert_allclose(commanded, place[-1], atol=1e-9)
+
+
+@pytest.mark.parametrize("steps", [0, 1])
+def test_short_trajectories(steps):
+    place = [pose([0, 0, i]) for i in range(steps + 1)]
+    assert relative_actions(place).shape == (steps, 6)
+    assert place_actions(relative_actions(place)).shape == (steps + 5, 7)
