@@ -17,7 +17,16 @@ metres and nats, so ``sigma_eps = sqrt(beta / (2 rec_gain))``. With beta = 1 the
 the samples for one goal are all alike. The default beta = 1e-3 (sigma_eps = 7 mm) keeps
 them diverse, which is what lets the local solver polish them into exact solutions
 (docs/results/ggik_training.md). The KL between a Gaussian and a mixture has
-no closed form, so it is a one-sample Monte Carlo estimate, as the authors do.
+no closed form, so it is a Monte Carlo estimate over ``kl_samples`` posterior draws (the
+authors' code uses 128; only the distribution heads' log-densities are evaluated per draw,
+so many draws are cheap here). ``beta_start`` and ``beta_warmup_steps`` ramp beta
+log-linearly from a small value up to ``beta`` (a KL warm-up), so a run can end at beta = 1,
+the true ELBO, without collapsing the posterior at the start.
+
+Validation reports what inference uses: ``val/prior_point_err`` is the mean point error of
+a decoded *prior* sample (Algorithm 1 samples the prior), ``val/posterior_point_err`` that
+of the posterior mean; their gap says how far the prior is from the posterior. Select
+checkpoints by the first (``monitor=val/prior_point_err``), not by the loss.
 
 The training batch is a mapping of dense tensors named as the fields of
 ``robossl_ggik.graph.DistanceGraph`` (see :func:`robossl_ggik.graph.graph_batch`).
@@ -36,7 +45,13 @@ import lightning as L
 import torch
 
 from robossl.errors import ConfigError
-from robossl.validation import NonNegativeFloat, PositiveFloat, PositiveInt, validated
+from robossl.validation import (
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    validated,
+)
 from robossl_ggik.backbones import Backbone, build_backbone, matched_hidden
 from robossl_ggik.checkpoints import Shipped, read_shipped
 from robossl_ggik.egnn import mlp
@@ -49,6 +64,14 @@ ARCHITECTURE = ("backbone", "hidden", "num_layers", "latent_dim", "num_component
 def _normal_log_prob(z: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
     """Log density of a diagonal Gaussian, summed over the last dimension."""
     return (-0.5 * ((z - mu) * torch.exp(-log_std)) ** 2 - log_std - 0.5 * _LOG_2PI).sum(-1)
+
+
+def warmup_beta(step: int, beta: float, start: float | None, steps: int) -> float:
+    """KL weight at optimiser ``step``: log-linear from ``start`` to ``beta`` over ``steps``."""
+    if not steps or start is None or beta == 0:
+        return beta
+    t = min(1.0, step / steps)
+    return math.exp(math.log(start) + t * (math.log(beta) - math.log(start)))
 
 
 @dataclass(frozen=True)
@@ -94,6 +117,9 @@ class GGIK(L.LightningModule):
         latent_dim: PositiveInt = 16,
         num_components: PositiveInt = 16,
         beta: NonNegativeFloat = 1e-3,
+        beta_start: PositiveFloat | None = None,
+        beta_warmup_steps: NonNegativeInt = 0,
+        kl_samples: PositiveInt = 1,
         rec_gain: PositiveFloat = 10.0,
         lr: PositiveFloat = 3e-4,
         weight_decay: NonNegativeFloat = 1e-2,
@@ -113,6 +139,11 @@ class GGIK(L.LightningModule):
             num_components: Gaussian components of the prior per node ``K`` (16).
             beta: weight of the KL term of the ELBO (Eq. 4.7); it sets the likelihood width
                 ``sigma_eps = sqrt(beta / (2 rec_gain))`` (1e-3: 7 mm).
+            beta_start: with ``beta_warmup_steps``, the KL weight at step 0, raised
+                log-linearly to ``beta`` over the warm-up (None: ``beta`` throughout).
+            beta_warmup_steps: optimiser steps of the KL warm-up (0: none).
+            kl_samples: posterior draws of the Monte Carlo KL estimate (128 in the authors'
+                code; the reconstruction always decodes the first draw).
             rec_gain: reconstruction weight of nodes with unknown positions; nodes whose
                 position the partial graph fixes (base and end effector) get weight 1.
             lr: AdamW learning rate (3e-4).
@@ -126,6 +157,12 @@ class GGIK(L.LightningModule):
                 hyperparameter: a checkpoint of this model holds its own weights.
         """
         super().__init__()
+        if (beta_start is None) != (beta_warmup_steps == 0):
+            raise ConfigError(
+                "model.beta_start and model.beta_warmup_steps go together: set both for a KL "
+                f"warm-up, neither for a constant beta (got beta_start={beta_start}, "
+                f"beta_warmup_steps={beta_warmup_steps})."
+            )
         self.save_hyperparameters(ignore=["pretrained"])
         node_dim = 3 + 6  # node type one-hot + goal se(3) log on every node
         width = hidden
@@ -212,14 +249,24 @@ class GGIK(L.LightningModule):
         return x.reshape(*lead, *pos.shape)
 
     def forward(self, g: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """One training pass: posterior sample, reconstruction, and the ELBO's terms."""
+        """One training pass: posterior samples, reconstruction, and the ELBO's terms.
+
+        The KL is averaged over ``kl_samples`` posterior draws; the first one is decoded.
+        """
         h_partial, prior = self.encode_prior(g)
         mu, log_std = self.encode_posterior(g, h_partial)
-        z = mu + torch.exp(log_std) * torch.randn_like(mu)
-        recon = self.decode(g, h_partial, z)
+        noise = torch.randn(self.hparams.kl_samples, *mu.shape, dtype=mu.dtype, device=mu.device)
+        z = mu + torch.exp(log_std) * noise  # (K, B, N, F)
+        recon = self.decode(g, h_partial, z[0])
         mask = g["node_mask"].to(z.dtype)
-        kl = ((_normal_log_prob(z, mu, log_std) - prior.log_prob(z)) * mask).sum(-1)
-        return {"recon": recon, "kl": kl, "prior": prior, "h_partial": h_partial}
+        log_ratio = _normal_log_prob(z, mu, log_std) - prior.log_prob(z)
+        kl = (log_ratio * mask).sum(-1).mean(0)
+        return {"recon": recon, "kl": kl, "prior": prior, "h_partial": h_partial, "mu": mu}
+
+    def current_beta(self) -> float:
+        """The KL weight at this optimiser step (see :func:`warmup_beta`)."""
+        hp = self.hparams
+        return warmup_beta(self.global_step, hp.beta, hp.beta_start, hp.beta_warmup_steps)
 
     # ------------------------------------------------------------------- losses
     def reconstruction(self, recon: torch.Tensor, g: Mapping[str, torch.Tensor]) -> torch.Tensor:
@@ -233,19 +280,27 @@ class GGIK(L.LightningModule):
         out = self(batch)
         rec = self.reconstruction(out["recon"], batch).mean()
         kl = out["kl"].mean()
-        loss = rec + self.hparams.beta * kl
+        beta = self.current_beta()
+        loss = rec + beta * kl
         bs = batch["pos"].shape[0]
         self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=bs)
         self.log(f"{stage}/rec", rec, batch_size=bs)
         self.log(f"{stage}/kl", kl, batch_size=bs)
+        if stage == "train" and self.hparams.beta_warmup_steps:
+            self.log("train/beta", beta, batch_size=bs)
         if stage == "val":
-            # IK quality proxy: mean point error of one prior sample (what inference sees).
-            z = out["prior"].sample(1)[0]
-            pts = self.decode(batch, out["h_partial"], z)
-            mask = batch["node_mask"]
-            err = ((pts - batch["pos"]).norm(dim=-1) * mask).sum() / mask.sum()
-            self.log("val/prior_point_err", err, batch_size=bs)
+            # What inference sees (a prior sample) beside what training fits (the posterior).
+            prior_z = out["prior"].sample(1)[0]
+            for name, z in (("prior", prior_z), ("posterior", out["mu"])):
+                err = self.point_error(self.decode(batch, out["h_partial"], z), batch)
+                self.log(f"val/{name}_point_err", err, batch_size=bs)
         return loss
+
+    @staticmethod
+    def point_error(points: torch.Tensor, g: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """Mean distance (m) between decoded and true points over the real nodes."""
+        mask = g["node_mask"]
+        return ((points - g["pos"]).norm(dim=-1) * mask).sum() / mask.sum()
 
     def training_step(self, batch: Mapping[str, torch.Tensor], batch_idx: int) -> torch.Tensor:
         return self._step(batch, "train")

@@ -8,7 +8,7 @@ from robossl.build import build
 from robossl.errors import ConfigError
 from robossl_ggik.backbones import BACKBONES, build_backbone, count_parameters, matched_hidden
 from robossl_ggik.dataset import IKProblems
-from robossl_ggik.model import GGIK, MixturePrior
+from robossl_ggik.model import GGIK, MixturePrior, warmup_beta
 
 
 @pytest.fixture(scope="module")
@@ -134,3 +134,24 @@ def test_chunked_sampling_equals_one_pass(batch):
     one = model.sample_points(g, 5, torch.Generator().manual_seed(4), chunk_edges=1 << 30)
     many = model.sample_points(g, 5, torch.Generator().manual_seed(4), chunk_edges=1)
     torch.testing.assert_close(one, many, atol=1e-5, rtol=0)
+
+
+def test_many_draw_kl_agrees_with_one_draw_on_average_and_varies_less(batch):
+    def kl_estimates(kl_samples: int) -> torch.Tensor:
+        torch.manual_seed(0)
+        model = GGIK(hidden=16, num_layers=2, latent_dim=4, num_components=3, kl_samples=kl_samples)
+        model.eval()
+        with torch.no_grad():
+            return torch.stack([model(batch)["kl"].mean() for _ in range(40)])
+
+    one, many = kl_estimates(1), kl_estimates(64)
+    assert many.std() < 0.3 * one.std()
+    assert abs(many.mean() - one.mean()) < 3 * one.std() / 40**0.5 + 1e-6
+
+
+def test_beta_warms_up_log_linearly_to_its_final_value():
+    values = [warmup_beta(step, 1.0, 1e-4, 100) for step in (0, 50, 100, 500)]
+    assert values == pytest.approx([1e-4, 1e-2, 1.0, 1.0])
+    assert warmup_beta(50, 1e-3, None, 0) == 1e-3
+    with pytest.raises(ConfigError, match="go together"):
+        GGIK(hidden=8, num_layers=1, beta_start=1e-4)

@@ -7,6 +7,9 @@ num_layers: 5          # message-passing layers per GNN
 latent_dim: 16         # per-node latent size
 num_components: 16     # Gaussian-mixture components of the prior per node
 beta: 1.0e-3           # KL weight of the ELBO (Eq. 4.7); likelihood width sqrt(beta/(2 rec_gain)) = 7 mm
+beta_start: null       # KL warm-up: beta rises log-linearly from beta_start to beta ...
+beta_warmup_steps: 0   # ... over these optimiser steps (0 and null: constant beta)
+kl_samples: 1          # posterior draws of the Monte Carlo KL (the authors' code: 128)
 rec_gain: 10.0         # reconstruction weight of unknown nodes (anchors: 1)
 lr: 3.0e-4             # AdamW
 weight_decay: 0.01
