@@ -1,0 +1,175 @@
+"""Grasp planning (section 5.3.1 "Grasp Planning"): antipodal grasps on the target objects.
+
+The dissertation runs Grounding-DINO + SAM to find the objects a text names and
+Contact-GraspNet to propose grasps on them. In simulation the scene knows its objects: the
+text is resolved through the objects' names (``"blue plate"``, ``"plates"``, ``"cup"``,
+``"objects"``) and grasps are sampled on each object's mesh, the classic antipodal way:
+a surface point, a ray along its inward normal to the opposite contact, a finger opening
+within the gripper's bounds, and both contact normals inside the friction cone of the
+contact axis. Anything with :class:`GraspPlanner`'s ``plan`` can replace the sampler (a
+learned planner on the scene's RGB-D render, ``task.scene_rgbd``).
+
+Gripper frame convention (the Panda's grip site): ``z`` is the approach direction (from the
+palm towards the object), ``x`` the axis along which the fingers close, origin midway
+between the finger pads. The approach is the world's downward direction projected
+orthogonal to the contact axis: from above, which for plates standing in a rack is also the
+one direction the rack leaves free.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+import trimesh
+
+from robossl.errors import ConfigError
+
+__all__ = ["AntipodalPlanner", "Grasp", "GraspPlanner", "resolve_target"]
+
+DOWN = np.array([0.0, 0.0, -1.0])
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """A parallel-jaw grasp: grip-site pose in the world, finger opening, quality.
+
+    Attributes:
+        pose: ``(4, 4)`` world pose of the grip site (z approach, x closing axis).
+        width: distance between the two contacts, metres.
+        score: in [0, 1]; 1 when both contact normals lie on the contact axis.
+        target: name of the object grasped.
+        depth: how far the object reaches from the grip site towards the palm (metres);
+            small values are shallow grasps, the case tactile regrasping corrects.
+    """
+
+    pose: np.ndarray
+    width: float
+    score: float
+    target: str
+    depth: float
+
+
+class GraspPlanner(Protocol):
+    """What the collection cycle needs from a grasp planner."""
+
+    def plan(self, task: Any, physics: Any, target: str, random_state: Any) -> list[Grasp]:
+        """Candidate grasps on the objects ``target`` names, best first (may be empty)."""
+        ...
+
+
+def resolve_target(target: str, names: list[str]) -> list[str]:
+    """The object names a language target refers to.
+
+    ``"objects"`` is every object; a full name (``"blue plate"``) is that object; a
+    category in the singular or plural (``"plate"``, ``"plates"``, ``"cup"``) is every
+    object whose name ends with it.
+
+    Raises:
+        ConfigError: nothing matches; the message lists the scene's names.
+    """
+    text = " ".join(target.lower().split())
+    if text in ("objects", "object", "all"):
+        return list(names)
+    if text in names:
+        return [text]
+    singular = {text, text[:-1] if text.endswith("s") else text}
+    if text.endswith("es"):
+        singular.add(text[:-2])
+    found = [n for n in names if n.split()[-1] in singular]
+    if not found:
+        raise ConfigError(
+            f"grasp target {target!r} names no object of the scene; the scene has "
+            f"{sorted(names)} (or use a category such as 'plates', or 'objects')"
+        )
+    return found
+
+
+@dataclass
+class AntipodalPlanner:
+    """Antipodal grasps sampled on the trimesh meshes of the target objects.
+
+    Args:
+        num_samples: surface points drawn per object.
+        friction: Coulomb coefficient; the cone's half-angle is ``atan(friction)``.
+        min_width, max_width: finger opening bounds (the Panda opens to 8 cm).
+        max_depth: how far an object may reach past the grip site towards the palm before
+            the palm would hit it (the Panda's pads span ~4 cm).
+        max_axis_tilt: contact axes steeper than this (degrees from horizontal) are
+            dropped: their approach from above would be nearly along the fingers.
+    """
+
+    num_samples: int = 256
+    friction: float = 0.5
+    min_width: float = 0.002
+    max_width: float = 0.075
+    max_depth: float = 0.03
+    max_axis_tilt: float = 60.0
+
+    def plan(self, task: Any, physics: Any, target: str, random_state: Any) -> list[Grasp]:
+        """Grasps on the objects ``target`` names, in the world, best score first."""
+        rng = np.random.default_rng(random_state)
+        objects = {o.name: o for o in task.objects}
+        grasps: list[Grasp] = []
+        for name in resolve_target(target, list(objects)):
+            pose = task.object_pose(physics, name)
+            grasps += self.grasps_on_mesh(objects[name].mesh, pose, name, rng)
+        return sorted(grasps, key=lambda g: -g.score)
+
+    def grasps_on_mesh(
+        self, mesh: trimesh.Trimesh, pose: np.ndarray, name: str, rng: np.random.Generator
+    ) -> list[Grasp]:
+        """Antipodal grasps on ``mesh`` (object frame) placed at ``pose`` in the world."""
+        world = mesh.copy()
+        world.apply_transform(pose)
+        seed = int(rng.integers(2**31))
+        points, faces = trimesh.sample.sample_surface(world, self.num_samples, seed=seed)
+        normals = world.face_normals[faces]
+        hits, rays, tris = world.ray.intersects_location(
+            points - 1e-5 * normals, -normals, multiple_hits=False
+        )
+        cos_cone = math.cos(math.atan(self.friction))
+        out = []
+        for hit, ray, tri in zip(hits, rays, tris, strict=True):
+            p, n_p, n_q = points[ray], normals[ray], world.face_normals[tri]
+            axis = hit - p
+            width = float(np.linalg.norm(axis))
+            if not self.min_width <= width <= self.max_width:
+                continue
+            axis /= width
+            cos_p, cos_q = float(-n_p @ axis), float(n_q @ axis)
+            if min(cos_p, cos_q) < cos_cone:
+                continue
+            grasp_pose = self._pose((p + hit) / 2, axis)
+            if grasp_pose is None:
+                continue
+            depth = self._depth(world, grasp_pose)
+            if depth > self.max_depth:
+                continue
+            score = (min(cos_p, cos_q) - cos_cone) / (1 - cos_cone)
+            out.append(Grasp(grasp_pose, width, float(score), name, depth))
+        return out
+
+    def _pose(self, centre: np.ndarray, axis: np.ndarray) -> np.ndarray | None:
+        """Grip-site pose closing along ``axis`` and approaching from above, or None."""
+        approach = DOWN - (DOWN @ axis) * axis
+        if np.linalg.norm(approach) < math.sin(math.radians(90 - self.max_axis_tilt)):
+            return None
+        z = approach / np.linalg.norm(approach)
+        x = axis if axis[1] >= 0 else -axis  # the jaws are symmetric: one canonical sign
+        pose = np.eye(4)
+        pose[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        pose[:3, 3] = centre
+        return pose
+
+    def _depth(self, world: trimesh.Trimesh, grasp_pose: np.ndarray) -> float:
+        """Distance from the grip site to where the object ends towards the palm (0 when
+        the grip site lies outside the object already)."""
+        back = -grasp_pose[:3, 2]
+        origin = grasp_pose[:3, 3][None]
+        hits, _, _ = world.ray.intersects_location(origin, back[None], multiple_hits=True)
+        if len(hits) == 0:
+            return 0.0
+        return float(np.max((hits - origin) @ back))

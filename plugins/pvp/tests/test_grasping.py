@@ -1,0 +1,74 @@
+"""Antipodal grasps on trimesh meshes and the language target."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import trimesh
+
+from robossl.errors import ConfigError
+from robossl_pvp.grasping import AntipodalPlanner, resolve_target
+
+NAMES = ["blue plate", "green plate", "cup"]
+
+
+def standing_plate(radius=0.1, thickness=0.012):
+    """A plate as it stands in a rack slot: its faces normal to the world y axis."""
+    mesh = trimesh.creation.cylinder(radius=radius, height=thickness, sections=48)
+    pose = trimesh.transformations.rotation_matrix(math.pi / 2, [1, 0, 0])
+    pose[:3, 3] = [0.5, 0.0, 0.2]
+    return mesh, pose
+
+
+def test_targets_resolve_through_names():
+    assert resolve_target("blue plate", NAMES) == ["blue plate"]
+    assert resolve_target("Plates", NAMES) == ["blue plate", "green plate"]
+    assert resolve_target("plate", NAMES) == ["blue plate", "green plate"]
+    assert resolve_target("cups", NAMES) == ["cup"]
+    assert resolve_target("objects", NAMES) == NAMES
+    with pytest.raises(ConfigError, match=r"'red plate'.*\['blue plate', 'cup', 'green plate'\]"):
+        resolve_target("red plate", NAMES)
+
+
+def test_plate_grasps_are_antipodal_from_above():
+    mesh, pose = standing_plate()
+    planner = AntipodalPlanner(num_samples=256)
+    start = time.perf_counter()
+    grasps = planner.grasps_on_mesh(mesh, pose, "blue plate", np.random.default_rng(0))
+    elapsed = time.perf_counter() - start
+    assert len(grasps) > 10, "the faces of a standing plate near its rim are graspable"
+    assert elapsed < 2.0
+    centre, radius = pose[:3, 3], 0.1
+    for g in grasps:
+        rot = g.pose[:3, :3]
+        np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-9)
+        assert np.linalg.det(rot) > 0
+        np.testing.assert_allclose(rot[:, 2], [0, 0, -1], atol=1e-9)  # from above
+        np.testing.assert_allclose(abs(rot[1, 0]), 1, atol=1e-9)  # closing across the faces
+        assert g.width == pytest.approx(0.012, abs=1e-6)
+        assert 0 <= g.depth <= planner.max_depth
+        # the depth is the rim's height above the grip site
+        dx, dz = g.pose[0, 3] - centre[0], g.pose[2, 3] - centre[2]
+        assert g.depth == pytest.approx(math.sqrt(radius**2 - dx**2) - dz, abs=3e-3)
+        assert g.score == pytest.approx(1.0)
+
+
+def test_width_bounds_and_friction_cone():
+    mesh, pose = standing_plate(thickness=0.09)
+    assert AntipodalPlanner().grasps_on_mesh(mesh, pose, "p", np.random.default_rng(0)) == []
+    # a prism on a wedge whose faces are 30 degrees apart: outside a cone of atan(0.2)
+    # (11 deg), inside one of atan(1) (45 deg)
+    angle = math.radians(30)
+    corners = [[0, 0], [0.05, 0], [0.05 * math.cos(angle), 0.05 * math.sin(angle)]]
+    wedge = trimesh.creation.extrude_triangulation(corners, [[0, 1, 2]], 0.05)
+    rng = np.random.default_rng(0)
+    assert AntipodalPlanner(friction=0.2).grasps_on_mesh(wedge, np.eye(4), "w", rng) == []
+    assert AntipodalPlanner(friction=1.0).grasps_on_mesh(wedge, np.eye(4), "w", rng)
+
+
+def test_flat_plate_has_no_grasp_from_above():
+    """Lying flat, the faces' axis is vertical and the rim is wider than the gripper."""
+    mesh, _ = standing_plate()
+    grasps = AntipodalPlanner().grasps_on_mesh(mesh, np.eye(4), "p", np.random.default_rng(0))
+    assert grasps == []
