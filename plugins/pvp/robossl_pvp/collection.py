@@ -15,15 +15,38 @@ simulator state and returned as its cause; the caller discards the episode and g
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import multiprocessing as mp
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
 
+import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+import torch
 
-from robossl_pvp.noise import pose_to_command
+from robossl.errors import ConfigError
+from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF
+from robossl_pvp.demos import DemoWriter
+from robossl_pvp.grasping import AntipodalPlanner, Grasp, GraspPlanner
+from robossl_pvp.motion import (
+    Calibration,
+    IKFailed,
+    JointPlanner,
+    MotionFailure,
+    calibrate,
+    solve_ik,
+)
+from robossl_pvp.noise import NoiseConfig, place_commands, pose_to_command
 
 __all__ = [
-    "interpolate_poses",
+    "CAUSES",
+    "CollectionConfig",
+    "Collector",
+    "EpisodeResult",
+    "collect_demos",
+    "episode_seed",
     "place_actions",
     "relative_actions",
     "resample_nearest",
@@ -68,15 +91,397 @@ def place_actions(moves: np.ndarray, num_open: int = 5) -> np.ndarray:
     return np.vstack([closed, release]).astype(np.float32)
 
 
-def interpolate_poses(start: np.ndarray, goal: np.ndarray, num: int) -> list[np.ndarray]:
-    """``num`` poses from just after ``start`` to ``goal``: linear in position, slerp in
-    rotation (the smooth approach of section 5.3.1 "Grasping")."""
-    s = np.linspace(0.0, 1.0, num + 1)[1:]
-    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([start[:3, :3], goal[:3, :3]])))
-    out = []
-    for si, rot in zip(s, slerp(s).as_matrix(), strict=True):
-        pose = np.eye(4)
-        pose[:3, :3] = rot
-        pose[:3, 3] = (1 - si) * start[:3, 3] + si * goal[:3, 3]
-        out.append(pose)
+# -- the cycle --------------------------------------------------------------------------------
+CAUSES = ("no_grasp", "ik_failed", "planning_failed", "unstable_grasp", "dropped", "misplaced")
+"""Why an episode is discarded, in the order the cycle can meet them."""
+
+
+@dataclass(frozen=True)
+class CollectionConfig:
+    """The options of one PvP cycle (section 5.3.1); times in seconds, lengths in metres.
+
+    Attributes:
+        target: the language target of the grasp planner ("plates", "blue plate", ...).
+        ccg: close the gripper under minimal stiffness (compliant control for grasping).
+        tactile_regrasp: check the contact area after closing and regrasp deeper when it
+            covers less than ``min_coverage`` of the pad, up to ``regrasp_budget`` times.
+        noise: noise-augmented collection (section 5.3.2) with ``noise_config``.
+        record_hz: the retrieval log's rate (eq 5.1; the Panda's 120 Hz encoder log).
+        policy_hz: the place rollout's rate (eq 5.2's 1 / Δt).
+        num_open: N, the open-gripper steps ending a demonstration (eq 5.5).
+        pregrasp_offset: the pregrasp pose's offset from the grasp, against the approach.
+        clearance: the fixed position the clearance pose is sampled around, world frame.
+        clearance_sigma: σ_tr of the clearance pose's translation noise (2.5 cm).
+        max_grasp_tries: grasps tried (in random order) for a reachable one.
+        dropped_distance: the object moved this far in the gripper frame, or a pad lost
+            contact: it fell. Smaller slips and pivots are left to the final check (an
+            object that turned in the hand ends up misplaced).
+    """
+
+    target: str = "plates"
+    ccg: bool = True
+    tactile_regrasp: bool = True
+    noise: bool = False
+    noise_config: NoiseConfig = NoiseConfig()
+    record_hz: float = 120.0
+    policy_hz: float = 5.0
+    num_open: int = 5
+    pregrasp_offset: float = 0.08
+    clearance: tuple[float, float, float] = (-0.05, 0.0, 0.42)
+    clearance_sigma: float = 0.025
+    approach_time: float = 0.8
+    close_time: float = 0.6
+    retrieve_time: float = 1.2
+    transfer_speed: float = 1.0
+    min_coverage: float = 0.35
+    regrasp_budget: int = 2
+    max_regrasp_shift: float = 0.02
+    max_grasp_tries: int = 6
+    dropped_distance: float = 0.05
+
+
+@dataclass
+class EpisodeResult:
+    """One cycle: ``cause`` None and the demonstration, or the cause it was discarded for.
+
+    ``tactile`` holds the readings before and after each regrasp (Fig 5.4);
+    ``timings`` the wall seconds of each phase.
+    """
+
+    cause: str | None
+    obs: dict[str, np.ndarray] = field(default_factory=dict)
+    actions: np.ndarray | None = None
+    attrs: dict[str, Any] = field(default_factory=dict)
+    tactile: list[Any] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+    detail: str = ""
+
+
+class Collector:
+    """Runs PvP cycles on one environment (a worker holds one).
+
+    Args:
+        env: a ``composer.Environment`` of a PvP task (``make_dish_rack(...)``).
+        config: the cycle's options.
+        planner: the grasp planner (default: :class:`~robossl_pvp.grasping.AntipodalPlanner`).
+    """
+
+    def __init__(
+        self, env, config: CollectionConfig | None = None, planner: GraspPlanner | None = None
+    ):
+        from robossl_ggik import robots
+
+        self.env, self.config = env, config or CollectionConfig()
+        self.planner = planner or AntipodalPlanner()
+        self.robot = robots.get("panda")
+        self._calibration: Calibration | None = None
+
+    @property
+    def task(self):
+        """The environment's task (the one door to the physics)."""
+        return self.env.task
+
+    def calibration(self) -> Calibration:
+        """GGIK-to-simulator transforms, measured once per environment (its base is fixed)."""
+        if self._calibration is None:
+            generator = torch.Generator().manual_seed(0)
+            configurations = self.robot.sample(6, generator).numpy()
+            self._calibration = calibrate(self._grip_pose_at, self.robot, configurations)
+        return self._calibration
+
+    def _grip_pose_at(self, q: np.ndarray) -> np.ndarray:
+        """The simulator's grip-site pose at arm angles ``q``, state restored afterwards."""
+        physics, task = self.env.physics, self.task
+        model, data = physics.model.ptr, physics.data.ptr
+        saved = data.qpos.copy()
+        data.qpos[task.panda.qpos_index] = q
+        mujoco.mj_kinematics(model, data)
+        pose = task.ee_pose(physics)
+        data.qpos[:] = saved
+        mujoco.mj_forward(model, data)
+        return pose
+
+    def collect_episode(self, seed: int) -> EpisodeResult:
+        """Reset the task with ``seed`` and run one cycle; never raises for a failed cycle."""
+        rng = np.random.default_rng(seed)
+        self.env.random_state.seed(seed % 2**32)
+        self.env.reset()
+        timings: dict[str, float] = {}
+        try:
+            result = self._cycle(rng, timings)
+        except MotionFailure as failure:
+            result = EpisodeResult(failure.cause, detail=str(failure))
+        result.timings = timings
+        result.attrs.setdefault("seed", int(seed))
+        return result
+
+    # -- phases --------------------------------------------------------------------------
+    def _cycle(self, rng: np.random.Generator, timings: dict[str, float]) -> EpisodeResult:
+        cfg, task, physics = self.config, self.task, self.env.physics
+        clock = time.perf_counter()
+        grasps = self.planner.plan(task, physics, cfg.target, rng)
+        timings["grasp_planning"] = time.perf_counter() - clock
+        if not grasps:
+            return EpisodeResult("no_grasp", detail=f"no antipodal grasp on {cfg.target!r}")
+        clock = time.perf_counter()
+        grasp, q_pregrasp = self._reachable_grasp(grasps, rng)
+        timings["ik"] = time.perf_counter() - clock
+        clock = time.perf_counter()
+        self._transfer(q_pregrasp)
+        timings["transfer"] = time.perf_counter() - clock
+        clock = time.perf_counter()
+        grasp_pose, readings, stable = self._grasp(grasp)
+        timings["grasp"] = time.perf_counter() - clock
+        attrs = {"target": grasp.target, "grasp_depth": grasp.depth, "regrasps": len(readings) - 1}
+        if not stable:
+            return EpisodeResult(
+                "unstable_grasp",
+                attrs=attrs,
+                tactile=readings,
+                detail="contact area below threshold after the regrasp budget",
+            )
+        clock = time.perf_counter()
+        retrieval, dropped = self._retrieve(grasp.target, rng)
+        timings["retrieve"] = time.perf_counter() - clock
+        if dropped:
+            return EpisodeResult(
+                "dropped",
+                attrs=attrs,
+                tactile=readings,
+                detail=f"{grasp.target} slipped during the retrieval",
+            )
+        clock = time.perf_counter()
+        obs, actions = self._place(retrieval, rng)
+        timings["place"] = time.perf_counter() - clock
+        attrs["num_place_steps"] = len(actions) - cfg.num_open
+        if not task.object_in_goal(physics, grasp.target):
+            return EpisodeResult(
+                "misplaced",
+                attrs=attrs,
+                tactile=readings,
+                detail=f"{grasp.target} is not back in its goal",
+            )
+        return EpisodeResult(None, obs, actions, attrs, readings)
+
+    def _reachable_grasp(self, grasps, rng):
+        """A grasp chosen at random whose pregrasp and grasp poses IK reaches collision-free;
+        the jaws are symmetric, so each grasp is also tried turned half a turn."""
+        task, physics, cfg = self.task, self.env.physics, self.config
+        calibration, q_now = self.calibration(), task.arm_qpos(physics)
+
+        def collides(q):
+            return task.in_collision(physics, q)
+
+        tried = [grasps[i] for i in rng.permutation(len(grasps))[: cfg.max_grasp_tries]]
+        last: MotionFailure | None = None
+        for grasp in tried:
+            for turn in (np.eye(4), _HALF_TURN):
+                pose = grasp.pose @ turn
+                pregrasp = pose @ _offset(-cfg.pregrasp_offset)
+                try:
+                    q_pre = solve_ik(self.robot, calibration, pregrasp, q_now, collides)
+                    solve_ik(self.robot, calibration, pose, q_pre, collides)
+                except IKFailed as failure:
+                    last = failure
+                    continue
+                return replace(grasp, pose=pose), q_pre
+        raise last
+
+    def _transfer(self, q_goal: np.ndarray) -> None:
+        """RRTConnect from the current configuration, tracked waypoint by waypoint."""
+        task, physics, cfg = self.task, self.env.physics, self.config
+        planner = JointPlanner(
+            self.robot.lower.numpy(),
+            self.robot.upper.numpy(),
+            lambda q: task.in_collision(physics, q),
+        )
+        path = planner.plan(task.arm_qpos(physics), q_goal)
+        fk = self.robot.fk(torch.as_tensor(path)).numpy()
+        poses = self.calibration().grip_pose(fk)
+        steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        for pose, step in zip(poses[1:], steps, strict=True):
+            task.servo(physics, pose, gripper=0.0, duration=max(step / cfg.transfer_speed, 0.02))
+        task.servo(physics, poses[-1], gripper=0.0, duration=0.1, hold=0.3)
+
+    def _grasp(self, grasp: Grasp):
+        """Approach, close (CCG when enabled), and with TR regrasp deeper while the contact
+        area is small. Returns the grasp pose used, the tactile readings, stability."""
+        task, physics, cfg = self.task, self.env.physics, self.config
+        closing = COMPLIANT if cfg.ccg else STIFF
+        pose, readings = grasp.pose, []
+        for attempt in range(cfg.regrasp_budget + 1):
+            task.servo(physics, pose, gripper=0.0, duration=cfg.approach_time, hold=0.2)
+            task.servo(physics, pose, gripper=1.0, stiffness=closing, duration=cfg.close_time)
+            reading = task.tactile(physics)
+            readings.append(reading)
+            if not cfg.tactile_regrasp or reading.coverage >= cfg.min_coverage:
+                return pose, readings, True
+            if attempt == cfg.regrasp_budget:
+                break
+            task.servo(physics, pose, gripper=0.0, stiffness=closing, duration=cfg.close_time)
+            pose = pose @ _offset(self._depth_correction(reading))
+        return pose, readings, False
+
+    def _depth_correction(self, reading) -> float:
+        """How much deeper to grasp: the contact centroid's offset towards the fingertip
+        (``z > 0`` in the pad frame) is how far the object sits short of the pad's centre;
+        without any contact, a pad's half length."""
+        offsets = reading.centroids[:, 1]
+        shift = float(np.nanmax(offsets)) if np.isfinite(offsets).any() else 0.01
+        return float(np.clip(shift, 0.004, self.config.max_regrasp_shift))
+
+    def _retrieve(self, target: str, rng: np.random.Generator):
+        """Under rotational compliance through the pregrasp to a sampled clearance pose,
+        logging the grip site at ``record_hz`` (eq 5.1). Returns the log and whether the
+        object moved in the hand (slipped or fell)."""
+        task, physics, cfg = self.task, self.env.physics, self.config
+        start = task.ee_pose(physics)
+        held = np.linalg.inv(start) @ task.object_pose(physics, target)
+        pregrasp = start @ _offset(-cfg.pregrasp_offset)
+        clearance = np.eye(4)
+        clearance[:3, :3] = start[:3, :3]
+        clearance[:3, 3] = np.asarray(cfg.clearance) + rng.normal(0.0, cfg.clearance_sigma, 3)
+        log = []
+        for goal in (pregrasp, clearance):
+            samples = task.servo(
+                physics,
+                goal,
+                gripper=1.0,
+                stiffness=ROTATION_COMPLIANT,
+                duration=cfg.retrieve_time,
+                record_hz=cfg.record_hz,
+            )
+            offset = log[-1][0] if log else 0.0
+            log += [(offset + t, p) for t, p in samples[1 if log else 0 :]]
+        now = np.linalg.inv(task.ee_pose(physics)) @ task.object_pose(physics, target)
+        moved = float(np.linalg.norm(now[:3, 3] - held[:3, 3]))
+        lost = float(task.tactile(physics).forces.min()) <= 0.0
+        return log, lost or moved > cfg.dropped_distance
+
+    def _place(self, retrieval, rng: np.random.Generator):
+        """Eqs 5.2-5.5: resample, reverse, relative actions, roll out through ``env.step``."""
+        cfg = self.config
+        times, poses = zip(*retrieval, strict=True)
+        place = resample_nearest(times, poses, 1.0 / cfg.policy_hz)[::-1]
+        noise = cfg.noise_config if cfg.noise else None
+        executed, recorded = place_commands(place, rng if noise else None, noise)
+        labels = place_actions(recorded, cfg.num_open)
+        commands = place_actions(executed, cfg.num_open)
+        frames = [self._wrist_frame()]
+        for command in commands[:-1]:
+            frames.append(self.env.step(command).observation["wrist_rgb"])
+        self.env.step(commands[-1])
+        return {"wrist_rgb": np.stack(frames)}, labels
+
+    def _wrist_frame(self) -> np.ndarray:
+        """The wrist camera now (the last environment step's frame predates the servoing)."""
+        camera = self.task.observables["wrist_rgb"]
+        return np.asarray(camera.observation_callable(self.env.physics)())
+
+
+_HALF_TURN = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def _offset(distance: float) -> np.ndarray:
+    """A move of ``distance`` along the grip site's approach axis (its z)."""
+    out = np.eye(4)
+    out[2, 3] = distance
     return out
+
+
+# -- many episodes: worker processes, one writer -------------------------------------------
+def episode_seed(seed: int, episode: int) -> int:
+    """The seed of episode ``episode`` of a collection seeded ``seed`` (independent streams)."""
+    return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+
+
+# -- collection in worker processes ----------------------------------------------------------
+_worker: Collector | None = None
+_worker_error: BaseException | None = None
+
+
+def _init_worker(factory: Callable[[], Any], config: CollectionConfig) -> None:
+    # An initializer that raises makes the pool respawn workers forever: keep the error and
+    # raise it from the first task instead.
+    global _worker, _worker_error
+    try:
+        _worker = Collector(factory(), config)
+    except Exception as err:
+        _worker_error = err
+
+
+def _run_episode(args: tuple[int, int]) -> tuple[int, EpisodeResult]:
+    if _worker_error is not None:
+        raise _worker_error
+    seed, episode = args
+    return episode, _worker.collect_episode(episode_seed(seed, episode))
+
+
+def _results(factory, config, seed, start, num_workers) -> Iterator[tuple[int, EpisodeResult]]:
+    """Episodes ``start, start+1, ...`` in order, from ``num_workers`` processes (0: here)."""
+    episodes = ((seed, k) for k in range(start, 2**62))
+    if num_workers == 0:
+        _init_worker(factory, config)
+        yield from map(_run_episode, episodes)
+        return
+    # spawn: a forked child would inherit this process's OpenGL/EGL state.
+    with mp.get_context("spawn").Pool(num_workers, _init_worker, (factory, config)) as pool:
+        yield from pool.imap(_run_episode, episodes)
+
+
+def collect_demos(
+    factory: Callable[[], Any],
+    path: str | Path,
+    num_demos: int,
+    config: CollectionConfig,
+    seed: int,
+    env_args: dict[str, Any],
+    max_attempts: int,
+    num_workers: int = 2,
+    valid_fraction: float = 0.1,
+    progress: bool = True,
+) -> DemoWriter:
+    """Collect successful episodes into ``path`` until it holds ``num_demos``.
+
+    Workers each hold one environment and a :class:`Collector`; this process alone writes
+    the file, in episode order (``imap``), so the committed and failed episodes are always
+    a prefix of the episode numbers. The file is continued where a previous (killed) run
+    left it: numbering resumes after the committed and the counted-as-failed episodes.
+
+    Raises:
+        ConfigError: ``max_attempts`` episodes ran (over all runs) without enough successes;
+            the message gives the failures by cause, and the file keeps what was collected.
+    """
+    from tqdm.auto import tqdm
+
+    writer = DemoWriter(path, env_args, valid_fraction)
+    failures = writer.failures()
+    start = writer.num_demos + sum(failures.values())
+    if writer.num_demos >= num_demos:
+        return writer
+    bar = tqdm(
+        total=num_demos,
+        initial=writer.num_demos,
+        desc="pvp demos",
+        unit="episode",
+        disable=not progress,
+    )
+    with bar:
+        bar.set_postfix(failures or {"failures": 0})
+        for episode, result in _results(factory, config, seed, start, num_workers):
+            if result.cause is None:
+                writer.add(result.obs, result.actions, attrs={**result.attrs, "episode": episode})
+                bar.update(1)
+            else:
+                writer.count_failure(result.cause)
+                failures[result.cause] = failures.get(result.cause, 0) + 1
+                bar.set_postfix(failures)
+            if writer.num_demos >= num_demos:
+                return writer
+            if episode + 1 >= max_attempts:
+                raise ConfigError(
+                    f"PvP collected {writer.num_demos} of {num_demos} demonstrations in "
+                    f"{episode + 1} episodes (dataset.max_attempts={max_attempts}); failures by "
+                    f"cause: {failures}. Kept in {path}; raise max_attempts to go on."
+                )
+    return writer

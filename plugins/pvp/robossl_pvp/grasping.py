@@ -2,12 +2,17 @@
 
 The dissertation runs Grounding-DINO + SAM to find the objects a text names and
 Contact-GraspNet to propose grasps on them. In simulation the scene knows its objects: the
-text is resolved through the objects' names (``"blue plate"``, ``"plates"``, ``"cup"``,
-``"objects"``) and grasps are sampled on each object's mesh, the classic antipodal way:
-a surface point, a ray along its inward normal to the opposite contact, a finger opening
-within the gripper's bounds, and both contact normals inside the friction cone of the
-contact axis. Anything with :class:`GraspPlanner`'s ``plan`` can replace the sampler (a
-learned planner on the scene's RGB-D render, ``task.scene_rgbd``).
+task resolves the text through its objects' names, kinds and colours
+(``task.resolve_target``: ``"blue plate"``, ``"plates"``, ``"cup"``, ``"objects"``; an
+unknown target is a ConfigError listing them) and grasps are sampled on each object's mesh,
+the classic antipodal way: a surface point, a ray along its inward normal to the opposite
+contact, a finger opening within the gripper's bounds, and both contact normals inside the
+friction cone of the contact axis. One more filter is physical: gravity's moment about the
+contact axis must be small, since a two-pad grasp resists turning about that axis only by
+the pads' torsional friction (measured here: a plate held 2-6 cm beside its centre of mass
+pivots 4-7 cm in the hand during a retrieval). Anything with :class:`GraspPlanner`'s
+``plan`` can replace the sampler (a learned planner on the scene's RGB-D render,
+``task.scene_rgbd``).
 
 Gripper frame convention (the Panda's grip site): ``z`` is the approach direction (from the
 palm towards the object), ``x`` the axis along which the fingers close, origin midway
@@ -25,9 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 import trimesh
 
-from robossl.errors import ConfigError
-
-__all__ = ["AntipodalPlanner", "Grasp", "GraspPlanner", "resolve_target"]
+__all__ = ["AntipodalPlanner", "Grasp", "GraspPlanner"]
 
 DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -60,33 +63,6 @@ class GraspPlanner(Protocol):
         ...
 
 
-def resolve_target(target: str, names: list[str]) -> list[str]:
-    """The object names a language target refers to.
-
-    ``"objects"`` is every object; a full name (``"blue plate"``) is that object; a
-    category in the singular or plural (``"plate"``, ``"plates"``, ``"cup"``) is every
-    object whose name ends with it.
-
-    Raises:
-        ConfigError: nothing matches; the message lists the scene's names.
-    """
-    text = " ".join(target.lower().split())
-    if text in ("objects", "object", "all"):
-        return list(names)
-    if text in names:
-        return [text]
-    singular = {text, text[:-1] if text.endswith("s") else text}
-    if text.endswith("es"):
-        singular.add(text[:-2])
-    found = [n for n in names if n.split()[-1] in singular]
-    if not found:
-        raise ConfigError(
-            f"grasp target {target!r} names no object of the scene; the scene has "
-            f"{sorted(names)} (or use a category such as 'plates', or 'objects')"
-        )
-    return found
-
-
 @dataclass
 class AntipodalPlanner:
     """Antipodal grasps sampled on the trimesh meshes of the target objects.
@@ -99,6 +75,8 @@ class AntipodalPlanner:
             the palm would hit it (the Panda's pads span ~4 cm).
         max_axis_tilt: contact axes steeper than this (degrees from horizontal) are
             dropped: their approach from above would be nearly along the fingers.
+        max_moment_arm: largest horizontal distance (metres) of the object's centre of
+            mass from the contact axis, i.e. gravity's moment about it per unit weight.
     """
 
     num_samples: int = 256
@@ -107,13 +85,14 @@ class AntipodalPlanner:
     max_width: float = 0.075
     max_depth: float = 0.03
     max_axis_tilt: float = 60.0
+    max_moment_arm: float = 0.015
 
     def plan(self, task: Any, physics: Any, target: str, random_state: Any) -> list[Grasp]:
         """Grasps on the objects ``target`` names, in the world, best score first."""
         rng = np.random.default_rng(random_state)
         objects = {o.name: o for o in task.objects}
         grasps: list[Grasp] = []
-        for name in resolve_target(target, list(objects)):
+        for name in task.resolve_target(target):
             pose = task.object_pose(physics, name)
             grasps += self.grasps_on_mesh(objects[name].mesh, pose, name, rng)
         return sorted(grasps, key=lambda g: -g.score)
@@ -131,6 +110,7 @@ class AntipodalPlanner:
             points - 1e-5 * normals, -normals, multiple_hits=False
         )
         cos_cone = math.cos(math.atan(self.friction))
+        com = world.center_mass
         out = []
         for hit, ray, tri in zip(hits, rays, tris, strict=True):
             p, n_p, n_q = points[ray], normals[ray], world.face_normals[tri]
@@ -139,6 +119,8 @@ class AntipodalPlanner:
             if not self.min_width <= width <= self.max_width:
                 continue
             axis /= width
+            if abs(axis @ np.cross(com - (p + hit) / 2, DOWN)) > self.max_moment_arm:
+                continue
             cos_p, cos_q = float(-n_p @ axis), float(n_q @ axis)
             if min(cos_p, cos_q) < cos_cone:
                 continue

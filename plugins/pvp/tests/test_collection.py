@@ -7,7 +7,6 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from robossl_pvp.collection import (
-    interpolate_poses,
     place_actions,
     relative_actions,
     resample_nearest,
@@ -66,15 +65,6 @@ def test_translation_is_in_the_end_effector_frame():
     np.testing.assert_allclose(move, [0.1, 0, 0, 0, 0, 0], atol=1e-12)
 
 
-def test_interpolation_is_linear_and_slerp():
-    start, goal = pose([0, 0, 0]), pose([1, 0, 0], [0, 0, 1.0])
-    path = interpolate_poses(start, goal, 4)
-    assert len(path) == 4
-    np.testing.assert_allclose(path[-1], goal, atol=1e-12)
-    np.testing.assert_allclose(path[1][:3, 3], [0.5, 0, 0])
-    np.testing.assert_allclose(Rotation.from_matrix(path[1][:3, :3]).as_rotvec(), [0, 0, 0.5])
-
-
 def test_perturbation_follows_eqs_5_6_and_5_7():
     config = NoiseConfig()
     command = np.array([0.01, 0.0, -0.02, 0.0, 0.0, math.radians(3)])
@@ -117,3 +107,57 @@ def test_short_trajectories(steps):
     place = [pose([0, 0, i]) for i in range(steps + 1)]
     assert relative_actions(place).shape == (steps, 6)
     assert place_actions(relative_actions(place)).shape == (steps + 5, 7)
+
+
+# -- the real simulator -----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def collector():
+    from robossl_pvp.collection import CollectionConfig, Collector
+    from robossl_pvp.tasks import make_dish_rack
+
+    env = make_dish_rack(num_plates=2, image_size=64, random_state=0)
+    env.reset()
+    return Collector(env, CollectionConfig())
+
+
+def test_ik_reaches_grip_site_poses_in_mujoco(collector):
+    """The calibration is constant and IK solutions land on the grip-site target to ~1 mm."""
+    import torch
+
+    from robossl_pvp.motion import solve_ik
+
+    calibration = collector.calibration()
+    assert calibration.residual < 1e-5
+    task, physics = collector.task, collector.env.physics
+    before = task.arm_qpos(physics)
+    q_ref = collector.robot.sample(3, torch.Generator().manual_seed(4)).numpy()
+    for q in q_ref:
+        target = collector._grip_pose_at(q)
+        solution = solve_ik(collector.robot, calibration, target, q, lambda q: False)
+        reached = collector._grip_pose_at(solution)
+        assert np.linalg.norm(reached[:3, 3] - target[:3, 3]) < 1.5e-3
+        assert np.linalg.norm(reached[:3, :3] - target[:3, :3]) < 2e-2
+    np.testing.assert_array_equal(task.arm_qpos(physics), before)  # the state is restored
+
+
+def test_one_real_episode(collector):
+    """A full cycle at 64x64: a demonstration of eq 5.5's shape, or a cause from the list."""
+    from robossl_pvp.collection import CAUSES
+
+    results = [collector.collect_episode(seed) for seed in (0, 4)]
+    for result in results:
+        assert result.cause is None or result.cause in CAUSES, result.detail
+        assert result.timings["grasp_planning"] < 2.0
+    done = [r for r in results if r.cause is None]
+    assert done, [(r.cause, r.detail) for r in results]
+    result = done[0]
+    steps = result.attrs["num_place_steps"]
+    assert steps >= 5  # 2 x 1.2 s of retrieval at 5 Hz
+    assert result.actions.shape == (steps + 5, 7)
+    assert result.obs["wrist_rgb"].shape == (steps + 5, 64, 64, 3)
+    assert result.obs["wrist_rgb"].dtype == np.uint8
+    np.testing.assert_array_equal(result.actions[:steps, 6], 1)
+    np.testing.assert_array_equal(result.actions[steps:], 0)
+    assert result.tactile and result.tactile[-1].coverage >= collector.config.min_coverage
+    # the place moves end where the retrieval started: the grasp pose, below the clearance
+    assert result.actions[:steps, 2].sum() > 0.1  # net motion along the approach axis

@@ -7,10 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from robossl.errors import ConfigError
-from robossl_pvp.grasping import AntipodalPlanner, resolve_target
-
-NAMES = ["blue plate", "green plate", "cup"]
+from robossl_pvp.grasping import AntipodalPlanner
 
 
 def standing_plate(radius=0.1, thickness=0.012):
@@ -19,16 +16,6 @@ def standing_plate(radius=0.1, thickness=0.012):
     pose = trimesh.transformations.rotation_matrix(math.pi / 2, [1, 0, 0])
     pose[:3, 3] = [0.5, 0.0, 0.2]
     return mesh, pose
-
-
-def test_targets_resolve_through_names():
-    assert resolve_target("blue plate", NAMES) == ["blue plate"]
-    assert resolve_target("Plates", NAMES) == ["blue plate", "green plate"]
-    assert resolve_target("plate", NAMES) == ["blue plate", "green plate"]
-    assert resolve_target("cups", NAMES) == ["cup"]
-    assert resolve_target("objects", NAMES) == NAMES
-    with pytest.raises(ConfigError, match=r"'red plate'.*\['blue plate', 'cup', 'green plate'\]"):
-        resolve_target("red plate", NAMES)
 
 
 def test_plate_grasps_are_antipodal_from_above():
