@@ -77,7 +77,7 @@ class Stiffness:
 #: Free-space motion: tracks a pose to a millimetre.
 STIFF = Stiffness()
 #: Compliant control for grasping (CCG): minimal stiffness while the fingers close.
-COMPLIANT = Stiffness(translational=4.0, rotational=2.0, nullspace=5.0)
+COMPLIANT = Stiffness(translational=15.0, rotational=5.0, nullspace=5.0)
 #: Retrieval under rotational compliance: stiff translations, a free (damped) wrist.
 ROTATION_COMPLIANT = Stiffness(rotational=0.0)
 

@@ -12,7 +12,12 @@ configuration for the motion planner.
 Actions (``env.step``) are README's 7 floats at 5 Hz: a relative end-effector motion in the
 current end-effector frame (translation, rotation vector) and a gripper closure; each is
 applied by moving the impedance controller's reference from the measured pose to the
-commanded one with a minimum-jerk profile over the 0.2 s control step.
+commanded one with a minimum-jerk profile over the 0.2 s control step. Consecutive actions
+chain on the previous step's commanded pose, not on the measured one: the arm lags its
+reference by ~1/sqrt(Kp) (30 ms), and restarting from the measured pose would lose that lag at
+every step (a quarter of each 2 cm step, measured), so a reversed demonstration would not
+retrace its path. When the measured pose is more than :attr:`PvpTask.chain_limit` from the
+commanded one (the arm is blocked), the next action starts from the measured pose instead.
 
 The controller writes ``physics.data.ctrl`` and every reading comes from ``physics.data``:
 a write through an MJCF binding marks ``mjcf.Physics`` dirty, and its next bound read would
@@ -35,7 +40,14 @@ from dm_env import specs
 
 from robossl.errors import ConfigError
 from robossl.validation import PositiveFloat, PositiveInt, validated
-from robossl_pvp.control import STIFF, ImpedanceController, Stiffness, interpolate_pose, min_jerk
+from robossl_pvp.control import (
+    STIFF,
+    ImpedanceController,
+    Stiffness,
+    interpolate_pose,
+    min_jerk,
+    pose_error,
+)
 from robossl_pvp.entities import (
     COLOURS,
     Bowl,
@@ -104,6 +116,8 @@ class PvpTask(composer.Task):
     goal_tolerance = (0.015, np.deg2rad(8.0))
     #: Bounds of one action: translation (m), rotation (rad), gripper closure.
     action_bounds = (0.05, 0.5)
+    #: Largest gap (m, rad) between measured and commanded pose an action still chains on.
+    chain_limit = (0.02, 0.2)
 
     def __init__(self, image_size: int = 128, control_timestep: float = 0.2):
         self.arena = Workspace()
@@ -122,6 +136,7 @@ class PvpTask(composer.Task):
         self._goals: dict[str, np.ndarray] = {}
         self.set_timesteps(control_timestep, 0.002)
         self._reference = (np.eye(4), np.eye(4), 0.0, 1.0)
+        self._chain = False
 
     # ----- scene -----------------------------------------------------------------------
 
@@ -287,6 +302,7 @@ class PvpTask(composer.Task):
         """
         self.panda.command_gripper(physics, gripper)
         self._set_reference(physics, target_pose, duration)
+        self._chain = False
         stiffness = stiffness or STIFF
         dt = physics.model.opt.timestep
         steps = int(round((duration + hold) / dt))
@@ -370,7 +386,16 @@ class PvpTask(composer.Task):
         mujoco.mju_quat2Mat(mat, quat)
         delta[:3, :3] = mat.reshape(3, 3)
         self.panda.command_gripper(physics, action[6])
-        self._set_reference(physics, self.ee_pose(physics) @ delta, self.control_timestep)
+        self._set_reference(physics, self._action_base(physics) @ delta, self.control_timestep)
+        self._chain = True
+
+    def _action_base(self, physics) -> np.ndarray:
+        """The pose an action is relative to: the last commanded one, unless the arm lags it."""
+        measured, commanded = self.ee_pose(physics), self._reference[1]
+        gap = pose_error(commanded, measured)
+        close = np.linalg.norm(gap[:3]) <= self.chain_limit[0]
+        close = close and np.linalg.norm(gap[3:]) <= self.chain_limit[1]
+        return commanded if self._chain and close else measured
 
     def before_substep(self, physics, action, random_state) -> None:
         """One controller update per physics step."""

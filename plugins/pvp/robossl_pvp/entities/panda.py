@@ -5,6 +5,9 @@ joints driven by ``motor`` actuators (the impedance controller of :mod:`robossl_
 writes joint torques) and two fingers driven by position actuators. Three changes to the
 files as shipped, each for a physical reason:
 
+* the fingers are coupled (``q1 = -q2``, an equality constraint) as the real gripper's are
+  by its mechanism: they close symmetrically about the hand, so a hand that is not centred
+  on an object pushes the object towards its centre line, which a stiff arm resists;
 * the finger position gains are raised so a closed command saturates the actuators' 20 N
   force limit whatever the object's thickness (robosuite's gain gives ~6 N on a 12 mm plate:
   too little to hold it), so the grip force is a constant of the hand, not of the object;
@@ -65,6 +68,9 @@ class Panda(composer.Entity):
         self.joints = [self._mjcf_root.find("joint", f"joint{i}") for i in range(1, 8)]
         self.motors = [self._mjcf_root.find("actuator", f"torq_j{i}") for i in range(1, 8)]
         self.fingers = [gripper.find("joint", f"finger_joint{i}") for i in (1, 2)]
+        gripper.equality.add(
+            "joint", joint1=self.fingers[0], joint2=self.fingers[1], polycoef=[0, -1, 0, 0, 0]
+        )
         self.finger_actuators = list(gripper.actuator.all_children())
         for actuator in self.finger_actuators:
             actuator.kp = _FINGER_KP

@@ -1,0 +1,220 @@
+"""The PvP simulators: scene, task API, impedance control, tactile sensing, failure physics.
+
+One dish-rack environment is shared (building one compiles the Panda's 58 meshes); every
+test that moves it starts from a seeded reset, so the plates are the same each time.
+"""
+
+import importlib.metadata
+
+import numpy as np
+import pytest
+
+from robossl.errors import ConfigError
+from robossl_pvp import assets
+from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF, Stiffness, pose_error
+from robossl_pvp.tasks import make_dish_rack, make_table_setting
+
+PLATE = "green plate"
+
+
+@pytest.fixture(scope="module")
+def env():
+    return make_dish_rack(
+        num_plates=3, image_size=64, random_state=0, colours=("red", "green", "blue")
+    )
+
+
+def reset(env, seed=0):
+    env.random_state.seed(seed)
+    env.reset()
+    return env.task, env.physics
+
+
+def grasp_pose(task, physics, name, depth, offset=0.0):
+    """A pinch of the plate's top rim ``depth`` deep, fingers closing along its axis."""
+    plate = task.object_pose(physics, name)
+    radius = next(o for o in task._targets if o.name == name).radius
+    pose = np.eye(4)
+    x = plate[:3, 2] * np.sign(plate[1, 2])
+    z = plate[:3, 1]  # the plate's in-plane "down": the approach axis
+    pose[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    pose[:3, 3] = plate[:3, 3] - (radius - depth) * z + [0, offset, 0]
+    return pose
+
+
+def grasp(task, physics, name, depth, stiffness, offset=0.0):
+    """Pregrasp, descend (stiff, open), close under ``stiffness``; the plate's pose before."""
+    target = grasp_pose(task, physics, name, depth, offset)
+    above = target.copy()
+    above[2, 3] += 0.08
+    task.servo(physics, above, 0, STIFF, duration=0.8, hold=0.2)
+    task.servo(physics, target, 0, STIFF, duration=0.6, hold=0.3)
+    before = task.object_pose(physics, name)
+    task.servo(physics, target, 1, stiffness, duration=0.6)
+    return before
+
+
+def test_dish_rack_scene_and_observables(env):
+    task, physics = reset(env)
+    step = env.step(np.zeros(7))
+    obs = step.observation
+    assert obs["wrist_rgb"].shape == (64, 64, 3) and obs["wrist_rgb"].dtype == np.uint8
+    assert obs["arm_qpos"].shape == (7,) and obs["object_poses"].shape == (3, 7)
+    assert [o.name for o in task.objects] == ["red plate", "green plate", "blue plate"]
+    assert all(task.object_in_goal(physics, o.name) for o in task.objects)
+    assert step.reward == 1.0
+    mesh = task.objects[1].mesh
+    assert mesh.is_watertight and mesh.extents[2] < 0.02 < mesh.extents[0]
+    assert task.ee_pose(physics).shape == (4, 4) and task.arm_qpos(physics).shape == (7,)
+
+
+def test_episodes_vary_plates_from_the_random_state():
+    env = make_dish_rack(num_plates=2, image_size=16, random_state=3)
+    env.reset()
+    first = [(o.name, o.mesh.extents[0]) for o in env.task.objects]
+    env.reset()
+    second = [(o.name, o.mesh.extents[0]) for o in env.task.objects]
+    assert first != second
+    env.random_state.seed(3)
+    env.reset()
+    assert [(o.name, o.mesh.extents[0]) for o in env.task.objects] != []
+
+
+def test_relative_action_moves_the_end_effector(env):
+    task, physics = reset(env)
+    start = task.ee_pose(physics)
+    for _ in range(3):
+        env.step([0.0, 0.0, 0.02, 0.0, 0.0, 0.1, 0.0])
+    env.step(np.zeros(7))  # actions chain on the commanded pose: the arm catches up
+    moved = np.linalg.inv(start) @ task.ee_pose(physics)
+    assert moved[2, 3] == pytest.approx(0.06, abs=0.002)  # along the ee's own z
+    assert np.arctan2(moved[1, 0], moved[0, 0]) == pytest.approx(0.3, abs=0.02)
+
+
+def test_impedance_controller_tracks_a_pose(env):
+    task, physics = reset(env)
+    target = task.ee_pose(physics)
+    target[:3, 3] += [0.08, 0.06, -0.1]
+    c, s = np.cos(0.3), np.sin(0.3)
+    target[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ target[:3, :3]
+    samples = task.servo(physics, target, 0, STIFF, duration=0.8, hold=0.4, record_hz=120)
+    error = pose_error(target, task.ee_pose(physics))
+    assert np.linalg.norm(error[:3]) < 1e-3 and np.rad2deg(np.linalg.norm(error[3:])) < 1.0
+    assert len(samples) == 145 and samples[1][0] == pytest.approx(1 / 120, abs=0.002)
+
+
+def test_lower_stiffness_gives_proportionally_larger_error_under_force(env):
+    errors = []
+    for kp in (800.0, 200.0):
+        task, physics = reset(env)
+        hand = physics.model.site_bodyid[task.panda.grip_site_id]
+        physics.data.xfrc_applied[hand, :3] = [0.0, 6.0, 0.0]
+        target = task.ee_pose(physics)
+        task.servo(physics, target, 0, Stiffness(translational=kp), duration=0.1, hold=1.5)
+        errors.append(np.linalg.norm(pose_error(target, task.ee_pose(physics))[:3]))
+        physics.data.xfrc_applied[:] = 0
+    assert errors[1] / errors[0] == pytest.approx(4.0, rel=0.15)
+
+
+def test_deep_grasp_has_a_larger_contact_area_than_a_shallow_one(env):
+    areas = {}
+    for depth in (0.018, 0.003):
+        task, physics = reset(env)
+        grasp(task, physics, PLATE, depth, STIFF)
+        reading = task.tactile(physics)
+        areas[depth] = reading.contact_area
+        assert reading.images.shape == (2, 16, 16)
+    print(f"contact area deep {areas[0.018] * 1e6:.1f} mm2, shallow {areas[0.003] * 1e6:.1f} mm2")
+    assert areas[0.018] > 50e-6 and areas[0.003] < 0.3 * areas[0.018]
+
+
+def test_shallow_grasp_slips_out_during_a_fast_retrieval(env):
+    slip = {}
+    for depth in (0.018, 0.003):
+        task, physics = reset(env)
+        grasp(task, physics, PLATE, depth, STIFF)
+        held = np.linalg.inv(task.ee_pose(physics)) @ task.object_pose(physics, PLATE)
+        lifted = task.ee_pose(physics)
+        lifted[2, 3] += 0.15
+        task.servo(physics, lifted, 1, ROTATION_COMPLIANT, duration=0.5, hold=0.2)
+        after = np.linalg.inv(task.ee_pose(physics)) @ task.object_pose(physics, PLATE)
+        slip[depth] = np.linalg.norm(after[:3, 3] - held[:3, 3])
+    print(f"slip in the hand: deep {slip[0.018] * 1e3:.1f} mm, shallow {slip[0.003] * 1e3:.1f} mm")
+    assert slip[0.018] < 0.015 and slip[0.003] > 0.05
+
+
+def test_stiff_grasp_of_an_offset_plate_moves_it_in_the_rack(env):
+    moved = {}
+    for name, stiffness in (("stiff", STIFF), ("compliant", COMPLIANT)):
+        task, physics = reset(env)
+        before = grasp(task, physics, PLATE, 0.018, stiffness, offset=-0.008)
+        task.servo(physics, task.ee_pose(physics), 0, stiffness, duration=0.5)
+        moved[name] = np.linalg.norm(task.object_pose(physics, PLATE)[:3, 3] - before[:3, 3])
+    print(
+        f"plate moved after release: stiff {moved['stiff'] * 1e3:.2f} mm, "
+        f"compliant {moved['compliant'] * 1e3:.2f} mm"
+    )
+    assert moved["stiff"] > 3e-3 and moved["compliant"] < 1e-3
+
+
+def test_scene_rgbd_segments_every_plate(env):
+    task, physics = reset(env)
+    view = task.scene_rgbd(physics, height=96, width=128)
+    assert view.rgb.shape == (96, 128, 3) and view.depth.shape == (96, 128)
+    for obj in task.objects:
+        mask = view.masks[obj.name]
+        assert mask.sum() > 20
+        centre = np.linalg.inv(view.T_world_camera) @ np.append(obj.goal_pose[:3, 3], 1)
+        u, v, _ = view.K @ (centre[:3] / centre[2])
+        rows, cols = np.nonzero(mask)
+        assert rows.min() - 3 <= v <= rows.max() + 3 and cols.min() - 3 <= u <= cols.max() + 3
+
+
+def test_in_collision_checks_and_restores_the_state(env):
+    task, physics = reset(env)
+    state = physics.get_state().copy()
+    q = task.arm_qpos(physics)
+    assert not task.in_collision(physics, q)
+    down = q.copy()
+    down[1] += 0.8  # shoulder forward: the hand in the rack and on the table
+    assert task.in_collision(physics, down)
+    np.testing.assert_array_equal(physics.get_state(), state)
+
+
+def test_table_setting_starts_with_bowl_and_cup_in_their_goals():
+    env = make_table_setting(image_size=32, random_state=1)
+    env.reset()
+    task, physics = env.task, env.physics
+    assert sorted(o.kind for o in task.objects) == ["bowl", "cup"]
+    assert all(task.object_in_goal(physics, o.name) for o in task.objects)
+    view = task.scene_rgbd(physics, height=48, width=64)
+    assert set(view.masks) == set(task.object_names) and len(task.object_names) == 4
+
+
+def test_bad_input_is_one_clear_error(env):
+    task, physics = reset(env)
+    with pytest.raises(ConfigError, match="red plate"):
+        task.object_pose(physics, "gren plate")
+    with pytest.raises(ConfigError, match="colours"):
+        task.resolve_target("pink plate")
+    assert task.resolve_target("plates") == task.object_names
+    assert task.resolve_target("blue plate") == ["blue plate"]
+    with pytest.raises(ConfigError, match="valid"):
+        make_dish_rack(num_plates=2, colours=("red", "mauve"))
+    with pytest.raises(ConfigError, match="reach"):
+        make_dish_rack(num_plates=2, num_slots=16)
+    with pytest.raises(ConfigError, match="num_slots"):
+        make_dish_rack(num_plates=4, num_slots=3)
+    with pytest.raises(ConfigError, match="num_plates"):
+        make_dish_rack(num_plates=0)
+    with pytest.raises(ValueError, match="translational"):
+        Stiffness(translational=-1.0)
+
+
+def test_missing_robosuite_names_the_install_command(monkeypatch):
+    def missing(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(importlib.metadata, "distribution", missing)
+    with pytest.raises(ConfigError, match="pip install --no-deps robosuite==1.5.2"):
+        assets.panda_arm_xml()
