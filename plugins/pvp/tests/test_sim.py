@@ -77,7 +77,7 @@ def test_episodes_vary_plates_from_the_random_state():
     assert first != second
     env.random_state.seed(3)
     env.reset()
-    assert [(o.name, o.mesh.extents[0]) for o in env.task.objects] != []
+    assert [(o.name, o.mesh.extents[0]) for o in env.task.objects] == first
 
 
 def test_relative_action_moves_the_end_effector(env):
