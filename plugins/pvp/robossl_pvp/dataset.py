@@ -1,0 +1,254 @@
+"""``pvp.demos``: PvP placing demonstrations, collected in worker processes, cached, served.
+
+Collection is the expensive, fragile part (a few seconds of simulation per episode, some
+episodes failing by design), so it is built to survive being stopped: workers run cycles
+(:class:`~robossl_pvp.collection.Collector`), the main process commits each successful
+episode to a work file beside the cache entry (:class:`~robossl_pvp.demos.DemoWriter`) and
+counts the failures by cause, in episode order. A SIGKILL loses at most the episodes in
+flight; the next run with the same settings continues that file at the next episode. When
+``num_demos`` episodes are in, the file moves into the cache entry
+(``robossl.cache.get_or_build``, which builds in a temporary folder it would delete after a
+kill, hence the work file outside it) and every later run only reads it.
+
+Episode ``k`` of a collection is a pure function of ``(seed, k)``, so the data do not
+depend on the number of workers. A batch is ``frames (B, 12, S, S)`` float32 in [0, 1] (the
+current and three previous wrist frames, oldest first, the first step padded with copies of
+the first frame, as the policy stacks them) and ``action (B, 7)`` float32, raw: the policy
+normalises with :meth:`PvPDemos.action_stats`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
+import lightning as L
+import numpy as np
+import torch
+from annotated_types import Ge, Lt
+from torch.utils.data import DataLoader, Dataset
+
+from robossl.cache import cache_key, get_or_build
+from robossl.errors import ConfigError
+from robossl.validation import NonNegativeInt, PositiveInt
+from robossl_pvp.collection import CollectionConfig, collect_demos
+from robossl_pvp.demos import DemoFile
+
+__all__ = ["PvPDemos"]
+
+#: Bump when the collection code changes what is written (invalidates cached entries).
+DATA_VERSION = "1"
+NUM_FRAMES = 4
+DEMOS = "demos.hdf5"
+
+ValidFraction = Annotated[float, Ge(0), Lt(1)]
+
+
+# -- serving -----------------------------------------------------------------------------------
+class FrameWindows(Dataset):
+    """Every step of the given episodes as (stacked frames, action)."""
+
+    def __init__(self, frames: list[np.ndarray], actions: list[np.ndarray]):
+        self.frames, self.actions = frames, actions
+        self.index = [(e, t) for e, a in enumerate(actions) for t in range(len(a))]
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        episode, t = self.index[i]
+        steps = np.clip(np.arange(t - NUM_FRAMES + 1, t + 1), 0, None)
+        window = self.frames[episode][steps]  # (4, S, S, 3), oldest first
+        stacked = torch.from_numpy(np.concatenate(list(window), axis=-1))
+        return {
+            "frames": stacked.permute(2, 0, 1).float().div_(255.0),
+            "action": torch.from_numpy(self.actions[episode][t].astype(np.float32)),
+        }
+
+
+class PvPDemos(L.LightningDataModule):
+    """Placing demonstrations collected by PvP, cached, as stacked wrist frames and actions.
+
+    Args:
+        simulator: the simulator factory (injected), e.g. ``pvp.dish_rack``.
+        cache_dir: dataset cache folder (injected).
+        seed: run seed (injected); with the options it determines every episode.
+        num_demos: successful episodes to collect (train + valid).
+        target: what to pick ("plates", "blue plate", "objects", ...).
+        ccg: compliant control for grasping.
+        tactile_regrasp: tactile regrasping.
+        noise: noise-augmented collection (section 5.3.2).
+        max_attempts: episodes to try at most (None: 4 x num_demos).
+        valid_fraction: share of demos held out for validation (demo 0 among them).
+        batch_size: samples per batch.
+        num_workers: collection processes (0: collect in this process).
+        loader_workers: DataLoader worker processes.
+        data_seed: seed of the collection; None uses the run seed.
+    """
+
+    def __init__(
+        self,
+        simulator: Callable[[], Any] | None = None,
+        cache_dir: str = "data/cache",
+        seed: int = 0,
+        num_demos: PositiveInt = 16,
+        target: str = "plates",
+        ccg: bool = True,
+        tactile_regrasp: bool = True,
+        noise: bool = False,
+        max_attempts: PositiveInt | None = None,
+        valid_fraction: ValidFraction = 0.1,
+        batch_size: PositiveInt = 32,
+        num_workers: NonNegativeInt = 2,
+        loader_workers: NonNegativeInt = 0,
+        data_seed: int | None = None,
+    ):
+        super().__init__()
+        if simulator is None:
+            raise ConfigError(
+                "dataset pvp.demos needs a simulator: select one with simulator=pvp_dish_rack "
+                "(or pvp_table_setting)"
+            )
+        self.simulator, self.cache_dir = simulator, cache_dir
+        self.num_demos = num_demos
+        self.config = CollectionConfig(
+            target=target, ccg=ccg, tactile_regrasp=tactile_regrasp, noise=noise
+        )
+        self.max_attempts = max_attempts or 4 * num_demos
+        self.valid_fraction, self.batch_size = valid_fraction, batch_size
+        self.num_workers, self.loader_workers = num_workers, loader_workers
+        self.seed = seed if data_seed is None else data_seed
+        self._demos: DemoFile | None = None
+        self._data: dict[str, list[np.ndarray]] | None = None
+
+    # -- collection and cache ---------------------------------------------------------------
+    def cache_config(self) -> dict[str, Any]:
+        """Everything that determines the data, hashed into the cache entry's name."""
+        options = dataclasses.asdict(self.config)
+        return {
+            **_describe(self.simulator),
+            "num_demos": self.num_demos,
+            "seed": self.seed,
+            "collection": options,
+            "valid_fraction": self.valid_fraction,
+        }
+
+    @property
+    def work_file(self) -> Path:
+        """Where an unfinished collection of these settings lives (continued by a rerun)."""
+        key = cache_key(self.cache_config(), DATA_VERSION)[:16]
+        return Path(self.cache_dir) / f"pvp-demos-{key}.collecting.hdf5"
+
+    def prepare_data(self) -> None:
+        """Collect (or find in the cache) the demonstrations; runs on one process per node."""
+        self._entry()
+
+    def _entry(self) -> Path:
+        return get_or_build(
+            self.cache_dir, "pvp-demos", self.cache_config(), DATA_VERSION, self._build
+        )
+
+    def _build(self, folder: Path) -> None:
+        collect_demos(
+            self.simulator,
+            self.work_file,
+            self.num_demos,
+            self.config,
+            self.seed,
+            self.cache_config(),
+            self.max_attempts,
+            self.num_workers,
+            self.valid_fraction,
+        )
+        shutil.move(self.work_file, folder / DEMOS)
+
+    def setup(self, stage: str | None = None) -> None:
+        """Open the cached file and load its episodes into memory."""
+        if self._data is not None:
+            return
+        self._demos = DemoFile(self._entry() / DEMOS, action_dim=7)
+        episodes = [self._demos.episode(i, ["wrist_rgb"]) for i in range(self._demos.num_demos)]
+        self._data = {
+            "frames": [e.obs["wrist_rgb"] for e in episodes],
+            "actions": [e.actions for e in episodes],
+        }
+
+    # -- what models and evaluators read ----------------------------------------------------
+    @property
+    def demo_file(self) -> DemoFile:
+        """The demonstrations (``DemoFile``: episodes, masks, env_args, failures)."""
+        self._loaded()
+        return self._demos
+
+    def collection_stats(self) -> dict[str, Any]:
+        """Demonstrations collected, episodes run, and failures by cause (Fig 5.7's counts)."""
+        demos = self.demo_file
+        failures = dict(demos.failures)
+        return {
+            "demos": demos.num_demos,
+            "episodes": demos.num_demos + sum(failures.values()),
+            "failures": failures,
+            "mean_length": float(np.mean(demos.lengths)),
+        }
+
+    def action_stats(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-dimension ``(low, high)`` of the training actions (the policy's normaliser)."""
+        train = np.concatenate([self._loaded()["actions"][i] for i in self._split("train")])
+        return train.min(0), train.max(0)
+
+    @property
+    def image_size(self) -> int:
+        """Side S of the wrist frames."""
+        return int(self._loaded()["frames"][0].shape[1])
+
+    def _loaded(self) -> dict[str, list[np.ndarray]]:
+        if self._data is None:
+            self.setup()
+        return self._data
+
+    def _split(self, split: str) -> list[int]:
+        indices = self.demo_file.mask(split)
+        if not indices:
+            raise ConfigError(
+                f"the {split} split of {self.demo_file.path} is empty ({self.demo_file.num_demos} "
+                "demos); collect more (dataset.num_demos) or change dataset.valid_fraction"
+            )
+        return indices
+
+    def _windows(self, split: str) -> FrameWindows:
+        data = self._loaded()
+        indices = self._split(split)
+        return FrameWindows(
+            [data["frames"][i] for i in indices], [data["actions"][i] for i in indices]
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        """Shuffled training steps."""
+        generator = torch.Generator().manual_seed(self.seed)
+        return DataLoader(
+            self._windows("train"),
+            self.batch_size,
+            shuffle=True,
+            num_workers=self.loader_workers,
+            generator=generator,
+        )
+
+    def val_dataloader(self) -> DataLoader:
+        """The held-out demonstrations' steps, in order."""
+        return DataLoader(
+            self._windows("valid"), self.batch_size, shuffle=False, num_workers=self.loader_workers
+        )
+
+
+def _describe(factory: Any) -> dict[str, Any]:
+    """A plain description of a simulator factory (a partial), for the cache key."""
+    func, kwargs = factory, {}
+    while isinstance(func, functools.partial):
+        kwargs = {**func.keywords, **kwargs}
+        func = func.func
+    name = f"{getattr(func, '__module__', '?')}:{getattr(func, '__qualname__', repr(func))}"
+    return {"simulator": name, "kwargs": kwargs}
