@@ -1,0 +1,6 @@
+# Fig 5.7 (section 5.4.1): the PvP cycle with neither, either or both of CCG and TR over the
+# same episode seeds; failures by cause and episodes collected per intervention.
+collection:
+  name: pvp.collection
+  num_episodes: 128      # per setting, as the dissertation
+  target: plates
