@@ -173,7 +173,7 @@ class ReferenceIndex:
         self.index = CosineIndex(self.embedder.encode(self.captions), backend)
 
     @classmethod
-    def from_captions_inputs(
+    def from_caption_inputs(
         cls,
         names: Sequence[str],
         infos: Sequence[Mapping[str, Any]],

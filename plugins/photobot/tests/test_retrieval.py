@@ -31,7 +31,7 @@ PHOTOS = {
 
 @pytest.fixture(scope="module")
 def index():
-    return ReferenceIndex.from_captions_inputs(list(PHOTOS), list(PHOTOS.values()))
+    return ReferenceIndex.from_caption_inputs(list(PHOTOS), list(PHOTOS.values()))
 
 
 def test_candidates_are_the_nearest_captions_by_cosine(index):

@@ -93,7 +93,7 @@ def test_recall_counts_only_other_photos_and_chance_is_hypergeometric():
         {"objects": ["lamp"], "people": 1, "emotion": "happy"},
         {"objects": ["plate"], "people": 1, "emotion": "confident"},
     ]
-    index = ReferenceIndex.from_captions_inputs([f"{i}.png" for i in range(5)], infos)
+    index = ReferenceIndex.from_caption_inputs([f"{i}.png" for i in range(5)], infos)
     queries = labelled_queries(infos, 5, 1, np.random.default_rng(0))
     rows, unanswerable = recall_table(index, queries, {"offline": OfflineReranker()}, 4, 1)
     # photos 0/1 answer each other; 2 (surprised lamp) and 4 have no right other photo;

@@ -191,7 +191,7 @@ class SuggestionRecall:
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         require(ctx, model=False)
         names, infos, images = read_gallery(self.gallery)
-        index = ReferenceIndex.from_captions_inputs(names, infos, images, backend=self.backend)
+        index = ReferenceIndex.from_caption_inputs(names, infos, images, backend=self.backend)
         queries = labelled_queries(infos, self.num_queries, self.query_objects, rng(ctx))
         if not queries:
             raise ConfigError(
