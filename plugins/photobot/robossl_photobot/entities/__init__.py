@@ -1,0 +1,27 @@
+"""Composer Entities of the PhotoBot studio: what each thing is and how it looks."""
+
+from robossl_photobot.entities.mannequin import ARCHETYPES, EMOTIONS, PARAMETERS, Mannequin, Stool
+from robossl_photobot.entities.objects import CATEGORIES, DISTRACTORS, CatalogueObject
+from robossl_photobot.entities.panda import HOME_QPOS, Calibration, PandaCamera, calibrate
+from robossl_photobot.entities.room import Room, Table
+from robossl_photobot.entities.scene import PRESETS, SceneSpec, sample_scene
+
+__all__ = [
+    "ARCHETYPES",
+    "CATEGORIES",
+    "DISTRACTORS",
+    "EMOTIONS",
+    "HOME_QPOS",
+    "PARAMETERS",
+    "PRESETS",
+    "Calibration",
+    "CatalogueObject",
+    "Mannequin",
+    "PandaCamera",
+    "Room",
+    "SceneSpec",
+    "Stool",
+    "Table",
+    "calibrate",
+    "sample_scene",
+]
