@@ -1,0 +1,212 @@
+"""DINO self-distillation of a small ViT on the project's own renders (Caron et al., 2021).
+
+The official DINO weights cannot be downloaded here, so the offline descriptor backbone is
+trained by the project itself with the same objective, small enough for a CPU:
+
+- **multi-crop**: two global crops and several local crops of each image, with flips and
+  colour jitter; the teacher sees only the global crops, the student all of them, so the
+  student must predict a whole-image view from a part (local-to-global correspondence);
+- **student / teacher**: the same ViT + projection head; the teacher is an exponential
+  moving average of the student (no gradients);
+- **centering and sharpening** of the teacher's output (subtract a running mean, divide by a
+  low temperature) keep the two from collapsing to a constant or a uniform output;
+- loss: cross-entropy of the teacher's distribution on one global crop against the
+  student's on every other crop.
+
+:func:`train_dino` returns the trained backbone, which
+:class:`~robossl_photobot.correspondences.DinoMatcher` uses exactly as it would the official
+weights.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from robossl.errors import ConfigError
+from robossl_photobot.vit import VisionTransformer, build_vit
+
+__all__ = ["DinoHead", "DinoLoss", "DinoTrainer", "multi_crop", "train_dino"]
+
+_MEAN = torch.tensor([0.485, 0.456, 0.406]).view(1, 3, 1, 1)
+_STD = torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1)
+
+
+class DinoHead(nn.Module):
+    """Projection head: MLP -> bottleneck -> L2 normalise -> weight-normalised linear.
+
+    The last layer's rows are normalised in the forward pass (weight norm with the gain
+    fixed at 1, as DINO's ``norm_last_layer``), which stabilises training.
+    """
+
+    def __init__(self, in_dim: int, out_dim: int = 1024, hidden: int = 256, bottleneck: int = 64):
+        super().__init__()
+        self.mlp = nn.Sequential(
+            nn.Linear(in_dim, hidden),
+            nn.GELU(),
+            nn.Linear(hidden, hidden),
+            nn.GELU(),
+            nn.Linear(hidden, bottleneck),
+        )
+        self.last = nn.Parameter(torch.randn(out_dim, bottleneck) * 0.02)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """Logits ``(B, out_dim)``."""
+        return F.linear(F.normalize(self.mlp(x), dim=-1), F.normalize(self.last, dim=-1))
+
+
+class DinoLoss(nn.Module):
+    """Cross-entropy of the centred, sharpened teacher against the student, across crops."""
+
+    def __init__(
+        self,
+        out_dim: int,
+        student_temp: float = 0.1,
+        teacher_temp: float = 0.04,
+        center_momentum: float = 0.9,
+    ):
+        super().__init__()
+        self.student_temp, self.teacher_temp = student_temp, teacher_temp
+        self.center_momentum = center_momentum
+        self.register_buffer("center", torch.zeros(1, out_dim))
+        self.register_buffer("started", torch.tensor(False))
+
+    def forward(self, student: list[Tensor], teacher: list[Tensor]) -> Tensor:
+        """``student``: logits per crop (globals first); ``teacher``: logits per global crop."""
+        if not self.started:  # start the running mean at the first batch's, not at 0
+            self.center.copy_(torch.cat(teacher).mean(0, keepdim=True))
+            self.started.fill_(True)
+        targets = [F.softmax((t - self.center) / self.teacher_temp, dim=-1) for t in teacher]
+        total, terms = 0.0, 0
+        for i, target in enumerate(targets):
+            for j, logits in enumerate(student):
+                if i == j:
+                    continue  # a crop does not predict itself
+                total = (
+                    total - (target * F.log_softmax(logits / self.student_temp, -1)).sum(-1).mean()
+                )
+                terms += 1
+        self._update_center(torch.cat(teacher))
+        return total / terms
+
+    @torch.no_grad()
+    def _update_center(self, teacher: Tensor) -> None:
+        m = self.center_momentum
+        self.center.mul_(m).add_(teacher.mean(0, keepdim=True), alpha=1 - m)
+
+
+def _crop(images: Tensor, size: int, scale: tuple[float, float], gen: torch.Generator) -> Tensor:
+    """Random resized crops (area share in ``scale``, aspect 3/4..4/3), flips, colour jitter."""
+    b, _, h, w = images.shape
+    u = torch.rand(b, 6, generator=gen)
+    area = scale[0] + (scale[1] - scale[0]) * u[:, 0]
+    aspect = torch.exp(math.log(3 / 4) + math.log(16 / 9) * u[:, 1])
+    cw = torch.sqrt(area * aspect).clamp(max=1.0)  # crop size as a share of the image
+    ch = torch.sqrt(area / aspect).clamp(max=1.0)
+    cx = (u[:, 2] * (1 - cw) + cw / 2) * 2 - 1  # centre in [-1, 1]
+    cy = (u[:, 3] * (1 - ch) + ch / 2) * 2 - 1
+    flip = torch.where(u[:, 4] < 0.5, -1.0, 1.0)
+    theta = torch.zeros(b, 2, 3)
+    theta[:, 0, 0], theta[:, 0, 2] = cw * flip, cx
+    theta[:, 1, 1], theta[:, 1, 2] = ch, cy
+    grid = F.affine_grid(theta, (b, 3, size, size), align_corners=False)
+    crops = F.grid_sample(images, grid, mode="bilinear", align_corners=False)
+    brightness = 1 + 0.4 * (torch.rand(b, 1, 1, 1, generator=gen) - 0.5) * 2
+    contrast = 1 + 0.4 * (torch.rand(b, 1, 1, 1, generator=gen) - 0.5) * 2
+    mean = crops.mean((1, 2, 3), keepdim=True)
+    crops = ((crops * brightness - mean) * contrast + mean).clamp(0, 1)
+    gray = (u[:, 5] < 0.2).view(b, 1, 1, 1)
+    crops = torch.where(gray, crops.mean(1, keepdim=True).expand_as(crops), crops)
+    return (crops - _MEAN) / _STD
+
+
+def multi_crop(
+    images: Tensor, gen: torch.Generator, global_size: int, local_size: int, local_crops: int
+) -> list[Tensor]:
+    """Two global crops (40-100 % of the area) then ``local_crops`` local ones (5-40 %).
+
+    ``images``: ``(B, 3, H, W)`` floats in [0, 1]; each crop comes back ImageNet-normalised.
+    """
+    crops = [_crop(images, global_size, (0.4, 1.0), gen) for _ in range(2)]
+    return crops + [_crop(images, local_size, (0.05, 0.4), gen) for _ in range(local_crops)]
+
+
+@dataclass
+class DinoTrainer:
+    """One student/teacher pair and its optimiser; :meth:`step` trains on one batch."""
+
+    backbone: VisionTransformer
+    out_dim: int = 256
+    lr: float = 1e-4
+    weight_decay: float = 0.04
+    momentum: float = 0.996
+    global_size: int = 64
+    local_size: int = 32
+    local_crops: int = 4
+    seed: int = 0
+    history: list[float] = field(default_factory=list)
+
+    def __post_init__(self):
+        dim = self.backbone.config.embed_dim
+        self.student = nn.ModuleDict(
+            {"backbone": self.backbone, "head": DinoHead(dim, self.out_dim)}
+        )
+        self.teacher = copy.deepcopy(self.student).requires_grad_(False)
+        self.loss = DinoLoss(self.out_dim)
+        self.optimizer = torch.optim.AdamW(
+            self.student.parameters(), lr=self.lr, weight_decay=self.weight_decay
+        )
+        self.gen = torch.Generator().manual_seed(self.seed)
+
+    def _run(self, net: nn.ModuleDict, crops: list[Tensor]) -> list[Tensor]:
+        return [net["head"](net["backbone"](c)) for c in crops]
+
+    def step(self, images: Tensor) -> float:
+        """One update of the student on a batch ``(B, 3, H, W)`` in [0, 1], then the EMA."""
+        crops = multi_crop(images, self.gen, self.global_size, self.local_size, self.local_crops)
+        self.student.train()
+        with torch.no_grad():
+            teacher = self._run(self.teacher, crops[:2])
+        loss = self.loss(self._run(self.student, crops), teacher)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.student.parameters(), 3.0)
+        self.optimizer.step()
+        with torch.no_grad():
+            for t, s in zip(self.teacher.parameters(), self.student.parameters(), strict=True):
+                t.mul_(self.momentum).add_(s.detach(), alpha=1 - self.momentum)
+        self.history.append(float(loss.detach()))
+        return self.history[-1]
+
+
+def train_dino(
+    images: np.ndarray,
+    steps: int,
+    *,
+    variant: str = "tiny",
+    batch_size: int = 16,
+    seed: int = 0,
+    **trainer_kwargs,
+) -> tuple[VisionTransformer, list[float]]:
+    """Train a ViT of ``variant`` with DINO on RGB renders ``(N, H, W, 3)`` uint8.
+
+    Returns the *teacher's* backbone (DINO's evaluated network, the smoother of the two) in
+    eval mode, and the loss per step.
+    """
+    if images.ndim != 4 or images.shape[-1] != 3 or len(images) == 0:
+        raise ConfigError(f"DINO needs RGB images (N, H, W, 3), got an array of {images.shape}")
+    torch.manual_seed(seed)
+    trainer = DinoTrainer(build_vit(variant), seed=seed, **trainer_kwargs)
+    data = torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float() / 255.0
+    order = torch.Generator().manual_seed(seed + 1)
+    for _ in range(steps):
+        batch = data[torch.randint(len(data), (min(batch_size, len(data)),), generator=order)]
+        trainer.step(batch)
+    backbone = trainer.teacher["backbone"]
+    return backbone.eval(), trainer.history
