@@ -2,7 +2,9 @@
 
 The room is closed on the sides the camera can face, so every pixel hits a surface and
 depth is defined everywhere a real RGB-D camera would see something. Floor and wall
-materials vary per scene like the objects'.
+materials vary per scene like the objects'. No light casts shadows: under software EGL
+(this machine) a shadow map tripled the frame time (108 against 32 ms at 64 x 85 px,
+``benchmarks/photobot_render.py``).
 """
 
 from __future__ import annotations
@@ -32,7 +34,6 @@ class Room(composer.Arena):
         self._mjcf_root = mjcf.RootElement(model="studio")
         self._mjcf_root.visual.__getattr__("global").offwidth = offscreen
         self._mjcf_root.visual.__getattr__("global").offheight = offscreen
-        self._mjcf_root.visual.quality.shadowsize = 2048
         self._mjcf_root.visual.map.znear = 0.01
         self._mjcf_root.option.gravity = [0, 0, 0]  # the scene is static, the arm kinematic
         headlight = self._mjcf_root.visual.headlight
@@ -57,7 +58,7 @@ class Room(composer.Arena):
             dir=[0.3, 0, -1],
             diffuse=[0.5] * 3,
             specular=[0.1] * 3,
-            castshadow=True,
+            castshadow=False,
         )
         world.add(
             "light",
