@@ -45,6 +45,7 @@ __all__ = [
     "CollectionConfig",
     "Collector",
     "EpisodeResult",
+    "PickResult",
     "collect_demos",
     "episode_seed",
     "place_actions",
@@ -140,6 +141,16 @@ class CollectionConfig:
     dropped_distance: float = 0.05
 
 
+@dataclass(frozen=True)
+class PickResult:
+    """A pick (:meth:`Collector.pick`): ``cause`` None and ``target`` held at the clearance
+    pose, or the cause it failed for (one of :data:`CAUSES` before ``misplaced``)."""
+
+    cause: str | None
+    target: str | None = None
+    detail: str = ""
+
+
 @dataclass
 class EpisodeResult:
     """One cycle: ``cause`` None and the demonstration, or the cause it was discarded for.
@@ -215,8 +226,28 @@ class Collector:
         result.attrs.setdefault("seed", int(seed))
         return result
 
+    def pick(self, seed: int) -> PickResult:
+        """Reset the task with ``seed``, grasp and retrieve to the clearance pose, and stop.
+
+        This is the start state of a placing rollout (section 5.4.2): the object held above
+        the scene, away from its goal. The environment is left in that state; never raises
+        for a failed pick (the cause says why).
+        """
+        rng = np.random.default_rng(seed)
+        self.env.random_state.seed(seed % 2**32)
+        self.env.reset()
+        try:
+            picked = self._pick(rng, {})
+        except MotionFailure as failure:
+            return PickResult(failure.cause, detail=str(failure))
+        if isinstance(picked, EpisodeResult):
+            return PickResult(picked.cause, picked.attrs.get("target"), detail=picked.detail)
+        return PickResult(None, picked[0])
+
     # -- phases --------------------------------------------------------------------------
-    def _cycle(self, rng: np.random.Generator, timings: dict[str, float]) -> EpisodeResult:
+    def _pick(self, rng: np.random.Generator, timings: dict[str, float]):
+        """Plan, reach, grasp and retrieve: ``(target, readings, retrieval log, attrs)``, or
+        the failed episode's :class:`EpisodeResult`."""
         cfg, task, physics = self.config, self.task, self.env.physics
         clock = time.perf_counter()
         grasps = self.planner.plan(task, physics, cfg.target, rng)
@@ -250,16 +281,24 @@ class Collector:
                 tactile=readings,
                 detail=f"{grasp.target} slipped during the retrieval",
             )
+        return grasp.target, readings, retrieval, attrs
+
+    def _cycle(self, rng: np.random.Generator, timings: dict[str, float]) -> EpisodeResult:
+        cfg, task, physics = self.config, self.task, self.env.physics
+        picked = self._pick(rng, timings)
+        if isinstance(picked, EpisodeResult):
+            return picked
+        target, readings, retrieval, attrs = picked
         clock = time.perf_counter()
         obs, actions = self._place(retrieval, rng)
         timings["place"] = time.perf_counter() - clock
         attrs["num_place_steps"] = len(actions) - cfg.num_open
-        if not task.object_in_goal(physics, grasp.target):
+        if not task.object_in_goal(physics, target):
             return EpisodeResult(
                 "misplaced",
                 attrs=attrs,
                 tactile=readings,
-                detail=f"{grasp.target} is not back in its goal",
+                detail=f"{target} is not back in its goal",
             )
         return EpisodeResult(None, obs, actions, attrs, readings)
 
@@ -367,13 +406,13 @@ class Collector:
         executed, recorded = place_commands(place, rng if noise else None, noise)
         labels = place_actions(recorded, cfg.num_open)
         commands = place_actions(executed, cfg.num_open)
-        frames = [self._wrist_frame()]
+        frames = [self.wrist_frame()]
         for command in commands[:-1]:
             frames.append(self.env.step(command).observation["wrist_rgb"])
         self.env.step(commands[-1])
         return {"wrist_rgb": np.stack(frames)}, labels
 
-    def _wrist_frame(self) -> np.ndarray:
+    def wrist_frame(self) -> np.ndarray:
         """The wrist camera now (the last environment step's frame predates the servoing)."""
         camera = self.task.observables["wrist_rgb"]
         return np.asarray(camera.observation_callable(self.env.physics)())

@@ -1,1 +1,1 @@
-"""Hydra config groups of robossl-pvp (simulator/, dataset/, model/, evaluators/, experiment/pvp/)."""
+"""Hydra config groups of robossl-pvp (simulator, dataset, model, evaluators, experiment/pvp)."""

@@ -1,0 +1,84 @@
+"""The PvP experiments compose as documented, and a tiny ``experiment=pvp/quick`` runs end to
+end through the real CLI: collect, train, place, ablate, and refuse another model's weights."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+import torch
+from hydra import compose, initialize_config_module
+from hydra.core.global_hydra import GlobalHydra
+
+
+@pytest.fixture
+def composed():
+    def _compose(*overrides: str):
+        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
+            return compose("config", overrides=list(overrides))
+
+    yield _compose
+    GlobalHydra.instance().clear()
+
+
+def test_quick_experiment_is_cpu_sized(composed):
+    cfg = composed("experiment=pvp/quick")
+    assert cfg.simulator.name == "pvp.dish_rack" and cfg.simulator.image_size == 64
+    assert cfg.dataset.name == "pvp.demos" and cfg.model.name == "pvp.bc"
+    assert cfg.trainer.accelerator == "cpu" and cfg.model.width == 16
+    assert cfg.evaluators.placing.name == "pvp.placing"
+    assert cfg.evaluators.collection.name == "pvp.collection"
+    assert cfg.monitor == "val/loss"
+    assert cfg.optimized_metric == "eval/placing/success_rate"
+
+
+def test_dish_rack_experiment_has_the_dissertations_sizes(composed):
+    cfg = composed("experiment=pvp/dish_rack", "model.head=gaussian", "dataset.noise=false")
+    assert cfg.dataset.num_demos == 128 and cfg.simulator.image_size == 128
+    assert cfg.model.width == 64 and cfg.model.head == "gaussian" and not cfg.dataset.noise
+    assert cfg.evaluators.placing.num_rollouts == 30
+    assert cfg.evaluators.collection.num_episodes == 128
+    assert cfg.trainer.accelerator == "gpu"
+
+
+def _robossl(tmp_path, *overrides: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "ROBOSSL_CACHE": str(tmp_path / "cache"), "MUJOCO_GL": "egl"}
+    return subprocess.run(
+        [sys.executable, "-m", "robossl.cli", "experiment=pvp/quick", *overrides],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def test_tiny_quick_run_places_and_refuses_another_models_checkpoint(tmp_path):
+    run_dir = tmp_path / "run"
+    tiny = [
+        "dataset.num_demos=3",
+        "dataset.num_workers=0",
+        "dataset.valid_fraction=0.34",
+        "trainer.max_epochs=1",
+        "evaluators.placing.num_rollouts=1",
+        "evaluators.placing.max_steps=8",
+        "evaluators.collection.num_episodes=1",
+    ]
+    done = _robossl(tmp_path, *tiny, f"hydra.run.dir={run_dir}")
+    assert done.returncode == 0, done.stderr[-3000:]
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    rate = metrics["eval/placing/success_rate"]
+    assert 0.0 <= rate <= 1.0 and metrics["eval/placing/rollouts"] == 1
+    assert "eval/collection/ccg_tr/failures" in metrics
+    assert (run_dir / "placing" / "placing.csv").is_file()
+    assert list((run_dir / "placing").glob("rollout_*.png"))
+
+    foreign = tmp_path / "foreign.ckpt"
+    torch.save({"state_dict": {"encoder.weight": torch.zeros(3, 3)}}, foreign)
+    refused = _robossl(tmp_path, *tiny, f"ckpt={foreign}", f"hydra.run.dir={tmp_path / 'ev'}")
+    assert refused.returncode != 0
+    assert "Traceback" not in refused.stderr
+    assert str(foreign) in refused.stderr and "BCPolicy" in refused.stderr
