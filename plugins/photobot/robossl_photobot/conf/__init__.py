@@ -1,1 +1,1 @@
-"""Hydra config groups of robossl-photobot (simulator/, dataset/, evaluators/, experiment/photobot/)."""
+"""Hydra config groups of robossl-photobot (simulator/, evaluators/, experiment/photobot/)."""

@@ -1,0 +1,103 @@
+"""``photobot.keypoints`` (Fig 6.9): keypoint error per adjustment step for each number k of
+correspondences, with one robust estimator (MAGSAC++ by default, as in the dissertation)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+from annotated_types import Gt
+
+from robossl.evaluation import EvalContext, require, rng, save_figure, write_table
+from robossl.validation import PositiveFloat, PositiveInt, Probability
+from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
+from robossl_photobot.evaluators.pairs import feature_matcher, make_pairs, scale_threshold
+from robossl_photobot.evaluators.steps import Setting, curve_rows, error_curves
+
+__all__ = ["KeypointCount"]
+
+
+class KeypointCount:
+    """Fig 6.9: mean keypoint error per step for k in ``ks``.
+
+    Args:
+        ks: numbers of correspondences per step (the dissertation: 10 to 50).
+        estimator, threshold_px: the robust estimator (``magsac`` max threshold or ``ransac``
+            tau, px at 640 px width; ``none`` ignores the threshold).
+        scale_thresholds: restate the threshold for the render width (x width / 640).
+        The other arguments are those of ``photobot.ransac``.
+    """
+
+    def __init__(
+        self,
+        ks: list[Annotated[int, Gt(3)]] = [10, 20, 30, 40, 50],  # noqa: B006 (validated copy)
+        estimator: Literal["none", "ransac", "magsac"] = "magsac",
+        threshold_px: PositiveFloat = 50.0,
+        scale_thresholds: bool = False,
+        num_pairs: PositiveInt = 4,
+        repeats: PositiveInt = 3,
+        steps: PositiveInt = 8,
+        matcher: Literal["oracle", "sift", "dino"] = "oracle",
+        outlier_rate: Probability = 0.3,
+        dino_weights: str = "random",
+        cross_scene: bool = True,
+        image_size: PositiveInt = 96,
+        width: PositiveInt = 128,
+        reference_width: PositiveInt = 96,
+        ik_samples: Annotated[int, Gt(1)] = 16,
+    ):
+        self.ks = list(ks)
+        tau = scale_threshold(threshold_px, width, scale_thresholds)
+        self.estimator = "none" if estimator == "none" else (estimator, tau)
+        self.label = "none" if estimator == "none" else f"{estimator}_{threshold_px:g}"
+        self.scale_thresholds = scale_thresholds
+        self.num_pairs, self.repeats, self.steps = num_pairs, repeats, steps
+        self.matcher, self.outlier_rate, self.dino_weights = matcher, outlier_rate, dino_weights
+        self.cross_scene = cross_scene
+        self.image_size, self.width, self.reference_width = image_size, width, reference_width
+        self.ik_samples = ik_samples
+
+    def __call__(self, ctx: EvalContext) -> dict[str, float]:
+        require(ctx, model=False)
+        pairs = make_pairs(
+            self.num_pairs,
+            int(rng(ctx, "pairs").integers(2**31)),
+            cross_scene=self.cross_scene,
+            image_size=self.image_size,
+            width=self.width,
+            reference_width=self.reference_width,
+            ik_samples=self.ik_samples,
+        )
+        seeds = rng(ctx, "repeats").integers(2**20, size=self.repeats)  # x 1000 + step < 2^31
+        matcher = feature_matcher(self.matcher, self.dino_weights, self.image_size, int(seeds[0]))
+        settings = [Setting(f"k={k}", self.estimator, k) for k in self.ks]
+        curves, examples = error_curves(
+            pairs,
+            settings,
+            matcher,
+            repeats=self.repeats,
+            steps=self.steps,
+            outlier_rate=self.outlier_rate,
+            seeds=seeds,
+        )
+        scaled = f", threshold x {self.width}/640" if self.scale_thresholds else ""
+        what = (
+            f"{self.label}{scaled}, {self.matcher} matches"
+            + (f" ({self.outlier_rate:.0%} outliers)" if self.matcher == "oracle" else "")
+            + f", {len(pairs)} {'cross' if self.cross_scene else 'same'}-scene pairs x "
+            f"{self.repeats} repeats, {self.image_size} x {self.width} px"
+        )
+        write_table(
+            curve_rows(curves, "k"),
+            ctx.output_dir,
+            "keypoints",
+            title=f"Fig 6.9: mean keypoint error per step by number of correspondences; {what}",
+        )
+        save_figure(ctx, curves_figure(curves, f"Fig 6.9 ({what})"), "keypoints")
+        last = settings[-1].label
+        save_figure(ctx, adjustment_figure(examples[last], f"{pairs[0].name}, {last}"), "example")
+        metrics = {"initial_px": float(np.nanmean(next(iter(curves.values()))[:, 0]))}
+        for k, errors in zip(self.ks, curves.values(), strict=True):
+            metrics[f"final_px/k{k}"] = float(np.nanmean(errors[:, -1]))
+            metrics[f"best_step_px/k{k}"] = float(np.nanmin(np.nanmean(errors, axis=0)))
+        return metrics

@@ -1,0 +1,130 @@
+"""``photobot.ransac`` (Fig 6.8): keypoint error per adjustment step for each robust estimator.
+
+PnP with no robust estimator, RANSAC with fixed inlier thresholds tau and MAGSAC++ with only a
+maximum threshold, run for a fixed number of steps on reference/scene pairs (section 6.4.2),
+each pair repeated with other estimator (and oracle outlier) seeds. The dissertation's tau
+values are pixels of 640 px wide images; ``scale_thresholds`` restates them for the render
+width (tau * width / 640), since a 50 px threshold is 40 % of a 128 px image.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+from annotated_types import Gt
+
+from robossl.evaluation import EvalContext, require, rng, save_figure, write_table
+from robossl.validation import PositiveFloat, PositiveInt, Probability
+from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
+from robossl_photobot.evaluators.pairs import feature_matcher, make_pairs, scale_threshold
+from robossl_photobot.evaluators.steps import Setting, curve_rows, error_curves
+
+__all__ = ["RobustEstimators"]
+
+
+class RobustEstimators:
+    """Fig 6.8: mean keypoint error per step, no estimator vs RANSAC(tau) vs MAGSAC++.
+
+    Args:
+        num_pairs: reference/scene pairs (cycling through the four object presets).
+        repeats: runs per pair with other seeds.
+        steps: camera moves per run (fixed, no early stop).
+        k: correspondences per step.
+        taus: RANSAC inlier thresholds, px at 640 px width.
+        magsac_max_px: MAGSAC++'s maximum threshold, px at 640 px width.
+        scale_thresholds: restate the thresholds for the render width (x width / 640).
+        matcher: ``oracle`` (true matches with ``outlier_rate`` outliers), ``sift`` or ``dino``.
+        outlier_rate: the oracle's share of wrong matches.
+        dino_weights: ``random``, a checkpoint of ours, or the official ViT-S/8 file.
+        cross_scene: reference from another seed of the preset (else the same scene).
+        image_size, width: the robot camera's image; reference_width: the reference's
+            (same height; narrower, so it is padded).
+        ik_samples: GGIK samples per camera move.
+    """
+
+    def __init__(
+        self,
+        num_pairs: PositiveInt = 4,
+        repeats: PositiveInt = 3,
+        steps: PositiveInt = 8,
+        k: Annotated[int, Gt(3)] = 30,
+        taus: list[PositiveFloat] = [5.0, 10.0, 50.0, 200.0],  # noqa: B006 (validated copy)
+        magsac_max_px: PositiveFloat = 50.0,
+        scale_thresholds: bool = False,
+        matcher: Literal["oracle", "sift", "dino"] = "oracle",
+        outlier_rate: Probability = 0.3,
+        dino_weights: str = "random",
+        cross_scene: bool = True,
+        image_size: PositiveInt = 96,
+        width: PositiveInt = 128,
+        reference_width: PositiveInt = 96,
+        ik_samples: Annotated[int, Gt(1)] = 16,
+    ):
+        self.num_pairs, self.repeats, self.steps, self.k = num_pairs, repeats, steps, k
+        self.taus, self.magsac_max_px = list(taus), magsac_max_px
+        self.scale_thresholds = scale_thresholds
+        self.matcher, self.outlier_rate, self.dino_weights = matcher, outlier_rate, dino_weights
+        self.cross_scene = cross_scene
+        self.image_size, self.width, self.reference_width = image_size, width, reference_width
+        self.ik_samples = ik_samples
+
+    def settings(self) -> list[Setting]:
+        """The lines of the figure, labelled by the dissertation's (640 px) thresholds."""
+
+        def px(tau: float) -> float:
+            return scale_threshold(tau, self.width, self.scale_thresholds)
+
+        lines = [Setting("none", "none", self.k)]
+        lines += [Setting(f"ransac_{t:g}", ("ransac", px(t)), self.k) for t in self.taus]
+        lines.append(
+            Setting(f"magsac_{self.magsac_max_px:g}", ("magsac", px(self.magsac_max_px)), self.k)
+        )
+        return lines
+
+    def __call__(self, ctx: EvalContext) -> dict[str, float]:
+        require(ctx, model=False)
+        pairs = make_pairs(
+            self.num_pairs,
+            int(rng(ctx, "pairs").integers(2**31)),
+            cross_scene=self.cross_scene,
+            image_size=self.image_size,
+            width=self.width,
+            reference_width=self.reference_width,
+            ik_samples=self.ik_samples,
+        )
+        seeds = rng(ctx, "repeats").integers(2**20, size=self.repeats)  # x 1000 + step < 2^31
+        matcher = feature_matcher(self.matcher, self.dino_weights, self.image_size, int(seeds[0]))
+        settings = self.settings()
+        curves, examples = error_curves(
+            pairs,
+            settings,
+            matcher,
+            repeats=self.repeats,
+            steps=self.steps,
+            outlier_rate=self.outlier_rate,
+            seeds=seeds,
+        )
+        scaled = f", thresholds x {self.width}/640" if self.scale_thresholds else ""
+        what = (
+            f"{self.matcher} matches"
+            + (f" ({self.outlier_rate:.0%} outliers)" if self.matcher == "oracle" else "")
+            + f", k = {self.k}, {len(pairs)} {'cross' if self.cross_scene else 'same'}-scene "
+            f"pairs x {self.repeats} repeats, {self.image_size} x {self.width} px{scaled}"
+        )
+        write_table(
+            curve_rows(curves, "estimator"),
+            ctx.output_dir,
+            "ransac",
+            title=f"Fig 6.8: mean keypoint error per step by robust estimator; {what}",
+        )
+        save_figure(ctx, curves_figure(curves, f"Fig 6.8 ({what})"), "ransac")
+        magsac = settings[-1].label
+        save_figure(
+            ctx, adjustment_figure(examples[magsac], f"{pairs[0].name}, {magsac}"), "example"
+        )
+        metrics = {"initial_px": float(np.nanmean(next(iter(curves.values()))[:, 0]))}
+        for label, errors in curves.items():
+            metrics[f"final_px/{label}"] = float(np.nanmean(errors[:, -1]))
+            metrics[f"best_step_px/{label}"] = float(np.nanmin(np.nanmean(errors, axis=0)))
+        return metrics
