@@ -15,9 +15,9 @@ from robossl.validation import check_kwargs
 from robossl_photobot.evaluators.suggestion import (
     SuggestionRecall,
     labelled_queries,
-    read_gallery,
     recall_table,
 )
+from robossl_photobot.gallery import Gallery
 from robossl_photobot.rerank import OfflineReranker
 from robossl_photobot.retrieval import ReferenceIndex
 
@@ -57,24 +57,18 @@ def context(tmp_path, key="suggestion"):
     return EvalContext(None, None, None, None, None, out, None, 7, key)
 
 
-def test_gallery_folder_skips_unreadable_files_with_one_warning(gallery, caplog):
-    names, infos, images = read_gallery(gallery)
-    assert len(names) == 30 and "broken.png" not in names and "notes.txt" not in names
-    assert images[0].dtype == np.uint8 and images[0].shape[2] == 3
-    assert infos[1]["emotion"] == "happy"
-    assert any("skipped unreadable images: broken.png" in r.getMessage() for r in caplog.records)
-
-
-def test_empty_or_missing_gallery_folder_is_a_clear_error(tmp_path):
+def test_a_missing_gallery_folder_is_a_clear_error(tmp_path):
     with pytest.raises(ConfigError, match="does not exist"):
-        read_gallery(tmp_path / "nowhere")
-    (tmp_path / "empty").mkdir()
-    with pytest.raises(ConfigError, match="holds no readable image"):
-        read_gallery(tmp_path / "empty")
+        SuggestionRecall(str(tmp_path / "nowhere"))(context(tmp_path))
+
+
+def test_without_a_folder_or_a_cache_it_says_what_to_set(tmp_path):
+    with pytest.raises(ConfigError, match="no `gallery` folder and no cache"):
+        SuggestionRecall()(context(tmp_path))
 
 
 def test_labelled_queries_come_from_held_out_photos(gallery):
-    _, infos, _ = read_gallery(gallery)
+    infos = [image.caption_inputs for image in Gallery(gallery)]
     infos = [*infos, {"objects": ["mug"], "people": 0, "emotion": "happy"}]  # no one to pose
     queries = labelled_queries(infos, 100, 2, np.random.default_rng(1))
     assert [q.held_out for q in queries] == list(range(30))

@@ -33,7 +33,7 @@ class KeypointCount:
         ks: list[Annotated[int, Gt(3)]] = [10, 20, 30, 40, 50],  # noqa: B006 (validated copy)
         estimator: Literal["none", "ransac", "magsac"] = "magsac",
         threshold_px: PositiveFloat = 50.0,
-        scale_thresholds: bool = False,
+        scale_thresholds: bool = True,
         num_pairs: PositiveInt = 4,
         repeats: PositiveInt = 3,
         steps: PositiveInt = 8,

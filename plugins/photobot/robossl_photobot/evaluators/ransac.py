@@ -51,7 +51,7 @@ class RobustEstimators:
         k: Annotated[int, Gt(3)] = 30,
         taus: list[PositiveFloat] = [5.0, 10.0, 50.0, 200.0],  # noqa: B006 (validated copy)
         magsac_max_px: PositiveFloat = 50.0,
-        scale_thresholds: bool = False,
+        scale_thresholds: bool = True,
         matcher: Literal["oracle", "sift", "dino"] = "oracle",
         outlier_rate: Probability = 0.3,
         dino_weights: str = "random",

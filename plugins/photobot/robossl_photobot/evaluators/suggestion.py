@@ -13,8 +13,6 @@ the ceiling any re-ranker of those m can reach.
 
 from __future__ import annotations
 
-import json
-import logging
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -23,18 +21,16 @@ from typing import Any, Literal
 
 import numpy as np
 
+from robossl.cache import get_or_build
 from robossl.errors import ConfigError
 from robossl.evaluation import EvalContext, require, rng, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.captions import normalise_name
+from robossl_photobot.gallery import Gallery, generate_gallery
 from robossl_photobot.rerank import ChatReranker, OfflineReranker, Query, Reranker
 from robossl_photobot.retrieval import ReferenceIndex
 
 __all__ = ["LabelledQuery", "SuggestionRecall", "labelled_queries", "recall_table"]
-
-log = logging.getLogger(__name__)
-
-_IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".webp")
 
 #: how a user might ask for a mood; one is drawn per query
 TEMPLATES = (
@@ -156,7 +152,10 @@ class SuggestionRecall:
     """Recall@m* of reference suggestion on leave-one-out labelled queries (section 6.3.2).
 
     Args:
-        gallery: the gallery folder (images and their JSON sidecars).
+        gallery: the gallery folder (images and their JSON sidecars); None generates one of
+            ``num_images`` studio photos of ``image_size`` px into the run's cache (built
+            once per size and run seed, shared by later runs).
+        num_images, image_size: the generated gallery's size (the paper's: 75 images).
         num_queries: held-out photos used as queries (fewer when fewer are labelled).
         query_objects: how many of a held-out photo's objects the query's scene shows.
         m, m_star: the coarse top m by cosine and the suggestions kept (paper: 16, 3).
@@ -168,7 +167,9 @@ class SuggestionRecall:
 
     def __init__(
         self,
-        gallery: str,
+        gallery: str | None = None,
+        num_images: PositiveInt = 75,
+        image_size: PositiveInt = 96,
         num_queries: PositiveInt = 30,
         query_objects: PositiveInt = 2,
         m: PositiveInt = 16,
@@ -178,10 +179,13 @@ class SuggestionRecall:
         api_key_env: str | None = "OPENAI_API_KEY",
         timeout_s: PositiveFloat = 20.0,
         backend: Literal["numpy", "faiss"] = "numpy",
+        cache_dir: str | None = None,
+        seed: int = 0,
     ):
         if m_star > m:
             raise ConfigError(f"m_star={m_star} suggestions cannot come from m={m} candidates.")
-        self.gallery = gallery
+        self.gallery, self.num_images, self.image_size = gallery, num_images, image_size
+        self.cache_dir, self.seed = cache_dir, seed
         self.num_queries, self.query_objects = num_queries, query_objects
         self.m, self.m_star, self.backend = m, m_star, backend
         self.rerankers: dict[str, Reranker] = {"offline": OfflineReranker()}
@@ -190,12 +194,15 @@ class SuggestionRecall:
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         require(ctx, model=False)
-        names, infos, images = read_gallery(self.gallery)
+        gallery = Gallery(self.folder())
+        names = [image.name for image in gallery]
+        infos = [image.caption_inputs for image in gallery]
+        images = [image.rgb() for image in gallery]
         index = ReferenceIndex.from_caption_inputs(names, infos, images, backend=self.backend)
         queries = labelled_queries(infos, self.num_queries, self.query_objects, rng(ctx))
         if not queries:
             raise ConfigError(
-                f"The gallery {self.gallery} has no photo with an emotion, people and objects "
+                f"The gallery {gallery.folder} has no photo with an emotion, people and objects "
                 "in its caption inputs, so no labelled query can be made from it."
             )
         rows, unanswerable = recall_table(index, queries, self.rerankers, self.m, self.m_star)
@@ -209,6 +216,26 @@ class SuggestionRecall:
         metrics.update(queries=float(rows[0]["queries"]), unanswerable=float(len(unanswerable)))
         return metrics
 
+    def folder(self) -> Path:
+        """The configured gallery, or the generated one in the cache (built on first use)."""
+        if self.gallery is not None:
+            return Path(self.gallery)
+        if self.cache_dir is None:
+            raise ConfigError(
+                "photobot.suggestion has no `gallery` folder and no cache to generate one in; "
+                "set `gallery=<folder>` or run through robossl (paths.cache_dir)."
+            )
+        config = {"num_images": self.num_images, "image_size": self.image_size, "seed": self.seed}
+
+        def build(folder: Path) -> None:
+            generate_gallery(folder, self.num_images, self.image_size, seed=self.seed)
+
+        return get_or_build(self.cache_dir, "photobot-gallery", config, _GALLERY_VERSION, build)
+
+
+#: bump when generate_gallery's output changes, so cached galleries are rebuilt
+_GALLERY_VERSION = "1"
+
 
 def _key(method: str) -> str:
     """A metric name for a method: ``embedding + offline re-rank`` -> ``offline_rerank``."""
@@ -217,37 +244,3 @@ def _key(method: str) -> str:
     if method.startswith("embedding + "):
         return method.removeprefix("embedding + ").replace(" re-rank", "_rerank")
     return "embedding"
-
-
-def read_gallery(folder: str | Path) -> tuple[list[str], list[dict[str, Any]], list[np.ndarray]]:
-    """Image names, caption inputs and RGB images of a gallery folder (README's format).
-
-    A sidecar is ``<image>.json`` (``photo.png.json``, or ``photo.json``); a photo without
-    one has empty caption inputs. Unreadable images are skipped with one warning naming
-    them; a folder with no readable image is a ConfigError.
-    """
-    import cv2
-
-    root = Path(folder)
-    if not root.is_dir():
-        raise ConfigError(f"The gallery folder {root} does not exist.")
-    names, infos, images, skipped = [], [], [], []
-    for path in sorted(p for p in root.iterdir() if p.suffix.lower() in _IMAGE_SUFFIXES):
-        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if bgr is None:
-            skipped.append(path.name)
-            continue
-        sidecar = next(
-            (s for s in (Path(f"{path}.json"), path.with_suffix(".json")) if s.is_file()), None
-        )
-        info = json.loads(sidecar.read_text()).get("caption_inputs", {}) if sidecar else {}
-        names.append(path.name)
-        infos.append(info)
-        images.append(np.ascontiguousarray(bgr[..., ::-1]))
-    if skipped:
-        log.warning("PhotoBot gallery %s: skipped unreadable images: %s", root, ", ".join(skipped))
-    if not names:
-        raise ConfigError(
-            f"The gallery folder {root} holds no readable image ({', '.join(_IMAGE_SUFFIXES)})."
-        )
-    return names, infos, images

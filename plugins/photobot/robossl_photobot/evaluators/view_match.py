@@ -68,7 +68,7 @@ class ViewMatch:
         self,
         estimator: Literal["none", "ransac", "magsac"] = "magsac",
         threshold_px: PositiveFloat = 50.0,
-        scale_thresholds: bool = False,
+        scale_thresholds: bool = True,
         k: Annotated[int, Gt(3)] = 30,
         steps: PositiveInt = 8,
         patience: PositiveInt = 2,

@@ -1,0 +1,18 @@
+# Fig 6.9: mean keypoint error per adjustment step for k correspondences per step.
+keypoints:
+  name: photobot.keypoints
+  ks: [10, 20, 30, 40, 50]
+  estimator: magsac
+  threshold_px: 50.0
+  scale_thresholds: true
+  num_pairs: 4
+  repeats: 3
+  steps: 8
+  matcher: oracle
+  outlier_rate: 0.3
+  dino_weights: random
+  cross_scene: true
+  image_size: 96
+  width: 128
+  reference_width: 96
+  ik_samples: 16

@@ -1,0 +1,11 @@
+# The PhotoBot studio (chapter 6): room, table, catalogue objects, posable mannequin and the
+# Panda holding an RGB-D camera. The evaluators build their own pairs of studios (two seeds
+# of a preset, two aspect ratios); this node is for runs and tools that drive one studio.
+name: photobot.studio
+image_size: 128      # image height, px (width defaults to it)
+width: null
+random_state: 0      # the scene; the same seed gives the same scene
+scene: null          # a preset of Fig 6.7 (mug_and_book, ...) or null for a random scene
+emotion: null        # confident | happy | surprised (forces a person into random scenes)
+fovy: 58.0           # vertical field of view, degrees
+ik_samples: 32       # GGIK samples per camera move
