@@ -1,0 +1,97 @@
+"""The PhotoBot experiments compose as documented, and a tiny ``experiment=photobot/quick``
+runs end to end through the real CLI: gallery generated into the cache, every evaluator's
+metrics in ``metrics.json`` and its PNGs written."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from hydra import compose, initialize_config_module
+from hydra.core.global_hydra import GlobalHydra
+
+EVALUATORS = ["suggestion", "ransac", "keypoints", "view_match"]
+
+
+@pytest.fixture
+def composed():
+    def _compose(*overrides: str):
+        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
+            return compose("config", overrides=list(overrides))
+
+    yield _compose
+    GlobalHydra.instance().clear()
+
+
+def test_quick_experiment_is_cpu_small_and_trains_nothing(composed):
+    cfg = composed("experiment=photobot/quick")
+    assert cfg.fit is False and cfg.model is None
+    assert list(cfg.evaluators) == EVALUATORS
+    assert cfg.evaluators.suggestion.gallery is None and cfg.evaluators.suggestion.num_images == 12
+    assert cfg.evaluators.ransac.name == "photobot.ransac" and cfg.evaluators.ransac.steps == 4
+    assert cfg.evaluators.ransac.matcher == "oracle" and cfg.evaluators.ransac.num_pairs == 2
+    assert cfg.optimized_metric == "eval/view_match/final/keypoint_error_px"
+
+
+def test_paper_experiment_has_the_dissertations_sizes(composed):
+    cfg = composed("experiment=photobot/paper")
+    assert cfg.evaluators.suggestion.num_images == 75
+    ransac = cfg.evaluators.ransac
+    assert (ransac.steps, ransac.num_pairs, ransac.repeats) == (8, 4, 3)
+    assert list(ransac.taus) == [5.0, 10.0, 50.0, 200.0] and ransac.magsac_max_px == 50.0
+    assert list(cfg.evaluators.keypoints.ks) == [10, 20, 30, 40, 50]
+
+
+def test_simulator_config_names_the_studio_entry_point(composed):
+    cfg = composed("simulator=photobot_studio", "simulator.image_size=32")
+    assert cfg.simulator.name == "photobot.studio" and cfg.simulator.ik_samples == 32
+
+
+def test_tiny_quick_run_through_the_cli(tmp_path):
+    run_dir = tmp_path / "run"
+    tiny = [
+        "evaluators.suggestion.num_images=6",
+        "evaluators.suggestion.image_size=48",
+        "evaluators.suggestion.num_queries=6",
+        "evaluators.ransac.num_pairs=1",
+        "evaluators.ransac.steps=2",
+        "evaluators.ransac.taus=[10.0]",
+        "evaluators.keypoints.num_pairs=1",
+        "evaluators.keypoints.steps=2",
+        "evaluators.keypoints.ks=[10]",
+        "evaluators.view_match.num_pairs=1",
+        "evaluators.view_match.steps=2",
+    ]
+    env = {**os.environ, "ROBOSSL_CACHE": str(tmp_path / "cache"), "MUJOCO_GL": "egl"}
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "robossl.cli",
+            "experiment=photobot/quick",
+            *tiny,
+            f"hydra.run.dir={run_dir}",
+        ],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["eval/ransac/final_px/magsac_50"] < metrics["eval/ransac/final_px/none"]
+    assert 0 <= metrics["eval/suggestion/recall_at_3/embedding"] <= 1
+    assert "eval/keypoints/final_px/k10" in metrics
+    assert (
+        metrics["eval/view_match/final/layout_iou"] > metrics["eval/view_match/initial/layout_iou"]
+    )
+    for key in ("ransac", "keypoints"):
+        assert (run_dir / key / f"{key}.png").is_file() and (
+            run_dir / key / "example.png"
+        ).is_file()
+    assert (run_dir / "view_match" / "example.png").is_file()
+    assert len(list((tmp_path / "cache").glob("photobot-gallery-*/*.png"))) == 6
