@@ -65,14 +65,14 @@ def test_tiny_quick_run_places_and_refuses_another_models_checkpoint(tmp_path):
         "trainer.max_epochs=1",
         "evaluators.placing.num_rollouts=1",
         "evaluators.placing.max_steps=8",
-        "evaluators.collection.num_episodes=1",
+        "~evaluators.collection",  # 4 more episodes; the ablation has its own tests
     ]
     done = _robossl(tmp_path, *tiny, f"hydra.run.dir={run_dir}")
     assert done.returncode == 0, done.stderr[-3000:]
     metrics = json.loads((run_dir / "metrics.json").read_text())
     rate = metrics["eval/placing/success_rate"]
     assert 0.0 <= rate <= 1.0 and metrics["eval/placing/rollouts"] == 1
-    assert "eval/collection/ccg_tr/failures" in metrics
+    assert not any(key.startswith("eval/collection/") for key in metrics)
     assert (run_dir / "placing" / "placing.csv").is_file()
     assert list((run_dir / "placing").glob("rollout_*.png"))
 
