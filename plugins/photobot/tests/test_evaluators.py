@@ -9,6 +9,7 @@ from torch.utils.tensorboard import SummaryWriter
 from robossl.errors import ConfigError
 from robossl.evaluation import EvalContext
 from robossl.validation import check_kwargs
+from robossl_photobot.evaluators.correspondences import CorrespondenceQuality
 from robossl_photobot.evaluators.keypoints import KeypointCount
 from robossl_photobot.evaluators.pairs import feature_matcher, make_pairs
 from robossl_photobot.evaluators.ransac import RobustEstimators
@@ -88,3 +89,12 @@ def test_bad_arguments_are_refused_before_running(tmp_path):
         check_kwargs(KeypointCount, {"ks": [3]}, "evaluators.keypoints")
     with pytest.raises(ConfigError, match="no such file"):
         feature_matcher("dino", str(tmp_path / "missing.pth"), 64, 0)
+
+
+def test_correspondence_quality_scores_the_oracle_as_perfect(tmp_path):
+    metrics = CorrespondenceQuality(
+        matchers=["oracle", "sift"], num_pairs=1, image_size=64, width=80, reference_width=64
+    )(context(tmp_path, "cq"))
+    assert metrics["same/oracle"] == metrics["cross/oracle"] == 1.0
+    assert 0 < metrics["same/sift"] <= 1
+    assert (tmp_path / "cq" / "correspondences.csv").is_file()

@@ -1,0 +1,113 @@
+"""``photobot.correspondences``: share of correct matches by backend, same- vs cross-scene.
+
+Section 6.3.3's claim is that local features (SIFT) fail across scenes while DINO features
+do not. Each backend matches the padded reference to the initial view of every pair; a
+match is correct within ``tolerance_px`` of the reference point's true place
+(:func:`~robossl_photobot.evaluators.pairs.true_matches`; matches whose truth is unknown
+are left out and counted). The oracle row (no outliers) is the ceiling of the scoring.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Annotated, Literal
+
+import numpy as np
+from annotated_types import Gt
+
+from robossl.evaluation import EvalContext, require, rng, write_table
+from robossl.validation import PositiveFloat, PositiveInt
+from robossl_photobot.correspondences import correct_share
+from robossl_photobot.evaluators.pairs import (
+    feature_matcher,
+    make_pairs,
+    oracle_matcher,
+    true_matches,
+)
+from robossl_photobot.pnp import pad_reference
+
+__all__ = ["CorrespondenceQuality"]
+
+
+class CorrespondenceQuality:
+    """Share of matches within ``tolerance_px`` per backend, on same- and cross-scene pairs.
+
+    Args:
+        matchers: backends to score (``oracle``, ``sift``, ``dino``).
+        k: matches asked of each backend per pair.
+        tolerance_px: a match is correct this close to the truth (the dissertation: 10 px).
+        num_pairs: pairs of each kind (same-scene, cross-scene).
+        dino_weights, image_size, width, reference_width, ik_samples: as ``photobot.ransac``.
+    """
+
+    def __init__(
+        self,
+        matchers: list[Literal["oracle", "sift", "dino"]] = ["oracle", "sift", "dino"],  # noqa: B006
+        k: Annotated[int, Gt(3)] = 30,
+        tolerance_px: PositiveFloat = 10.0,
+        num_pairs: PositiveInt = 4,
+        dino_weights: str = "random",
+        image_size: PositiveInt = 96,
+        width: PositiveInt = 128,
+        reference_width: PositiveInt = 96,
+        ik_samples: Annotated[int, Gt(1)] = 16,
+    ):
+        self.matchers, self.k, self.tolerance_px = list(matchers), k, tolerance_px
+        self.num_pairs, self.dino_weights = num_pairs, dino_weights
+        self.image_size, self.width, self.reference_width = image_size, width, reference_width
+        self.ik_samples = ik_samples
+
+    def __call__(self, ctx: EvalContext) -> dict[str, float]:
+        require(ctx, model=False)
+        seed = int(rng(ctx, "pairs").integers(2**31))
+        rows, metrics = [], {}
+        for kind in ("same", "cross"):
+            pairs = make_pairs(
+                self.num_pairs,
+                seed,
+                cross_scene=kind == "cross",
+                image_size=self.image_size,
+                width=self.width,
+                reference_width=self.reference_width,
+                ik_samples=self.ik_samples,
+            )
+            for name in self.matchers:
+                shares, scored, seconds = [], 0, []
+                matcher = feature_matcher(name, self.dino_weights, self.image_size, seed)
+                for pair in pairs:
+                    pair.restart()
+                    view = pair.task.view(pair.physics)
+                    padded = pad_reference(pair.reference.rgb, *view.rgb.shape[:2])
+                    backend = matcher or oracle_matcher(pair, padded, 0.0, seed)
+                    start = time.perf_counter()
+                    matches = backend.match(padded.image, view.rgb, self.k)
+                    seconds.append(time.perf_counter() - start)
+                    if not len(matches):
+                        continue
+                    truth = true_matches(pair, padded, matches.points_a)
+                    share, count = correct_share(matches, truth, self.tolerance_px)
+                    if count:
+                        shares.append(share)
+                        scored += count
+                share = float(np.mean(shares)) if shares else float("nan")
+                rows.append(
+                    {
+                        "pairs": f"{kind}-scene",
+                        "matcher": name,
+                        f"correct_within_{self.tolerance_px:g}px": share,
+                        "matches_scored": scored,
+                        "ms_per_pair": 1e3 * float(np.mean(seconds)),
+                    }
+                )
+                metrics[f"{kind}/{name}"] = share
+        write_table(
+            rows,
+            ctx.output_dir,
+            "correspondences",
+            title=(
+                f"Share of correct correspondences (within {self.tolerance_px:g} px), k = "
+                f"{self.k}, {self.num_pairs} pairs of each kind, {self.image_size} x "
+                f"{self.width} px, DINO weights: {self.dino_weights}"
+            ),
+        )
+        return metrics
