@@ -11,7 +11,7 @@ from annotated_types import Gt
 from robossl.evaluation import EvalContext, require, rng, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt, Probability
 from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
-from robossl_photobot.evaluators.pairs import feature_matcher, make_pairs, scale_threshold
+from robossl_photobot.evaluators.pairs import PairStudy, scale_threshold
 from robossl_photobot.evaluators.steps import Setting, curve_rows, error_curves
 
 __all__ = ["KeypointCount"]
@@ -50,26 +50,18 @@ class KeypointCount:
         tau = scale_threshold(threshold_px, width, scale_thresholds)
         self.estimator = "none" if estimator == "none" else (estimator, tau)
         self.label = "none" if estimator == "none" else f"{estimator}_{threshold_px:g}"
-        self.scale_thresholds = scale_thresholds
-        self.num_pairs, self.repeats, self.steps = num_pairs, repeats, steps
-        self.matcher, self.outlier_rate, self.dino_weights = matcher, outlier_rate, dino_weights
-        self.cross_scene = cross_scene
-        self.image_size, self.width, self.reference_width = image_size, width, reference_width
-        self.ik_samples = ik_samples
+        self.scale_thresholds, self.width = scale_thresholds, width
+        self.repeats, self.steps = repeats, steps
+        self.study = PairStudy(
+            num_pairs, matcher, outlier_rate, dino_weights, cross_scene, image_size, width,
+            reference_width, ik_samples,
+        )  # fmt: skip
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         require(ctx, model=False)
-        pairs = make_pairs(
-            self.num_pairs,
-            int(rng(ctx, "pairs").integers(2**31)),
-            cross_scene=self.cross_scene,
-            image_size=self.image_size,
-            width=self.width,
-            reference_width=self.reference_width,
-            ik_samples=self.ik_samples,
-        )
+        pairs = self.study.pairs(ctx)
         seeds = rng(ctx, "repeats").integers(2**20, size=self.repeats)  # x 1000 + step < 2^31
-        matcher = feature_matcher(self.matcher, self.dino_weights, self.image_size, int(seeds[0]))
+        matcher = self.study.feature_matcher(int(seeds[0]))
         settings = [Setting(f"k={k}", self.estimator, k) for k in self.ks]
         curves, examples = error_curves(
             pairs,
@@ -77,16 +69,11 @@ class KeypointCount:
             matcher,
             repeats=self.repeats,
             steps=self.steps,
-            outlier_rate=self.outlier_rate,
+            outlier_rate=self.study.outlier_rate,
             seeds=seeds,
         )
         scaled = f", threshold x {self.width}/640" if self.scale_thresholds else ""
-        what = (
-            f"{self.label}{scaled}, {self.matcher} matches"
-            + (f" ({self.outlier_rate:.0%} outliers)" if self.matcher == "oracle" else "")
-            + f", {len(pairs)} {'cross' if self.cross_scene else 'same'}-scene pairs x "
-            f"{self.repeats} repeats, {self.image_size} x {self.width} px"
-        )
+        what = f"{self.label}{scaled}, {self.study.describe(len(pairs), self.repeats)}"
         write_table(
             curve_rows(curves, "k"),
             ctx.output_dir,

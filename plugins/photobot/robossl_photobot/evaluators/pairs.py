@@ -40,6 +40,7 @@ from robossl_photobot.vit import build_vit, load_checkpoint
 
 __all__ = [
     "Pair",
+    "PairStudy",
     "feature_matcher",
     "make_pairs",
     "oracle_matcher",
@@ -99,6 +100,53 @@ class Pair:
         return float(
             np.where(np.isfinite(distance), distance, np.hypot(*view.rgb.shape[:2])).mean()
         )
+
+
+@dataclass(frozen=True)
+class PairStudy:
+    """What the adjustment evaluators share: their pairs, how they are matched, and a caption.
+
+    The evaluators keep these as flat constructor arguments (so the core validates each
+    config key) and hand them to one ``PairStudy``.
+    """
+
+    num_pairs: int
+    matcher: str
+    outlier_rate: float
+    dino_weights: str
+    cross_scene: bool
+    image_size: int
+    width: int
+    reference_width: int
+    ik_samples: int
+
+    def pairs(self, ctx) -> list[Pair]:
+        """This study's pairs, drawn from the evaluator's ``pairs`` stream."""
+        from robossl.evaluation import rng
+
+        seed = int(rng(ctx, "pairs").integers(2**31))
+        return make_pairs(
+            self.num_pairs,
+            seed,
+            cross_scene=self.cross_scene,
+            image_size=self.image_size,
+            width=self.width,
+            reference_width=self.reference_width,
+            ik_samples=self.ik_samples,
+        )
+
+    def feature_matcher(self, seed: int) -> Matcher | None:
+        """The configured matcher (None for the oracle, which is built per pair)."""
+        return feature_matcher(self.matcher, self.dino_weights, self.image_size, seed)
+
+    def describe(self, count: int, repeats: int | None = None) -> str:
+        """``oracle matches (30% outliers), 4 cross-scene pairs x 3 repeats, 96 x 128 px``."""
+        matches = f"{self.matcher} matches" + (
+            f" ({self.outlier_rate:.0%} outliers)" if self.matcher == "oracle" else ""
+        )
+        runs = f" x {repeats} repeats" if repeats is not None else ""
+        kind = "cross" if self.cross_scene else "same"
+        return f"{matches}, {count} {kind}-scene pairs{runs}, {self.image_size} x {self.width} px"
 
 
 def make_pairs(

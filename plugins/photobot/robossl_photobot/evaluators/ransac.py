@@ -17,7 +17,7 @@ from annotated_types import Gt
 from robossl.evaluation import EvalContext, require, rng, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt, Probability
 from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
-from robossl_photobot.evaluators.pairs import feature_matcher, make_pairs, scale_threshold
+from robossl_photobot.evaluators.pairs import PairStudy, scale_threshold
 from robossl_photobot.evaluators.steps import Setting, curve_rows, error_curves
 
 __all__ = ["RobustEstimators"]
@@ -61,13 +61,13 @@ class RobustEstimators:
         reference_width: PositiveInt = 96,
         ik_samples: Annotated[int, Gt(1)] = 16,
     ):
-        self.num_pairs, self.repeats, self.steps, self.k = num_pairs, repeats, steps, k
+        self.repeats, self.steps, self.k = repeats, steps, k
         self.taus, self.magsac_max_px = list(taus), magsac_max_px
-        self.scale_thresholds = scale_thresholds
-        self.matcher, self.outlier_rate, self.dino_weights = matcher, outlier_rate, dino_weights
-        self.cross_scene = cross_scene
-        self.image_size, self.width, self.reference_width = image_size, width, reference_width
-        self.ik_samples = ik_samples
+        self.scale_thresholds, self.width = scale_thresholds, width
+        self.study = PairStudy(
+            num_pairs, matcher, outlier_rate, dino_weights, cross_scene, image_size, width,
+            reference_width, ik_samples,
+        )  # fmt: skip
 
     def settings(self) -> list[Setting]:
         """The lines of the figure, labelled by the dissertation's (640 px) thresholds."""
@@ -84,17 +84,9 @@ class RobustEstimators:
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         require(ctx, model=False)
-        pairs = make_pairs(
-            self.num_pairs,
-            int(rng(ctx, "pairs").integers(2**31)),
-            cross_scene=self.cross_scene,
-            image_size=self.image_size,
-            width=self.width,
-            reference_width=self.reference_width,
-            ik_samples=self.ik_samples,
-        )
+        pairs = self.study.pairs(ctx)
         seeds = rng(ctx, "repeats").integers(2**20, size=self.repeats)  # x 1000 + step < 2^31
-        matcher = feature_matcher(self.matcher, self.dino_weights, self.image_size, int(seeds[0]))
+        matcher = self.study.feature_matcher(int(seeds[0]))
         settings = self.settings()
         curves, examples = error_curves(
             pairs,
@@ -102,16 +94,11 @@ class RobustEstimators:
             matcher,
             repeats=self.repeats,
             steps=self.steps,
-            outlier_rate=self.outlier_rate,
+            outlier_rate=self.study.outlier_rate,
             seeds=seeds,
         )
         scaled = f", thresholds x {self.width}/640" if self.scale_thresholds else ""
-        what = (
-            f"{self.matcher} matches"
-            + (f" ({self.outlier_rate:.0%} outliers)" if self.matcher == "oracle" else "")
-            + f", k = {self.k}, {len(pairs)} {'cross' if self.cross_scene else 'same'}-scene "
-            f"pairs x {self.repeats} repeats, {self.image_size} x {self.width} px{scaled}"
-        )
+        what = f"k = {self.k}, {self.study.describe(len(pairs), self.repeats)}{scaled}"
         write_table(
             curve_rows(curves, "estimator"),
             ctx.output_dir,

@@ -20,12 +20,7 @@ from robossl.evaluation import EvalContext, require, rng, save_figure, write_tab
 from robossl.validation import PositiveFloat, PositiveInt, Probability
 from robossl_photobot.camera import pose_error
 from robossl_photobot.evaluators.figures import adjustment_figure
-from robossl_photobot.evaluators.pairs import (
-    feature_matcher,
-    make_pairs,
-    run_adjustment,
-    scale_threshold,
-)
+from robossl_photobot.evaluators.pairs import PairStudy, run_adjustment, scale_threshold
 from robossl_photobot.studio import View
 
 __all__ = ["ViewMatch", "layout_iou"]
@@ -84,25 +79,17 @@ class ViewMatch:
     ):
         tau = scale_threshold(threshold_px, width, scale_thresholds)
         self.estimator = "none" if estimator == "none" else (estimator, tau)
-        self.k, self.steps, self.patience, self.num_pairs = k, steps, patience, num_pairs
-        self.matcher, self.outlier_rate, self.dino_weights = matcher, outlier_rate, dino_weights
-        self.cross_scene = cross_scene
-        self.image_size, self.width, self.reference_width = image_size, width, reference_width
-        self.ik_samples = ik_samples
+        self.k, self.steps, self.patience = k, steps, patience
+        self.study = PairStudy(
+            num_pairs, matcher, outlier_rate, dino_weights, cross_scene, image_size, width,
+            reference_width, ik_samples,
+        )  # fmt: skip
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         require(ctx, model=False)
-        pairs = make_pairs(
-            self.num_pairs,
-            int(rng(ctx, "pairs").integers(2**31)),
-            cross_scene=self.cross_scene,
-            image_size=self.image_size,
-            width=self.width,
-            reference_width=self.reference_width,
-            ik_samples=self.ik_samples,
-        )
+        pairs = self.study.pairs(ctx)
         seed = int(rng(ctx, "runs").integers(2**20))  # x 1000 + step < 2^31
-        matcher = feature_matcher(self.matcher, self.dino_weights, self.image_size, seed)
+        matcher = self.study.feature_matcher(seed)
         rows = []
         for i, pair in enumerate(pairs):
             adjustment = run_adjustment(
@@ -111,7 +98,7 @@ class ViewMatch:
                 self.estimator,
                 k=self.k,
                 steps=self.steps,
-                outlier_rate=self.outlier_rate,
+                outlier_rate=self.study.outlier_rate,
                 seed=seed,
                 patience=self.patience,
             )
@@ -139,8 +126,8 @@ class ViewMatch:
             ctx.output_dir,
             "view_match",
             title=(
-                f"Final photo vs the suggestion-only initial view, {self.matcher} matches, "
-                f"{len(pairs)} {'cross' if self.cross_scene else 'same'}-scene pairs"
+                "Final photo vs the suggestion-only initial view, "
+                f"{self.study.describe(len(pairs))}"
             ),
         )
         metrics = {}
