@@ -67,25 +67,7 @@ class Placing:
         """Write ``placing.csv/.md`` and frame strips of a success and a failure."""
         require(ctx, model=True, simulator=True)
         collector = Collector(ctx.simulator(), CollectionConfig(target=self.target))
-        base = int(rng(ctx).integers(2**31))
-        rows, strips, pick_failures, episode = [], {}, 0, 0
-        while len(rows) < self.num_rollouts:
-            if pick_failures >= self.max_pick_attempts * self.num_rollouts:
-                break
-            seed = episode_seed(base, episode)
-            episode += 1
-            picked = collector.pick(seed)
-            if picked.cause is not None:
-                pick_failures += 1
-                continue
-            row, frames = self._rollout(ctx.model, collector, picked.target)
-            rows.append({"rollout": len(rows), "seed": seed, **row})
-            strips.setdefault(row["success"], frames)
-        if not rows:
-            raise ConfigError(
-                f"pvp.placing: no pick of {self.target!r} succeeded in {pick_failures} tries "
-                f"(evaluators.<key>.target, or the simulator's objects)"
-            )
+        rows, strips, pick_failures = self.rollouts(ctx.model, collector, rng(ctx))
         write_table(rows, ctx.output_dir, "placing", title=self._title(rows), float_format=".3g")
         for success, frames in strips.items():
             name = "success" if success else "failure"
@@ -98,6 +80,39 @@ class Placing:
             "pick_failures": pick_failures,
             "mean_steps": float(np.mean([row["steps"] for row in rows])),
         }
+
+    def rollouts(
+        self, model, collector: Collector, generator: np.random.Generator
+    ) -> tuple[list[dict], dict[bool, list], int]:
+        """``num_rollouts`` rollouts of ``model`` from picks seeded by ``generator``.
+
+        Returns the rows, the wrist frames of the first success and first failure (keyed by
+        success), and the failed picks. Two calls with equally seeded generators start from
+        the same picks, so ``pvp.data_efficiency`` compares its models on the same states.
+
+        Raises:
+            ConfigError: no pick succeeded in ``max_pick_attempts * num_rollouts`` tries.
+        """
+        base = int(generator.integers(2**31))
+        rows, strips, pick_failures, episode = [], {}, 0, 0
+        while len(rows) < self.num_rollouts:
+            if pick_failures >= self.max_pick_attempts * self.num_rollouts:
+                break
+            seed = episode_seed(base, episode)
+            episode += 1
+            picked = collector.pick(seed)
+            if picked.cause is not None:
+                pick_failures += 1
+                continue
+            row, frames = self._rollout(model, collector, picked.target)
+            rows.append({"rollout": len(rows), "seed": seed, **row})
+            strips.setdefault(row["success"], frames)
+        if not rows:
+            raise ConfigError(
+                f"pvp.placing: no pick of {self.target!r} succeeded in {pick_failures} tries "
+                f"(evaluators.<key>.target, or the simulator's objects)"
+            )
+        return rows, strips, pick_failures
 
     def _rollout(self, model, collector: Collector, target: str) -> tuple[dict, list]:
         """One policy rollout from the held state; the row and the wrist frames."""
