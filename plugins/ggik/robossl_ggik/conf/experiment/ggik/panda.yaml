@@ -19,3 +19,14 @@ dataset:
 trainer:
   max_epochs: 360
   log_every_n_steps: 50
+
+# The objective measured to sample best at equal compute (docs/results/ggik_training.md,
+# "Objective at equal compute"): a KL warm-up to beta = 1 over the first 5 epochs, the
+# authors' 128-draw Monte Carlo KL, checkpoints chosen by the error of prior samples.
+model:
+  beta: 1.0
+  beta_start: 1.0e-3
+  beta_warmup_steps: 20000   # 5 epochs of 4,000 steps (panda)
+  kl_samples: 128
+
+monitor: val/prior_point_err
