@@ -18,8 +18,10 @@ the samples for one goal are all alike. The default beta = 1e-3 (sigma_eps = 7 m
 them diverse but leaves the prior far from the posterior (prior samples decode 4x worse
 than the posterior mean). Measured at equal compute, a warm-up from 1e-3 to beta = 1
 samples best: 0.6x the error of beta = 1e-3 and 19x the distinct solutions of beta = 1 from
-the start; the paper experiments train that way (docs/results/ggik_training.md). The KL between a Gaussian and a mixture has
-no closed form, so it is a Monte Carlo estimate over ``kl_samples`` posterior draws (the
+the start; the paper experiments train that way (docs/results/ggik_training.md).
+
+The KL between a Gaussian and a mixture has no closed form, so it is a Monte Carlo estimate
+over ``kl_samples`` posterior draws (the
 authors' code uses 128; only the distribution heads' log-densities are evaluated per draw,
 so many draws are cheap here). ``beta_start`` and ``beta_warmup_steps`` ramp beta
 log-linearly from a small value up to ``beta`` (a KL warm-up), so a run can end at beta = 1,
