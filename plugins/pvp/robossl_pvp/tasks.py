@@ -66,6 +66,7 @@ from robossl_pvp.tactile import TactileReading, TactileSensor
 
 __all__ = [
     "DishRack",
+    "PadContact",
     "PlacedObject",
     "PvpTask",
     "SceneView",
@@ -105,6 +106,40 @@ class SceneView(NamedTuple):
     masks: dict[str, np.ndarray]
 
 
+@dataclasses.dataclass(frozen=True)
+class PadContact:
+    """Solver parameters of the finger-pad/object contacts alone (explicit ``<pair>``s).
+
+    The sliding friction of each pair is the object's own coefficient, copied after every
+    compile (the objects' friction varies per episode); these set what the pair adds to it.
+    With ``torsional`` 0.005 (the objects' own) and MuJoCo's defaults for the rest, the
+    pairs reproduce the dynamic contacts exactly (same creep and test values, measured).
+    ``torsional`` is 0.05 instead: under the pyramidal cone a held plate turned in the hand
+    at 2.3-3.8 deg/s about the pads' axis (a retrieval turned it 9-15 deg, ending episodes
+    misplaced); at 0.05 it turns 0.1-1.4 deg/s on the same seeds, while a shallow grasp
+    still slips out, a stiff grasp still preloads the plate and the tactile areas are
+    unchanged (docs/results/pvp.md). It stands for the larger, softer patch of the
+    dissertation's gel pads; the box pads here are 16 x 8 mm. Damping of the friction rows
+    (``solreffriction``) does nothing under the pyramidal cone, and stiffer ``solimp`` or
+    ``solref`` help less (measured).
+
+    Attributes:
+        condim: contact dimensionality (3: no torsion, 4: torsional, 6: also rolling).
+        torsional: torsional friction coefficient (m).
+        rolling: rolling friction coefficient (m), used with ``condim`` 6.
+        solref: time constant and damping ratio of the contact (all its rows).
+        solreffriction: the same for the friction rows only; ``(0, 0)``: as ``solref``.
+        solimp: impedance ``(dmin, dmax, width, midpoint, power)``.
+    """
+
+    condim: int = 4
+    torsional: float = 0.05
+    rolling: float = 0.0001
+    solref: tuple[float, float] = (0.02, 1.0)
+    solreffriction: tuple[float, float] = (0.0, 0.0)
+    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+
+
 class PvpTask(composer.Task):
     """What the two PvP tasks share: scene, controller, sensing, actions and success.
 
@@ -118,6 +153,8 @@ class PvpTask(composer.Task):
     action_bounds = (0.05, 0.5)
     #: Largest gap (m, rad) between measured and commanded pose an action still chains on.
     chain_limit = (0.02, 0.2)
+    #: The pad/object contacts' solver parameters (:class:`PadContact`).
+    pad_contact = PadContact()
 
     def __init__(self, image_size: int = 128, control_timestep: float = 0.2):
         self.arena = Workspace()
@@ -143,6 +180,9 @@ class PvpTask(composer.Task):
     def _add_object(self, obj: PvpObject, target: bool = True) -> PvpObject:
         """Add a free object; ``target``: one PvP picks and places (else a support)."""
         self.arena.add_free_entity(obj)
+        for geom in obj.geoms:
+            for pad in self.panda.pads:
+                self.arena.mjcf_model.contact.add("pair", geom1=pad, geom2=geom)
         self._objects.append(obj)
         if target:
             self._targets.append(obj)
@@ -195,6 +235,20 @@ class PvpTask(composer.Task):
         self._robot_geom[physics.bind(self.panda.arm_geoms).element_id] = True
         self._robot_geom[self.panda.pad_ids] = True
         self._camera_id = int(physics.bind(self.scene_camera.camera).element_id)
+        self._set_pad_contacts(physics)
+
+    def _set_pad_contacts(self, physics) -> None:
+        """Give every pad/object pair the object's sliding friction and :attr:`pad_contact`."""
+        model, contact = physics.model, self.pad_contact
+        sliding = model.geom_friction[model.pair_geom2, 0]
+        model.pair_friction[:] = np.column_stack(
+            [sliding, sliding, np.full_like(sliding, contact.torsional)]
+            + [np.full_like(sliding, contact.rolling)] * 2
+        )
+        model.pair_dim[:] = contact.condim
+        model.pair_solref[:] = contact.solref
+        model.pair_solreffriction[:] = contact.solreffriction
+        model.pair_solimp[:] = contact.solimp
 
     def initialize_episode(self, physics, random_state) -> None:
         """Arm at home with the gripper open, objects in their goals, settled; goals recorded."""

@@ -12,7 +12,7 @@ import pytest
 from robossl.errors import ConfigError
 from robossl_pvp import assets
 from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF, Stiffness, pose_error
-from robossl_pvp.tasks import make_dish_rack, make_table_setting
+from robossl_pvp.tasks import PadContact, make_dish_rack, make_table_setting
 
 PLATE = "green plate"
 
@@ -141,6 +141,31 @@ def test_shallow_grasp_slips_out_during_a_fast_retrieval(env):
         slip[depth] = np.linalg.norm(after[:3, 3] - held[:3, 3])
     print(f"slip in the hand: deep {slip[0.018] * 1e3:.1f} mm, shallow {slip[0.003] * 1e3:.1f} mm")
     assert slip[0.018] < 0.015 and slip[0.003] > 0.05
+
+
+def test_held_plate_does_not_turn_in_the_hand_while_held_still(env):
+    # Under the pyramidal cone with the objects' own torsional friction (0.005) a held plate
+    # crept about the pads' axis at ~4 deg/s and PvP episodes ended misplaced; the pads'
+    # contact pairs (PadContact) hold it.
+    turned = {}
+    for name, contact in (("objects' own", PadContact(torsional=0.005)), ("pads'", None)):
+        if contact is not None:
+            env.task.pad_contact = contact  # the next compile reads it
+        try:
+            task, physics = reset(env)
+            grasp(task, physics, PLATE, 0.018, COMPLIANT)
+            lifted = task.ee_pose(physics)
+            lifted[2, 3] += 0.15
+            task.servo(physics, lifted, 1, ROTATION_COMPLIANT, duration=1.2)
+            held = np.linalg.inv(task.ee_pose(physics)) @ task.object_pose(physics, PLATE)
+            task.servo(physics, task.ee_pose(physics), 1, ROTATION_COMPLIANT, duration=1.0)
+            after = np.linalg.inv(task.ee_pose(physics)) @ task.object_pose(physics, PLATE)
+        finally:
+            vars(env.task).pop("pad_contact", None)
+        cos = (np.trace(held[:3, :3].T @ after[:3, :3]) - 1) / 2
+        turned[name] = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    print(f"in-hand turn in 1 s: {turned}")
+    assert turned["objects' own"] > 3.0 and turned["pads'"] < 1.5
 
 
 def test_stiff_grasp_of_an_offset_plate_moves_it_in_the_rack(env):
