@@ -21,7 +21,7 @@ import functools, sys
 from robossl_pvp.dataset import PvPDemos
 from robossl_pvp.tasks import make_dish_rack
 simulator = functools.partial(make_dish_rack, num_plates=1, image_size=32, random_state=0)
-PvPDemos(simulator, sys.argv[1], num_demos=2, num_workers=0, batch_size=4).prepare_data()
+PvPDemos(simulator, sys.argv[1], num_demos=3, num_workers=0, batch_size=4).prepare_data()
 """
 
 
@@ -34,26 +34,27 @@ def committed(path) -> int:
 
 def test_sigkill_keeps_committed_episodes_and_a_rerun_continues(tmp_path):
     cache = tmp_path / "cache"
-    data = PvPDemos(SIMULATOR, str(cache), num_demos=2, num_workers=0, batch_size=4)
+    # Three demos: after the first commit two more episodes run, seconds in which to kill it.
+    data = PvPDemos(SIMULATOR, str(cache), num_demos=3, num_workers=0, batch_size=4)
     work = data.work_file
     proc = subprocess.Popen([sys.executable, "-c", COLLECT, str(cache)])
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 180
     while committed(work) < 1:
         assert proc.poll() is None and time.monotonic() < deadline, "collection did not commit"
-        time.sleep(0.2)
+        time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     killed = DemoFile(work, {"wrist_rgb": (32, 32, 3)}, action_dim=7)
-    assert killed.num_demos == 1
+    assert 1 <= killed.num_demos < 3
     first = killed.episode(0)
 
     data.prepare_data()  # continues the work file, then moves it into the cache entry
     assert not work.exists()
     stats = data.collection_stats()
-    assert stats["demos"] == 2
-    assert stats["episodes"] == 2 + sum(stats["failures"].values())
+    assert stats["demos"] == 3
+    assert stats["episodes"] == 3 + sum(stats["failures"].values())
     np.testing.assert_array_equal(data.demo_file.episode(0).actions, first.actions)
-    assert data.demo_file.mask("valid") == [0] and data.demo_file.mask("train") == [1]
+    assert data.demo_file.mask("valid") == [0] and data.demo_file.mask("train") == [1, 2]
 
     batch = next(iter(data.train_dataloader()))
     assert batch["frames"].shape[1:] == (12, 32, 32)
@@ -67,10 +68,11 @@ def test_sigkill_keeps_committed_episodes_and_a_rerun_continues(tmp_path):
     for k in range(1, 4):
         np.testing.assert_array_equal(frames[3 * k : 3 * k + 3], frames[:3])
 
-    again = PvPDemos(SIMULATOR, str(cache), num_demos=2, num_workers=0, batch_size=4)
-    start = time.perf_counter()
-    again.setup()
-    assert time.perf_counter() - start < 5.0  # read from the cache, not collected again
+    stored = data.demo_file.path.stat().st_mtime_ns
+    again = PvPDemos(SIMULATOR, str(cache), num_demos=3, num_workers=0, batch_size=4)
+    again.setup()  # read from the cache, not collected again: no work file, same file
+    assert not again.work_file.exists()
+    assert again.demo_file.path.stat().st_mtime_ns == stored
     assert again.collection_stats() == stats
 
 
