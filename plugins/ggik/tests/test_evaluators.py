@@ -27,7 +27,13 @@ from robossl_ggik.evaluators.joint_limits import (
 )
 from robossl_ggik.evaluators.multimodality import Multimodality, count_clusters
 from robossl_ggik.evaluators.refinement import Refinement
-from robossl_ggik.evaluators.table_statistics import accuracy_stats, error_stats
+from robossl_ggik.evaluators.table_statistics import (
+    accuracy_stats,
+    authors_error_stats,
+    authors_keep_mask,
+    error_stats,
+    table_row,
+)
 from robossl_ggik.evaluators.timing import Timing
 from robossl_ggik.model import GGIK
 
@@ -108,6 +114,51 @@ def test_accuracy_stats_units_and_success():
     assert s["rot_err_deg_max"] == pytest.approx((0.5 + 3.0) / 2)
     assert s["success_rate"] == 0.5  # only the first problem has a sample within 1 mm, 1 deg
     assert s["sample_success_rate"] == 0.25
+
+
+def test_ours_and_the_authors_statistics_by_hand():
+    """Both variants on 2 problems x 4 samples, every value computed by hand.
+
+    Position (mm): [1, 2, 3, 4], [5, 6, 7, 100]; rotation (deg): [.1, .2, .3, 9], [.4, .5, .6, .7].
+    0.99 quantiles over the 8 values (index 6.93 of the sorted values): position
+    7 + 0.93 * 93 = 93.49, so the 100 mm sample goes; rotation .7 + 0.93 * 8.3 = 8.419, so the
+    9 deg sample goes. The authors keep [1, 2, 3] / [.1, .2, .3] and [5, 6, 7] / [.4, .5, .6].
+    """
+    pos_mm = torch.tensor([[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 100.0]], dtype=torch.float64)
+    rot_deg = torch.tensor([[0.1, 0.2, 0.3, 9.0], [0.4, 0.5, 0.6, 0.7]], dtype=torch.float64)
+    keep = authors_keep_mask(pos_mm, rot_deg)
+    assert keep.tolist() == [[True, True, True, False], [True, True, True, False]]
+    a = authors_error_stats(pos_mm, keep)
+    # per problem: means 2, 6; mins 1, 5; maxes 3, 7; Q1 1.5, 5.5; Q3 2.5, 6.5
+    assert a == pytest.approx({"mean": 4.0, "min": 3.0, "max": 5.0, "q1": 3.5, "q3": 4.5})
+
+    s = accuracy_stats(pos_mm / 1000, torch.deg2rad(rot_deg), pos_tol_mm=1.0, rot_tol_deg=1.0)
+    # ours, position: per-problem means 2.5, 29.5 -> quartiles 2.5 + {.25, .75} * 27
+    ours_pos = {"mean": 16.0, "min": 3.0, "max": 52.0, "q1": 9.25, "q3": 22.75}
+    # ours, rotation: per-problem means 2.4, 0.55 -> quartiles 0.55 + {.25, .75} * 1.85
+    ours_rot = {"mean": 1.475, "min": 0.25, "max": 4.85, "q1": 1.0125, "q3": 1.9375}
+    # the authors', rotation: means .2, .5; mins .1, .4; maxes .3, .6; Q1 .15, .45; Q3 .25, .55
+    auth_rot = {"mean": 0.35, "min": 0.25, "max": 0.45, "q1": 0.3, "q3": 0.4}
+    for k in ours_pos:
+        assert s[f"pos_err_mm_{k}"] == pytest.approx(ours_pos[k])
+        assert s[f"rot_err_deg_{k}"] == pytest.approx(ours_rot[k])
+        assert s[f"pos_err_mm_authors_{k}"] == pytest.approx(a[k])
+        assert s[f"rot_err_deg_authors_{k}"] == pytest.approx(auth_rot[k])
+    assert s["authors_kept"] == pytest.approx(0.75)
+    # success uses all samples: only (1 mm, .1 deg) is within 1 mm and 1 deg
+    assert s["success_rate"] == 0.5 and s["sample_success_rate"] == 0.125
+    row = table_row("r", s)
+    cols = list(row)
+    assert cols.index("rot_err_deg_Q3") < cols.index("pos_err_mm_authors_mean")
+    assert row["pos_err_mm_Q1"] == pytest.approx(9.25)
+    assert row["pos_err_mm_authors_Q1"] == pytest.approx(3.5)
+
+
+def test_authors_statistics_skip_a_problem_with_no_kept_sample():
+    err = torch.tensor([[1.0, 3.0], [50.0, 60.0]])
+    keep = torch.tensor([[True, True], [False, False]])
+    s = authors_error_stats(err, keep)
+    assert s == pytest.approx({"mean": 2.0, "min": 1.0, "max": 3.0, "q1": 1.5, "q3": 2.5})
 
 
 # ----------------------------------------------------------------------------- DBSCAN
