@@ -8,11 +8,11 @@ from typing import Annotated, Literal
 import numpy as np
 from annotated_types import Gt
 
-from robossl.evaluation import EvalContext, require, rng, save_figure, write_table
+from robossl.evaluation import EvalContext, require, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt, Probability
 from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
 from robossl_photobot.evaluators.pairs import PairStudy, scale_threshold
-from robossl_photobot.evaluators.steps import Setting, curve_rows, error_curves
+from robossl_photobot.evaluators.steps import Setting, curve_rows
 
 __all__ = ["KeypointCount"]
 
@@ -59,19 +59,8 @@ class KeypointCount:
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         require(ctx, model=False)
-        pairs = self.study.pairs(ctx)
-        seeds = rng(ctx, "repeats").integers(2**20, size=self.repeats)  # x 1000 + step < 2^31
-        matcher = self.study.feature_matcher(int(seeds[0]))
         settings = [Setting(f"k={k}", self.estimator, k) for k in self.ks]
-        curves, examples = error_curves(
-            pairs,
-            settings,
-            matcher,
-            repeats=self.repeats,
-            steps=self.steps,
-            outlier_rate=self.study.outlier_rate,
-            seeds=seeds,
-        )
+        pairs, curves, examples = self.study.error_curves(ctx, settings, self.repeats, self.steps)
         scaled = f", threshold x {self.width}/640" if self.scale_thresholds else ""
         what = f"{self.label}{scaled}, {self.study.describe(len(pairs), self.repeats)}"
         write_table(

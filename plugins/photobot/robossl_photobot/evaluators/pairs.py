@@ -135,6 +135,28 @@ class PairStudy:
             ik_samples=self.ik_samples,
         )
 
+    def error_curves(self, ctx, settings: list, repeats: int, steps: int) -> tuple:
+        """``(pairs, curves, examples)``: every setting run ``repeats`` times on each pair.
+
+        Pairs come from the ``pairs`` stream and the runs' seeds from the ``repeats``
+        stream, so an evaluator's curves depend on the run seed and its key alone.
+        """
+        from robossl.evaluation import rng
+        from robossl_photobot.evaluators.steps import error_curves  # steps imports this module
+
+        pairs = self.pairs(ctx)
+        seeds = rng(ctx, "repeats").integers(2**20, size=repeats)  # x 1000 + step < 2^31
+        curves, examples = error_curves(
+            pairs,
+            settings,
+            self.feature_matcher(int(seeds[0])),
+            repeats=repeats,
+            steps=steps,
+            outlier_rate=self.outlier_rate,
+            seeds=seeds,
+        )
+        return pairs, curves, examples
+
     def feature_matcher(self, seed: int) -> Matcher | None:
         """The configured matcher (None for the oracle, which is built per pair)."""
         return feature_matcher(self.matcher, self.dino_weights, self.image_size, seed)
