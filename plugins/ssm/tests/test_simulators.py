@@ -1,5 +1,7 @@
 """The chapter 3 simulators render real MuJoCo frames, replay under a seed and obey actions."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -10,8 +12,13 @@ from robossl_ssm.simulators.pendulum import make_pendulum
 from robossl_ssm.simulators.pushing import make_pushing
 from robossl_ssm.simulators.reacher import make_reacher
 
-MAKERS = {"pendulum": make_pendulum, "reacher": make_reacher, "pushing": make_pushing}
-STATE_DIM = {"pendulum": 2, "reacher": 4, "pushing": 3}
+MAKERS = {
+    "pendulum": make_pendulum,
+    "reacher": make_reacher,
+    "reacher_velocity": functools.partial(make_reacher, control_mode="velocity", action_repeat=25),
+    "pushing": make_pushing,
+}
+STATE_DIM = {"pendulum": 2, "reacher": 4, "reacher_velocity": 4, "pushing": 3}
 
 
 def _rollout(env, actions):
@@ -96,6 +103,8 @@ def test_pushing_tip_drives_the_plate_and_the_wrist_feels_it():
     [
         (make_pendulum, {"action_repeat": 0}, "action_repeat"),
         (make_reacher, {"image_size": 2.5}, "image_size"),
+        (make_reacher, {"control_mode": "force"}, "control_mode"),
+        (make_reacher, {"max_speed": 0.0}, "max_speed"),
         (make_pushing, {"substeps": -1}, "substeps"),
         (make_pushing, {"control_timestep": 0.0}, "control_timestep"),
     ],
@@ -105,3 +114,30 @@ def test_bad_arguments_raise_config_error_naming_them(make, kwargs, key):
         make(**kwargs)  # called directly: the factories validate their own arguments
     with pytest.raises(ConfigError, match=f"simulator.{key}"):
         check_kwargs(make, kwargs, "simulator")  # what the core does before building
+
+
+def test_velocity_reacher_tracks_commanded_joint_velocities_at_half_a_second():
+    env = make_reacher(random_state=0, control_mode="velocity", action_repeat=25)
+    assert env.control_timestep() == pytest.approx(0.5)
+    np.testing.assert_array_equal(env.action_spec().maximum, [1.0, 1.0])
+    ts = env.reset()
+    for u in ([1.0, -0.5], [0.3, 0.3], [-0.6, 0.0]):
+        q = ts.observation["state"][:2].copy()
+        ts = env.step(np.array(u))
+        moved = ts.observation["state"][:2] - q
+        moved[0] = (moved[0] + np.pi) % (2 * np.pi) - np.pi  # the shoulder angle wraps
+        np.testing.assert_allclose(moved / 0.5, u, atol=0.02)  # kinematic to within 2 %
+    q = ts.observation["state"][:2].copy()
+    np.testing.assert_allclose(env.step(np.zeros(2)).observation["state"][:2], q, atol=2e-3)
+    env.close()
+
+
+def test_velocity_reacher_holds_the_wrist_inside_its_limit():
+    # A stiff servo pushed MuJoCo's soft limit of the light arm 1.3 rad past 160 degrees.
+    env = make_reacher(random_state=0, control_mode="velocity", action_repeat=25)
+    env.reset()
+    limit = env.physics.named.model.jnt_range["wrist", 1]
+    wrist = [env.step(np.array([0.0, 1.0])).observation["state"][1] for _ in range(12)]
+    assert max(wrist) == pytest.approx(limit, abs=0.02)
+    assert max(wrist) <= limit + 0.01
+    env.close()
