@@ -18,7 +18,7 @@ from robossl.errors import ConfigError
 from robossl.validation import check_kwargs
 from robossl_ssm.dataset import RolloutDataModule, batches
 from robossl_ssm.evaluators.latent_map import LatentMap, angle_indices, linear_r2, probe_targets
-from robossl_ssm.evaluators.mpc import MPCTracking
+from robossl_ssm.evaluators.mpc import MPCTracking, alternating_steps
 from robossl_ssm.evaluators.prediction import Prediction
 from robossl_ssm.evaluators.regression import Regression, fit_predict
 from robossl_ssm.multimodal import MultimodalSSM
@@ -249,12 +249,13 @@ def test_latent_map_probes_named_joint_angles_through_cos_sin():
         angle_indices(names, [4])
 
 
-def _reacher_mpc(tmp_path, **options):
+def _reacher_mpc(tmp_path, simulator=None, **options):
     """A tiny untrained reacher model (calibrated as if trained) and an MPC evaluator."""
     torch.manual_seed(0)
     model = StructuredSSM(action_dim=2, dim_a=4, dim_z=4, num_bases=3, hidden_size=16).eval()
     model.reference_error.fill_(50.0)  # as if calibrated on training frames
-    ctx = _ctx(tmp_path, "mpc", model, None, simulator=functools.partial(make_reacher))
+    simulator = simulator or functools.partial(make_reacher)
+    ctx = _ctx(tmp_path, "mpc", model, None, simulator=simulator)
     options = {
         "trials": 1,
         "max_iters": 2,
@@ -306,3 +307,33 @@ def test_mpc_episode_does_not_depend_on_the_episodes_before_it(tmp_path):
     clean = [float(r["cost"]) for r in rows if r["count"] == "0"]
     assert len(clean) == 3
     assert clean == [clean[0]] * 3
+
+
+def test_alternating_protocol_occludes_every_other_pair_of_frames():
+    assert alternating_steps(2, 2, 10) == {2, 3, 6, 7}
+    assert alternating_steps(1, 3, 8) == {1, 2, 3, 5, 6, 7}
+
+
+def test_mpc_alternating_protocol_on_the_velocity_reacher(tmp_path):
+    """Fig. 3.11's setting runs beside Fig. 3.10's, occludes exactly its pattern, is drawn."""
+    velocity = functools.partial(make_reacher, control_mode="velocity", action_repeat=25)
+    ctx, ev = _reacher_mpc(
+        tmp_path, velocity, steps=6, horizon=3, settings=[[0, 0]], alternate=[2, 2], repeats=1
+    )
+    metrics = ev(ctx)
+    for w in ("heteroscedastic", "homoscedastic"):
+        assert metrics[f"{w}/alt2_2/alpha_occluded"] < metrics[f"{w}/alt2_2/alpha_clean"]
+        assert metrics[f"{w}/alt2_2/latent_dev"] > 0.0
+        assert metrics[f"{w}/alt2_2/tail_error"] >= 0.0
+    # with velocity control u = 0 holds the start pose: its final error is the initial one
+    env = velocity(random_state=1_000)
+    q0 = env.reset().observation["state"][:2]
+    assert metrics["zero_control/final_error"] == pytest.approx(
+        float(np.linalg.norm(ev._error(np.array([0.5, -0.8]), q0))), abs=0.01
+    )
+    with open(ctx.output_dir / "episodes.csv") as f:
+        rows = [r for r in csv.DictReader(f) if r["setting"] == "alt2_2"]
+    assert len(rows) == 2 and rows[0]["count"] == "1" and rows[0]["duration"] == "2"
+    assert (ctx.output_dir / "alternating.png").is_file()
+    with pytest.raises(ConfigError, match="settings"):
+        MPCTracking(settings=[], alternate=None)

@@ -2,14 +2,22 @@
 
 Each trial starts the simulator from its own initial state, filters ``T_i`` initial frames, and
 then runs the iterated convex MPC of :mod:`robossl_ssm.mpc` for ``K = 24`` steps toward the
-latent state of a goal image. Occlusions appear ``N_o`` times for ``D`` consecutive frames each,
-at uniformly drawn steps; the cost is the cumulative squared error of the simulator's joint
-angles, ``sum_k ||q_goal - q_k||^2`` (angles wrapped). With and without heteroscedastic
-weighting run under the same seeds, so both see identical starts and occlusions.
+latent state of a goal image. Two occlusion protocols:
+
+- Fig. 3.10: occlusions appear ``N_o`` times for ``D`` consecutive frames each, at uniformly
+  drawn steps (setting ``No<N_o>_D<D>``).
+- Fig. 3.11: ``alternate: [c, o]`` alternates ``c`` unobstructed and ``o`` obstructed frames
+  for the whole episode (setting ``alt<c>_<o>``; the dissertation's is ``[2, 2]``). Its joint
+  space trajectories are drawn per trial in ``alternating.png``.
+
+The cost is the cumulative squared error of the simulator's joint angles,
+``sum_k ||q_goal - q_k||^2`` (angles wrapped). With and without heteroscedastic weighting run
+under the same seeds, so both see identical starts and occlusions.
 
 Beside the cost, every episode records why a weighting helps or not:
 
 - ``final_error``: ``||q_goal - q_K||`` at the last step (does the controller reach the goal).
+- ``tail_error``: the mean ``||q_goal - q_k||`` over the last third of the steps (does it stay).
 - ``cost_joint<j>``: the cost's share of each joint column ``j`` (they sum to the cost).
 - ``latent_dev``: the mean distance between the belief and a shadow filter that is fed the
   same controls but the clean frames, over the steps from the first occlusion on (how much the
@@ -27,6 +35,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Annotated
 
 import matplotlib
@@ -58,11 +67,12 @@ from robossl_ssm.latent import WEIGHTINGS, Weighting  # noqa: E402
 from robossl_ssm.mpc import LatentMPC  # noqa: E402
 from robossl_ssm.structured import StructuredSSM  # noqa: E402
 
-__all__ = ["MPCTracking", "occlusion_steps"]
+__all__ = ["MPCTracking", "alternating_steps", "occlusion_steps"]
 
 DEFAULT_SETTINGS = ((1, 1), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3))
 DIAGNOSTICS = (
     "final_error",
+    "tail_error",
     "latent_dev",
     "alpha_occluded",
     "alpha_clean",
@@ -80,13 +90,37 @@ def occlusion_steps(count: int, duration: int, steps: int, rng: np.random.Genera
     return {int(s) + d for s in starts for d in range(duration)}
 
 
+def alternating_steps(clean: int, obstructed: int, steps: int) -> set[int]:
+    """Steps occluded when ``clean`` unobstructed and ``obstructed`` obstructed frames alternate,
+    starting with the unobstructed ones (Fig. 3.11)."""
+    return {k for k in range(steps) if k % (clean + obstructed) >= clean}
+
+
+@dataclass(frozen=True)
+class _Protocol:
+    """One occlusion setting: its name, ``N_o`` and ``D`` (for the tables), and, for the
+    alternating protocol, its ``(clean, obstructed)`` pattern."""
+
+    name: str
+    count: int
+    duration: int
+    pattern: tuple[int, int] | None = None
+
+    def occluded(self, steps: int, stream: np.random.Generator) -> set[int]:
+        if self.pattern is not None:
+            return alternating_steps(*self.pattern, steps)
+        return occlusion_steps(self.count, self.duration, steps, stream)
+
+
 class MPCTracking:
     """Latent MPC tracking cost on the simulator, with and without the weighting (Figs 3.10-3.11).
 
     Args:
         steps: control steps K per episode (24).
         horizon: MPC horizon T (9).
-        settings: ``[N_o, D]`` occlusion settings (count, duration).
+        settings: ``[N_o, D]`` occlusion settings (count, duration) of Fig. 3.10.
+        alternate: ``[clean, obstructed]``: add Fig. 3.11's setting, which alternates that many
+            unobstructed and obstructed frames (``[2, 2]``); None: not run.
         trials: initial states (six in the dissertation).
         repeats: occlusion draws per trial and setting (five).
         initial_frames: ``T_i`` frames filtered before control starts.
@@ -107,6 +141,7 @@ class MPCTracking:
         steps: PositiveInt = 24,
         horizon: PositiveInt = 9,
         settings: Sequence[tuple[NonNegativeInt, NonNegativeInt]] = DEFAULT_SETTINGS,
+        alternate: tuple[PositiveInt, PositiveInt] | None = None,
         trials: PositiveInt = 6,
         repeats: PositiveInt = 5,
         initial_frames: PositiveInt = 4,
@@ -124,11 +159,25 @@ class MPCTracking:
             "homoscedastic",
         ),
     ):
-        self.settings = [tuple(int(v) for v in s) for s in settings]
-        if any(duration > steps for _, duration in self.settings):
+        pairs = [tuple(int(v) for v in s) for s in settings]
+        if any(duration > steps for _, duration in pairs):
             raise ConfigError(
                 f"mpc settings {settings}: an occlusion of duration D needs D <= steps={steps}"
             )
+        self.protocols = [_Protocol(f"No{c}_D{d}", c, d) for c, d in pairs]
+        if alternate is not None:
+            clean, obstructed = (int(v) for v in alternate)
+            count = len(alternating_steps(clean, obstructed, steps))
+            self.protocols.append(
+                _Protocol(
+                    f"alt{clean}_{obstructed}",
+                    -(-count // obstructed),
+                    obstructed,
+                    (clean, obstructed),
+                )
+            )
+        if not self.protocols:
+            raise ConfigError("mpc needs at least one of `settings` and `alternate`")
         self.weightings = [(w, WEIGHTINGS[w]) for w in weightings]
         self.steps, self.horizon, self.trials, self.repeats = steps, horizon, trials, repeats
         self.initial_frames, self.goal_frames = initial_frames, goal_frames
@@ -176,11 +225,11 @@ class MPCTracking:
         for label, flag in self.weightings:
             goal_z = self._goal_latent(model, goal_image, flag)
             for trial in range(self.trials):
-                for count, duration in self.settings:
+                for protocol in self.protocols:
                     for rep in range(self.repeats):
                         # one stream per episode, shared by the weightings: identical occlusions
-                        stream = f"trial{trial}/No{count}_D{duration}/repeat{rep}"
-                        occluded = occlusion_steps(count, duration, self.steps, rng(ctx, stream))
+                        stream = f"trial{trial}/{protocol.name}/repeat{rep}"
+                        occluded = protocol.occluded(self.steps, rng(ctx, stream))
                         boxes = generator(ctx, stream)
                         cost, trace, diag = self._episode(
                             ctx, model, new_mpc(), goal_z, q_goal, trial, occluded, flag, boxes
@@ -188,16 +237,17 @@ class MPCTracking:
                         rows.append(
                             {
                                 "weighting": label,
+                                "setting": protocol.name,
                                 "trial": trial,
-                                "count": count,
-                                "duration": duration,
+                                "count": protocol.count,
+                                "duration": protocol.duration,
                                 "repeat": rep,
                                 "cost": cost,
                                 **diag,
                             }
                         )
-                        if rep == 0 and trial == 0:
-                            traces[(label, count, duration)] = (trace, sorted(occluded))
+                        if rep == 0:
+                            traces[(label, protocol.name, trial)] = (trace, sorted(occluded))
         m = model.action_dim
         zero = [self._zero_control_cost(ctx, q_goal, trial, m) for trial in range(self.trials)]
         return self._report(ctx, rows, traces, q_goal, zero)
@@ -234,7 +284,7 @@ class MPCTracking:
         shadow = belief  # the same filter fed the clean frames
         weighted = "heteroscedastic" in model.weightings
         plan, trace, devs = None, [], []
-        per_joint = np.zeros(len(self.joints))
+        per_joint, errors = np.zeros(len(self.joints)), []
         alphas = {True: [], False: []}
         first = min(occluded) if occluded else None
         spec = env.action_spec()
@@ -247,6 +297,7 @@ class MPCTracking:
             ts = env.step(u)
             q = np.asarray(ts.observation["state"])[self.joints]
             per_joint += self._error(q_goal, q) ** 2
+            errors.append(float(np.linalg.norm(self._error(q_goal, q))))
             trace.append(q.copy())
             clean = _frame(ts)
             image = clean
@@ -263,7 +314,8 @@ class MPCTracking:
             plan = mpc.shift(result.controls)
         diagnostics = {
             **{f"cost_joint{j}": float(c) for j, c in zip(self.joints, per_joint, strict=True)},
-            "final_error": float(np.linalg.norm(self._error(q_goal, trace[-1]))),
+            "final_error": errors[-1],
+            "tail_error": float(np.mean(errors[-max(1, self.steps // 3) :])),
             "latent_dev": float(np.mean(devs)) if devs else 0.0,
             "alpha_occluded": _mean(alphas[True]),
             "alpha_clean": _mean(alphas[False]),
@@ -281,15 +333,15 @@ class MPCTracking:
             frames.append(_frame(env.step(np.zeros(m))))
         return env, frames
 
-    def _zero_control_cost(self, ctx, q_goal, trial, m: int) -> np.ndarray:
-        """Per-joint cost of ``u = 0`` for all K steps from the trial's start (the do-nothing
-        bar)."""
+    def _zero_control_cost(self, ctx, q_goal, trial, m: int) -> tuple[np.ndarray, float]:
+        """Per-joint cost and final error of ``u = 0`` for all K steps from the trial's start
+        (the do-nothing bar)."""
         env, _ = self._start_trial(ctx, trial, m)
         cost = np.zeros(len(self.joints))
         for _ in range(self.steps):
             q = np.asarray(env.step(np.zeros(m)).observation["state"])[self.joints]
             cost += self._error(q_goal, q) ** 2
-        return cost
+        return cost, float(np.linalg.norm(self._error(q_goal, q)))
 
     def _joint_keys(self) -> list[str]:
         return [f"cost_joint{j}" for j in self.joints]
@@ -305,10 +357,10 @@ class MPCTracking:
         for label, _ in self.weightings:
             mine = [r for r in rows if r["weighting"] == label]
             metrics[f"{label}/cost"] = float(np.mean([r["cost"] for r in mine]))
-            for count, duration in self.settings:
-                sel = [r for r in mine if (r["count"], r["duration"]) == (count, duration)]
+            for protocol in self.protocols:
+                name = protocol.name
+                sel = [r for r in mine if r["setting"] == name]
                 costs = [r["cost"] for r in sel]
-                name = f"No{count}_D{duration}"
                 metrics[f"{label}/{name}/cost"] = float(np.mean(costs))
                 row = {
                     "weighting": label,
@@ -321,8 +373,10 @@ class MPCTracking:
                     row[diag] = _mean([r[diag] for r in sel])
                     metrics[f"{label}/{name}/{diag}"] = row[diag]
                 summary.append(row)
-        zero = np.stack(zero)
+        final = float(np.mean([f for _, f in zero]))
+        zero = np.stack([c for c, _ in zero])
         metrics["zero_control/cost"] = float(zero.sum(1).mean())
+        metrics["zero_control/final_error"] = final
         summary.append(
             {
                 "weighting": "zero_control",
@@ -332,15 +386,19 @@ class MPCTracking:
                 "episodes": len(zero),
                 **{k: float(c) for k, c in zip(self._joint_keys(), zero.mean(0), strict=True)},
                 **dict.fromkeys(DIAGNOSTICS, float("nan")),
+                "final_error": final,
             }
         )
         write_table(summary, ctx.output_dir, "summary")
         self._plot_costs(ctx, summary)
         self._plot_traces(ctx, traces, q_goal)
+        alternating = [p for p in self.protocols if p.pattern is not None]
+        if alternating:
+            self._plot_joint_space(ctx, traces, q_goal, alternating[0].name)
         return metrics
 
     def _plot_costs(self, ctx, summary) -> None:
-        names = [f"No{c}_D{d}" for c, d in self.settings]
+        names = [p.name for p in self.protocols]
         fig, ax = plt.subplots(figsize=(1.3 * len(names) + 2, 3.2))
         width = 0.8 / len(self.weightings)
         for i, (label, _) in enumerate(self.weightings):
@@ -364,13 +422,14 @@ class MPCTracking:
         save_figure(ctx, fig, "costs", dpi=100)
 
     def _plot_traces(self, ctx, traces, q_goal) -> None:
-        """Joint trajectories of trial 0 in the last setting, one panel per joint."""
+        """Joint trajectories of trial 0 in the last Fig. 3.10 setting, one panel per joint."""
         joints = len(q_goal)
         fig, axes = plt.subplots(joints, 1, figsize=(6, 2.4 * joints + 0.6), squeeze=False)
-        last = self.settings[-1]
+        fixed = [p.name for p in self.protocols if p.pattern is None]
+        last = fixed[-1] if fixed else self.protocols[-1].name
         for j, ax in enumerate(axes[:, 0]):
-            for (label, count, duration), (trace, occ) in traces.items():
-                if (count, duration) == last:
+            for (label, name, trial), (trace, occ) in traces.items():
+                if name == last and trial == 0:
                     ax.plot(trace[:, j], label=label)
                     if label == self.weightings[0][0]:
                         for k in occ:
@@ -381,6 +440,27 @@ class MPCTracking:
         axes[0, 0].legend(fontsize=7)
         fig.tight_layout()
         save_figure(ctx, fig, "trajectory", dpi=100)
+
+    def _plot_joint_space(self, ctx, traces, q_goal, name: str) -> None:
+        """Fig. 3.11: joint-space trajectories of the first four trials under the alternating
+        protocol, with and without the weighting; the goal is the black cross."""
+        trials = min(self.trials, 4)
+        fig, axes = plt.subplots(1, trials, figsize=(3 * trials, 3.2), squeeze=False)
+        for trial, ax in enumerate(axes[0]):
+            for label, _ in self.weightings:
+                trace, occ = traces[(label, name, trial)]
+                xy = trace[:, :2] if trace.shape[1] > 1 else np.c_[np.arange(len(trace)), trace]
+                (line,) = ax.plot(xy[:, 0], xy[:, 1], ".-", ms=3, lw=1, label=label)
+                ax.plot(xy[occ, 0], xy[occ, 1], "x", color=line.get_color(), ms=4)
+            if len(q_goal) > 1:
+                ax.plot(q_goal[0], q_goal[1], "k+", ms=12, mew=2)
+                ax.set_xlabel(f"joint {self.joints[0]}")
+            ax.set_title(f"trial {trial}", fontsize=9)
+        axes[0, 0].set_ylabel(f"joint {self.joints[1]}" if len(q_goal) > 1 else "angle")
+        axes[0, 0].legend(fontsize=7)
+        fig.suptitle(f"{name}: x = obstructed frame", fontsize=9)
+        fig.tight_layout()
+        save_figure(ctx, fig, "alternating", dpi=100)
 
 
 def _mean(values) -> float:

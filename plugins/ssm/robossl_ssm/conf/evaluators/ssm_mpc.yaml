@@ -1,10 +1,11 @@
-# Latent MPC tracking under occlusions (section 3.9.2, Fig. 3.10): Q = R = I, horizon 9,
+# Latent MPC tracking under occlusions (section 3.9.2, Figs. 3.10-3.11): Q = R = I, horizon 9,
 # 24 steps; cost sum_k ||q_goal - q_k||^2 from the simulator's joint angles.
 mpc:
   name: ssm.mpc
   steps: 24
   horizon: 9
-  settings: [[1, 1], [1, 3], [2, 1], [2, 3], [3, 1], [3, 3]]   # [N_o, D]
+  settings: [[1, 1], [1, 3], [2, 1], [2, 3], [3, 1], [3, 3]]   # [N_o, D] (Fig. 3.10)
+  alternate: null        # [clean, obstructed] frames alternating (Fig. 3.11: [2, 2]); null: not run
   trials: 6
   repeats: 5
   initial_frames: 4
