@@ -20,6 +20,10 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def main(argv: list[str]) -> int:
@@ -27,6 +31,7 @@ def main(argv: list[str]) -> int:
     from robossl.errors import ConfigError
 
     args = _parser().parse_args(argv)
+    args.argv = list(argv)
     try:
         return _train_dino(args)
     except ConfigError as err:
@@ -37,13 +42,17 @@ def main(argv: list[str]) -> int:
 def _train_dino(args: argparse.Namespace) -> int:
     from robossl.errors import ConfigError
 
-    for name in ("images", "steps", "size", "batch_size"):
+    for name in ("images", "steps", "size", "batch_size", "global_size", "local_size"):
         if getattr(args, name) < 1:
             raise ConfigError(f"--{name.replace('_', '-')} must be at least 1")
+    if args.width is not None and args.width < 1:
+        raise ConfigError("--width must be at least 1")
+    if not args.lr > 0:
+        raise ConfigError("--lr must be positive")
+
     import numpy as np
 
     from robossl_photobot.dino import train_dino
-    from robossl_photobot.gallery import generate_gallery
     from robossl_photobot.vit import save_checkpoint
 
     out = Path(args.out).expanduser()
@@ -51,41 +60,77 @@ def _train_dino(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out {out} is a folder; give a file path such as {out}/dino.pt")
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="robossl-dino-") as tmp:
-        gallery = generate_gallery(
-            Path(tmp) / "renders", num_images=args.images, image_size=args.size, seed=args.seed
-        )
-        images = np.stack([image.rgb() for image in gallery])
+    images = _renders(args)
     rendered = time.perf_counter()
-    seconds = rendered - start
-    print(f"rendered {len(images)} images of {args.size} px in {seconds:.0f} s", flush=True)
-    model, losses = train_dino(
-        images, args.steps, variant=args.variant, batch_size=args.batch_size, seed=args.seed
+    print(f"{len(images)} renders of {images.shape[1]} x {images.shape[2]} px", flush=True)
+    model, history = train_dino(
+        images,
+        args.steps,
+        variant=args.variant,
+        batch_size=args.batch_size,
+        seed=args.seed,
+        lr=args.lr,
+        global_size=args.global_size,
+        local_size=args.local_size,
+        log_every=max(1, args.steps // 10),
     )
     trained = time.perf_counter()
+    tail = slice(-max(1, args.steps // 10), None)
+    summary = {
+        "checkpoint": str(out),
+        "command": "robossl photobot " + " ".join(args.argv),
+        "variant": args.variant,
+        "images": len(images),
+        "size": [int(images.shape[1]), int(images.shape[2])],
+        "steps": args.steps,
+        "batch_size": args.batch_size,
+        "seed": args.seed,
+        "loss_first": round(history["loss"][0], 4),
+        "loss_last": round(float(np.mean(history["loss"][tail])), 4),
+        "teacher_entropy_last": round(float(np.mean(history["entropy"][tail])), 3),
+        "teacher_usage_last": round(float(np.mean(history["usage"][tail])), 1),
+        "render_s": round(rendered - start, 1),
+        "train_s": round(trained - rendered, 1),
+    }
     fd, tmp_path = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     os.close(fd)
     try:
-        save_checkpoint(model, tmp_path)
+        save_checkpoint(model, tmp_path, training=summary)
         os.replace(tmp_path, out)
     except BaseException:
         Path(tmp_path).unlink(missing_ok=True)
         raise
-    summary = {
-        "checkpoint": str(out),
-        "variant": args.variant,
-        "images": len(images),
-        "size": args.size,
-        "steps": args.steps,
-        "batch_size": args.batch_size,
-        "seed": args.seed,
-        "loss_first": round(losses[0], 4),
-        "loss_last": round(losses[-1], 4),
-        "render_s": round(rendered - start, 1),
-        "train_s": round(trained - rendered, 1),
-    }
     print(json.dumps(summary, indent=1))
     return 0
+
+
+def _renders(args: argparse.Namespace) -> np.ndarray:
+    """The training renders, ``(N, H, W, 3)`` uint8: rendered into a temporary folder, or
+    into ``--renders`` and reused from there when it already holds them, so several training
+    runs share one rendering."""
+    import numpy as np
+
+    from robossl.errors import ConfigError
+    from robossl_photobot.gallery import Gallery, generate_gallery
+
+    width = args.width or args.size
+    if args.renders is None:
+        with tempfile.TemporaryDirectory(prefix="robossl-dino-") as tmp:
+            gallery = generate_gallery(
+                Path(tmp) / "renders", args.images, args.size, args.seed, width=width
+            )
+            return np.stack([image.rgb() for image in gallery])
+    folder = Path(args.renders).expanduser()
+    if not folder.is_dir() or not any(folder.iterdir()):
+        generate_gallery(folder, args.images, args.size, args.seed, width=width)
+    images = np.stack([image.rgb() for image in Gallery(folder)])
+    if images.shape[:3] != (args.images, args.size, width):
+        raise ConfigError(
+            f"--renders {folder} holds {images.shape[0]} renders of {images.shape[1]} x "
+            f"{images.shape[2]} px, not {args.images} of {args.size} x {width}; "
+            "point it at an empty folder or match --images/--size/--width"
+        )
+    return images
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -95,10 +140,17 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--out", required=True, help="checkpoint file to write")
     train.add_argument("--images", type=int, default=240, help="studio renders to train on")
     train.add_argument("--steps", type=int, default=3000, help="optimiser steps")
-    train.add_argument("--size", type=int, default=64, help="render height and width, px")
+    train.add_argument("--size", type=int, default=64, help="render height (and width), px")
+    train.add_argument("--width", type=int, default=None, help="render width, px (default: --size)")
     train.add_argument("--seed", type=int, default=0, help="renders and training seed")
     train.add_argument("--batch-size", type=int, default=16)
+    train.add_argument("--lr", type=float, default=1e-4, help="peak learning rate (AdamW)")
+    train.add_argument("--global-size", type=int, default=64, help="global crop side, px")
+    train.add_argument("--local-size", type=int, default=32, help="local crop side, px")
     train.add_argument("--variant", default="tiny", help="ViT variant (robossl_photobot.vit)")
+    train.add_argument(
+        "--renders", default=None, help="folder to keep the renders in and reuse them from"
+    )
     return parser
 
 

@@ -61,6 +61,22 @@ class DinoHead(nn.Module):
         return F.linear(F.normalize(self.mlp(x), dim=-1), F.normalize(self.last, dim=-1))
 
 
+@torch.no_grad()
+def _collapse_stats(targets: Tensor) -> tuple[float, float]:
+    """``(entropy, usage)`` of the teacher's targets ``(N, K)``: their mean entropy in nats
+    and the effective number of outputs the batch uses, ``exp`` of the entropy of the
+    batch-mean distribution.
+
+    The two collapses DINO guards against read off directly: a uniform teacher has entropy
+    ``log K``, a constant one-hot teacher a usage of 1. A healthy teacher is sharp (low
+    entropy) and spread over many outputs (high usage).
+    """
+    entropy = -(targets * targets.clamp_min(1e-12).log()).sum(-1).mean()
+    mean = targets.mean(0)
+    usage = torch.exp(-(mean * mean.clamp_min(1e-12).log()).sum())
+    return float(entropy), float(usage)
+
+
 class DinoLoss(nn.Module):
     """Cross-entropy of the centred, sharpened teacher against the student, across crops."""
 
@@ -76,6 +92,7 @@ class DinoLoss(nn.Module):
         self.center_momentum = center_momentum
         self.register_buffer("center", torch.zeros(1, out_dim))
         self.register_buffer("started", torch.tensor(False))
+        self.stats = (float("nan"), float("nan"))
 
     def forward(self, student: list[Tensor], teacher: list[Tensor]) -> Tensor:
         """``student``: logits per crop (globals first); ``teacher``: logits per global crop."""
@@ -83,6 +100,7 @@ class DinoLoss(nn.Module):
             self.center.copy_(torch.cat(teacher).mean(0, keepdim=True))
             self.started.fill_(True)
         targets = [F.softmax((t - self.center) / self.teacher_temp, dim=-1) for t in teacher]
+        self.stats = _collapse_stats(torch.cat(targets))
         total, terms = 0.0, 0
         for i, target in enumerate(targets):
             for j, logits in enumerate(student):
@@ -101,12 +119,46 @@ class DinoLoss(nn.Module):
         self.center.mul_(m).add_(teacher.mean(0, keepdim=True), alpha=1 - m)
 
 
+# RGB <-> YIQ: hue is the angle of the (I, Q) chroma plane, saturation its length.
+_YIQ = torch.tensor([[0.299, 0.587, 0.114], [0.596, -0.274, -0.322], [0.211, -0.523, 0.312]])
+_RGB = torch.linalg.inv(_YIQ)
+
+
+def _jitter_colour(crops: Tensor, gen: torch.Generator, p: float = 0.8) -> Tensor:
+    """With probability ``p`` per crop: brightness, contrast and saturation x U(0.6, 1.4)
+    and a hue turn of U(-180, 180) degrees; then grey with probability 0.2.
+
+    The full hue circle because a studio scene's walls, table and object instances change
+    colour wholesale from one scene to the next: what stays is shape and layout, so that is
+    what the features must carry for cross-scene matches.
+    """
+    b = crops.shape[0]
+    u = torch.rand(b, 6, generator=gen)
+    on = (u[:, 0] < p).float()
+    brightness = 1 + on * 0.4 * (2 * u[:, 1] - 1)
+    contrast = 1 + on * 0.4 * (2 * u[:, 2] - 1)
+    saturation = 1 + on * 0.4 * (2 * u[:, 3] - 1)
+    angle = on * math.pi * (2 * u[:, 4] - 1)
+    yiq = torch.einsum("ij,bjhw->bihw", _YIQ, crops * brightness.view(b, 1, 1, 1))
+    luma = yiq[:, :1]
+    mean = luma.mean((2, 3), keepdim=True)
+    luma = (luma - mean) * contrast.view(b, 1, 1, 1) + mean
+    cos, sin = torch.cos(angle).view(b, 1, 1), torch.sin(angle).view(b, 1, 1)
+    i, q = yiq[:, 1], yiq[:, 2]
+    s = saturation.view(b, 1, 1)
+    chroma = torch.stack([s * (cos * i - sin * q), s * (sin * i + cos * q)], dim=1)
+    gray = (u[:, 5] < 0.2).view(b, 1, 1, 1)
+    chroma = torch.where(gray, torch.zeros_like(chroma), chroma)
+    rgb = torch.einsum("ij,bjhw->bihw", _RGB, torch.cat([luma, chroma], dim=1))
+    return rgb.clamp(0, 1)
+
+
 def _crop(images: Tensor, size: int, scale: tuple[float, float], gen: torch.Generator) -> Tensor:
     """Random resized crops (area share in ``scale``, aspect 3/4..4/3), flips, colour jitter."""
     b, _, h, w = images.shape
-    u = torch.rand(b, 6, generator=gen)
+    u = torch.rand(b, 5, generator=gen)
     area = scale[0] + (scale[1] - scale[0]) * u[:, 0]
-    aspect = torch.exp(math.log(3 / 4) + math.log(16 / 9) * u[:, 1])
+    aspect = torch.exp(math.log(3 / 4) + math.log(16 / 9) * u[:, 1]) * h / w  # square in px
     cw = torch.sqrt(area * aspect).clamp(max=1.0)  # crop size as a share of the image
     ch = torch.sqrt(area / aspect).clamp(max=1.0)
     cx = (u[:, 2] * (1 - cw) + cw / 2) * 2 - 1  # centre in [-1, 1]
@@ -117,29 +169,38 @@ def _crop(images: Tensor, size: int, scale: tuple[float, float], gen: torch.Gene
     theta[:, 1, 1], theta[:, 1, 2] = ch, cy
     grid = F.affine_grid(theta, (b, 3, size, size), align_corners=False)
     crops = F.grid_sample(images, grid, mode="bilinear", align_corners=False)
-    brightness = 1 + 0.4 * (torch.rand(b, 1, 1, 1, generator=gen) - 0.5) * 2
-    contrast = 1 + 0.4 * (torch.rand(b, 1, 1, 1, generator=gen) - 0.5) * 2
-    mean = crops.mean((1, 2, 3), keepdim=True)
-    crops = ((crops * brightness - mean) * contrast + mean).clamp(0, 1)
-    gray = (u[:, 5] < 0.2).view(b, 1, 1, 1)
-    crops = torch.where(gray, crops.mean(1, keepdim=True).expand_as(crops), crops)
-    return (crops - _MEAN) / _STD
+    return (_jitter_colour(crops, gen) - _MEAN) / _STD
 
 
 def multi_crop(
-    images: Tensor, gen: torch.Generator, global_size: int, local_size: int, local_crops: int
+    images: Tensor,
+    gen: torch.Generator,
+    global_size: int,
+    local_size: int,
+    local_crops: int,
+    global_scale: tuple[float, float] = (0.4, 1.0),
+    local_scale: tuple[float, float] = (0.05, 0.4),
 ) -> list[Tensor]:
-    """Two global crops (40-100 % of the area) then ``local_crops`` local ones (5-40 %).
+    """Two global crops (``global_scale`` of the area) then ``local_crops`` local ones.
 
     ``images``: ``(B, 3, H, W)`` floats in [0, 1]; each crop comes back ImageNet-normalised.
     """
-    crops = [_crop(images, global_size, (0.4, 1.0), gen) for _ in range(2)]
-    return crops + [_crop(images, local_size, (0.05, 0.4), gen) for _ in range(local_crops)]
+    crops = [_crop(images, global_size, global_scale, gen) for _ in range(2)]
+    return crops + [_crop(images, local_size, local_scale, gen) for _ in range(local_crops)]
 
 
 @dataclass
 class DinoTrainer:
-    """One student/teacher pair and its optimiser; :meth:`step` trains on one batch."""
+    """One student/teacher pair and its optimiser; :meth:`step` trains on one batch.
+
+    With ``total_steps`` set, the schedules are DINO's: the learning rate warms up linearly
+    over the first ``warmup`` share of the steps and then decays on a cosine to 1 % of
+    ``lr``, and the teacher's momentum rises on a cosine from ``momentum`` to 1, so the
+    teacher settles as the student does. Without it both stay constant.
+
+    ``history`` holds per step the loss and the teacher's collapse figures (see
+    :func:`_collapse_stats`): ``loss``, ``entropy`` and ``usage``.
+    """
 
     backbone: VisionTransformer
     out_dim: int = 256
@@ -149,8 +210,14 @@ class DinoTrainer:
     global_size: int = 64
     local_size: int = 32
     local_crops: int = 4
+    global_scale: tuple[float, float] = (0.4, 1.0)
+    local_scale: tuple[float, float] = (0.05, 0.4)
+    total_steps: int | None = None
+    warmup: float = 0.1
     seed: int = 0
-    history: list[float] = field(default_factory=list)
+    history: dict[str, list[float]] = field(
+        default_factory=lambda: {"loss": [], "entropy": [], "usage": []}
+    )
 
     def __post_init__(self):
         dim = self.backbone.config.embed_dim
@@ -167,9 +234,30 @@ class DinoTrainer:
     def _run(self, net: nn.ModuleDict, crops: list[Tensor]) -> list[Tensor]:
         return [net["head"](net["backbone"](c)) for c in crops]
 
+    def schedule(self, step: int) -> tuple[float, float]:
+        """``(learning rate, teacher momentum)`` at ``step`` (0-based)."""
+        if self.total_steps is None:
+            return self.lr, self.momentum
+        progress = min(step / max(self.total_steps - 1, 1), 1.0)
+        warm = max(1, round(self.warmup * self.total_steps))
+        cosine = 0.5 * (1 + math.cos(math.pi * progress))
+        lr = self.lr * (step + 1) / warm if step < warm else self.lr * (0.01 + 0.99 * cosine)
+        return lr, 1 - (1 - self.momentum) * cosine
+
     def step(self, images: Tensor) -> float:
         """One update of the student on a batch ``(B, 3, H, W)`` in [0, 1], then the EMA."""
-        crops = multi_crop(images, self.gen, self.global_size, self.local_size, self.local_crops)
+        lr, momentum = self.schedule(len(self.history["loss"]))
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+        crops = multi_crop(
+            images,
+            self.gen,
+            self.global_size,
+            self.local_size,
+            self.local_crops,
+            self.global_scale,
+            self.local_scale,
+        )
         self.student.train()
         with torch.no_grad():
             teacher = self._run(self.teacher, crops[:2])
@@ -180,9 +268,12 @@ class DinoTrainer:
         self.optimizer.step()
         with torch.no_grad():
             for t, s in zip(self.teacher.parameters(), self.student.parameters(), strict=True):
-                t.mul_(self.momentum).add_(s.detach(), alpha=1 - self.momentum)
-        self.history.append(float(loss.detach()))
-        return self.history[-1]
+                t.mul_(momentum).add_(s.detach(), alpha=1 - momentum)
+        entropy, usage = self.loss.stats
+        self.history["loss"].append(float(loss.detach()))
+        self.history["entropy"].append(entropy)
+        self.history["usage"].append(usage)
+        return self.history["loss"][-1]
 
 
 def train_dino(
@@ -192,21 +283,32 @@ def train_dino(
     variant: str = "tiny",
     batch_size: int = 16,
     seed: int = 0,
+    log_every: int = 0,
     **trainer_kwargs,
-) -> tuple[VisionTransformer, list[float]]:
+) -> tuple[VisionTransformer, dict[str, list[float]]]:
     """Train a ViT of ``variant`` with DINO on RGB renders ``(N, H, W, 3)`` uint8.
 
-    Returns the *teacher's* backbone (DINO's evaluated network, the smoother of the two) in
-    eval mode, and the loss per step.
+    The schedules run over ``steps`` (see :class:`DinoTrainer`). Returns the *teacher's*
+    backbone (DINO's evaluated network, the smoother of the two) in eval mode, and the
+    trainer's ``history``; ``log_every`` > 0 prints the figures every that many steps.
     """
     if images.ndim != 4 or images.shape[-1] != 3 or len(images) == 0:
         raise ConfigError(f"DINO needs RGB images (N, H, W, 3), got an array of {images.shape}")
     torch.manual_seed(seed)
-    trainer = DinoTrainer(build_vit(variant), seed=seed, **trainer_kwargs)
+    trainer = DinoTrainer(build_vit(variant), seed=seed, total_steps=steps, **trainer_kwargs)
     data = torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float() / 255.0
     order = torch.Generator().manual_seed(seed + 1)
-    for _ in range(steps):
+    for step in range(steps):
         batch = data[torch.randint(len(data), (min(batch_size, len(data)),), generator=order)]
         trainer.step(batch)
+        if log_every and (step + 1) % log_every == 0:
+            h = trainer.history
+            window = slice(-log_every, None)
+            print(
+                f"step {step + 1}: loss {np.mean(h['loss'][window]):.3f}, teacher entropy "
+                f"{np.mean(h['entropy'][window]):.2f} nats, usage "
+                f"{np.mean(h['usage'][window]):.1f} of {trainer.out_dim}",
+                flush=True,
+            )
     backbone = trainer.teacher["backbone"]
     return backbone.eval(), trainer.history

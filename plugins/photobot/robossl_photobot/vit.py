@@ -305,11 +305,20 @@ def _load_strict(model: nn.Module, state: dict[str, Tensor], what: str, hint: st
     model.load_state_dict(state)
 
 
-def save_checkpoint(model: VisionTransformer, path: str | Path) -> Path:
-    """Write the ViT's sizes and weights, loadable with ``torch.load(weights_only=True)``."""
+def save_checkpoint(
+    model: VisionTransformer, path: str | Path, training: dict | None = None
+) -> Path:
+    """Write the ViT's sizes and weights, loadable with ``torch.load(weights_only=True)``.
+
+    ``training`` (plain values: the command, its figures) is stored beside them, so a
+    shipped checkpoint says how it was made.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"config": asdict(model.config), "state_dict": model.state_dict()}, path)
+    data = {"config": asdict(model.config), "state_dict": model.state_dict()}
+    if training is not None:
+        data["training"] = training
+    torch.save(data, path)
     return path
 
 

@@ -24,6 +24,23 @@ def test_train_dino_writes_a_loadable_checkpoint(tmp_path, capsys):
     assert model.config.embed_dim == 96 and all(torch.isfinite(p).all() for p in model.parameters())
     assert DinoMatcher.from_checkpoint(out).model.config == model.config
     assert [p.name for p in out.parent.iterdir()] == ["dino.pt"]  # no temporary left behind
+    training = torch.load(out, weights_only=True)["training"]
+    assert training["command"].startswith("robossl photobot train-dino --out")
+    assert 0 < training["teacher_usage_last"] <= 256
+
+
+def test_renders_are_kept_and_reused(tmp_path, capsys):
+    renders = tmp_path / "renders"
+    argv = ["train-dino", "--images", "3", "--steps", "1", "--size", "48", "--width", "64"]
+    argv += ["--batch-size", "2", "--renders", str(renders)]
+    assert cli.main([*argv, "--out", str(tmp_path / "a.pt")]) == 0
+    made = sorted(p.stat().st_mtime_ns for p in renders.glob("*.png"))
+    assert len(made) == 3
+    assert cli.main([*argv, "--out", str(tmp_path / "b.pt")]) == 0  # reads, does not re-render
+    assert sorted(p.stat().st_mtime_ns for p in renders.glob("*.png")) == made
+    assert "3 renders of 48 x 64 px" in capsys.readouterr().out
+    assert cli.main([*argv[:2], "4", *argv[3:], "--out", str(tmp_path / "c.pt")]) == 2
+    assert "holds 3 renders of 48 x 64 px, not 4" in capsys.readouterr().err
 
 
 def test_a_bad_argument_is_one_line_and_status_2(tmp_path, capsys):

@@ -5,9 +5,17 @@ import math
 
 import mujoco
 import numpy as np
+import pytest
 import torch
 
-from robossl_photobot.dino import DinoLoss, DinoTrainer, multi_crop, train_dino
+from robossl_photobot.dino import (
+    DinoLoss,
+    DinoTrainer,
+    _collapse_stats,
+    _jitter_colour,
+    multi_crop,
+    train_dino,
+)
 from robossl_photobot.vit import build_vit
 
 _XML = """
@@ -67,7 +75,7 @@ def test_loss_falls_and_the_teacher_is_an_ema_of_the_student():
     data = torch.from_numpy(images).permute(0, 3, 1, 2).float() / 255
     for _ in range(25):
         trainer.step(data)
-    history = trainer.history
+    history = trainer.history["loss"]
     assert np.mean(history[-5:]) < history[0] - 0.3, history
     moved = [k for k, v in trainer.teacher.state_dict().items() if not torch.equal(v, start[k])]
     assert len(moved) == len(start)
@@ -79,6 +87,36 @@ def test_loss_falls_and_the_teacher_is_an_ema_of_the_student():
 
 def test_train_dino_returns_the_teacher_backbone_in_eval_mode():
     model, history = train_dino(_renders(4), 2, batch_size=4, local_crops=1)
-    assert not model.training and len(history) == 2
+    assert not model.training and [len(v) for v in history.values()] == [2, 2, 2]
     with torch.no_grad():
         assert model(torch.zeros(1, 3, 64, 64)).shape == (1, 96)
+
+
+def test_schedules_warm_up_then_decay_and_the_momentum_rises_to_one():
+    trainer = DinoTrainer(build_vit("tiny"), lr=1e-3, momentum=0.99, total_steps=100)
+    lrs, momenta = zip(*(trainer.schedule(step) for step in range(100)), strict=True)
+    assert lrs[0] == pytest.approx(1e-4) and lrs[9] == pytest.approx(1e-3)  # 10 % warm-up
+    assert all(a >= b for a, b in zip(lrs[9:], lrs[10:], strict=False))
+    assert lrs[-1] == pytest.approx(1e-5)
+    assert momenta[0] == pytest.approx(0.99) and momenta[-1] == pytest.approx(1.0)
+    assert DinoTrainer(build_vit("tiny"), lr=1e-3).schedule(50) == (1e-3, 0.996)
+
+
+def test_collapse_stats_tell_a_uniform_from_a_constant_from_a_healthy_teacher():
+    uniform = torch.full((8, 16), 1 / 16)
+    constant = torch.nn.functional.one_hot(torch.zeros(8, dtype=torch.long), 16).float()
+    healthy = torch.nn.functional.one_hot(torch.arange(8), 16).float()
+    assert _collapse_stats(uniform) == pytest.approx((math.log(16), 16.0))
+    assert _collapse_stats(constant) == pytest.approx((0.0, 1.0))
+    assert _collapse_stats(healthy) == pytest.approx((0.0, 8.0))
+
+
+def test_colour_jitter_turns_hue_but_keeps_grey_grey():
+    gen = torch.Generator().manual_seed(0)
+    grey = torch.full((32, 3, 4, 4), 0.5)
+    out = _jitter_colour(grey, gen)
+    assert torch.allclose(out[:, 0], out[:, 1], atol=1e-5)  # no chroma to turn
+    red = torch.zeros(32, 3, 4, 4)
+    red[:, 0] = 0.8
+    hues = _jitter_colour(red, gen)[:, :, 0, 0]
+    assert (hues.argmax(1) != 0).sum() >= 8  # many crops are no longer red
