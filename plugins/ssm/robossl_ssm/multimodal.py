@@ -18,12 +18,11 @@ modality from a posterior sample, minus the per-step KL between posterior and tr
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Literal
 
 import lightning as L
 import torch
 import torch.nn.functional as F
-from annotated_types import Gt, MultipleOf
 from torch import Tensor, nn
 
 from robossl.errors import ConfigError
@@ -57,8 +56,6 @@ MODALITY_SETS: dict[str, tuple[tuple[str, ...], bool]] = {
     "VHP-C": (("proprio", "force_torque"), True),
 }
 ModalitySet = Literal["V", "VP", "VH", "VHP", "VHP-C"]
-#: The window encoder halves the length three times.
-WindowLength = Annotated[int, Gt(0), MultipleOf(8)]
 
 
 class MultimodalSSM(L.LightningModule, LatentSSM):
@@ -71,12 +68,18 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
         num_bases: K linear base transitions mixed by the GRU.
         hidden_size: GRU units (256).
         lr: Adam learning rate (3e-4).
-        rnn_grad_clip: gradient-norm clip of the GRU (0.5; None: off).
-        weight_norm: weight normalisation on every layer except the GRU (section 3.8).
-        window_length: sensor samples per image frame (32).
-        window_channels: channels of each sensor window (6).
+        rnn_grad_clip: gradient-norm clip of the transition network (0.5; None: off).
+        weight_norm: weight normalisation on every layer except the GRU (section 3.8), the
+            transition's mixing layer and log-variance head included.
+        window_length: sensor samples per image frame (32 synthetic, 10 MIT).
+        proprio_channels: channels of the proprioception window (6 synthetic: tip position
+            and velocity; 2 MIT: tip position).
+        force_torque_channels: channels of the force-torque window (6 synthetic; 3 MIT:
+            in-plane force and the torque about the vertical).
         proprio_scale: factor applied to proprioception before encoding.
         force_torque_scale: factor applied to force-torque (1/100, REFERENCE.md).
+        initial_var: variance of ``p(z_1) = N(0, initial_var I)``, the "arbitrary initial
+            distribution with high uncertainty" of section 3.3 (20, as the authors' code).
         image_channels: 1 for grayscale.
         kl_weight: weight of the KL term (1 = the ELBO).
         kl_warmup_steps: ramp the KL weight linearly from 0 to ``kl_weight`` over this many
@@ -93,10 +96,12 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
         lr: PositiveFloat = 3e-4,
         rnn_grad_clip: PositiveFloat | None = 0.5,
         weight_norm: bool = True,
-        window_length: WindowLength = 32,
-        window_channels: PositiveInt = 6,
+        window_length: PositiveInt = 32,
+        proprio_channels: PositiveInt = 6,
+        force_torque_channels: PositiveInt = 6,
         proprio_scale: PositiveFloat = 1.0,
         force_torque_scale: PositiveFloat = 0.01,
+        initial_var: PositiveFloat = 20.0,
         image_channels: PositiveInt = 1,
         kl_weight: NonNegativeFloat = 1.0,
         kl_warmup_steps: NonNegativeInt = 0,
@@ -104,7 +109,8 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
         super().__init__()
         self.save_hyperparameters()
         self.windows, self.concatenate = MODALITY_SETS[modalities]
-        wn, ch = weight_norm, window_channels * len(self.windows)
+        self.channels = {"proprio": proprio_channels, "force_torque": force_torque_channels}
+        wn, ch = weight_norm, sum(self.channels[k] for k in self.windows)
         if self.concatenate:
             self.image_trunk = ImageTrunk(image_channels, wn)
             self.window_trunk = WindowTrunk(ch, window_length, wn)
@@ -119,7 +125,7 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
             self.window_decoder = WindowDecoder(dim_z, ch, window_length, wn)
             self.window_logvar = nn.Parameter(torch.zeros(ch))
         self.dynamics = MatrixMixture(
-            dim_z, action_dim, None, num_bases, hidden_size, learn_variance=True
+            dim_z, action_dim, None, num_bases, hidden_size, learn_variance=True, weight_norm=wn
         )
 
     # ----------------------------------------------------------------- interface
@@ -150,13 +156,14 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
                     f"does not provide (keys: {sorted(batch)}); use a pushing dataset or "
                     f"model.modalities=V"
                 )
-            w = batch[key]
+            w, channels = batch[key], self.channels[key]
             lengths[key] = tuple(w.shape[:2])
-            if w.dim() != 4 or w.shape[2] != hp.window_length or w.shape[3] != hp.window_channels:
+            if w.dim() != 4 or w.shape[2] != hp.window_length or w.shape[3] != channels:
                 raise ConfigError(
                     f"batch['{key}'] must be (N, T, window_length={hp.window_length}, "
-                    f"window_channels={hp.window_channels}), got {tuple(w.shape)}: its rate per "
-                    f"image frame does not match model.window_length / model.window_channels"
+                    f"{key}_channels={channels}), got {tuple(w.shape)}: its rate per image "
+                    f"frame or its channels do not match model.window_length / "
+                    f"model.{key}_channels"
                 )
         if len(set(lengths.values())) > 1:
             raise ConfigError(
@@ -202,7 +209,9 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
         """Eq. 3.27 step by step: prior from the transition, product with the experts."""
         N, T, n = experts[0].mean.shape
         like = experts[0].mean
-        prior = Gaussian(like.new_zeros(N, n), like.new_zeros(N, n))  # p(z_1) = N(0, I)
+        # p(z_1) = N(0, initial_var I): vague, so the first frame's experts place z_1
+        logvar_1 = like.new_full((N, n), math.log(self.hparams.initial_var))
+        prior = Gaussian(like.new_zeros(N, n), logvar_1)
         hidden = self.dynamics.initial_hidden(N, like)
         keep_prior = torch.ones_like(mask[:1, :, 0])
         posts, kls, zs = [], [], []

@@ -8,7 +8,8 @@ Both latent models share these parts:
   heads; the decoder maps back through a linear layer and transposed convolutions with kernels
   5, 5, 6, 6.
 - :class:`WindowEncoder` / :class:`WindowDecoder`: 1-D convolutions for the proprioceptive and
-  force-torque windows (32 samples per image frame in the pushing task).
+  force-torque windows (32 samples per image frame in the synthetic pushing task, 10 in the
+  MIT pushing data).
 - :class:`MatrixMixture`: the GRU of eq. 3.12 that turns ``(z_{t-1}, u_{t-1}, h_t)`` into
   softmax weights over K globally learned base matrices, so ``A_t, B_t, C_t`` are convex
   combinations of them (Karl et al. 2017; Fraccaro et al. 2017).
@@ -139,20 +140,26 @@ class ImageDecoder(nn.Module):
         return logits.reshape(*lead, *logits.shape[1:])
 
 
+def window_base(length: int) -> int:
+    """Samples left of a window of ``length`` after the trunk's three stride-2 convolutions
+    (each halves, rounding up)."""
+    for _ in range(3):
+        length = -(-length // 2)
+    return length
+
+
 class WindowTrunk(nn.Module):
     """1-D convolutions over a ``(length, channels)`` sensor window, to a feature vector."""
 
     def __init__(self, channels: int, length: int = 32, weight_norm: bool = False):
         super().__init__()
-        if length % 8 != 0:
-            raise ValueError(f"window length must be a multiple of 8, got {length}")
         layers: list[nn.Module] = []
         widths = (channels, 32, 64, 128)
         for c_in, c_out in zip(widths[:-1], widths[1:], strict=True):
             conv = nn.Conv1d(c_in, c_out, 3, stride=2, padding=1)
             layers += [maybe_weight_norm(conv, weight_norm), nn.ReLU()]
         self.net = nn.Sequential(*layers, nn.Flatten())
-        self.out_features = 128 * (length // 8)
+        self.out_features = 128 * window_base(length)
 
     def forward(self, w: Tensor) -> Tensor:
         """Features of windows ``(B, length, channels)``."""
@@ -175,11 +182,16 @@ class WindowEncoder(nn.Module):
 
 
 class WindowDecoder(nn.Module):
-    """1-D transposed convolutions from a latent code to a ``(length, channels)`` window mean."""
+    """1-D transposed convolutions from a latent code to a ``(length, channels)`` window mean.
+
+    The three transposed convolutions give ``8 * window_base(length)`` samples; a length that
+    is not a multiple of 8 (the MIT data's 10 per frame) keeps the first ``length`` of them.
+    """
 
     def __init__(self, in_features: int, channels: int, length: int = 32, weight_norm=False):
         super().__init__()
-        self.base = length // 8
+        self.length = length
+        self.base = window_base(length)
         self.linear = maybe_weight_norm(nn.Linear(in_features, 128 * self.base), weight_norm)
         widths = (128, 64, 32, channels)
         layers: list[nn.Module] = []
@@ -194,7 +206,7 @@ class WindowDecoder(nn.Module):
         """Window means ``(..., length, channels)`` for codes ``(..., in_features)``."""
         lead = z.shape[:-1]
         h = torch.relu(self.linear(z.reshape(-1, z.shape[-1]))).reshape(-1, 128, self.base)
-        out = self.net(h).transpose(-1, -2)
+        out = self.net(h)[..., : self.length].transpose(-1, -2)
         return out.reshape(*lead, *out.shape[1:])
 
 
@@ -233,6 +245,8 @@ class MatrixMixture(nn.Module):
         hidden_size: GRU units.
         learn_variance: add a head for a state-dependent transition log-variance.
         init_scale: scale of the random ``B``/``C`` base initialisation.
+        weight_norm: weight-normalise the mixing layer and the log-variance head, the layers
+            of this network besides the GRU itself (section 3.8 leaves out only the GRU).
     """
 
     def __init__(
@@ -244,6 +258,7 @@ class MatrixMixture(nn.Module):
         hidden_size: int,
         learn_variance: bool = False,
         init_scale: float = 0.1,
+        weight_norm: bool = False,
     ):
         super().__init__()
         self.dim_z, self.dim_u, self.dim_a = dim_z, dim_u, dim_a
@@ -253,8 +268,10 @@ class MatrixMixture(nn.Module):
         if dim_a is not None:
             self.C = nn.Parameter(init_scale * torch.randn(num_bases, dim_a, dim_z))
         self.cell = nn.GRUCell(dim_z + dim_u, hidden_size)
-        self.weights = nn.Linear(hidden_size, num_bases)
-        self.logvar = nn.Linear(hidden_size, dim_z) if learn_variance else None
+        self.weights = maybe_weight_norm(nn.Linear(hidden_size, num_bases), weight_norm)
+        self.logvar = None
+        if learn_variance:
+            self.logvar = maybe_weight_norm(nn.Linear(hidden_size, dim_z), weight_norm)
         self.z_init = nn.Parameter(torch.zeros(dim_z))
 
     def initial_hidden(self, batch: int, like: Tensor) -> Tensor:

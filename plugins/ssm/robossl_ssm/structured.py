@@ -12,17 +12,21 @@ returns in closed form. We use that value directly: the same objective without s
 
 Heteroscedastic weighting (section 3.5, eq. 3.20): at inference, each measurement's precision
 is scaled by ``alpha_t = log(1 + Lbar_train / L_t)``, where ``L_t`` is the frame's
-reconstruction error and ``Lbar_train`` the mean error over the training set. ``Lbar_train``
-needs a trained model, so it is measured after each validation epoch over the training loader
-(``calibration_batches`` batches) and kept as the ``reference_error`` buffer: every checkpoint
-carries the value that matches its weights. We follow the dissertation (precision times alpha);
-the authors' released code instead multiplied the covariance by ``10 log(1 + L_t / Lbar)``.
+reconstruction error and ``Lbar_train`` the mean error over the ``N`` images of the training
+set. It is a statistic of trained weights, so it is measured once, when training ends, over every
+frame of the training set, for each checkpoint the run wrote (its weights differ), and stored in
+that checkpoint as the ``reference_error`` buffer: the weights a run evaluates carry their own
+value. We follow the dissertation (precision times alpha); the authors' released code instead
+multiplied the covariance by ``10 log(1 + L_t / Lbar)``.
 """
 
 from __future__ import annotations
 
+import logging
 import math
+import os
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import lightning as L
@@ -30,6 +34,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from robossl.checkpoints import LatestCheckpoint, read_checkpoint
 from robossl.errors import ConfigError
 from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
 from robossl_ssm.latent import WEIGHTINGS, LatentSSM, Weighting
@@ -46,6 +51,8 @@ from robossl_ssm.networks import (
 )
 
 __all__ = ["Belief", "StructuredInference", "StructuredSSM"]
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -96,7 +103,7 @@ class StructuredSSM(L.LightningModule, LatentSSM):
         dim_a: measurement size l (pendulum 2, reacher 4).
         dim_z: latent state size n (pendulum 3, reacher 10).
         num_bases: K base matrices mixed by the GRU (15).
-        hidden_size: GRU units (128).
+        hidden_size: GRU units (section 3.8: 256; the authors' pendulum code: 128).
         lr: Adam learning rate (3e-4).
         window: training sub-sequence length cut at random from each sequence (16).
         heteroscedastic: weight measurements by eq. 3.20 at inference.
@@ -105,8 +112,10 @@ class StructuredSSM(L.LightningModule, LatentSSM):
         initial_cov: P0 = initial_cov * I (20).
         image_channels: 1 for grayscale.
         likelihood: ``bernoulli`` (logits, BCE) or ``gaussian`` (unit-variance, squared error).
-        calibration_batches: training batches used to measure ``Lbar_train`` (None: all).
-        rnn_grad_clip: gradient-norm clip applied to the GRU only (None: off).
+        rnn_grad_clip: gradient-norm clip of the transition network (the GRU, its mixing layer
+            and the base matrices) only, as section 3.8 (0.5; None: off).
+        weight_norm: weight normalisation on every layer except the GRU (section 3.8): the
+            encoder, the decoder and the transition's mixing layer.
         kl_warmup_steps: ramp the weight of the latent terms (``-log q(a|x)`` and
             ``log p(a|u)``) linearly from 0 to 1 over this many steps. A training aid against
             the encoder collapsing onto the prior early on (0: the plain ELBO throughout).
@@ -127,15 +136,17 @@ class StructuredSSM(L.LightningModule, LatentSSM):
         initial_cov: PositiveFloat = 20.0,
         image_channels: PositiveInt = 1,
         likelihood: Literal["bernoulli", "gaussian"] = "bernoulli",
-        calibration_batches: PositiveInt | None = 16,
         rnn_grad_clip: PositiveFloat | None = None,
+        weight_norm: bool = False,
         kl_warmup_steps: NonNegativeInt = 0,
     ):
         super().__init__()
         self.save_hyperparameters()
-        self.encoder = ImageEncoder(dim_a, image_channels)
-        self.decoder = ImageDecoder(dim_a, image_channels)
-        self.dynamics = MatrixMixture(dim_z, action_dim, dim_a, num_bases, hidden_size)
+        self.encoder = ImageEncoder(dim_a, image_channels, weight_norm)
+        self.decoder = ImageDecoder(dim_a, image_channels, weight_norm)
+        self.dynamics = MatrixMixture(
+            dim_z, action_dim, dim_a, num_bases, hidden_size, weight_norm=weight_norm
+        )
         self.register_buffer("reference_error", torch.tensor(float("nan")))
 
     # ----------------------------------------------------------------- model pieces
@@ -170,9 +181,10 @@ class StructuredSSM(L.LightningModule, LatentSSM):
         """
         if not self._calibrated():
             raise ConfigError(
-                "StructuredSSM: the training reconstruction error Lbar (eq. 3.20) is not set; "
-                "fit the model first or call model.calibrate(train_loader), or set "
-                "model.heteroscedastic=false"
+                "StructuredSSM: the training reconstruction error Lbar (eq. 3.20) is not set "
+                "(it is measured when training ends; a run stopped before that, or a checkpoint "
+                "from before this change, lacks it); fit the model, or call "
+                "model.calibrate(train_loader), or set model.heteroscedastic=false"
             )
         return torch.log1p(self.reference_error / error.clamp_min(1e-6)).clamp_min(1e-6)
 
@@ -429,32 +441,40 @@ class StructuredSSM(L.LightningModule, LatentSSM):
         """Negative ELBO per frame on the first window of each sequence."""
         return self._step(batch, "val", random_crop=False)
 
-    def on_validation_epoch_end(self) -> None:
-        """Measure ``Lbar_train`` for the current weights so the checkpoint carries it."""
-        trainer = self.trainer
-        if trainer.sanity_checking or trainer.state.fn != "fit":
-            return
-        loader = _train_loader(trainer)
-        if loader is not None:
-            self.calibrate(loader, self.hparams.calibration_batches)
-            self.log("train/reference_error", self.reference_error)
-
     def on_train_end(self) -> None:
-        """Runs without validation still end with ``Lbar_train`` measured."""
-        if not torch.isfinite(self.reference_error):
-            loader = _train_loader(self.trainer)
-            if loader is not None:
-                self.calibrate(loader, self.hparams.calibration_batches)
+        """Measure ``Lbar_train`` over the whole training set, once, for every checkpoint.
+
+        The checkpoint callbacks have written their last files by now. Each file whose weights
+        differ from the final ones (``best.ckpt``) is measured with its own weights; the module
+        ends with its final weights and their value.
+        """
+        trainer = self.trainer
+        loader = _train_loader(trainer)
+        if loader is None:
+            return
+        final = self.calibrate(loader)
+        weights = {k: v.detach().clone() for k, v in self.state_dict().items()}
+        for path in _checkpoint_files(trainer):
+            checkpoint = read_checkpoint(path)
+            state = checkpoint["state_dict"]
+            value = final
+            if not _same_weights(state, weights):
+                self.load_state_dict({**state, "reference_error": self.reference_error})
+                value = self.calibrate(loader)
+                self.load_state_dict(weights)
+            state["reference_error"] = torch.tensor(value)
+            if trainer.is_global_zero:
+                _save_atomically(checkpoint, path)
+            log.info("Lbar_train = %.4g (eq. 3.20) over the training set for %s", value, path)
 
     @torch.no_grad()
-    def calibrate(self, loader, max_batches: int | None = None) -> float:
-        """Set ``reference_error`` to the mean reconstruction error over ``loader`` (eq. 3.20)."""
+    def calibrate(self, loader) -> float:
+        """Set ``reference_error`` to the mean reconstruction error over every frame that
+        ``loader`` yields (eq. 3.20: the training loader, all of it)."""
         was_training = self.training
         self.eval()
         total, count = 0.0, 0
-        for i, batch in enumerate(loader):
-            if max_batches is not None and i >= max_batches:
-                break
+        for batch in loader:
             clean, observed = sanitize_frames(batch["image"].to(self.device))
             error = self.reconstruction_error(clean, self.encoder(clean).mean)
             total += float(error[observed].sum())
@@ -502,6 +522,34 @@ def _train_loader(trainer):
     if dm is not None:
         return dm.train_dataloader()
     return getattr(trainer, "train_dataloader", None)
+
+
+def _checkpoint_files(trainer) -> list[Path]:
+    """The checkpoint files this run's checkpoint callbacks hold now (best, last)."""
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    paths: set[str] = set()
+    for callback in trainer.checkpoint_callbacks:
+        if isinstance(callback, ModelCheckpoint):
+            paths |= {callback.best_model_path, callback.last_model_path}
+        elif isinstance(callback, LatestCheckpoint):
+            paths.add(str(callback.path))
+    return sorted(Path(p) for p in paths if p and Path(p).is_file())
+
+
+def _same_weights(state: dict, weights: dict) -> bool:
+    """Whether a checkpoint's state dict holds ``weights`` (``reference_error`` aside)."""
+    keys = set(weights) - {"reference_error"}
+    return keys == set(state) - {"reference_error"} and all(
+        torch.equal(state[k].cpu(), weights[k].cpu()) for k in keys
+    )
+
+
+def _save_atomically(checkpoint: dict, path: Path) -> None:
+    """Rewrite a checkpoint through a temporary file and a rename (never half-written)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(checkpoint, tmp)
+    os.replace(tmp, path)
 
 
 def _check_horizon(num_condition: int, horizon: int, length: int) -> None:

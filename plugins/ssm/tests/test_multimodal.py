@@ -112,7 +112,8 @@ def test_mismatched_modalities_give_clear_errors():
     "change, key",
     [
         ({"modalities": "VX"}, "model.modalities"),
-        ({"window_length": 30}, "multiple of 8"),
+        ({"window_length": 0}, "model.window_length"),
+        ({"initial_var": 0.0}, "model.initial_var"),
         ({"lr": float("nan")}, "model.lr=nan"),
         ({"kl_warmup_steps": -5}, "model.kl_warmup_steps"),
     ],
@@ -128,3 +129,64 @@ def test_the_multimodal_model_offers_no_weighting():
     assert isinstance(model, LatentSSM) and model.weightings == ()
     with pytest.raises(ConfigError, match="offers: none"):
         model.predict(batch, 3, 2, weighting="homoscedastic")
+
+
+def _weight_normed(module) -> bool:
+    return hasattr(module, "parametrizations") and "weight" in module.parametrizations
+
+
+def test_weight_norm_covers_every_layer_but_the_gru():
+    """Section 3.8: weight normalisation on all layers, the mixing layer and the transition's
+    log-variance head included, and on nothing inside the GRU."""
+    model = MultimodalSSM(modalities="VHP", dim_z=4, num_bases=3, hidden_size=16)
+    nn = torch.nn
+    kinds = (nn.Linear, nn.Conv1d, nn.Conv2d, nn.ConvTranspose1d, nn.ConvTranspose2d)
+    layers = [m for m in model.modules() if isinstance(m, kinds)]
+    assert len(layers) > 10 and all(_weight_normed(m) for m in layers)
+    assert _weight_normed(model.dynamics.weights) and _weight_normed(model.dynamics.logvar)
+    assert not _weight_normed(model.dynamics.cell)
+    plain = MultimodalSSM(modalities="VHP", dim_z=4, num_bases=3, hidden_size=16, weight_norm=False)
+    assert not any(_weight_normed(m) for m in plain.modules())
+
+
+def test_the_first_prior_is_vague():
+    """p(z_1) = N(0, initial_var I) (section 3.3: high uncertainty): with a vaguer prior the
+    first posterior follows the image expert more closely, and the KL of step 1 changes."""
+    batch = next(iter(DataLoader(Pushes(2, 4), batch_size=2)))
+    torch.manual_seed(0)
+    model = _model("V")
+    with torch.no_grad():
+        experts, mask, _ = model.experts(batch)
+        vague = model._filter(experts, mask, batch["action"], sample=False)
+        model.hparams.initial_var = 1.0
+        unit = model._filter(experts, mask, batch["action"], sample=False)
+    expert_mean = experts[0].mean[:, 0]
+    gap = lambda out: float((out["mean"][:, 0] - expert_mean).abs().mean())  # noqa: E731
+    assert gap(vague) < gap(unit)
+    assert not torch.allclose(vague["kl"][:, 0], unit["kl"][:, 0])
+
+
+def test_windows_of_the_mit_layout_train():
+    """The MIT data: 10 samples per frame, proprioception 2 channels, force-torque 3."""
+    g = torch.Generator().manual_seed(0)
+    batch = {
+        "image": torch.rand(2, 5, 1, 64, 64, generator=g),
+        "action": torch.randn(2, 5, 2, generator=g),
+        "proprio": torch.randn(2, 5, 10, 2, generator=g),
+        "force_torque": torch.randn(2, 5, 10, 3, generator=g),
+    }
+    model = MultimodalSSM(
+        modalities="VHP",
+        dim_z=4,
+        num_bases=3,
+        hidden_size=16,
+        window_length=10,
+        proprio_channels=2,
+        force_torque_channels=3,
+    )
+    assert model.window_decoder(torch.zeros(2, 5, 4)).shape == (2, 5, 10, 5)
+    loss = -model.elbo(batch)["elbo"].mean()
+    loss.backward()
+    assert torch.isfinite(loss)
+    with pytest.raises(ConfigError, match="force_torque_channels=3"):
+        model.elbo(dict(batch, force_torque=torch.zeros(2, 5, 10, 6)))

@@ -7,6 +7,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from torch.utils.data import DataLoader, Dataset
 
 from robossl.build import build
+from robossl.checkpoints import BestCheckpoint, LatestCheckpoint
 from robossl.errors import ConfigError
 from robossl_ssm.latent import LatentSSM
 from robossl_ssm.structured import StructuredSSM
@@ -74,16 +75,73 @@ def test_fit_lowers_the_negative_elbo(fitted):
     assert _negative_elbo(model, batch) < before
 
 
-def test_reference_error_is_measured_and_checkpointed(fitted):
-    model, trainer, _, _ = fitted
-    ref = float(model.reference_error)
-    assert ref > 0 and torch.isfinite(model.reference_error)
-    # checkpoints written during fit (as the core's, monitoring val/loss) carry Lbar
-    callback = trainer.checkpoint_callback
-    last = StructuredSSM.load_from_checkpoint(callback.last_model_path, weights_only=True)
-    assert float(last.reference_error) == pytest.approx(ref)
-    best = StructuredSSM.load_from_checkpoint(callback.best_model_path, weights_only=True)
-    assert float(best.reference_error) > 0
+def _mean_error(model, data) -> float:
+    """Lbar by hand: the mean reconstruction error over every frame of ``data``."""
+    with torch.no_grad():
+        images = data.image
+        return float(model.reconstruction_error(images, model.encoder(images).mean).mean())
+
+
+def test_reference_error_covers_the_whole_training_set_once_per_checkpoint(tmp_path):
+    """Lbar_train (eq. 3.20) is measured when training ends, over all training frames (here
+    20 one-episode batches, more than any sample of batches), for each checkpoint's weights."""
+    torch.manual_seed(0)
+    data = Blobs(20, 4)
+    model = StructuredSSM(dim_a=2, dim_z=3, num_bases=2, hidden_size=8, lr=1e-2, window=4)
+    # the core's callbacks; mode=max keeps the worst epoch as "best", so best.ckpt and
+    # last.ckpt hold different weights
+    best_callback = BestCheckpoint(tmp_path, monitor="val/loss", mode="max")
+    latest = LatestCheckpoint(tmp_path)
+    trainer = L.Trainer(
+        max_epochs=3,
+        accelerator="cpu",
+        logger=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        callbacks=[best_callback, latest],
+    )
+    trainer.fit(model, DataLoader(data, batch_size=1, shuffle=True), DataLoader(data, 20))
+    assert float(model.reference_error) == pytest.approx(_mean_error(model, data), rel=1e-5)
+    last = StructuredSSM.load_from_checkpoint(latest.path, weights_only=True)
+    assert float(last.reference_error) == pytest.approx(float(model.reference_error))
+    best = StructuredSSM.load_from_checkpoint(best_callback.best_model_path, weights_only=True)
+    assert float(best.reference_error) == pytest.approx(_mean_error(best, data), rel=1e-5)
+    assert float(best.reference_error) != pytest.approx(float(last.reference_error))
+    assert "heteroscedastic" in best.weightings
+
+
+def _layers(model):
+    kinds = (torch.nn.Linear, torch.nn.Conv2d, torch.nn.ConvTranspose2d)
+    return [m for m in model.modules() if isinstance(m, kinds)]
+
+
+def _weight_normed(module) -> bool:
+    return hasattr(module, "parametrizations") and "weight" in module.parametrizations
+
+
+def test_weight_norm_on_every_layer_but_the_gru():
+    """Section 3.8: encoder, decoder and the transition's mixing layer; not the GRU."""
+    model = StructuredSSM(num_bases=2, hidden_size=8, weight_norm=True)
+    assert len(_layers(model)) == 12 and all(_weight_normed(m) for m in _layers(model))
+    assert _weight_normed(model.dynamics.weights) and not _weight_normed(model.dynamics.cell)
+    plain = StructuredSSM(num_bases=2, hidden_size=8)
+    assert not any(_weight_normed(m) for m in plain.modules())
+
+
+def test_gradient_clip_acts_on_the_transition_network_only():
+    torch.manual_seed(0)
+    data = Blobs(4, 5)
+    model = StructuredSSM(num_bases=2, hidden_size=8, rnn_grad_clip=0.5, weight_norm=True)
+    loss = -1e3 * model.elbo(data.image, data.action)["elbo"].mean()
+    loss.backward()
+    norm = lambda module: float(  # noqa: E731
+        torch.linalg.vector_norm(torch.stack([p.grad.norm() for p in module.parameters()]))
+    )
+    encoder_before, dynamics_before = norm(model.encoder), norm(model.dynamics)
+    assert dynamics_before > 0.5 and encoder_before > 0.5
+    model.on_before_optimizer_step(None)
+    assert norm(model.dynamics) == pytest.approx(0.5, rel=1e-4)
+    assert norm(model.encoder) == pytest.approx(encoder_before)
 
 
 def test_blank_and_nan_frames_never_crash_and_are_downweighted(fitted):
@@ -135,7 +193,8 @@ def test_bad_input_gives_clear_errors(fitted):
         ({"lr": float("nan")}, "model.lr=nan"),
         ({"dim_z": 0}, "model.dim_z=0"),
         ({"likelihood": "poisson"}, "model.likelihood"),
-        ({"calibration_batches": -1}, "model.calibration_batches"),
+        ({"weight_norm": "sometimes"}, "model.weight_norm"),
+        ({"rnn_grad_clip": 0.0}, "model.rnn_grad_clip"),
         ({"heteroscedastic": "sometimes"}, "model.heteroscedastic"),
     ],
 )

@@ -1,8 +1,9 @@
 # Pendulum rollouts under a fixed zero-mean Gaussian policy. Quick sizes; the dissertation's
-# are num_episodes: 2048, episode_length: 32 (train_window: 16), 10% held out.
+# are num_episodes: 2048, episode_length: 32 (train_window: 16), 10% held out. 24 frames are
+# the shortest episodes that hold Fig. 3.5's 4 conditioning + 20 predicted frames.
 name: ssm.rollouts
 num_episodes: 64
-episode_length: 16
+episode_length: 24
 val_fraction: 0.1
 batch_size: 32
 train_window: null

@@ -5,7 +5,7 @@ action_dim: 1            # control size m: pendulum 1, reacher 2
 dim_a: 2                 # measurement size l (pendulum 2, reacher 4)
 dim_z: 3                 # latent state size n (pendulum 3, reacher 10)
 num_bases: 15            # K base matrices mixed by the GRU
-hidden_size: 128         # GRU units
+hidden_size: 128         # GRU units (section 3.8: 256, as experiment=ssm/pendulum sets)
 lr: 3.0e-4               # Adam
 window: 16               # training sub-sequence length (random crop per batch)
 heteroscedastic: true    # eq. 3.20 weighting at inference (false: the homoscedastic baseline)
@@ -13,6 +13,6 @@ transition_noise: 0.08   # Q = 0.08 I
 emission_noise: 1.0      # R = I
 initial_cov: 20.0        # P0 = 20 I
 likelihood: bernoulli    # bernoulli | gaussian decoder likelihood
-calibration_batches: 16  # training batches averaged for Lbar_train after each validation
-rnn_grad_clip: null      # clip the GRU's gradient norm (null: off)
+rnn_grad_clip: null      # clip the transition network's gradient norm (section 3.8: 0.5)
+weight_norm: false       # weight norm on every layer but the GRU (section 3.8: true)
 kl_warmup_steps: 0      # ramp the latent terms of the ELBO from 0 to 1 over this many steps (0: off)

@@ -1,6 +1,8 @@
 # @package _global_
 # Chapter 3 in a few CPU minutes: the structured SLV model on a small visual-pendulum set, then
-# prediction (clean and corrupted, both weightings of one model), latent maps and a short MPC.
+# prediction 4 -> 20 frames as Fig. 3.5 (clean and corrupted, both weightings of one model),
+# latent maps and a short MPC. The network is section 3.8's (256-unit GRU, weight norm but on
+# the GRU, transition gradients clipped at 0.5); batch, lr and KL warm-up are CPU choices.
 #   robossl experiment=ssm/quick   (threads=auto: one thread on a 2-core machine, the fastest there)
 defaults:
   - override /simulator: ssm_pendulum
@@ -11,14 +13,16 @@ defaults:
 
 dataset:
   num_episodes: 96
-  episode_length: 16
+  episode_length: 24     # 4 conditioning + 20 predicted frames (Fig. 3.5)
   batch_size: 4          # many small steps train the conv VAE faster on CPU than few big ones
 
 model:
   window: 8
   lr: 1.0e-3
   kl_warmup_steps: 200
-  calibration_batches: 16
+  hidden_size: 256
+  weight_norm: true
+  rnn_grad_clip: 0.5
 
 trainer:
   max_epochs: 30
@@ -26,10 +30,10 @@ trainer:
 
 evaluators:
   prediction:
-    horizon: 12
+    horizon: 20
     weightings: [heteroscedastic, homoscedastic]
   latent_map:
-    horizon: 12
+    horizon: 20
     max_batches: 2
   mpc:
     settings: [[1, 2], [2, 3]]
