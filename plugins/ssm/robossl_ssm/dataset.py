@@ -32,7 +32,13 @@ from robossl.errors import ConfigError
 from robossl.validation import FiniteFloat, NonNegativeFloat, NonNegativeInt, PositiveInt
 from robossl_ssm.simulators.rollouts import collect_rollouts, describe_factory, probe_simulator
 
-__all__ = ["RolloutDataModule", "RolloutDataset", "batches", "check_modalities"]
+__all__ = [
+    "EpisodeDataModule",
+    "RolloutDataModule",
+    "RolloutDataset",
+    "batches",
+    "check_modalities",
+]
 
 #: Bump when the collection code changes what is written (invalidates cached entries).
 DATA_VERSION = "1"
@@ -119,100 +125,71 @@ class RolloutDataset(Dataset):
         return item
 
 
-class RolloutDataModule(L.LightningDataModule):
-    """Rollouts of the run's simulator, collected once and cached (plugin ``ssm.rollouts``).
+class EpisodeDataModule(L.LightningDataModule):
+    """Episodes kept as arrays in a cache entry, split into training and held-out episodes.
+
+    What models and evaluators read is the same whatever made the episodes (simulated
+    rollouts, recorded pushes): ``image``, ``action``, ``state`` and the high-rate windows.
+    A subclass names its cache entry (:attr:`cache_name`, :attr:`data_version`), says what
+    determines its data (:meth:`cache_config`) and builds the arrays (:meth:`build_arrays`).
 
     Args:
-        simulator: the simulator factory (injected by the core).
         cache_dir: dataset cache folder (injected).
-        seed: run seed (injected); with the sizes it determines every episode.
-        num_episodes: episodes to collect (train + held out).
-        episode_length: frames per episode.
+        seed: the seed of the split and of the training loader's order.
         val_fraction: share held out for validation and testing (the dissertation's 10%).
         batch_size: episodes per batch.
-        train_window: train on random crops of this many steps (None: whole episodes);
-            validation and test always see whole episodes.
-        action_mean: Gaussian policy mean, in half-ranges of the action spec (scalar or per
-            dimension).
-        action_std: Gaussian policy standard deviation, same units.
-        window: expected high-rate samples per frame of ``proprio``/``force_torque``, checked
-            against the data (None: accept the simulator's).
-        num_workers: collection processes (0: collect in this process).
+        train_window: train on random crops of this many steps (None: whole episodes).
+        window: expected high-rate samples per frame of the windows (None: accept the data's).
         loader_workers: DataLoader worker processes.
-        data_seed: seed of the collection; None uses the run seed (so seeds of a sweep differ
-            in their data); set it to share one data set across seeds.
     """
+
+    cache_name = ""
+    data_version = ""
 
     def __init__(
         self,
-        simulator: Callable[[], Any] | None = None,
-        cache_dir: str = "data/cache",
-        seed: int = 0,
-        num_episodes: AtLeastTwo = 64,
-        episode_length: AtLeastTwo = 16,
-        val_fraction: OpenFraction = 0.1,
-        batch_size: PositiveInt = 32,
-        train_window: AtLeastTwo | None = None,
-        action_mean: FiniteFloat | list[FiniteFloat] = 0.0,
-        action_std: NonNegativeFloat | list[NonNegativeFloat] = 0.5,
-        window: PositiveInt | None = None,
-        num_workers: NonNegativeInt = 2,
-        loader_workers: NonNegativeInt = 0,
-        data_seed: int | None = None,
+        cache_dir: str,
+        seed: int,
+        val_fraction: float,
+        batch_size: int,
+        train_window: int | None,
+        window: int | None,
+        loader_workers: int,
     ):
         super().__init__()
-        if simulator is None:
-            raise ConfigError(
-                "dataset ssm.rollouts needs a simulator: select one with simulator=ssm_pendulum "
-                "(or ssm_reacher, ssm_pushing)"
-            )
-        _check_relations(num_episodes, episode_length, val_fraction, train_window)
-        self.simulator, self.cache_dir = simulator, cache_dir
-        self.num_episodes, self.episode_length = num_episodes, episode_length
+        self.cache_dir, self.seed = cache_dir, seed
         self.val_fraction, self.batch_size = val_fraction, batch_size
-        self.train_window = train_window
-        self.action_mean, self.action_std, self.window = action_mean, action_std, window
-        self.num_workers, self.loader_workers = num_workers, loader_workers
-        self.seed = seed if data_seed is None else data_seed
+        self.train_window, self.window = train_window, window
+        self.loader_workers = loader_workers
         self.arrays: dict[str, np.ndarray] | None = None
         self.meta: dict[str, Any] = {}
 
-    # -- collection and cache ---------------------------------------------------------------
+    # -- cache ------------------------------------------------------------------------------
     def cache_config(self) -> dict[str, Any]:
         """Everything that determines the data, hashed into the cache entry's name."""
-        return {
-            **describe_factory(self.simulator),
-            "num_episodes": self.num_episodes,
-            "episode_length": self.episode_length,
-            "seed": self.seed,
-            "action_mean": self.action_mean,
-            "action_std": self.action_std,
-        }
+        raise NotImplementedError
+
+    def build_arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The episodes' arrays, and what ``meta.json`` records beside their keys (at least
+        ``state_names``)."""
+        raise NotImplementedError
 
     def prepare_data(self) -> None:
-        """Collect (or find in the cache) the rollouts; runs on one process per node."""
+        """Build (or find in the cache) the episodes; runs on one process per node."""
         self._entry()
 
     def _entry(self) -> Path:
         return get_or_build(
-            self.cache_dir, "ssm-rollouts", self.cache_config(), DATA_VERSION, self._build
+            self.cache_dir, self.cache_name, self.cache_config(), self.data_version, self._build
         )
 
     def _build(self, folder: Path) -> None:
-        arrays = collect_rollouts(
-            self.simulator,
-            self.num_episodes,
-            self.episode_length,
-            self.seed,
-            self.action_mean,
-            self.action_std,
-            self.num_workers,
-        )
+        arrays, meta = self.build_arrays()
         check_modalities(arrays, self.window)
         for key, value in arrays.items():
             dtype = np.uint8 if key == "image" else np.float32
             np.save(folder / f"{key}.npy", value.astype(dtype), allow_pickle=False)
-        meta = {"keys": sorted(arrays), **probe_simulator(self.simulator)}
+        meta = {"keys": sorted(arrays), **meta}
         (folder / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
 
     def setup(self, stage: str | None = None) -> None:
@@ -225,9 +202,14 @@ class RolloutDataModule(L.LightningDataModule):
             k: np.load(entry / f"{k}.npy", mmap_mode="r", allow_pickle=False)
             for k in self.meta["keys"]
         }
-        check_modalities(self.arrays, self.window)
-        order = np.random.default_rng(self.seed).permutation(self.num_episodes)
-        held = max(1, int(round(self.val_fraction * self.num_episodes)))
+        count, _ = check_modalities(self.arrays, self.window)
+        held = max(1, int(round(self.val_fraction * count)))
+        if held >= count:
+            raise ConfigError(
+                f"dataset.val_fraction={self.val_fraction} of {count} episodes leaves no "
+                "episode to train on; lower it or use more episodes"
+            )
+        order = np.random.default_rng(self.seed).permutation(count)
         self.val_index, self.train_index = np.sort(order[:held]), np.sort(order[held:])
 
     # -- what models and evaluators read ----------------------------------------------------
@@ -292,6 +274,95 @@ class RolloutDataModule(L.LightningDataModule):
             generator=generator,
             persistent_workers=self.loader_workers > 0,
         )
+
+
+class RolloutDataModule(EpisodeDataModule):
+    """Rollouts of the run's simulator, collected once and cached (plugin ``ssm.rollouts``).
+
+    Args:
+        simulator: the simulator factory (injected by the core).
+        cache_dir: dataset cache folder (injected).
+        seed: run seed (injected); with the sizes it determines every episode.
+        num_episodes: episodes to collect (train + held out).
+        episode_length: frames per episode.
+        val_fraction: share held out for validation and testing (the dissertation's 10%).
+        batch_size: episodes per batch.
+        train_window: train on random crops of this many steps (None: whole episodes);
+            validation and test always see whole episodes.
+        action_mean: Gaussian policy mean, in half-ranges of the action spec (scalar or per
+            dimension).
+        action_std: Gaussian policy standard deviation, same units.
+        window: expected high-rate samples per frame of ``proprio``/``force_torque``, checked
+            against the data (None: accept the simulator's).
+        num_workers: collection processes (0: collect in this process).
+        loader_workers: DataLoader worker processes.
+        data_seed: seed of the collection; None uses the run seed (so seeds of a sweep differ
+            in their data); set it to share one data set across seeds.
+    """
+
+    cache_name = "ssm-rollouts"
+    data_version = DATA_VERSION
+
+    def __init__(
+        self,
+        simulator: Callable[[], Any] | None = None,
+        cache_dir: str = "data/cache",
+        seed: int = 0,
+        num_episodes: AtLeastTwo = 64,
+        episode_length: AtLeastTwo = 16,
+        val_fraction: OpenFraction = 0.1,
+        batch_size: PositiveInt = 32,
+        train_window: AtLeastTwo | None = None,
+        action_mean: FiniteFloat | list[FiniteFloat] = 0.0,
+        action_std: NonNegativeFloat | list[NonNegativeFloat] = 0.5,
+        window: PositiveInt | None = None,
+        num_workers: NonNegativeInt = 2,
+        loader_workers: NonNegativeInt = 0,
+        data_seed: int | None = None,
+    ):
+        if simulator is None:
+            raise ConfigError(
+                "dataset ssm.rollouts needs a simulator: select one with simulator=ssm_pendulum "
+                "(or ssm_reacher, ssm_pushing)"
+            )
+        _check_relations(num_episodes, episode_length, val_fraction, train_window)
+        super().__init__(
+            cache_dir,
+            seed if data_seed is None else data_seed,
+            val_fraction,
+            batch_size,
+            train_window,
+            window,
+            loader_workers,
+        )
+        self.simulator = simulator
+        self.num_episodes, self.episode_length = num_episodes, episode_length
+        self.action_mean, self.action_std = action_mean, action_std
+        self.num_workers = num_workers
+
+    def cache_config(self) -> dict[str, Any]:
+        """Everything that determines the data, hashed into the cache entry's name."""
+        return {
+            **describe_factory(self.simulator),
+            "num_episodes": self.num_episodes,
+            "episode_length": self.episode_length,
+            "seed": self.seed,
+            "action_mean": self.action_mean,
+            "action_std": self.action_std,
+        }
+
+    def build_arrays(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Collect the rollouts; the simulator's action shape and state names go to meta."""
+        arrays = collect_rollouts(
+            self.simulator,
+            self.num_episodes,
+            self.episode_length,
+            self.seed,
+            self.action_mean,
+            self.action_std,
+            self.num_workers,
+        )
+        return arrays, probe_simulator(self.simulator)
 
 
 def _check_relations(num_episodes, episode_length, val_fraction, train_window) -> None:
