@@ -121,7 +121,13 @@ class PygBackbone(nn.Module):
 
 
 def build_backbone(
-    kind: str, node_dim: int, edge_dim: int, hidden: int, num_layers: int
+    kind: str,
+    node_dim: int,
+    edge_dim: int,
+    hidden: int,
+    num_layers: int,
+    mlp_hidden: int | None = None,
+    coord_gain: float = 1e-3,
 ) -> nn.Module:
     """Build one GNN of the CVAE (``GNN_enc``, ``GNN_prior`` or ``GNN_dec``).
 
@@ -131,12 +137,21 @@ def build_backbone(
         edge_dim: edge feature width.
         hidden: layer width (for the baselines: pass :func:`matched_hidden`'s answer).
         num_layers: number of message-passing layers.
+        mlp_hidden: EGNN only: hidden width of its MLPs (None: ``hidden``).
+        coord_gain: EGNN only: init gain of its coordinate weights.
 
     Raises:
         ConfigError: for an unknown backbone name.
     """
     if kind == "egnn":
-        return EGNN(node_dim, edge_dim, hidden=hidden, num_layers=num_layers)
+        return EGNN(
+            node_dim,
+            edge_dim,
+            hidden=hidden,
+            num_layers=num_layers,
+            mlp_hidden=mlp_hidden,
+            coord_gain=coord_gain,
+        )
     if kind not in BACKBONES:
         raise ConfigError(
             f"model.backbone={kind!r} is unknown; choose one of {', '.join(BACKBONES)}"
@@ -149,15 +164,24 @@ def count_parameters(module: nn.Module) -> int:
     return sum(p.numel() for p in module.parameters() if p.requires_grad)
 
 
-def matched_hidden(kind: str, node_dim: int, edge_dim: int, hidden: int, num_layers: int) -> int:
-    """Width for ``kind`` whose parameter count is closest to the EGNN of width ``hidden``.
+def matched_hidden(
+    kind: str,
+    node_dim: int,
+    edge_dim: int,
+    hidden: int,
+    num_layers: int,
+    mlp_hidden: int | None = None,
+) -> int:
+    """Width for ``kind`` whose parameter count is closest to the EGNN of width ``hidden``
+    (and MLP width ``mlp_hidden``).
 
     Parameters grow monotonically with the width, so doubling then bisecting over widths
     (multiples of 4, so GAT's four heads divide it) finds the closest one in a few small builds.
     """
     if kind == "egnn":
         return hidden
-    target = count_parameters(build_backbone("egnn", node_dim, edge_dim, hidden, num_layers))
+    egnn = build_backbone("egnn", node_dim, edge_dim, hidden, num_layers, mlp_hidden)
+    target = count_parameters(egnn)
 
     def params(width: int) -> int:
         return count_parameters(build_backbone(kind, node_dim, edge_dim, width, num_layers))

@@ -7,7 +7,7 @@ and a node mask ``(B, N)`` for padded nodes. Messages are plain batched matmuls,
 Unlike the authors' release, coordinates stay 3-D all the way through: they enter only
 through squared distances (invariant) and leave only through the weighted sum of relative
 vectors (equivariant), so the network is exactly E(3)-equivariant (rotations, reflections,
-translations), which ``tests/plugins/ggik/test_egnn.py`` checks to 1e-6 in float64.
+translations), which ``plugins/ggik/tests/test_egnn.py`` checks to 1e-6 in float64.
 """
 
 from __future__ import annotations
@@ -51,6 +51,10 @@ class EGNNLayer(nn.Module):
     The first linear map of ``phi_e`` is split into a part for ``h_i``, one for ``h_j`` and
     one for the edge terms, so the ``(B, N, N, 2F)`` concatenation is never built: two
     ``(B, N, F) @ (F, H)`` products are broadcast-added to the edge term.
+
+    Messages ``m_ij`` are as wide as the node features, and the three MLPs have hidden layers
+    of ``mlp_hidden``: the authors' configuration is nodes and messages 64 wide inside MLPs
+    128 wide. With ``mlp_hidden == hidden`` (the default) every tensor is ``hidden`` wide.
     """
 
     def __init__(
@@ -67,7 +71,8 @@ class EGNNLayer(nn.Module):
         Args:
             hidden: node feature width (input and output).
             edge_dim: number of invariant edge features ``e_ij`` (distances of the graph).
-            mlp_hidden: width of the two hidden layers of each MLP (default ``hidden``).
+            mlp_hidden: width of the hidden layers of ``phi_e``, ``phi_x`` and ``phi_h``
+                (default ``hidden``); messages are ``hidden`` wide.
             coord_tanh: squash ``phi_x`` with tanh (bounded coordinate steps).
             coord_gain: init gain of ``phi_x``'s last layer; small so early layers barely
                 move the points, as in the reference EGNN.
@@ -78,13 +83,17 @@ class EGNNLayer(nn.Module):
         self.edge_in_j = nn.Linear(hidden, width, bias=False)
         self.edge_in_e = nn.Linear(1 + edge_dim, width, bias=False)
         self.edge_rest = nn.Sequential(
-            nn.LayerNorm(width), nn.SiLU(), nn.Linear(width, width), nn.LayerNorm(width), nn.SiLU()
+            nn.LayerNorm(width),
+            nn.SiLU(),
+            nn.Linear(width, hidden),
+            nn.LayerNorm(hidden),
+            nn.SiLU(),
         )
-        self.phi_x = mlp([width, width, 1])
+        self.phi_x = mlp([hidden, width, 1])
         nn.init.xavier_uniform_(self.phi_x[-1].weight, gain=coord_gain)
         nn.init.zeros_(self.phi_x[-1].bias)
         self.coord_tanh = coord_tanh
-        self.phi_h = mlp([hidden + width, width, hidden])
+        self.phi_h = mlp([2 * hidden, width, hidden])
 
     def forward(
         self,
@@ -137,20 +146,23 @@ class EGNN(nn.Module):
         num_layers: int = 5,
         mlp_hidden: int | None = None,
         coord_tanh: bool = False,
+        coord_gain: float = 1e-3,
     ):
         """Args:
         node_dim: width of the input node features.
         edge_dim: width of the edge features.
-        hidden: node feature width inside the stack (output width too).
+        hidden: node feature and message width inside the stack (output width too).
         num_layers: number of EGNN layers (the dissertation uses five).
         mlp_hidden: width of the hidden layers of the layer MLPs (default ``hidden``).
         coord_tanh: bound each coordinate step with tanh.
+        coord_gain: init gain of every layer's coordinate weight ``phi_x`` (see
+            :class:`EGNNLayer`).
         """
         super().__init__()
         self.hidden = hidden
         self.embed = nn.Linear(node_dim, hidden)
         self.layers = nn.ModuleList(
-            EGNNLayer(hidden, edge_dim, mlp_hidden, coord_tanh=coord_tanh)
+            EGNNLayer(hidden, edge_dim, mlp_hidden, coord_tanh=coord_tanh, coord_gain=coord_gain)
             for _ in range(num_layers)
         )
 

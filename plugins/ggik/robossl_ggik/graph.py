@@ -29,7 +29,9 @@ from robossl_ggik import kinematics as kin
 from robossl_ggik.kinematics import KinematicChain
 from robossl_ggik.robots import Robot
 
-BASE, ROBOT, OBSTACLE = 0, 1, 2  # columns of node_type
+#: Columns of ``node_type``, the three classes of section 4.3.3: the base coordinate system
+#: {p0, x, y, q0}, a general joint or link, the end effector {pn, qn}.
+BASE, JOINT, END_EFFECTOR = 0, 1, 2
 #: The fields of :class:`DistanceGraph` a network reads; :func:`graph_batch` adds ``dof``.
 GRAPH_FIELDS = ("pos", "dist", "known", "anchor", "node_type", "goal", "node_mask")
 
@@ -59,7 +61,9 @@ class DistanceGraph:
         dist: ``(B, N, N)`` distances (full graph), or known distances and zeros (partial).
         known: ``(B, N, N)`` bool, the edges of the partial graph (no self edges).
         anchor: ``(B, N)`` bool, nodes whose positions the partial graph knows.
-        node_type: ``(B, N, 3)`` one-hot (base, robot, obstacle); zeros on padding.
+        node_type: ``(B, N, 3)`` one-hot (base, joint/link, end effector) as section 4.3.3;
+            zeros on padding. Models trained before this layout read
+            :func:`authors_node_type` instead.
         goal: ``(B, 6)`` se(3) log of the end-effector goal, :func:`kinematics.se3_log` order.
         node_mask: ``(B, N)`` bool, real (not padded) nodes.
         dof: ``(B,)`` number of joints of each robot.
@@ -131,12 +135,27 @@ def _masks(dof: Tensor, max_dof: int) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     pair = node_mask.unsqueeze(-1) & node_mask.unsqueeze(-2)
     known = _structure_mask(max_dof, dof.device) | (anchor.unsqueeze(-1) & anchor.unsqueeze(-2))
     known = known & pair & ~torch.eye(n, dtype=torch.bool, device=dof.device)
-    node_type = torch.zeros(dof.shape[0], n, 3)
-    node_type[:, :, ROBOT] = 1
-    node_type[:, 1:3, ROBOT] = 0
-    node_type[:, 1:3, BASE] = 1
+    base = (idx < 4).expand_as(node_mask)
+    end_effector = anchor & ~base
+    joint = node_mask & ~anchor
+    node_type = torch.stack([base, joint, end_effector], dim=-1).float()
     node_type = node_type * node_mask.unsqueeze(-1)
     return node_mask, anchor, known, node_type
+
+
+def authors_node_type(node_mask: Tensor) -> Tensor:
+    """The authors' release's one-hot ``(B, N, 3)``: x and y "base", every other node "robot".
+
+    Its third class (obstacles) is never set, and p0, q0 and the end effector look like the
+    joints. The shipped models and every checkpoint saved before the section 4.3.3 layout of
+    ``node_type`` were trained on it, so they read it (``model.node_types=authors``).
+    """
+    n = node_mask.shape[-1]
+    idx = torch.arange(n, device=node_mask.device)
+    xy = (idx == 1) | (idx == 2)
+    one_hot = torch.stack([xy.expand_as(node_mask), node_mask & ~xy], dim=-1)
+    one_hot = torch.cat([one_hot, torch.zeros_like(one_hot[..., :1])], dim=-1)
+    return one_hot & node_mask.unsqueeze(-1)
 
 
 # ---------------------------------------------------------------------------------------------

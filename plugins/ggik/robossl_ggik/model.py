@@ -32,6 +32,23 @@ a decoded *prior* sample (Algorithm 1 samples the prior), ``val/posterior_point_
 of the posterior mean; their gap says how far the prior is from the posterior. Select
 checkpoints by the first (``monitor=val/prior_point_err``), not by the loss.
 
+Architecture keys beyond the dissertation's defaults (each reproduces the models trained
+before it when absent, so old checkpoints and the shipped weights load unchanged):
+
+- ``mlp_hidden``: hidden width of the EGNN MLPs and the distribution heads, with ``hidden``
+  the node and message width. The authors' ``train.sh`` is ``hidden=64, mlp_hidden=128``
+  (the paper experiments'); None: ``hidden`` throughout.
+- ``node_types``: ``dissertation`` types nodes as section 4.3.3 (base / joint or link / end
+  effector, the graph's ``node_type``); ``authors`` as their release (x and y "base", the rest
+  "robot"), which every model before this key was trained on.
+- ``output``: the decoder mean. ``egnn`` is the final EGNN coordinates. Unknown nodes start
+  on p0 and each layer moves them by a mean of ``phi_x``-weighted relative vectors whose
+  weights start near zero (``coord_gain``), so large weights must be learnt before a node
+  moves far. ``anchors`` adds, per node, a learnt combination of the five anchor vectors
+  ``x, y, q0, pn, qn`` relative to p0 (coefficients from the node's final features, a
+  normally initialised head): equivariant, since the anchors move with the problem, and
+  able to place a node anywhere from the first step.
+
 The training batch is a mapping of dense tensors named as the fields of
 ``robossl_ggik.graph.DistanceGraph`` (see :func:`robossl_ggik.graph.graph_batch`).
 
@@ -41,9 +58,11 @@ The training batch is a mapping of dense tensors named as the fields of
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any, Literal
 
 import lightning as L
 import torch
@@ -59,10 +78,27 @@ from robossl.validation import (
 from robossl_ggik.backbones import Backbone, build_backbone, matched_hidden
 from robossl_ggik.checkpoints import Shipped, read_shipped
 from robossl_ggik.egnn import mlp
+from robossl_ggik.graph import authors_node_type
 
 _LOG_2PI = math.log(2.0 * math.pi)
-#: Hyperparameters that fix the shapes of the weights (a pretrained model must match them).
-ARCHITECTURE = ("backbone", "hidden", "num_layers", "latent_dim", "num_components")
+#: Hyperparameters that fix the shapes of the weights or what they compute (a pretrained
+#: model must match them; a key missing from a checkpoint has its default).
+ARCHITECTURE = (
+    "backbone",
+    "hidden",
+    "mlp_hidden",
+    "num_layers",
+    "latent_dim",
+    "num_components",
+    "node_types",
+    "output",
+)
+#: Node classes the networks read: section 4.3.3's or the authors' release's (see module doc).
+NodeTypes = Literal["authors", "dissertation"]
+#: The decoder's mean: the final EGNN coordinates, or those plus anchor-vector combinations.
+Output = Literal["egnn", "anchors"]
+#: Anchor nodes of every graph: p0, x, y, q0, pn, qn (``graph.py``).
+NUM_ANCHORS = 6
 
 
 def _normal_log_prob(z: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
@@ -118,6 +154,10 @@ class GGIK(L.LightningModule):
         backbone: Backbone = "egnn",
         hidden: PositiveInt = 128,
         num_layers: PositiveInt = 5,
+        mlp_hidden: PositiveInt | None = None,
+        node_types: NodeTypes = "authors",
+        output: Output = "egnn",
+        coord_gain: PositiveFloat = 1e-3,
         latent_dim: PositiveInt = 16,
         num_components: PositiveInt = 16,
         beta: NonNegativeFloat = 1e-3,
@@ -137,8 +177,16 @@ class GGIK(L.LightningModule):
         Args:
             backbone: GNN family: ``egnn`` (equivariant, the dissertation's) or one of the
                 ablation baselines ``mpnn``, ``gat``, ``gcn``, ``sage`` (section 4.8.6).
-            hidden: EGNN width (node features and MLP hidden layers; 128 in the dissertation).
+            hidden: EGNN node feature and message width (64 in the authors' ``train.sh``).
             num_layers: message-passing layers per GNN (5 in the dissertation).
+            mlp_hidden: hidden width of the EGNN MLPs and the distribution heads (128 in the
+                dissertation and ``train.sh``; None: ``hidden``, as models before this key).
+            node_types: node classes of the input features: ``dissertation`` (section 4.3.3)
+                or ``authors`` (their release; what models before this key read).
+            output: decoder mean: ``egnn`` (final coordinates) or ``anchors`` (plus a learnt
+                combination of the anchor vectors per node).
+            coord_gain: init gain of the EGNN coordinate weights ``phi_x`` (1e-3 as the
+                reference EGNN: points barely move at first).
             latent_dim: per-node latent size ``F`` (16).
             num_components: Gaussian components of the prior per node ``K`` (16).
             beta: weight of the KL term of the ELBO (Eq. 4.7); it sets the likelihood width
@@ -171,22 +219,27 @@ class GGIK(L.LightningModule):
         node_dim = 3 + 6  # node type one-hot + goal se(3) log on every node
         width = hidden
         if backbone != "egnn" and match_parameters:
-            width = matched_hidden(backbone, node_dim, 1, hidden, num_layers)
+            width = matched_hidden(backbone, node_dim, 1, hidden, num_layers, mlp_hidden)
         self.width = width
-        self.enc_full = build_backbone(backbone, node_dim, 1, width, num_layers)
-        self.enc_partial = build_backbone(backbone, node_dim, 1, width, num_layers)
-        self.decoder = build_backbone(backbone, latent_dim + width + node_dim, 1, width, num_layers)
-        self.posterior_head = mlp([2 * width, hidden, 2 * latent_dim])
-        self.prior_head = mlp([width, hidden, num_components * (2 * latent_dim + 1)])
+        head = mlp_hidden or hidden
+        gnn = dict(num_layers=num_layers, mlp_hidden=mlp_hidden, coord_gain=coord_gain)
+        self.enc_full = build_backbone(backbone, node_dim, 1, width, **gnn)
+        self.enc_partial = build_backbone(backbone, node_dim, 1, width, **gnn)
+        self.decoder = build_backbone(backbone, latent_dim + width + node_dim, 1, width, **gnn)
+        self.posterior_head = mlp([2 * width, head, 2 * latent_dim])
+        self.prior_head = mlp([width, head, num_components * (2 * latent_dim + 1)])
+        # Only built when used, so the weights of ``output=egnn`` models keep their keys.
+        self.output_head = mlp([width, head, NUM_ANCHORS - 1]) if output == "anchors" else None
         if pretrained is not None:
             self._load_shipped(pretrained)
 
     def _load_shipped(self, name: str) -> None:
         """Load the weights of shipped model ``name``; a different architecture is an error."""
-        hparams, state = read_shipped(name)
-        wrong = [k for k in ARCHITECTURE if hparams.get(k) != self.hparams[k]]
+        saved, state = read_shipped(name)
+        hparams = saved_architecture(saved)
+        wrong = [k for k in ARCHITECTURE if hparams[k] != self.hparams[k]]
         if wrong:
-            shown = ", ".join(f"model.{k}={hparams.get(k)!r}" for k in wrong)
+            shown = ", ".join(f"model.{k}={hparams[k]!r}" for k in wrong)
             raise ConfigError(
                 f"model.pretrained={name!r} was trained with {shown}; this model has "
                 f"{', '.join(f'{k}={self.hparams[k]!r}' for k in wrong)}. Set those keys."
@@ -194,16 +247,26 @@ class GGIK(L.LightningModule):
         self.load_state_dict(state)
 
     # ----------------------------------------------------------------- networks
-    @staticmethod
-    def _node_features(g: Mapping[str, torch.Tensor]) -> torch.Tensor:
-        goal = g["goal"][..., None, :].expand(*g["node_type"].shape[:-1], 6)
-        feats = torch.cat([g["node_type"], goal], dim=-1)
+    def _node_features(self, g: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        """Node type one-hot (per ``node_types``) and the goal's se(3) log on every node."""
+        if self.hparams.node_types == "authors":
+            types = authors_node_type(g["node_mask"]).to(g["goal"].dtype)
+        else:
+            types = g["node_type"]
+        goal = g["goal"][..., None, :].expand(*types.shape[:-1], 6)
+        feats = torch.cat([types, goal], dim=-1)
         return feats * g["node_mask"][..., None].to(feats.dtype)
 
     @staticmethod
     def _partial(g: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-        """Zero-padded partial points ``P~`` and partial distances (unknown = 0)."""
-        pos = g["pos"] * g["anchor"][..., None].to(g["pos"].dtype)
+        """Partial points ``P~`` and partial distances (unknown = 0).
+
+        Unknown points start on p0: zero in the base frame, as section 4.3.3 states, but
+        written as p0 so that a rigidly moved problem moves their start with it and the
+        networks are E(3)-equivariant as a whole.
+        """
+        p0 = g["pos"][..., :1, :]
+        pos = torch.where(g["anchor"][..., None], g["pos"], p0)
         dist = g["dist"] * g["known"].to(g["dist"].dtype)
         return pos, dist[..., None]
 
@@ -243,14 +306,31 @@ class GGIK(L.LightningModule):
         def flat(t: torch.Tensor, tail: tuple[int, ...]) -> torch.Tensor:
             return t.expand(*lead, *t.shape).reshape(*batch, *tail)
 
+        mask, anchor = g["node_mask"], g["anchor"]
         if lead:
             feats = feats.reshape(*batch, feats.shape[-1])
-            pos_f, dist_f = flat(pos, (3,)), flat(dist, (n, 1))
-            mask_f = g["node_mask"].expand(*lead, *g["node_mask"].shape).reshape(batch)
-        else:
-            pos_f, dist_f, mask_f = pos, dist, g["node_mask"]
-        _, x = self.decoder(feats, pos_f, dist_f, mask_f)
-        return x.reshape(*lead, *pos.shape)
+            pos, dist = flat(pos, (3,)), flat(dist, (n, 1))
+            mask = mask.expand(*lead, *mask.shape).reshape(batch)
+            anchor = anchor.expand(*lead, *anchor.shape).reshape(batch)
+        h, x = self.decoder(feats, pos, dist, mask)
+        if self.output_head is not None:
+            x = x + self._anchor_step(h, pos, anchor, mask)
+        return x.reshape(*lead, *g["pos"].shape)
+
+    def _anchor_step(
+        self, h: torch.Tensor, pos: torch.Tensor, anchor: torch.Tensor, mask: torch.Tensor
+    ) -> torch.Tensor:
+        """``output=anchors``: per node, a learnt combination of the anchor vectors.
+
+        The vectors ``x, y, q0, pn, qn`` minus ``p0`` come from the partial graph's known
+        points (the six anchors, in node order), so they rotate and reflect with the problem
+        and ignore translations; the coefficients are functions of invariant features.
+        """
+        order = torch.argsort((~anchor).to(torch.uint8), dim=-1, stable=True)[..., :NUM_ANCHORS]
+        points = torch.gather(pos, -2, order[..., None].expand(*order.shape, 3))
+        vectors = points[..., 1:, :] - points[..., :1, :]  # (B, 5, 3)
+        step = self.output_head(h) @ vectors  # (B, N, 5) @ (B, 5, 3)
+        return step * mask[..., None].to(step.dtype)
 
     def forward(self, g: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """One training pass: posterior samples, reconstruction, and the ELBO's terms.
@@ -351,3 +431,13 @@ class GGIK(L.LightningModule):
             sub = {k: v[idx] for k, v in g.items()}
             out.append(self.decode(sub, h_partial[idx], flat[start : start + per_chunk]))
         return torch.cat(out).reshape(*z.shape[:2], n, 3)
+
+
+def saved_architecture(hparams: Mapping[str, Any]) -> dict[str, Any]:
+    """The :data:`ARCHITECTURE` keys of saved hyperparameters, defaults for missing ones.
+
+    A checkpoint saved before a key existed was trained with that key's default, which is
+    chosen to reproduce it.
+    """
+    params = inspect.signature(GGIK.__init__).parameters
+    return {k: hparams.get(k, params[k].default) for k in ARCHITECTURE}

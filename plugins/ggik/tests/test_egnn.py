@@ -22,10 +22,11 @@ def _inputs(generator: torch.Generator, b: int = 3, n: int = 9):
     return h, x, e, mask
 
 
+@pytest.mark.parametrize("mlp_hidden", [None, 48])
 @pytest.mark.parametrize("reflect", [False, True])
-def test_egnn_is_e3_equivariant(reflect: bool):
+def test_egnn_is_e3_equivariant(reflect: bool, mlp_hidden: int | None):
     gen = torch.Generator().manual_seed(0)
-    net = EGNN(node_dim=5, edge_dim=1, hidden=32, num_layers=4).double()
+    net = EGNN(node_dim=5, edge_dim=1, hidden=32, num_layers=4, mlp_hidden=mlp_hidden).double()
     # Larger coordinate steps than the tiny default init, so the test sees real motion.
     for layer in net.layers:
         torch.nn.init.normal_(layer.phi_x[-1].weight, std=0.3)

@@ -21,10 +21,24 @@ def test_node_layout_and_base_points(panda, generator):
     torch.testing.assert_close(
         (g.pos[:, 5::2] - g.pos[:, 4::2]).norm(dim=-1), torch.ones(8, 7, dtype=torch.float64)
     )  # |q_i - p_i| = 1
-    assert g.node_type[0, 1:3].tolist() == [[1, 0, 0], [1, 0, 0]]
-    assert (g.node_type[0, [0, 3, 4, 17], 1] == 1).all()
+    # section 4.3.3: base {p0, x, y, q0}, joints/links, end effector {pn, qn}
+    assert g.node_type[0].argmax(-1).tolist() == [0] * 4 + [1] * 12 + [2] * 2
+    assert (g.node_type.sum(-1) == 1).all()
     torch.testing.assert_close(g.goal, kin.se3_log(T))
     assert g.anchor[0].nonzero().flatten().tolist() == [0, 1, 2, 3, 16, 17]
+
+
+def test_node_types_of_padded_mixed_dof_batches():
+    chains, _, _, dof = robots.stack([robots.get("ur10"), robots.get("panda")])
+    g = gr.graph_from_config(chains, torch.zeros(2, 7, dtype=torch.float64), dof)
+    ur10 = g.node_type[0].argmax(-1)[:16].tolist()
+    assert ur10 == [0] * 4 + [1] * 10 + [2] * 2
+    assert not g.node_type[0, 16:].any()  # padding
+    # the authors' layout, what the models before section 4.3.3's types read
+    old = gr.authors_node_type(g.node_mask).to(torch.float64)
+    assert old[1, 1:3].tolist() == [[1, 0, 0], [1, 0, 0]]
+    assert (old[1, [0, 3, 4, 16, 17], 1] == 1).all() and not old[..., 2].any()
+    assert old[0, :16].sum().item() == 16 and not old[0, 16:].any()
 
 
 def test_known_edges_are_the_partial_graph(panda):

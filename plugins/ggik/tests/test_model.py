@@ -6,9 +6,11 @@ import torch
 
 from robossl.build import build
 from robossl.errors import ConfigError
+from robossl_ggik import graph as gr
 from robossl_ggik.backbones import BACKBONES, build_backbone, count_parameters, matched_hidden
+from robossl_ggik.checkpoints import load_model, read_shipped, save_shipped
 from robossl_ggik.dataset import IKProblems
-from robossl_ggik.model import GGIK, MixturePrior, warmup_beta
+from robossl_ggik.model import GGIK, MixturePrior, saved_architecture, warmup_beta
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +79,12 @@ def test_bad_hyperparameters_are_named():
         GGIK(hidden=0)
     with pytest.raises(ConfigError, match="pretrained='r2d2'"):
         GGIK(pretrained="r2d2")
+    with pytest.raises(ConfigError, match=r"output='mlp'.*'egnn' \| 'anchors'"):
+        GGIK(output="mlp")
+    with pytest.raises(ConfigError, match=r"node_types='robot'"):
+        GGIK(node_types="robot")
+    with pytest.raises(ConfigError, match="mlp_hidden=0"):
+        GGIK(mlp_hidden=0)
 
 
 def test_bad_config_is_a_config_error_from_the_core_builder():
@@ -155,3 +163,116 @@ def test_beta_warms_up_log_linearly_to_its_final_value():
     assert warmup_beta(50, 1e-3, None, 0) == 1e-3
     with pytest.raises(ConfigError, match="go together"):
         GGIK(hidden=8, num_layers=1, beta_start=1e-4)
+
+
+def _old_layout(node_mask: torch.Tensor) -> torch.Tensor:
+    """The one-hot every model before section 4.3.3's types read: x, y base, the rest robot."""
+    old = torch.zeros(*node_mask.shape, 3, dtype=torch.float64)
+    old[..., 1] = 1
+    old[:, 1:3] = torch.tensor([1.0, 0.0, 0.0], dtype=torch.float64)
+    return old * node_mask[..., None]
+
+
+def test_models_without_the_new_keys_read_what_they_were_trained_on(batch, tmp_path):
+    # A checkpoint saved before mlp_hidden / node_types / output / coord_gain existed.
+    torch.manual_seed(0)
+    model = GGIK(hidden=16, num_layers=2).eval()
+    path = save_shipped(model, tmp_path / "old.ckpt")
+    ckpt = torch.load(path, weights_only=True)
+    for key in ("mlp_hidden", "node_types", "output", "coord_gain"):
+        del ckpt["hyper_parameters"][key]
+    torch.save(ckpt, path)
+    old = load_model(path)
+    assert saved_architecture(ckpt["hyper_parameters"]) == saved_architecture(model.hparams)
+    assert old.hparams.node_types == "authors" and old.hparams.output == "egnn"
+    assert old.output_head is None
+    feats = old._node_features(batch)
+    torch.testing.assert_close(feats[..., :3].double(), _old_layout(batch["node_mask"]))
+    a = model.sample_points(batch, 3, torch.Generator().manual_seed(2))
+    b = old.sample_points(batch, 3, torch.Generator().manual_seed(2))
+    assert torch.equal(a, b)
+    # the shipped weights were trained on the authors' layout and load strictly
+    hparams, state = read_shipped("panda")
+    shipped = GGIK(**hparams)
+    shipped.load_state_dict(state)
+    torch.testing.assert_close(
+        shipped._node_features(batch)[..., :3].double(), _old_layout(batch["node_mask"])
+    )
+
+
+def test_dissertation_node_types_reach_the_networks(batch):
+    model = GGIK(hidden=16, num_layers=1, node_types="dissertation")
+    feats = model._node_features(batch)
+    torch.testing.assert_close(feats[..., :3], batch["node_type"].to(feats.dtype))
+    ee = 2 * batch["dof"] + 2
+    rows = torch.arange(len(ee))
+    assert (feats[rows, ee, gr.END_EFFECTOR] == 1).all()
+    assert (feats[:, [0, 3], gr.BASE] == 1).all()
+
+
+def test_a_pretrained_model_must_match_the_shipped_node_types_and_widths():
+    hparams, _ = read_shipped("panda")
+    size = dict(hidden=hparams["hidden"], num_layers=hparams["num_layers"])
+    with pytest.raises(ConfigError, match="model.node_types='authors'"):
+        GGIK(**size, node_types="dissertation", pretrained="panda")
+    with pytest.raises(ConfigError, match="model.mlp_hidden=None"):
+        GGIK(**size, mlp_hidden=128, pretrained="panda")
+    with pytest.raises(ConfigError, match="model.output='egnn'"):
+        GGIK(**size, output="anchors", pretrained="panda")
+
+
+def test_the_authors_widths_nodes_and_messages_64_mlps_128():
+    model = GGIK(hidden=64, mlp_hidden=128, num_layers=5)
+    layer = model.decoder.layers[0]
+    assert layer.edge_in_i.out_features == 128 and layer.edge_rest[2].out_features == 64
+    assert layer.phi_x[0].out_features == 128 and layer.phi_h[-1].out_features == 64
+    assert model.prior_head[0].out_features == 128
+    assert len(model.decoder.layers) == 5 and model.enc_full.embed.out_features == 64
+    # a wider MLP costs parameters; mlp_hidden=None is width 64 throughout
+    assert count_parameters(model) > count_parameters(GGIK(hidden=64, num_layers=5))
+
+
+def _orthogonal(generator: torch.Generator, reflect: bool) -> torch.Tensor:
+    q, _ = torch.linalg.qr(torch.randn(3, 3, generator=generator, dtype=torch.float64))
+    if (torch.linalg.det(q) < 0) != reflect:
+        q = q @ torch.diag(torch.tensor([1.0, 1.0, -1.0], dtype=torch.float64))
+    return q
+
+
+@pytest.mark.parametrize("output", ["egnn", "anchors"])
+@pytest.mark.parametrize("reflect", [False, True])
+def test_prior_and_decoder_are_e3_equivariant(batch, output, reflect):
+    torch.manual_seed(0)
+    model = GGIK(
+        hidden=16, num_layers=2, node_types="dissertation", output=output, coord_gain=1.0
+    ).double()
+    batch = {k: v.double() if v.is_floating_point() else v for k, v in batch.items()}
+    gen = torch.Generator().manual_seed(1)
+    rot, shift = _orthogonal(gen, reflect), torch.randn(3, generator=gen, dtype=torch.float64)
+    moved = dict(batch, pos=batch["pos"] @ rot.T + shift)  # the whole problem, rigidly
+    h, prior = model.encode_prior(batch)
+    h_moved, prior_moved = model.encode_prior(moved)
+    torch.testing.assert_close(h_moved, h, atol=1e-10, rtol=0)  # invariant features
+    torch.testing.assert_close(prior_moved.mu, prior.mu, atol=1e-10, rtol=0)
+    z = prior.sample(3, torch.Generator().manual_seed(2))
+    out, out_moved = model.decode(batch, h, z), model.decode(moved, h_moved, z)
+    mask = batch["node_mask"]
+    start = model._partial(batch)[0]
+    assert (out - start)[:, mask].norm(dim=-1).mean() > 0.05, "points barely moved: vacuous"
+    expected = (out @ rot.T + shift)[:, mask]
+    torch.testing.assert_close(out_moved[:, mask], expected, atol=1e-10, rtol=0)
+
+
+def test_the_anchor_output_places_nodes_far_from_the_first_step(batch):
+    # What the option is for: at init the tiny coordinate gain leaves unknown nodes near p0,
+    # the anchor head moves them by a sizeable fraction of the robot's reach.
+    def mean_step(output: str) -> float:
+        torch.manual_seed(0)
+        model = GGIK(hidden=32, num_layers=2, output=output).eval()
+        h, prior = model.encode_prior(batch)
+        pts = model.decode(batch, h, prior.sample(1)[0])
+        free = batch["node_mask"] & ~batch["anchor"]
+        return (pts - model._partial(batch)[0])[free].norm(dim=-1).mean().item()
+
+    assert mean_step("egnn") < 0.01
+    assert mean_step("anchors") > 0.1
