@@ -267,7 +267,7 @@ def _reacher_mpc(tmp_path, simulator=None, **options):
 
 def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
     """Both joints reach the goal pose, the diagnostics are recorded, u = 0 is the bar."""
-    ctx, ev = _reacher_mpc(tmp_path, steps=4, horizon=3, settings=[[0, 0], [1, 2]], repeats=1)
+    ctx, ev = _reacher_mpc(tmp_path, steps=5, horizon=3, settings=[[0, 0], [1, 2]], repeats=1)
     _, q_goal = ev._goal(make_reacher(random_state=0))
     np.testing.assert_allclose(q_goal, [0.5, -0.8], atol=1e-9)
     metrics = ev(ctx)
@@ -282,6 +282,9 @@ def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
         joints = metrics[f"{w}/No1_D2/cost_joint0"] + metrics[f"{w}/No1_D2/cost_joint1"]
         assert joints == pytest.approx(metrics[f"{w}/No1_D2/cost"])
         assert metrics[f"{w}/No0_D0/goal_dist_start"] > 0.0
+        assert metrics[f"{w}/No0_D0/planned_goal_dist"] > 0.0
+        # the arm moves under the controls, so holding the current frame has an error
+        assert metrics[f"{w}/No0_D0/static_se"] > 0.0 and metrics[f"{w}/No0_D0/model_se"] > 0.0
     assert metrics["zero_control/cost"] > 0
     summary = (ctx.output_dir / "summary.md").read_text()
     assert "zero_control" in summary and "latent_dev" in summary

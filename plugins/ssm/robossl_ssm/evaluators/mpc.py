@@ -27,6 +27,14 @@ Beside the cost, every episode records why a weighting helps or not:
 - ``goal_dist_start`` / ``goal_dist_end``: ``||z - z_goal||`` of the belief before the first
   and after the last step (does the controller reach its own, latent, goal).
 - ``saturation``: the share of applied control components at the bound.
+- ``planned_goal_dist``: ``||z - z_goal||`` at the end of each step's plan, as the model
+  predicts it (what the planner believes it achieves; against ``goal_dist_end``, what it got).
+- ``model_se`` / ``static_se``: the model's open-loop prediction error over the MPC horizon,
+  in the image space the goal lives in. From each step's belief the model is rolled ``T``
+  steps with the controls actually applied and decoded; ``model_se`` is the mean squared error
+  (summed over pixels) against the clean frames that came, ``static_se`` that of the
+  no-motion guess (the current clean frame held). ``model_se >= static_se`` means the model
+  does not know what the controls do, so no planner on it can steer.
 
 and each trial gets a ``zero_control`` reference: the cost of applying ``u = 0`` throughout.
 """
@@ -64,6 +72,7 @@ from robossl.validation import (  # noqa: E402
 )
 from robossl_ssm.corruptions import corrupt  # noqa: E402
 from robossl_ssm.latent import WEIGHTINGS, Weighting  # noqa: E402
+from robossl_ssm.lgssm import matvec  # noqa: E402
 from robossl_ssm.mpc import LatentMPC  # noqa: E402
 from robossl_ssm.structured import StructuredSSM  # noqa: E402
 
@@ -78,7 +87,10 @@ DIAGNOSTICS = (
     "alpha_clean",
     "goal_dist_start",
     "goal_dist_end",
+    "planned_goal_dist",
     "saturation",
+    "model_se",
+    "static_se",
 )
 
 
@@ -289,10 +301,15 @@ class MPCTracking:
         first = min(occluded) if occluded else None
         spec = env.action_spec()
         dist_start = float((belief.mean[0] - goal_z).norm())
-        saturated = []
+        saturated, planned, beliefs, applied, seen = [], [], [], [], [frames[-1]]
         for k in range(self.steps):
             result = mpc.plan(model, belief, goal_z, plan)
+            controls = torch.as_tensor(result.controls, dtype=belief.mean.dtype)[None]
+            plan_end = model.linearize_plan(belief, controls)[2][0, -1]
+            planned.append(float((plan_end - goal_z).norm()))
+            beliefs.append(belief)
             u = np.clip(result.controls[0], spec.minimum, spec.maximum)
+            applied.append(u)
             saturated.append(float(np.mean(np.abs(u) >= mpc.u_max * (1 - 1e-3))))
             ts = env.step(u)
             q = np.asarray(ts.observation["state"])[self.joints]
@@ -300,6 +317,7 @@ class MPCTracking:
             errors.append(float(np.linalg.norm(self._error(q_goal, q))))
             trace.append(q.copy())
             clean = _frame(ts)
+            seen.append(clean)
             image = clean
             if k in occluded:
                 image = corrupt(clean[None, None], "occlusion", self.level, gen)[0, 0]
@@ -321,9 +339,35 @@ class MPCTracking:
             "alpha_clean": _mean(alphas[False]),
             "goal_dist_start": dist_start,
             "goal_dist_end": float((belief.mean[0] - goal_z).norm()),
+            "planned_goal_dist": float(np.mean(planned)),
             "saturation": float(np.mean(saturated)),
+            **self._open_loop_errors(model, beliefs, np.stack(applied), torch.stack(seen)),
         }
         return float(per_joint.sum()), np.stack(trace), diagnostics
+
+    @torch.no_grad()
+    def _open_loop_errors(self, model, beliefs, applied, seen) -> dict[str, float]:
+        """``model_se`` and ``static_se`` (module docstring) from every step with ``T`` steps
+        after it, as one batched roll: ``beliefs[k]`` before step ``k``, ``applied (K, m)``,
+        ``seen (K + 1, C, H, W)`` the clean frames from the one before step 0 on."""
+        starts = range(len(beliefs) - self.horizon + 1)
+        if not starts:
+            return {"model_se": float("nan"), "static_se": float("nan")}
+        z = torch.cat([beliefs[k].mean for k in starts])
+        hidden = torch.cat([beliefs[k].hidden for k in starts])
+        u_all = torch.as_tensor(applied, dtype=z.dtype)
+        model_se, static_se = [], []
+        for j in range(self.horizon):
+            u = u_all[[k + j for k in starts]]
+            step = model.dynamics(z, u, hidden)
+            z, hidden = matvec(step.A, z) + matvec(step.B, u), step.hidden
+            target = seen[[k + j + 1 for k in starts]]
+            model_se.append(((model.reconstruct(matvec(step.C, z)) - target) ** 2).sum((1, 2, 3)))
+            static_se.append(((seen[list(starts)] - target) ** 2).sum((1, 2, 3)))
+        return {
+            "model_se": float(torch.stack(model_se).mean()),
+            "static_se": float(torch.stack(static_se).mean()),
+        }
 
     def _start_trial(self, ctx, trial: int, m: int):
         """The trial's environment after its ``initial_frames`` (u = 0), and those frames."""
