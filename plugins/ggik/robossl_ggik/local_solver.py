@@ -49,6 +49,17 @@ class LocalSolution(NamedTuple):
     iterations: Tensor
 
 
+#: Metres per radian in the solver's cost |e_pos|^2 + (ROT_WEIGHT * e_rot)^2 (the default).
+ROT_WEIGHT = 0.2
+
+#: The default waves of :func:`solve_restarts`, ``(seeds per goal, iterations per seed)``.
+#: Random Panda seeds that converge at all mostly do so fast (the benchmark's "all polished"
+#: row: median 10 iterations, 3 in 4 within 26), while fewer than half converge within 100:
+#: many short tries first, long ones only for the goals left, cost less than running 32 seeds
+#: side by side until the first converges, at higher success.
+WAVES: tuple[tuple[int, int], ...] = ((8, 12), (32, 12), (128, 100))
+
+
 class _Links:
     """Fixed link transforms as (3, 4) coefficient tables, scalars (one robot) or per problem."""
 
@@ -124,39 +135,33 @@ def _jacobian(T: Tensor, axes: Tensor, origins: Tensor, rot_weight: float) -> Te
     return torch.stack([*lin, z[0] * rot_weight, z[1] * rot_weight, z[2] * rot_weight])
 
 
-_UPPER = [(i, j) for i in range(6) for j in range(i, 6)]
-
-
 def _damped_step(J: Tensor, e: Tensor, lam: Tensor) -> Tensor:
-    """``J^T (J J^T + lam I)^-1 e`` for ``J (6, dof, A)``, by an unrolled 6x6 Cholesky."""
-    A = {}
-    for i, j in _UPPER:
-        prod = (J[i] * J[j]).sum(0)
-        A[i, j] = prod + lam if i == j else prod
-    L: dict[tuple[int, int], Tensor] = {}
-    for j in range(6):
-        s = A[j, j]
+    """``J^T (J J^T + lam I)^-1 e`` for ``J (6, dof, A)``, by a column-wise 6x6 Cholesky.
+
+    Every step works on whole columns of the lower triangle (a ``(6 - j, A)`` tensor for
+    column j), so the factorisation and both triangular solves take about 100 vectorised
+    kernels instead of one per matrix entry: at small active sets the solver is bound by the
+    number of kernels, not by arithmetic.
+    """
+    n = J.shape[0]
+    cols, diag = [], []
+    for j in range(n):
+        v = (J[j:] * J[j]).sum(1)  # rows j.. of column j of J J^T
+        v[0] += lam
         for k in range(j):
-            s = s - L[j, k] ** 2
-        L[j, j] = s.clamp_min(1e-30).sqrt()
-        for i in range(j + 1, 6):
-            s = A[j, i]
-            for k in range(j):
-                s = s - L[i, k] * L[j, k]
-            L[i, j] = s / L[j, j]
-    y = []
-    for i in range(6):
-        s = e[i]
-        for k in range(i):
-            s = s - L[i, k] * y[k]
-        y.append(s / L[i, i])
-    x: list[Tensor | None] = [None] * 6
-    for i in reversed(range(6)):
-        s = y[i]
-        for k in range(i + 1, 6):
-            s = s - L[k, i] * x[k]
-        x[i] = s / L[i, i]
-    return (J * torch.stack(x).unsqueeze(1)).sum(0)  # (dof, A)
+            v -= cols[k][j - k :] * cols[k][j - k]
+        d = v[0].clamp_min(1e-30).sqrt()
+        cols.append(v / d)
+        diag.append(d)
+    x = e.clone()
+    for j in range(n):  # forward: L y = e
+        x[j] /= diag[j]
+        x[j + 1 :] -= cols[j][1:] * x[j]
+    for j in reversed(range(n)):  # backward: L^T x = y
+        if j < n - 1:
+            x[j] -= (cols[j][1:] * x[j + 1 :]).sum(0)
+        x[j] /= diag[j]
+    return (J * x.unsqueeze(1)).sum(0)  # (dof, A)
 
 
 def _check_inputs(robot: Robot, goals: Tensor, q0: Tensor | None, goals_checked: bool) -> None:
@@ -190,7 +195,7 @@ def solve_local(
     generator: torch.Generator | None = None,
     pos_tol: NonNegativeFloat = 1e-5,
     rot_tol: NonNegativeFloat = 1e-5,
-    rot_weight: NonNegativeFloat = 0.2,
+    rot_weight: NonNegativeFloat = ROT_WEIGHT,
     damping: PositiveFloat = 0.1,
     stop: Literal["each", "any"] = "each",
     goals_checked: bool = False,
@@ -259,10 +264,10 @@ def solve_local(
                 rot_err[keep],
                 lam[keep],
             )
-            J = J[..., keep]
+            J, finished = J[..., keep], finished[keep]
         if active.numel() == 0:
             break
-        iters_all[active] += 1
+        iters_all.index_add_(0, active, (~finished).long())  # finished rows not compacted yet
         dq = _damped_step(J, e, lam)
         q_new = torch.minimum(torch.maximum(q + dq, lo_c), hi_c)
         T_new, axes_new, origins_new = _fk_soa(links, q_new)
@@ -281,3 +286,93 @@ def solve_local(
     pos, rot = kin.pose_error(robot.fk(q_out), goals.unsqueeze(1))
     converged = (pos < pos_tol) & (rot < rot_tol)
     return LocalSolution(q_out, pos, rot, converged, iters_all.view(G, S))
+
+
+@validated
+def solve_restarts(
+    robot: Robot,
+    goals: Tensor,
+    q0: Tensor | None = None,
+    waves: tuple[tuple[PositiveInt, NonNegativeInt], ...] = WAVES,
+    *,
+    keep: PositiveInt = 1,
+    generator: torch.Generator | None = None,
+    pos_tol: NonNegativeFloat = 1e-5,
+    rot_tol: NonNegativeFloat = 1e-5,
+    rot_weight: NonNegativeFloat = ROT_WEIGHT,
+    damping: PositiveFloat = 0.1,
+    goals_checked: bool = False,
+) -> LocalSolution:
+    """A converged configuration per goal at the least work: random restarts in waves.
+
+    Each wave ``(seeds, iters)`` runs :func:`solve_local` with ``stop="any"`` on the goals no
+    earlier wave solved, from fresh uniform random seeds, for at most ``iters`` iterations per
+    seed; ``q0`` (e.g. GGIK samples), when given, is an extra first wave with the first wave's
+    iterations. Seeds that need many iterations are rarely the only way to a goal, so short
+    waves of few seeds solve most goals and the long, wide waves run only for the hard ones
+    (see :data:`WAVES`).
+
+    Args:
+        robot: the manipulator.
+        goals: end-effector goals ``(G, 4, 4)``; their dtype is the solver's dtype.
+        q0: seeds ``(G, S, dof)`` tried before the random ones.
+        waves: ``(seeds per goal, iterations per seed)`` of the random waves, in order.
+        keep: configurations returned per goal, the lowest cost first (the first wave draws
+            at least ``keep`` seeds).
+        generator: randomness for the random seeds.
+        pos_tol, rot_tol, rot_weight, damping: as in :func:`solve_local`.
+        goals_checked: the caller has checked ``goals`` already.
+
+    Returns:
+        :class:`LocalSolution` of shape ``(G, keep, ...)``: per goal the ``keep`` configurations
+        of lowest cost |e_pos|^2 + (rot_weight * e_rot)^2 among all its seeds, with their
+        iterations. Goals no wave solves return their best effort.
+    """
+    _check_inputs(robot, goals, q0, goals_checked)
+    if not waves:
+        raise ConfigError("waves must name at least one (seeds, iterations) wave")
+    dtype = goals.dtype if goals.dtype.is_floating_point else torch.float64
+    goals = goals.to(dtype)
+    plan: list[tuple[Tensor | None, int, int]] = [(None, s, it) for s, it in waves]
+    if q0 is not None:
+        plan.insert(0, (q0.to(dtype), q0.shape[1], waves[0][1]))
+    seeds0, width0, iters0 = plan[0]
+    plan[0] = (seeds0, width0 if seeds0 is not None else max(width0, keep), iters0)
+    if plan[0][1] < keep:
+        raise ConfigError(f"keep={keep} must be at most the {plan[0][1]} seeds of q0")
+    best = None
+    todo = torch.arange(goals.shape[0])
+    tol = dict(pos_tol=pos_tol, rot_tol=rot_tol, rot_weight=rot_weight, damping=damping)
+    for i, (seeds, width, iters) in enumerate(plan):
+        if i and todo.numel() == 0:
+            break
+        sol = solve_local(
+            robot,
+            goals[todo],
+            None if seeds is None else seeds[todo],
+            iters,
+            num_seeds=width,
+            generator=generator,
+            stop="any",
+            goals_checked=True,
+            **tol,
+        )
+        if best is None:
+            best = _lowest_cost(sol, keep, rot_weight)
+        else:
+            both = LocalSolution(
+                *(torch.cat([b[todo], s], 1) for b, s in zip(best, sol, strict=True))
+            )
+            for b, m in zip(best, _lowest_cost(both, keep, rot_weight), strict=True):
+                b[todo] = m
+        todo = todo[~sol.converged.any(1)]
+    return best
+
+
+def _lowest_cost(sol: LocalSolution, keep: int, rot_weight: float) -> LocalSolution:
+    """The ``keep`` configurations of lowest cost per goal of ``sol`` ``(G, S, ...)``."""
+    cost = sol.pos_err**2 + (rot_weight * sol.rot_err) ** 2
+    order = cost.argsort(dim=1)[:, :keep]
+    q = torch.gather(sol.q, 1, order.unsqueeze(-1).expand(*order.shape, sol.q.shape[-1]))
+    rest = (torch.gather(t, 1, order) for t in sol[1:])
+    return LocalSolution(q, *rest)

@@ -2,13 +2,16 @@
 
 The one function behind ``robossl_ggik.solve`` and the evaluators: goals are checked here,
 once, then Algorithm 1 (:mod:`~robossl_ggik.sampling`) samples and selects, and with
-``refine`` the batched local solver polishes the kept samples. Without ``model`` or
-``checkpoint`` the shipped model of the robot is used (:mod:`~robossl_ggik.checkpoints`).
+``refine`` the batched local solver polishes seeds (random ones unless ``seeds="ggik"``:
+on a CPU the model's samples cost more than they save) and restarts the goals they miss.
+Without ``model`` or ``checkpoint`` the shipped model of the robot is used
+(:mod:`~robossl_ggik.checkpoints`).
 """
 
 from __future__ import annotations
 
 import os
+from typing import Literal
 
 import torch
 
@@ -17,6 +20,7 @@ from robossl.validation import NonNegativeInt, PositiveInt, validated
 from robossl_ggik import kinematics as kin
 from robossl_ggik import robots as robots_mod
 from robossl_ggik.checkpoints import load_model, shipped_checkpoint
+from robossl_ggik.local_solver import ROT_WEIGHT, WAVES, solve_local, solve_restarts
 from robossl_ggik.model import GGIK
 from robossl_ggik.sampling import Solutions, check_keep, sample_solutions, select_best
 
@@ -36,20 +40,38 @@ def solve(
     refine_iters: NonNegativeInt = 100,
     generator: torch.Generator | None = None,
     max_graphs: PositiveInt | None = None,
+    seeds: Literal["random", "ggik"] = "random",
+    stop: Literal["each", "any"] = "each",
 ) -> Solutions:
-    """Solve IK for a batch of goal poses with GGIK (Algorithm 1).
+    """Solve IK for a batch of goal poses with GGIK (Algorithm 1), optionally refined.
+
+    Without ``refine`` the answer is the model's samples. With it the batched local solver
+    (:mod:`~robossl_ggik.local_solver`, float32; the returned errors are float64) polishes
+    ``keep`` seeds per goal, and goals none of them solves get random restarts
+    (:func:`~robossl_ggik.local_solver.solve_restarts`) until one converges. The seeds are
+    uniform random by default: on a CPU one GGIK sample per goal costs more than the whole
+    random-seed refine and its seeds converge hardly more often, so sampling the model only
+    slows the refine down (measured split in docs/benchmarks/ggik_local_solver.md);
+    ``seeds="ggik"`` starts from the model's samples all the same.
 
     Args:
         robot: a :class:`~robossl_ggik.robots.Robot` or a robot name (``"panda"``).
         goals: ``(G, 4, 4)`` (or one ``(4, 4)``) homogeneous end-effector poses.
-        num_samples: ``N``, samples drawn per goal.
-        keep: ``M``, the best samples kept per goal.
-        refine: polish the kept samples with the batched local solver.
-        checkpoint: a checkpoint path; default: the shipped model for this robot.
+        num_samples: ``N``, samples drawn per goal (with ``refine``: only for ``seeds="ggik"``).
+        keep: ``M``, the best samples (or refined configurations) returned per goal.
+        refine: polish with the batched local solver.
+        checkpoint: a checkpoint path; default: the shipped model for this robot (not
+            sampled when ``refine`` starts from random seeds).
         model: a GGIK model to sample from instead of a checkpoint (an evaluator's).
-        refine_iters: local-solver iterations when ``refine`` is set.
-        generator: torch generator for reproducible samples.
+        refine_iters: most local-solver iterations per seed when ``refine`` is set.
+        generator: torch generator for reproducible samples and seeds.
         max_graphs: graphs per decoder pass (memory bound); None: all goals in one pass.
+        seeds: where ``refine`` starts: ``"random"`` configurations inside the limits, or the
+            ``"ggik"`` model's best ``keep`` of ``num_samples`` samples.
+        stop: ``"each"``: every one of the ``keep`` seeds is refined (several distinct
+            solutions per goal, e.g. to pick a collision-free one); ``"any"``: a goal stops at
+            its first converged configuration (the cheapest way to one solution per goal; the
+            other ``keep - 1`` are the best of the seeds tried).
 
     Returns:
         :class:`~robossl_ggik.sampling.Solutions` with ``q (G, keep, dof)`` sorted by pose
@@ -62,17 +84,55 @@ def solve(
     robot = _as_robot(robot)
     goals = _as_goals(goals)
     check_keep(num_samples, keep)
+    if model is not None and checkpoint is not None:
+        raise ConfigError("give solve() a model or a checkpoint, not both")
+    if refine and seeds == "random":
+        if checkpoint is not None:
+            load_model(checkpoint)  # a bad path is an error even where the model is not used
+        return refine_solutions(robot, goals, None, keep, refine_iters, stop, generator)
     if model is None:
         model = load_model(checkpoint if checkpoint is not None else shipped_checkpoint(robot.name))
-    elif checkpoint is not None:
-        raise ConfigError("give solve() a model or a checkpoint, not both")
     best = sample_solutions(model, robot, goals, num_samples, keep, generator, max_graphs)
     if not refine:
         return best
-    from robossl_ggik.local_solver import solve_local
+    return refine_solutions(robot, goals, best.q, keep, refine_iters, stop, generator)
 
-    q = solve_local(robot, goals, best.q, iters=refine_iters, goals_checked=True).q
-    return select_best(robot, q, goals, keep)
+
+def refine_solutions(
+    robot: robots_mod.Robot,
+    goals: torch.Tensor,
+    q0: torch.Tensor | None,
+    keep: int,
+    iters: int,
+    stop: Literal["each", "any"],
+    generator: torch.Generator | None,
+) -> Solutions:
+    """The refine of :func:`solve`: ``keep`` configurations per goal from seeds ``q0``.
+
+    ``q0 (G, keep, dof)`` or None for random seeds. The solver runs in float32 (twice as fast
+    as float64 and far below the 1e-5 m / 1e-5 rad tolerance in error); the result is scored
+    in float64.
+    """
+    g32 = goals.to(torch.float32)
+    q0 = None if q0 is None else q0.to(torch.float32)
+    waves = tuple((n, min(it, iters)) for n, it in WAVES)
+    if stop == "any":
+        q = solve_restarts(
+            robot, g32, q0, waves, keep=keep, generator=generator, goals_checked=True
+        ).q
+        return select_best(robot, q.double(), goals, keep)
+    sol = solve_local(
+        robot, g32, q0, iters, num_seeds=keep, generator=generator, goals_checked=True
+    )
+    q = sol.q.clone()
+    missed = torch.nonzero(~sol.converged.any(1)).flatten()
+    if missed.numel() and iters:
+        rescue = solve_restarts(
+            robot, g32[missed], None, waves, generator=generator, goals_checked=True
+        )
+        cost = sol.pos_err[missed] ** 2 + (ROT_WEIGHT * sol.rot_err[missed]) ** 2
+        q[missed, cost.argmax(1)] = rescue.q[:, 0]
+    return select_best(robot, q.double(), goals, keep)
 
 
 def _as_robot(robot: robots_mod.Robot | str) -> robots_mod.Robot:

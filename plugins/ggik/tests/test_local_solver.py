@@ -8,8 +8,8 @@ import torch
 
 from robossl.errors import ConfigError
 from robossl_ggik import kinematics as kin
-from robossl_ggik import robots
-from robossl_ggik.local_solver import solve_local
+from robossl_ggik import local_solver, robots
+from robossl_ggik.local_solver import solve_local, solve_restarts
 
 
 def _goals(robot, n, generator, dtype=torch.float64):
@@ -104,3 +104,65 @@ def test_solver_works_for_random_and_urdf_robots(generator):
     q = torch.tensor([[0.4, -0.9], [-1.2, 1.5]], dtype=torch.float64)
     sol = solve_local(arm, arm.fk(q), num_seeds=8, generator=generator)
     assert sol.converged.any(1).all()  # a planar goal pose is exactly reachable
+
+
+@pytest.mark.parametrize("rows", [1, 7, 300])
+def test_damped_step_is_the_damped_least_squares_step(rows, generator):
+    """The column-wise Cholesky gives J^T (J J^T + lam I)^-1 e to float64 rounding."""
+    J = torch.randn(6, 7, rows, generator=generator, dtype=torch.float64)
+    e = torch.randn(6, rows, generator=generator, dtype=torch.float64)
+    lam = 10 ** (-9 + 9 * torch.rand(rows, generator=generator, dtype=torch.float64))
+    Jb = J.permute(2, 0, 1)
+    normal = Jb @ Jb.transpose(1, 2) + lam[:, None, None] * torch.eye(6, dtype=torch.float64)
+    expected = (Jb.transpose(1, 2) @ torch.linalg.solve(normal, e.T.unsqueeze(-1))).squeeze(-1)
+    got = local_solver._damped_step(J, e, lam).T
+    torch.testing.assert_close(got, expected, rtol=1e-10, atol=1e-10)
+
+
+def test_restarts_solve_every_goal_and_report_the_returned_q(panda, generator):
+    goals = _goals(panda, 40, generator, torch.float32)
+    sol = solve_restarts(panda, goals, keep=2, generator=generator)
+    assert sol.q.shape == (40, 2, 7) and sol.q.dtype == torch.float32
+    assert sol.converged[:, 0].all()
+    assert panda.within_limits(sol.q, tol=1e-6).all()
+    pos, rot = kin.pose_error(panda.fk(sol.q.double()), goals.double().unsqueeze(1))
+    torch.testing.assert_close(sol.pos_err.double(), pos, atol=1e-5, rtol=0)
+    cost = sol.pos_err**2 + (0.2 * sol.rot_err) ** 2
+    assert (cost.diff(dim=1) >= 0).all()  # lowest cost first
+
+
+def test_restarts_take_the_given_seeds_first(panda, generator):
+    q_true = panda.sample(6, generator)
+    goals = panda.fk(q_true)
+    near = panda.clamp(q_true + 1e-3).unsqueeze(1)
+    sol = solve_restarts(panda, goals, near, generator=generator)
+    assert sol.converged.all()
+    assert (sol.q[:, 0] - q_true).abs().max() < 1e-2  # the seed's solution, not a random one
+    assert sol.iterations.max() <= 8  # random seeds need 10 (median) of the converged
+    with pytest.raises(ConfigError, match="keep=2"):
+        solve_restarts(panda, goals, near, keep=2)
+    with pytest.raises(ConfigError, match="waves"):
+        solve_restarts(panda, goals, waves=())
+
+
+def test_restarts_cost_less_than_side_by_side_seeds(panda, generator):
+    """Waves of few short tries first: fewer solver iterations than 32 seeds at once."""
+    goals = _goals(panda, 60, generator, torch.float32)
+    calls = []
+    original = local_solver.solve_local
+
+    def counted(*args, **kwargs):
+        sol = original(*args, **kwargs)
+        calls.append(int(sol.iterations.sum()))
+        return sol
+
+    local_solver.solve_local = counted
+    try:
+        restarts = solve_restarts(panda, goals, generator=torch.Generator().manual_seed(3))
+    finally:
+        local_solver.solve_local = original
+    side = solve_local(
+        panda, goals, num_seeds=32, generator=torch.Generator().manual_seed(3), stop="any"
+    )
+    assert restarts.converged[:, 0].float().mean() >= side.converged.any(1).float().mean()
+    assert sum(calls) < 0.7 * int(side.iterations.sum())

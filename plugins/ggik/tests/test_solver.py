@@ -25,29 +25,41 @@ def test_solve_shapes_and_sorted_errors(ckpt, panda, generator):
     assert (res.pose_err.diff(dim=-1) >= 0).all()
 
 
-def test_refine_polishes_samples(ckpt, panda, generator):
+def test_refine_polishes_ggik_samples(ckpt, panda, generator):
     goals = panda.fk(panda.sample(2, generator))
-    raw = robossl_ggik.solve(
-        panda,
-        goals,
-        num_samples=16,
-        keep=8,
-        checkpoint=ckpt,
-        generator=torch.Generator().manual_seed(0),
-    )
+    kwargs = dict(num_samples=16, keep=8, checkpoint=ckpt)
+    raw = robossl_ggik.solve(panda, goals, generator=torch.Generator().manual_seed(0), **kwargs)
     fine = robossl_ggik.solve(
         panda,
         goals,
-        num_samples=16,
-        keep=8,
         refine=True,
-        checkpoint=ckpt,
+        seeds="ggik",
         refine_iters=100,
         generator=torch.Generator().manual_seed(0),
+        **kwargs,
     )
     # an untrained model seeds poorly; the local solver must still cut the error by 10x
     assert (fine.pose_err[:, 0] < 0.1 * raw.pose_err[:, 0]).all()
     assert (fine.pose_err.diff(dim=-1) >= 0).all()
+    assert fine.q.dtype == torch.float64
+
+
+def test_refine_from_random_seeds_solves_every_goal(panda, generator):
+    """The default refine needs no model: each goal gets its kept seeds polished, and one
+    solved by random restarts when none of them converges (one seed alone: ~40 %)."""
+    goals = panda.fk(panda.sample(16, generator))
+    each = robossl_ggik.solve(panda, goals, keep=1, refine=True, generator=generator)
+    anyone = robossl_ggik.solve(panda, goals, keep=3, refine=True, stop="any", generator=generator)
+    assert each.q.shape == (16, 1, 7) and anyone.q.shape == (16, 3, 7)
+    for res in (each, anyone):
+        assert ((res.pos_err[:, 0] < 1e-4) & (res.rot_err[:, 0] < 1e-4)).all()
+        assert panda.within_limits(res.q, tol=1e-6).all()
+        assert (res.pose_err.diff(dim=-1) >= 0).all()
+    many = robossl_ggik.solve(panda, goals[:2], keep=8, refine=True, generator=generator)
+    solved = (many.pos_err < 1e-4) & (many.rot_err < 1e-4)
+    assert solved.sum() > 4  # stop="each": several distinct solutions per goal
+    with pytest.raises(ConfigError, match="does not exist"):
+        robossl_ggik.solve(panda, goals, refine=True, checkpoint="/nonexistent.ckpt")
 
 
 def test_a_model_samples_like_its_checkpoint(ckpt, panda, generator):
