@@ -45,6 +45,7 @@ def summarize(
         checkpoint,
         refine_iters=refine_iters,
         generator=gen,
+        seeds="ggik",  # the checkpoint's samples refined, not random seeds
     )
     rand_q = robot.sample(num_goals * keep, gen).reshape(num_goals, keep, -1)
     rand_pos, rand_rot = kin.pose_error(robot.fk(rand_q), goals[:, None])
