@@ -228,6 +228,10 @@ def test_linear_probe_recovers_a_linear_map_and_mlp_a_nonlinear_one():
     mlp = fit_predict("mlp", x[:500], curved[:500], x[500:])
     ols = fit_predict("linear", x[:500], curved[:500], x[500:])
     assert np.abs(mlp - curved[500:]).mean() < 0.5 * np.abs(ols - curved[500:]).mean()
+    # the MIT data's probe: one hidden layer of 50 units; a single unit cannot bend both ways
+    mit = fit_predict("mlp", x[:500], curved[:500], x[500:], mlp_hidden=(50,))
+    tiny = fit_predict("mlp", x[:500], curved[:500], x[500:], mlp_hidden=(1,))
+    assert np.abs(mit - curved[500:]).mean() < 0.5 * np.abs(tiny - curved[500:]).mean()
 
 
 def test_latent_map_probes_named_joint_angles_through_cos_sin():

@@ -40,8 +40,9 @@ class Regression:
         unit_scale: factor applied to errors (100: metres to centimetres, as Table 3.3).
         max_train_batches: training batches used to fit the regressors.
         max_batches: held-out batches scored (None: all).
-        probes: ``linear`` (least squares, Table 3.3) and/or ``mlp`` (a small scikit-learn
-            MLP on standardised latents, fixed seed).
+        probes: ``linear`` (least squares, the synthetic data's probe) and/or ``mlp`` (a
+            scikit-learn MLP on standardised latents, fixed seed: the MIT data's probe).
+        mlp_hidden: hidden layer sizes of the MLP probe (the MIT data's: one layer of 50).
         pusher_columns: also probe these columns of the last proprioceptive sample of each
             frame (the pusher tip: 0, 1); None: plate only.
     """
@@ -55,12 +56,13 @@ class Regression:
         max_train_batches: PositiveInt | None = 16,
         max_batches: PositiveInt | None = None,
         probes: Annotated[Sequence[Probe], MinLen(1)] = ("linear",),
+        mlp_hidden: Annotated[Sequence[PositiveInt], MinLen(1)] = (64, 64),
         pusher_columns: Sequence[NonNegativeInt] | None = None,
     ):
         self.k, self.horizon = num_condition, horizon
         self.columns, self.scale = list(target_columns), unit_scale
         self.max_train_batches, self.max_batches = max_train_batches, max_batches
-        self.probes = list(probes)
+        self.probes, self.mlp_hidden = list(probes), tuple(mlp_hidden)
         self.pusher_columns = None if pusher_columns is None else list(pusher_columns)
 
     def __call__(self, ctx) -> dict[str, float]:
@@ -74,7 +76,8 @@ class Regression:
             for probe in self.probes:
                 for latents in ("filtered", "predicted"):
                     (x_tr, y_tr), (x_te, y_te) = fit[target][latents], test[target][latents]
-                    err = np.linalg.norm(fit_predict(probe, x_tr, y_tr, x_te) - y_te, axis=1)
+                    guess = fit_predict(probe, x_tr, y_tr, x_te, self.mlp_hidden)
+                    err = np.linalg.norm(guess - y_te, axis=1)
                     row = _error_row(err * self.scale, len(x_tr))
                     rows.append({"target": target, "probe": probe, "latents": latents, **row})
                     # Table 3.3's linear plate probe keeps the short names
@@ -152,7 +155,13 @@ class Regression:
         save_figure(ctx, fig, "regression", dpi=100)
 
 
-def fit_predict(probe: str, x_tr: np.ndarray, y_tr: np.ndarray, x_te: np.ndarray) -> np.ndarray:
+def fit_predict(
+    probe: str,
+    x_tr: np.ndarray,
+    y_tr: np.ndarray,
+    x_te: np.ndarray,
+    mlp_hidden: Sequence[int] = (64, 64),
+) -> np.ndarray:
     """Fit a probe from latents to targets on the training points; predict the test points."""
     if probe == "linear":
         coef, *_ = np.linalg.lstsq(np.c_[x_tr, np.ones(len(x_tr))], y_tr, rcond=None)
@@ -161,7 +170,7 @@ def fit_predict(probe: str, x_tr: np.ndarray, y_tr: np.ndarray, x_te: np.ndarray
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    mlp = MLPRegressor(hidden_layer_sizes=(64, 64), max_iter=2000, random_state=0)
+    mlp = MLPRegressor(hidden_layer_sizes=tuple(mlp_hidden), max_iter=2000, random_state=0)
     net = make_pipeline(StandardScaler(), mlp)
     return net.fit(x_tr, y_tr).predict(x_te)
 

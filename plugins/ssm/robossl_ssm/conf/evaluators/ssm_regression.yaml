@@ -8,5 +8,6 @@ regression:
   unit_scale: 100.0       # metres -> centimetres
   max_train_batches: 16
   max_batches: null
-  probes: [linear]        # linear (Table 3.3) and/or mlp (is the plate there, but not linearly?)
+  probes: [linear]        # linear (synthetic data, Fig. 3.17a) and/or mlp (MIT data, Table 3.3)
+  mlp_hidden: [64, 64]    # the MLP probe's hidden layers (MIT data: [50])
   pusher_columns: null    # [0, 1]: also probe the pusher tip (what else the latent holds)
