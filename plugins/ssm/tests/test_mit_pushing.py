@@ -1,4 +1,4 @@
-"""The MIT pushing data loader on small push files written here in the dataset's published format."""
+"""The MIT pushing data loader, on small push files written here in the published format."""
 
 import zipfile
 
