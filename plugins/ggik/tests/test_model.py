@@ -60,8 +60,8 @@ def test_mixture_samples_follow_the_weights():
 
 @pytest.mark.parametrize("kind", [k for k in BACKBONES if k != "egnn"])
 def test_baseline_widths_match_the_egnn_parameter_count(kind):
-    target = count_parameters(build_backbone("egnn", 9, 1, 64, 2))
-    width = matched_hidden(kind, 9, 1, 64, 2)
+    target = count_parameters(build_backbone("egnn", 9, 1, 64, 2, mlp_hidden=96))
+    width = matched_hidden(kind, 9, 1, 64, 2, mlp_hidden=96)
     net = build_backbone(kind, 9, 1, width, 2)
     assert abs(count_parameters(net) - target) / target < 0.1
     h, x = torch.randn(2, 6, 9), torch.randn(2, 6, 3)

@@ -17,9 +17,16 @@ dataset:
   num_val: 10000
   batch_size: 128
 
+# The EGNN at the authors' architecture (their train.sh): nodes and messages 64 wide, MLPs
+# with hidden layers of 128, 5 layers, node types as section 4.3.3; each baseline is matched
+# to its parameter count (docs/results/ggik_training.md).
 model:
   backbone: egnn
   match_parameters: true
+  hidden: 64
+  mlp_hidden: 128
+  num_layers: 5
+  node_types: dissertation
 
 trainer:
   max_epochs: 360

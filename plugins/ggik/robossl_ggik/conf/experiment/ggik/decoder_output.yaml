@@ -27,11 +27,11 @@ model:                   # the shipped models' size, as experiment=ggik/objectiv
   lr_step_epochs: 100
   beta: 1.0
   beta_start: 1.0e-3
-  beta_warmup_steps: 600 # about the objective runs' share of warm-up (800 of 1,250 steps)
+  beta_warmup_steps: 400 # the objective runs' share of warm-up (800 of 1,250 steps)
   kl_samples: 16
 
 trainer:
-  max_epochs: 3          # 939 steps of 64: the CPU budget of three runs (about 45 CPU minutes)
+  max_epochs: 2          # 626 steps of 64: three runs fit the CPU budget (half ggik/objective's)
 
 monitor: val/prior_point_err
 optimized_metric: eval/accuracy/pos_err_mm_mean

@@ -15,6 +15,14 @@ dataset:
   num_val: 10000
   batch_size: 128
 
+# The authors' architecture (their train.sh): nodes and messages 64 wide, MLPs with hidden
+# layers of 128, 5 layers; node types as section 4.3.3 (docs/results/ggik_training.md).
+model:
+  hidden: 64
+  mlp_hidden: 128
+  num_layers: 5
+  node_types: dissertation
+
 trainer:
   max_epochs: 360
   log_every_n_steps: 50

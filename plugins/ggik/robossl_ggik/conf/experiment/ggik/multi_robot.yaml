@@ -18,10 +18,16 @@ trainer:
   max_epochs: 360
   log_every_n_steps: 50
 
+# The authors' architecture (their train.sh): nodes and messages 64 wide, MLPs with hidden
+# layers of 128, 5 layers; node types as section 4.3.3 (docs/results/ggik_training.md).
 # The objective measured to sample best at equal compute (docs/results/ggik_training.md,
 # "Objective at equal compute"): a KL warm-up to beta = 1 over the first 5 epochs, the
 # authors' 128-draw Monte Carlo KL, checkpoints chosen by the error of prior samples.
 model:
+  hidden: 64
+  mlp_hidden: 128
+  num_layers: 5
+  node_types: dissertation
   beta: 1.0
   beta_start: 1.0e-3
   beta_warmup_steps: 100000  # 5 epochs of 20,000 steps

@@ -1,0 +1,58 @@
+"""The GGIK experiments compose as documented: the paper experiments at the authors'
+architecture with section 4.3.3's node types, the shipped-model experiment as it was trained."""
+
+from __future__ import annotations
+
+import pytest
+from hydra import compose, initialize_config_module
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
+
+from robossl.build import build
+from robossl_ggik.checkpoints import read_shipped
+from robossl_ggik.model import saved_architecture
+
+PAPER = ("panda", "multi_robot", "joint_limits", "generalization", "ablation")
+
+
+@pytest.fixture
+def composed():
+    def _compose(*overrides: str):
+        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
+            return compose("config", overrides=list(overrides))
+
+    yield _compose
+    GlobalHydra.instance().clear()
+
+
+def _model(cfg):
+    return build("model", OmegaConf.to_container(cfg.model, resolve=True), "model", {})
+
+
+@pytest.mark.parametrize("name", PAPER)
+def test_paper_experiments_use_the_authors_architecture(composed, name):
+    m = composed(f"experiment=ggik/{name}").model
+    assert (m.hidden, m.mlp_hidden, m.num_layers) == (64, 128, 5)
+    assert m.node_types == "dissertation" and m.latent_dim == 16 and m.num_components == 16
+
+
+def test_the_paper_panda_model_builds_at_the_authors_widths(composed):
+    model = _model(composed("experiment=ggik/panda"))
+    layer = model.decoder.layers[0]
+    assert layer.edge_rest[2].out_features == 64 and layer.phi_h[0].out_features == 128
+    assert model.hparams.node_types == "dissertation"
+
+
+def test_the_shipped_experiment_keeps_what_the_shipped_models_were_trained_with(composed):
+    cfg = composed("experiment=ggik/shipped")
+    model = _model(cfg)  # loads the shipped weights: a mismatch would be a ConfigError
+    assert saved_architecture(model.hparams) == saved_architecture(read_shipped("panda")[0])
+    assert model.hparams.node_types == "authors" and model.output_head is None
+
+
+def test_the_decoder_output_ablation_trains_the_settled_objective(composed):
+    cfg = composed("experiment=ggik/decoder_output", "model.output=anchors")
+    m = cfg.model
+    assert m.beta == 1.0 and m.beta_start == 1e-3 and m.beta_warmup_steps > 0
+    assert m.node_types == "dissertation" and m.output == "anchors"
+    assert cfg.monitor == "val/prior_point_err" and cfg.trainer.accelerator == "cpu"
