@@ -61,60 +61,80 @@ WAVES: tuple[tuple[int, int], ...] = ((8, 12), (32, 12), (128, 100))
 
 
 class _Links:
-    """Fixed link transforms as (3, 4) coefficient tables, scalars (one robot) or per problem."""
+    """Fixed link transforms as (3, 4) coefficient tables of Python floats (one robot)."""
 
     def __init__(self, robot: Robot, dtype: torch.dtype):
         self.base = robot.chain.base.to(dtype)[:3]  # (3, 4)
         self.links = [robot.chain.links[k].tolist() for k in range(robot.dof)]
 
-    def apply(self, cols: list[Tensor], k: int) -> list[Tensor]:
-        """``T @ links[k]`` for T given as its four ``(3, A)`` columns, skipping zero entries."""
+    def apply(self, cols: list[tuple[Tensor, float]], k: int) -> list[tuple[Tensor, float]]:
+        """``T @ links[k]`` for T given as four signed ``(3, A)`` columns ``(t, sign)``.
+
+        A column is ``sign * t``: DH links permute and negate the rotation's columns, so most
+        entries cost no kernel at all; zero entries are skipped and sums are one fused add.
+        """
         L = self.links[k]
         out = []
         for j in range(4):
-            acc = cols[3] if j == 3 else None
+            acc, sign = cols[3] if j == 3 else (None, 1.0)
             for i in range(3):
                 c = L[i][j]
                 if c == 0.0:
                     continue
-                term = cols[i] if c == 1.0 else (-cols[i] if c == -1.0 else cols[i] * c)
-                acc = term if acc is None else acc + term
-            out.append(torch.zeros_like(cols[0]) if acc is None else acc)
+                t, s = cols[i]
+                if acc is None:
+                    acc, sign = (t, c * s) if abs(c) == 1.0 else (t * (c * s), 1.0)
+                else:
+                    acc = torch.add(acc, t, alpha=c * s * sign)
+            out.append((torch.zeros_like(cols[0][0]), 1.0) if acc is None else (acc, sign))
         return out
 
 
-def _fk_soa(links: _Links, q: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-    """FK on ``q (dof, A)``: end-effector ``(3, 4, A)``, joint axes and origins ``(dof, 3, A)``.
+def _signed(col: tuple[Tensor, float]) -> Tensor:
+    t, sign = col
+    return t if sign == 1.0 else -t
 
-    T is carried as a list of its columns so that no joint needs a stack or a copy.
+
+def _fk_soa(links: _Links, q: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """FK on ``q (dof, A)``: end-effector columns ``(4, 3, A)`` (three rotation columns, then
+    the position), joint axes and origins ``(dof, 3, A)``.
+
+    T is carried as a list of its signed columns so that no joint needs a stack or a copy;
+    every stack is along the leading dimension (a plain copy, where stacking into an inner
+    dimension was a third of the solver's time).
     """
     A = q.shape[1]
-    cols = [links.base[:, j].unsqueeze(-1).expand(3, A) for j in range(4)]
-    c, s = torch.cos(q), torch.sin(q)
+    cols = [(links.base[:, j].unsqueeze(-1).expand(3, A), 1.0) for j in range(4)]
+    cs = torch.cat([torch.cos(q), torch.sin(q)])
+    cs = {1.0: cs, -1.0: -cs}  # the signed cos and sin rows, two kernels for all joints
+    n = q.shape[0]
     axes, origins = [], []
-    for k in range(q.shape[0]):
+    for k in range(n):
         axes.append(cols[2])
-        origins.append(cols[3])
-        c0, c1 = cols[0], cols[1]
-        cols = [c0 * c[k] + c1 * s[k], c1 * c[k] - c0 * s[k], cols[2], cols[3]]
-        cols = links.apply(cols, k)
-    return torch.stack(cols, dim=1), torch.stack(axes), torch.stack(origins)
+        origins.append(cols[3][0])
+        (t0, s0), (t1, s1) = cols[0], cols[1]
+        c0, c1 = cs[s0], cs[s1]
+        new0 = torch.addcmul(t0 * c0[k], t1, c1[n + k])  # x c + y s
+        new1 = torch.addcmul(t1 * c1[k], t0, c0[n + k], value=-1.0)  # y c - x s
+        cols = links.apply([(new0, 1.0), (new1, 1.0), cols[2], cols[3]], k)
+    T = torch.stack([_signed(c) for c in cols])
+    return T, torch.stack([_signed(a) for a in axes]), torch.stack(origins)
 
 
 def _norm3(x: Tensor) -> Tensor:
-    """Euclidean norm over the leading size-3 dimension (cheaper than a strided reduction)."""
-    return (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt()
+    """Euclidean norm over the leading size-3 dimension."""
+    return (x * x).sum(0).sqrt()
 
 
 def _error(T: Tensor, goal: Tensor, rot_weight: float) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-    """Weighted error 6-vector ``(6, A)``, cost, position and rotation errors of ``T (3, 4, A)``.
+    """Weighted error 6-vector ``(6, A)``, cost, position and rotation errors of ``T (4, 3, A)``.
 
     The rotation part is log(R_goal R^T) in the world frame (matching the geometric Jacobian);
     close to pi its axis is ill-defined, there the direction is kept and the magnitude capped.
     """
-    R, p = T[:, :3], T[:, 3]
-    Rg, pg = goal[:, :3], goal[:, 3]
-    M = (Rg.unsqueeze(1) * R.unsqueeze(0)).sum(2)  # R_goal R^T, (3, 3, A)
+    R, p = T[:3], T[3]  # R[k, j] = R_jk
+    Rg, pg = goal[:3], goal[3]
+    M = (Rg.unsqueeze(2) * R.unsqueeze(1)).sum(0)  # R_goal R^T, (3, 3, A)
     v = torch.stack([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]]) * 0.5
     sin = _norm3(v)
     cos = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1)
@@ -129,10 +149,19 @@ def _error(T: Tensor, goal: Tensor, rot_weight: float) -> tuple[Tensor, Tensor, 
 
 def _jacobian(T: Tensor, axes: Tensor, origins: Tensor, rot_weight: float) -> Tensor:
     """Weighted geometric Jacobian ``(6, dof, A)`` (linear; angular, world frame)."""
-    z = axes.transpose(0, 1)  # (3, dof, A)
-    r = T[:, 3].unsqueeze(1) - origins.transpose(0, 1)
-    lin = [z[1] * r[2] - z[2] * r[1], z[2] * r[0] - z[0] * r[2], z[0] * r[1] - z[1] * r[0]]
-    return torch.stack([*lin, z[0] * rot_weight, z[1] * rot_weight, z[2] * rot_weight])
+    z = [axes[:, i] for i in range(3)]  # (dof, A) each
+    r = T[3].unsqueeze(0) - origins
+    r = [r[:, i] for i in range(3)]
+    return torch.stack(
+        [
+            torch.addcmul(z[1] * r[2], z[2], r[1], value=-1.0),
+            torch.addcmul(z[2] * r[0], z[0], r[2], value=-1.0),
+            torch.addcmul(z[0] * r[1], z[1], r[0], value=-1.0),
+            z[0] * rot_weight,
+            z[1] * rot_weight,
+            z[2] * rot_weight,
+        ]
+    )
 
 
 def _damped_step(J: Tensor, e: Tensor, lam: Tensor) -> Tensor:
@@ -149,14 +178,14 @@ def _damped_step(J: Tensor, e: Tensor, lam: Tensor) -> Tensor:
         v = (J[j:] * J[j]).sum(1)  # rows j.. of column j of J J^T
         v[0] += lam
         for k in range(j):
-            v -= cols[k][j - k :] * cols[k][j - k]
+            v.addcmul_(cols[k][j - k :], cols[k][j - k], value=-1.0)
         d = v[0].clamp_min(1e-30).sqrt()
         cols.append(v / d)
         diag.append(d)
     x = e.clone()
     for j in range(n):  # forward: L y = e
         x[j] /= diag[j]
-        x[j + 1 :] -= cols[j][1:] * x[j]
+        x[j + 1 :].addcmul_(cols[j][1:], x[j], value=-1.0)
     for j in reversed(range(n)):  # backward: L^T x = y
         if j < n - 1:
             x[j] -= (cols[j][1:] * x[j + 1 :]).sum(0)
@@ -232,7 +261,7 @@ def solve_local(
     iters_all = torch.zeros(G * S, dtype=torch.long)
     done_all = torch.zeros(G * S, dtype=torch.bool)
     links = _Links(robot, dtype)
-    goal_soa = goals[:, :3, :].permute(1, 2, 0).repeat_interleave(S, dim=2)  # (3, 4, G*S)
+    goal_soa = goals[:, :3, :].permute(2, 1, 0).repeat_interleave(S, dim=2)  # (4, 3, G*S)
     lo_c, hi_c = lo.unsqueeze(-1), hi.unsqueeze(-1)
 
     active = torch.arange(G * S)

@@ -166,3 +166,14 @@ def test_restarts_cost_less_than_side_by_side_seeds(panda, generator):
     )
     assert restarts.converged[:, 0].float().mean() >= side.converged.any(1).float().mean()
     assert sum(calls) < 0.7 * int(side.iterations.sum())
+
+
+def test_soa_kinematics_match_the_chain(any_robot, generator):
+    """The solver's own FK and Jacobian (signed columns, fused kernels) equal kinematics'."""
+    q = any_robot.sample(9, generator)
+    T, axes, origins = local_solver._fk_soa(
+        local_solver._Links(any_robot, torch.float64), q.T.contiguous()
+    )
+    torch.testing.assert_close(T, any_robot.fk(q)[:, :3].permute(2, 1, 0), rtol=0, atol=1e-12)
+    J = local_solver._jacobian(T, axes, origins, 1.0)
+    torch.testing.assert_close(J, any_robot.jacobian(q).permute(1, 2, 0), rtol=0, atol=1e-12)
