@@ -325,6 +325,7 @@ def solve_restarts(
     waves: tuple[tuple[PositiveInt, NonNegativeInt], ...] = WAVES,
     *,
     keep: PositiveInt = 1,
+    solutions: PositiveInt = 1,
     generator: torch.Generator | None = None,
     pos_tol: NonNegativeFloat = 1e-5,
     rot_tol: NonNegativeFloat = 1e-5,
@@ -332,44 +333,48 @@ def solve_restarts(
     damping: PositiveFloat = 0.1,
     goals_checked: bool = False,
 ) -> LocalSolution:
-    """A converged configuration per goal at the least work: random restarts in waves.
+    """Converged configurations per goal at the least work: random restarts in waves.
 
-    Each wave ``(seeds, iters)`` runs :func:`solve_local` with ``stop="any"`` on the goals no
-    earlier wave solved, from fresh uniform random seeds, for at most ``iters`` iterations per
-    seed; ``q0`` (e.g. GGIK samples), when given, is an extra first wave with the first wave's
-    iterations. Seeds that need many iterations are rarely the only way to a goal, so short
-    waves of few seeds solve most goals and the long, wide waves run only for the hard ones
-    (see :data:`WAVES`).
+    Each wave ``(seeds, iters)`` runs :func:`solve_local` on the goals with fewer than
+    ``solutions`` converged configurations so far, from ``seeds * solutions`` fresh uniform
+    random seeds each, for at most ``iters`` iterations per seed (one solution wanted: a goal
+    stops at its first, ``stop="any"``). ``q0`` (e.g. GGIK samples), when given, is an extra
+    first wave with the first wave's iterations. Seeds that need many iterations are rarely
+    the only way to a goal, so short waves solve most goals and the long, wide waves run only
+    for the hard ones (see :data:`WAVES`).
 
     Args:
         robot: the manipulator.
         goals: end-effector goals ``(G, 4, 4)``; their dtype is the solver's dtype.
         q0: seeds ``(G, S, dof)`` tried before the random ones.
         waves: ``(seeds per goal, iterations per seed)`` of the random waves, in order.
-        keep: configurations returned per goal, the lowest cost first (the first wave draws
-            at least ``keep`` seeds).
+        keep: configurations returned per goal, converged ones first, then by cost (the first
+            wave draws at least ``keep`` seeds).
+        solutions: converged configurations wanted per goal (at most ``keep``).
         generator: randomness for the random seeds.
         pos_tol, rot_tol, rot_weight, damping: as in :func:`solve_local`.
         goals_checked: the caller has checked ``goals`` already.
 
     Returns:
-        :class:`LocalSolution` of shape ``(G, keep, ...)``: per goal the ``keep`` configurations
-        of lowest cost |e_pos|^2 + (rot_weight * e_rot)^2 among all its seeds, with their
-        iterations. Goals no wave solves return their best effort.
+        :class:`LocalSolution` of shape ``(G, keep, ...)``: per goal the converged
+        configurations first, then the rest by cost |e_pos|^2 + (rot_weight * e_rot)^2, with
+        their iterations. Goals no wave solves return their best effort.
     """
     _check_inputs(robot, goals, q0, goals_checked)
     if not waves:
         raise ConfigError("waves must name at least one (seeds, iterations) wave")
+    if solutions > keep:
+        raise ConfigError(f"solutions={solutions} must be at most keep={keep}")
     dtype = goals.dtype if goals.dtype.is_floating_point else torch.float64
     goals = goals.to(dtype)
-    plan: list[tuple[Tensor | None, int, int]] = [(None, s, it) for s, it in waves]
+    plan: list[tuple[Tensor | None, int, int]] = [(None, n * solutions, it) for n, it in waves]
+    plan[0] = (None, max(plan[0][1], keep), plan[0][2])
     if q0 is not None:
+        if q0.shape[1] < keep:
+            raise ConfigError(f"keep={keep} must be at most the {q0.shape[1]} seeds of q0")
         plan.insert(0, (q0.to(dtype), q0.shape[1], waves[0][1]))
-    seeds0, width0, iters0 = plan[0]
-    plan[0] = (seeds0, width0 if seeds0 is not None else max(width0, keep), iters0)
-    if plan[0][1] < keep:
-        raise ConfigError(f"keep={keep} must be at most the {plan[0][1]} seeds of q0")
     best = None
+    found = torch.zeros(goals.shape[0], dtype=torch.long)
     todo = torch.arange(goals.shape[0])
     tol = dict(pos_tol=pos_tol, rot_tol=rot_tol, rot_weight=rot_weight, damping=damping)
     for i, (seeds, width, iters) in enumerate(plan):
@@ -382,26 +387,27 @@ def solve_restarts(
             iters,
             num_seeds=width,
             generator=generator,
-            stop="any",
+            stop="any" if solutions == 1 else "each",
             goals_checked=True,
             **tol,
         )
         if best is None:
-            best = _lowest_cost(sol, keep, rot_weight)
+            best = _best_first(sol, keep, rot_weight)
         else:
             both = LocalSolution(
                 *(torch.cat([b[todo], s], 1) for b, s in zip(best, sol, strict=True))
             )
-            for b, m in zip(best, _lowest_cost(both, keep, rot_weight), strict=True):
+            for b, m in zip(best, _best_first(both, keep, rot_weight), strict=True):
                 b[todo] = m
-        todo = todo[~sol.converged.any(1)]
+        found[todo] += sol.converged.sum(1)
+        todo = todo[found[todo] < solutions]
     return best
 
 
-def _lowest_cost(sol: LocalSolution, keep: int, rot_weight: float) -> LocalSolution:
-    """The ``keep`` configurations of lowest cost per goal of ``sol`` ``(G, S, ...)``."""
+def _best_first(sol: LocalSolution, keep: int, rot_weight: float) -> LocalSolution:
+    """The ``keep`` best configurations per goal of ``sol (G, S, ...)``: converged, then cost."""
     cost = sol.pos_err**2 + (rot_weight * sol.rot_err) ** 2
-    order = cost.argsort(dim=1)[:, :keep]
+    order = torch.where(sol.converged, cost, cost + 1e3).argsort(dim=1)[:, :keep]
     q = torch.gather(sol.q, 1, order.unsqueeze(-1).expand(*order.shape, sol.q.shape[-1]))
     rest = (torch.gather(t, 1, order) for t in sol[1:])
     return LocalSolution(q, *rest)

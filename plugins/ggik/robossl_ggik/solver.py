@@ -20,7 +20,7 @@ from robossl.validation import NonNegativeInt, PositiveInt, validated
 from robossl_ggik import kinematics as kin
 from robossl_ggik import robots as robots_mod
 from robossl_ggik.checkpoints import load_model, shipped_checkpoint
-from robossl_ggik.local_solver import ROT_WEIGHT, WAVES, solve_local, solve_restarts
+from robossl_ggik.local_solver import WAVES, solve_restarts
 from robossl_ggik.model import GGIK
 from robossl_ggik.sampling import Solutions, check_keep, sample_solutions, select_best
 
@@ -46,9 +46,9 @@ def solve(
     """Solve IK for a batch of goal poses with GGIK (Algorithm 1), optionally refined.
 
     Without ``refine`` the answer is the model's samples. With it the batched local solver
-    (:mod:`~robossl_ggik.local_solver`, float32; the returned errors are float64) polishes
-    ``keep`` seeds per goal, and goals none of them solves get random restarts
-    (:func:`~robossl_ggik.local_solver.solve_restarts`) until one converges. The seeds are
+    (:mod:`~robossl_ggik.local_solver`, float32; the returned errors are float64) refines
+    seeds with random restarts in waves (:func:`~robossl_ggik.local_solver.solve_restarts`)
+    until a goal has as many converged configurations as ``stop`` asks for. The seeds are
     uniform random by default: on a CPU one GGIK sample per goal costs more than the whole
     random-seed refine and its seeds converge hardly more often, so sampling the model only
     slows the refine down (measured split in docs/benchmarks/ggik_local_solver.md);
@@ -68,10 +68,11 @@ def solve(
         max_graphs: graphs per decoder pass (memory bound); None: all goals in one pass.
         seeds: where ``refine`` starts: ``"random"`` configurations inside the limits, or the
             ``"ggik"`` model's best ``keep`` of ``num_samples`` samples.
-        stop: ``"each"``: every one of the ``keep`` seeds is refined (several distinct
-            solutions per goal, e.g. to pick a collision-free one); ``"any"``: a goal stops at
-            its first converged configuration (the cheapest way to one solution per goal; the
-            other ``keep - 1`` are the best of the seeds tried).
+        stop: ``"each"``: a goal stops once all ``keep`` configurations converged (several
+            solutions per goal, e.g. to pick a collision-free one; a hard goal may end with
+            fewer); ``"any"``: a goal stops at its first converged configuration (the cheapest
+            way to one solution per goal; the other ``keep - 1`` are the best of the seeds
+            tried).
 
     Returns:
         :class:`~robossl_ggik.sampling.Solutions` with ``q (G, keep, dof)`` sorted by pose
@@ -109,29 +110,23 @@ def refine_solutions(
 ) -> Solutions:
     """The refine of :func:`solve`: ``keep`` configurations per goal from seeds ``q0``.
 
-    ``q0 (G, keep, dof)`` or None for random seeds. The solver runs in float32 (twice as fast
-    as float64 and far below the 1e-5 m / 1e-5 rad tolerance in error); the result is scored
-    in float64.
+    ``q0 (G, keep, dof)`` or None: random restarts only
+    (:func:`~robossl_ggik.local_solver.solve_restarts`, its waves capped at ``iters``
+    iterations), until a goal has one converged configuration (``stop="any"``) or ``keep``
+    (``"each"``). The solver runs in float32 (twice as fast as float64 and far below the
+    1e-5 m / 1e-5 rad tolerance in error); the result is scored in float64.
     """
-    g32 = goals.to(torch.float32)
-    q0 = None if q0 is None else q0.to(torch.float32)
     waves = tuple((n, min(it, iters)) for n, it in WAVES)
-    if stop == "any":
-        q = solve_restarts(
-            robot, g32, q0, waves, keep=keep, generator=generator, goals_checked=True
-        ).q
-        return select_best(robot, q.double(), goals, keep)
-    sol = solve_local(
-        robot, g32, q0, iters, num_seeds=keep, generator=generator, goals_checked=True
-    )
-    q = sol.q.clone()
-    missed = torch.nonzero(~sol.converged.any(1)).flatten()
-    if missed.numel() and iters:
-        rescue = solve_restarts(
-            robot, g32[missed], None, waves, generator=generator, goals_checked=True
-        )
-        cost = sol.pos_err[missed] ** 2 + (ROT_WEIGHT * sol.rot_err[missed]) ** 2
-        q[missed, cost.argmax(1)] = rescue.q[:, 0]
+    q = solve_restarts(
+        robot,
+        goals.to(torch.float32),
+        None if q0 is None else q0.to(torch.float32),
+        waves,
+        keep=keep,
+        solutions=1 if stop == "any" else keep,
+        generator=generator,
+        goals_checked=True,
+    ).q
     return select_best(robot, q.double(), goals, keep)
 
 

@@ -143,6 +143,16 @@ def test_restarts_take_the_given_seeds_first(panda, generator):
         solve_restarts(panda, goals, near, keep=2)
     with pytest.raises(ConfigError, match="waves"):
         solve_restarts(panda, goals, waves=())
+    with pytest.raises(ConfigError, match="solutions=3"):
+        solve_restarts(panda, goals, keep=2, solutions=3)
+
+
+def test_restarts_find_several_solutions_per_goal(panda, generator):
+    goals = _goals(panda, 10, generator, torch.float32)
+    sol = solve_restarts(panda, goals, keep=6, solutions=4, generator=generator)
+    assert sol.q.shape == (10, 6, 7)
+    assert sol.converged[:, :4].all()  # converged ones first
+    assert (sol.converged.sum(1) >= 4).all()
 
 
 def test_restarts_cost_less_than_side_by_side_seeds(panda, generator):

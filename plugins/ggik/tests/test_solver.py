@@ -45,8 +45,8 @@ def test_refine_polishes_ggik_samples(ckpt, panda, generator):
 
 
 def test_refine_from_random_seeds_solves_every_goal(panda, generator):
-    """The default refine needs no model: each goal gets its kept seeds polished, and one
-    solved by random restarts when none of them converges (one seed alone: ~40 %)."""
+    """The default refine needs no model: random restarts until a goal has ``keep`` converged
+    configurations ("each") or one ("any"); one random seed alone solves ~40 % of goals."""
     goals = panda.fk(panda.sample(16, generator))
     each = robossl_ggik.solve(panda, goals, keep=1, refine=True, generator=generator)
     anyone = robossl_ggik.solve(panda, goals, keep=3, refine=True, stop="any", generator=generator)
@@ -55,9 +55,9 @@ def test_refine_from_random_seeds_solves_every_goal(panda, generator):
         assert ((res.pos_err[:, 0] < 1e-4) & (res.rot_err[:, 0] < 1e-4)).all()
         assert panda.within_limits(res.q, tol=1e-6).all()
         assert (res.pose_err.diff(dim=-1) >= 0).all()
-    many = robossl_ggik.solve(panda, goals[:2], keep=8, refine=True, generator=generator)
-    solved = (many.pos_err < 1e-4) & (many.rot_err < 1e-4)
-    assert solved.sum() > 4  # stop="each": several distinct solutions per goal
+    many = robossl_ggik.solve(panda, goals[:3], keep=8, refine=True, generator=generator)
+    assert ((many.pos_err < 1e-4) & (many.rot_err < 1e-4)).all()  # "each": 8 per goal
+    assert (many.q[:, :1] - many.q[:, 1:]).abs().amax(-1).min() > 1e-3  # distinct ones
     with pytest.raises(ConfigError, match="does not exist"):
         robossl_ggik.solve(panda, goals, refine=True, checkpoint="/nonexistent.ckpt")
 
