@@ -20,8 +20,11 @@ model:
   modalities: VHP
   action_dim: 2
   dim_z: 16
-  proprio_scale: 10.0       # our simulated tip positions/velocities are ~0.01-0.1 (m, m/s)
-  force_torque_scale: 0.3   # and contact forces ~1-3 N, not the authors' ~100 N (1/100 there)
+  # Both scales bring the windows to order one, as the authors' 1/100 did for their sensor
+  # (tens to hundreds of N). Ours: tip position / velocity std 0.04-0.05 (m, m/s), contact
+  # forces std 0.6 N, 99th percentile 2 N (docs/results/ssm.md, section 4).
+  proprio_scale: 10.0
+  force_torque_scale: 0.3
 
 trainer:
   max_epochs: 100
