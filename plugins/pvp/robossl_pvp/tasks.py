@@ -121,7 +121,10 @@ class PadContact:
     unchanged (docs/results/pvp.md). It stands for the larger, softer patch of the
     dissertation's gel pads; the box pads here are 16 x 8 mm. Damping of the friction rows
     (``solreffriction``) does nothing under the pyramidal cone, and stiffer ``solimp`` or
-    ``solref`` help less (measured).
+    ``solref`` help the turn less (measured). A held plate still slides ~5 mm along the pads over a
+    retrieval; a stiffer ``solimp`` (0.95/0.99 or 0.99/0.999) cuts that to 2-3 mm but also
+    removes the stiff-grasp preload of section 5.4.1 (0.5 mm instead of 6.7), so it is not
+    used (measured, docs/results/pvp.md).
 
     Attributes:
         condim: contact dimensionality (3: no torsion, 4: torsional, 6: also rolling).
@@ -149,10 +152,13 @@ class PvpTask(composer.Task):
 
     #: A placed object is in its goal when within this distance (m) and axis angle (rad).
     goal_tolerance = (0.015, np.deg2rad(8.0))
-    #: Bounds of one action: translation (m), rotation (rad), gripper closure.
-    action_bounds = (0.05, 0.5)
-    #: Largest gap (m, rad) between measured and commanded pose an action still chains on.
-    chain_limit = (0.02, 0.2)
+    #: Bounds of one action: translation (m, per axis), rotation (rad), gripper closure. The
+    #: fastest 5 Hz steps of a reversed retrieval move 6-8 cm (the 30 cm leg to the clearance
+    #: pose takes 1.2 s); a 5 cm bound clipped them and the place ended 1.7-4.1 cm short.
+    action_bounds = (0.1, 0.5)
+    #: Largest gap (m, rad) between measured and commanded pose an action still chains on:
+    #: a blocked arm, not the 2.2-2.6 cm the arm lags its reference on those fastest steps.
+    chain_limit = (0.04, 0.2)
     #: The pad/object contacts' solver parameters (:class:`PadContact`).
     pad_contact = PadContact()
 

@@ -91,6 +91,20 @@ def test_relative_action_moves_the_end_effector(env):
     assert np.arctan2(moved[1, 0], moved[0, 0]) == pytest.approx(0.3, abs=0.02)
 
 
+def test_fast_reversed_retrieval_steps_are_played_in_full(env):
+    # The fastest 5 Hz steps of a reversed retrieval move 6-8 cm (the 30 cm leg to the
+    # clearance pose takes 1.2 s) and the arm lags them by over 2 cm. A 5 cm action bound and
+    # a 2 cm chain limit lost 1.7-4.1 cm of such a place, and the plate met the rack.
+    task, physics = reset(env)
+    start = task.ee_pose(physics)
+    steps = [0.02, 0.06, 0.08, 0.06, 0.02]
+    for step in steps:
+        env.step([0.0, 0.0, -step, 0.0, 0.0, 0.0, 0.0])
+    env.step(np.zeros(7))
+    moved = np.linalg.inv(start) @ task.ee_pose(physics)
+    assert moved[2, 3] == pytest.approx(-sum(steps), abs=0.003)
+
+
 def test_impedance_controller_tracks_a_pose(env):
     task, physics = reset(env)
     target = task.ee_pose(physics)
