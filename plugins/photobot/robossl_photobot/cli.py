@@ -49,6 +49,12 @@ def _train_dino(args: argparse.Namespace) -> int:
         raise ConfigError("--width must be at least 1")
     if not args.lr > 0:
         raise ConfigError("--lr must be positive")
+    if not 0 <= args.hue <= 1:
+        raise ConfigError(f"--hue {args.hue}: need a share of +-180 degrees in [0, 1]")
+    for name in ("global_scale", "local_scale"):
+        low, high = getattr(args, name)
+        if not 0 < low <= high <= 1:
+            raise ConfigError(f"--{name.replace('_', '-')} {low} {high}: need 0 < MIN <= MAX <= 1")
 
     import numpy as np
 
@@ -72,6 +78,9 @@ def _train_dino(args: argparse.Namespace) -> int:
         lr=args.lr,
         global_size=args.global_size,
         local_size=args.local_size,
+        global_scale=tuple(args.global_scale),
+        local_scale=tuple(args.local_scale),
+        hue=args.hue,
         log_every=max(1, args.steps // 10),
     )
     trained = time.perf_counter()
@@ -147,6 +156,25 @@ def _parser() -> argparse.ArgumentParser:
     train.add_argument("--lr", type=float, default=1e-4, help="peak learning rate (AdamW)")
     train.add_argument("--global-size", type=int, default=64, help="global crop side, px")
     train.add_argument("--local-size", type=int, default=32, help="local crop side, px")
+    train.add_argument(
+        "--global-scale",
+        type=float,
+        nargs=2,
+        default=(0.4, 1.0),
+        metavar=("MIN", "MAX"),
+        help="area share of the image a global crop covers",
+    )
+    train.add_argument(
+        "--local-scale",
+        type=float,
+        nargs=2,
+        default=(0.05, 0.4),
+        metavar=("MIN", "MAX"),
+        help="area share of the image a local crop covers",
+    )
+    train.add_argument(
+        "--hue", type=float, default=1.0, help="hue jitter, share of +-180 degrees (0: none)"
+    )
     train.add_argument("--variant", default="tiny", help="ViT variant (robossl_photobot.vit)")
     train.add_argument(
         "--renders", default=None, help="folder to keep the renders in and reuse them from"

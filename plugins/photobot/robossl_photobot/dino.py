@@ -124,13 +124,13 @@ _YIQ = torch.tensor([[0.299, 0.587, 0.114], [0.596, -0.274, -0.322], [0.211, -0.
 _RGB = torch.linalg.inv(_YIQ)
 
 
-def _jitter_colour(crops: Tensor, gen: torch.Generator, p: float = 0.8) -> Tensor:
+def _jitter_colour(crops: Tensor, gen: torch.Generator, hue: float = 1.0, p: float = 0.8) -> Tensor:
     """With probability ``p`` per crop: brightness, contrast and saturation x U(0.6, 1.4)
-    and a hue turn of U(-180, 180) degrees; then grey with probability 0.2.
+    and a hue turn of U(-180, 180) x ``hue`` degrees; then grey with probability 0.2.
 
-    The full hue circle because a studio scene's walls, table and object instances change
-    colour wholesale from one scene to the next: what stays is shape and layout, so that is
-    what the features must carry for cross-scene matches.
+    Hue turns of up to the full circle because a studio scene's walls, table and object
+    instances change colour wholesale from one scene to the next: what stays is shape and
+    layout, so that is what the features must carry for cross-scene matches.
     """
     b = crops.shape[0]
     u = torch.rand(b, 6, generator=gen)
@@ -138,7 +138,7 @@ def _jitter_colour(crops: Tensor, gen: torch.Generator, p: float = 0.8) -> Tenso
     brightness = 1 + on * 0.4 * (2 * u[:, 1] - 1)
     contrast = 1 + on * 0.4 * (2 * u[:, 2] - 1)
     saturation = 1 + on * 0.4 * (2 * u[:, 3] - 1)
-    angle = on * math.pi * (2 * u[:, 4] - 1)
+    angle = on * hue * math.pi * (2 * u[:, 4] - 1)
     yiq = torch.einsum("ij,bjhw->bihw", _YIQ, crops * brightness.view(b, 1, 1, 1))
     luma = yiq[:, :1]
     mean = luma.mean((2, 3), keepdim=True)
@@ -153,7 +153,9 @@ def _jitter_colour(crops: Tensor, gen: torch.Generator, p: float = 0.8) -> Tenso
     return rgb.clamp(0, 1)
 
 
-def _crop(images: Tensor, size: int, scale: tuple[float, float], gen: torch.Generator) -> Tensor:
+def _crop(
+    images: Tensor, size: int, scale: tuple[float, float], gen: torch.Generator, hue: float
+) -> Tensor:
     """Random resized crops (area share in ``scale``, aspect 3/4..4/3), flips, colour jitter."""
     b, _, h, w = images.shape
     u = torch.rand(b, 5, generator=gen)
@@ -169,7 +171,7 @@ def _crop(images: Tensor, size: int, scale: tuple[float, float], gen: torch.Gene
     theta[:, 1, 1], theta[:, 1, 2] = ch, cy
     grid = F.affine_grid(theta, (b, 3, size, size), align_corners=False)
     crops = F.grid_sample(images, grid, mode="bilinear", align_corners=False)
-    return (_jitter_colour(crops, gen) - _MEAN) / _STD
+    return (_jitter_colour(crops, gen, hue) - _MEAN) / _STD
 
 
 def multi_crop(
@@ -180,13 +182,15 @@ def multi_crop(
     local_crops: int,
     global_scale: tuple[float, float] = (0.4, 1.0),
     local_scale: tuple[float, float] = (0.05, 0.4),
+    hue: float = 1.0,
 ) -> list[Tensor]:
-    """Two global crops (``global_scale`` of the area) then ``local_crops`` local ones.
+    """Two global crops (``global_scale`` of the area) then ``local_crops`` local ones,
+    colour-jittered with hue turns up to ``hue`` x 180 degrees.
 
     ``images``: ``(B, 3, H, W)`` floats in [0, 1]; each crop comes back ImageNet-normalised.
     """
-    crops = [_crop(images, global_size, global_scale, gen) for _ in range(2)]
-    return crops + [_crop(images, local_size, local_scale, gen) for _ in range(local_crops)]
+    crops = [_crop(images, global_size, global_scale, gen, hue) for _ in range(2)]
+    return crops + [_crop(images, local_size, local_scale, gen, hue) for _ in range(local_crops)]
 
 
 @dataclass
@@ -212,6 +216,7 @@ class DinoTrainer:
     local_crops: int = 4
     global_scale: tuple[float, float] = (0.4, 1.0)
     local_scale: tuple[float, float] = (0.05, 0.4)
+    hue: float = 1.0
     total_steps: int | None = None
     warmup: float = 0.1
     seed: int = 0
@@ -257,6 +262,7 @@ class DinoTrainer:
             self.local_crops,
             self.global_scale,
             self.local_scale,
+            self.hue,
         )
         self.student.train()
         with torch.no_grad():
