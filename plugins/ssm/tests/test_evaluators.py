@@ -290,6 +290,13 @@ def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
         # the arm moves under the controls, so holding the current frame has an error
         assert metrics[f"{w}/No0_D0/static_se"] > 0.0 and metrics[f"{w}/No0_D0/model_se"] > 0.0
     assert metrics["zero_control/cost"] > 0
+    with open(ctx.output_dir / "episodes.csv") as f:
+        episodes = list(csv.DictReader(f))
+    zero = {r["trial"]: float(r["cost"]) for r in episodes if r["weighting"] == "zero_control"}
+    assert zero == {"0": pytest.approx(metrics["zero_control/cost"])}
+    for w in ("heteroscedastic", "homoscedastic"):
+        mine = [float(r["cost"]) for r in episodes if r["weighting"] == w and r["count"] == "0"]
+        assert metrics[f"{w}/No0_D0/beats_zero"] == float(mine[0] < zero["0"])
     summary = (ctx.output_dir / "summary.md").read_text()
     assert "zero_control" in summary and "latent_dev" in summary
     assert (ctx.output_dir / "trajectory.png").is_file()

@@ -27,6 +27,8 @@ Beside the cost, every episode records why a weighting helps or not:
 - ``goal_dist_start`` / ``goal_dist_end``: ``||z - z_goal||`` of the belief before the first
   and after the last step (does the controller reach its own, latent, goal).
 - ``saturation``: the share of applied control components at the bound.
+- ``beats_zero`` (per setting): the share of episodes that cost less than ``u = 0`` from the
+  same trial.
 - ``planned_goal_dist``: ``||z - z_goal||`` at the end of each step's plan, as the model
   predicts it (what the planner believes it achieves; against ``goal_dist_end``, what it got).
 - ``model_se`` / ``static_se``: the model's open-loop prediction error over the MPC horizon,
@@ -396,7 +398,20 @@ class MPCTracking:
 
     # ----------------------------------------------------------------- reporting
     def _report(self, ctx, rows, traces, q_goal, zero) -> dict[str, float]:
-        write_table(rows, ctx.output_dir, "episodes")
+        zero_rows = [
+            {
+                **dict.fromkeys(rows[0], float("nan")),
+                "weighting": "zero_control",
+                "setting": "-",
+                "trial": trial,
+                "cost": float(cost.sum()),
+                **{k: float(c) for k, c in zip(self._joint_keys(), cost, strict=True)},
+                "final_error": final,
+            }
+            for trial, (cost, final) in enumerate(zero)
+        ]
+        write_table(rows + zero_rows, ctx.output_dir, "episodes")
+        zero_cost = [r["cost"] for r in zero_rows]
         metrics, summary = {}, []
         for label, _ in self.weightings:
             mine = [r for r in rows if r["weighting"] == label]
@@ -412,7 +427,10 @@ class MPCTracking:
                     "mean": float(np.mean(costs)),
                     "std": float(np.std(costs)),
                     "episodes": len(sel),
+                    # paired with the do-nothing bar of the same trial
+                    "beats_zero": float(np.mean([r["cost"] < zero_cost[r["trial"]] for r in sel])),
                 }
+                metrics[f"{label}/{name}/beats_zero"] = row["beats_zero"]
                 for diag in [*self._joint_keys(), *DIAGNOSTICS]:
                     row[diag] = _mean([r[diag] for r in sel])
                     metrics[f"{label}/{name}/{diag}"] = row[diag]
