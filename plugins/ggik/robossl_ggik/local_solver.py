@@ -227,6 +227,7 @@ def solve_local(
     rot_weight: NonNegativeFloat = ROT_WEIGHT,
     damping: PositiveFloat = 0.1,
     stop: Literal["each", "any"] = "each",
+    solutions: PositiveInt = 1,
     goals_checked: bool = False,
 ) -> LocalSolution:
     """Refine seeds ``q0 (G, S, dof)`` (or ``num_seeds`` uniform random ones) towards goals.
@@ -242,7 +243,9 @@ def solve_local(
         rot_weight: metres per radian in the cost |e_pos|^2 + (rot_weight * e_rot)^2.
         damping: initial LM damping; it adapts per seed (x0.3 on success, x4 on failure).
         stop: "each" (every seed runs to convergence) or "any" (a goal stops all its seeds as
-            soon as one converged: the cheapest way to get one solution per goal).
+            soon as ``solutions`` of them converged: the cheapest way to get one solution, or
+            a few, per goal).
+        solutions: converged seeds that end a goal under ``stop="any"``.
         goals_checked: the caller has checked ``goals`` already (``robossl_ggik.solve``
             does), so they are not checked a second time.
 
@@ -259,12 +262,13 @@ def solve_local(
     S = q0.shape[1]
     q_all = torch.clamp(q0.to(dtype), lo, hi).reshape(G * S, robot.dof).T.contiguous()
     iters_all = torch.zeros(G * S, dtype=torch.long)
-    done_all = torch.zeros(G * S, dtype=torch.bool)
+    seen = torch.zeros(G * S, dtype=torch.bool)  # stop="any": seeds that converged
     links = _Links(robot, dtype)
     goal_soa = goals[:, :3, :].permute(2, 1, 0).repeat_interleave(S, dim=2)  # (4, 3, G*S)
     lo_c, hi_c = lo.unsqueeze(-1), hi.unsqueeze(-1)
 
     active = torch.arange(G * S)
+    owner = active // S  # the goal of each active row
     q = q_all.clone()
     goal = goal_soa
     T, axes, origins = _fk_soa(links, q)
@@ -275,13 +279,12 @@ def solve_local(
         ok = (pos_err < pos_tol) & (rot_err < rot_tol)
         finished = ok | (lam > 1e9)  # converged or stuck
         if stop == "any":
-            done_all[active[ok]] = True
-            finished = finished | done_all.view(G, S).any(1)[active // S]
+            seen[active[ok]] = True
+            finished = finished | (seen.view(G, S).sum(1) >= solutions)[owner]
         # compacting the active set costs a copy of every state tensor: do it in bulk
         n_finished = int(finished.sum())
         if n_finished and (8 * n_finished >= active.numel() or active.numel() < 4096):
             q_all[:, active[finished]] = q[:, finished]
-            done_all[active[ok]] = True
             keep = ~finished
             active, q, goal, e, cost, pos_err, rot_err, lam = (
                 active[keep],
@@ -293,7 +296,7 @@ def solve_local(
                 rot_err[keep],
                 lam[keep],
             )
-            J, finished = J[..., keep], finished[keep]
+            J, finished, owner = J[..., keep], finished[keep], owner[keep]
         if active.numel() == 0:
             break
         iters_all.index_add_(0, active, (~finished).long())  # finished rows not compacted yet
@@ -337,8 +340,8 @@ def solve_restarts(
 
     Each wave ``(seeds, iters)`` runs :func:`solve_local` on the goals with fewer than
     ``solutions`` converged configurations so far, from ``seeds * solutions`` fresh uniform
-    random seeds each, for at most ``iters`` iterations per seed (one solution wanted: a goal
-    stops at its first, ``stop="any"``). ``q0`` (e.g. GGIK samples), when given, is an extra
+    random seeds each, for at most ``iters`` iterations per seed, a goal stopping once
+    ``solutions`` of the wave's seeds converged. ``q0`` (e.g. GGIK samples), when given, is an extra
     first wave with the first wave's iterations. Seeds that need many iterations are rarely
     the only way to a goal, so short waves solve most goals and the long, wide waves run only
     for the hard ones (see :data:`WAVES`).
@@ -387,7 +390,8 @@ def solve_restarts(
             iters,
             num_seeds=width,
             generator=generator,
-            stop="any" if solutions == 1 else "each",
+            stop="any",
+            solutions=solutions,
             goals_checked=True,
             **tol,
         )

@@ -53,6 +53,17 @@ def test_stop_any_returns_one_solution_per_goal_for_less_work(panda, generator):
     )
     assert anyone.converged.any(1).sum() >= each.converged.any(1).sum() - 1
     assert anyone.iterations.sum() < each.iterations.sum()
+    three = solve_local(
+        panda,
+        goals,
+        num_seeds=8,
+        generator=torch.Generator().manual_seed(1),
+        stop="any",
+        solutions=3,
+    )
+    wanted = each.converged.sum(1) >= 3  # goals where three of the eight seeds can converge
+    assert (three.converged.sum(1)[wanted] >= 3).all()
+    assert anyone.iterations.sum() < three.iterations.sum() < each.iterations.sum()
 
 
 def test_unreachable_goal_returns_best_effort(panda):
