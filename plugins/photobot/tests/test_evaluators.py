@@ -97,4 +97,9 @@ def test_correspondence_quality_scores_the_oracle_as_perfect(tmp_path):
     )(context(tmp_path, "cq"))
     assert metrics["same/oracle"] == metrics["cross/oracle"] == 1.0
     assert 0 < metrics["same/sift"] <= 1
-    assert (tmp_path / "cq" / "correspondences.csv").is_file()
+    rows = list(csv.DictReader((tmp_path / "cq" / "correspondences.csv").open()))
+    for row in rows:  # pooled share and its binomial standard error beside the mean
+        p, n = float(row["pooled"]), int(row["matches_scored"])
+        assert float(row["binomial_se"]) == pytest.approx(np.sqrt(p * (1 - p) / n))
+    oracle = [r for r in rows if r["matcher"] == "oracle"]
+    assert [float(r["pooled"]) for r in oracle] == [1.0, 1.0]

@@ -5,6 +5,9 @@ do not. Each backend matches the padded reference to the initial view of every p
 match is correct within ``tolerance_px`` of the reference point's true place
 (:func:`~robossl_photobot.evaluators.pairs.true_matches`; matches whose truth is unknown
 are left out and counted). The oracle row (no outliers) is the ceiling of the scoring.
+Beside the mean of the pairs' shares, the table gives the share pooled over all scored
+matches and its binomial standard error, ``sqrt(p (1 - p) / n)``: with a few dozen scored
+matches two backends are only told apart when they differ by more than that.
 """
 
 from __future__ import annotations
@@ -72,7 +75,7 @@ class CorrespondenceQuality:
                 ik_samples=self.ik_samples,
             )
             for name in self.matchers:
-                shares, scored, seconds = [], 0, []
+                shares, scored, correct, seconds = [], 0, 0, []
                 matcher = feature_matcher(name, self.dino_weights, self.image_size, seed)
                 for pair in pairs:
                     pair.restart()
@@ -89,13 +92,19 @@ class CorrespondenceQuality:
                     if count:
                         shares.append(share)
                         scored += count
+                        correct += round(share * count)
                 share = float(np.mean(shares)) if shares else float("nan")
+                pooled = correct / scored if scored else float("nan")
                 rows.append(
                     {
                         "pairs": f"{kind}-scene",
                         "matcher": name,
                         f"correct_within_{self.tolerance_px:g}px": share,
                         "matches_scored": scored,
+                        "pooled": pooled,
+                        "binomial_se": float(np.sqrt(pooled * (1 - pooled) / scored))
+                        if scored
+                        else float("nan"),
                         "ms_per_pair": 1e3 * float(np.mean(seconds)),
                     }
                 )
