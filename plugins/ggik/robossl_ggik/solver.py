@@ -49,9 +49,10 @@ def solve(
     (:mod:`~robossl_ggik.local_solver`, float32; the returned errors are float64) refines
     seeds with random restarts in waves (:func:`~robossl_ggik.local_solver.solve_restarts`)
     until a goal has as many converged configurations as ``stop`` asks for. The seeds are
-    uniform random by default: on a CPU one GGIK sample per goal costs more than the whole
-    random-seed refine and its seeds converge hardly more often, so sampling the model only
-    slows the refine down (measured split in docs/benchmarks/ggik_local_solver.md);
+    uniform random by default: on a CPU, 4 samples per goal from the shipped Panda model cost
+    8.2 ms of CPU per goal against 0.12 ms for the whole random-seed refine, and they solve
+    70 % of goals within 12 iterations against 66 % for 4 random seeds
+    (docs/benchmarks/ggik_local_solver.md), so sampling only slows the refine down;
     ``seeds="ggik"`` starts from the model's samples all the same.
 
     Args:
