@@ -8,8 +8,10 @@ and its errors, never an exception).
 
 Speed: the solver works on "structure of arrays" tensors (one row per matrix entry, the batch in
 the last dimension) so each operation is one vectorised kernel over all active problems, fixed
-link transforms are applied with their zero entries skipped, the 6x6 damped normal equations are
-solved by an unrolled Cholesky, and converged problems leave the active set.
+link transforms are applied with their zero and unit entries skipped, the 6x6 damped normal
+equations are solved by a Cholesky over whole columns, and converged problems leave the active
+set. :func:`solve_restarts` spends the seeds where they pay: short waves of few random seeds
+first, longer and wider ones only for the goals still unsolved.
 """
 
 from __future__ import annotations
