@@ -9,6 +9,7 @@ batches of ``max_graphs`` graphs when that bounds the memory (:func:`sample_solu
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -17,7 +18,9 @@ from robossl.validation import PositiveInt, validated
 from robossl_ggik import graph as graphs
 from robossl_ggik import kinematics as kin
 from robossl_ggik.graph import graph_batch
-from robossl_ggik.model import GGIK
+
+if TYPE_CHECKING:  # the networks (and Lightning) load only where a model is used
+    from robossl_ggik.model import GGIK
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,15 @@ def select_best(robot, q: torch.Tensor, goals: torch.Tensor, keep: int) -> Solut
         return torch.gather(t, 1, idx)
 
     return Solutions(take(q), take(pos_err), take(rot_err), take(pose_err))
+
+
+def check_model(model) -> None:
+    """Reject anything but a GGIK model (the annotation cannot check it: the model module is
+    imported here, on use, so that refining from random seeds never loads the networks)."""
+    from robossl_ggik.model import GGIK
+
+    if not isinstance(model, GGIK):
+        raise ConfigError(f"model must be a robossl_ggik GGIK model, got {type(model).__name__}")
 
 
 def check_keep(num_samples: int, keep: int) -> None:
@@ -112,6 +124,7 @@ def sample_solutions(
     ``max(1, max_graphs // num_samples)`` goals per pass (the dense EGNN holds N^2 messages
     of width ``hidden`` per graph). None: all goals in one pass.
     """
+    check_model(model)
     check_keep(num_samples, keep)
     step = goals.shape[0] if max_graphs is None else max(1, max_graphs // num_samples)
     parts = [

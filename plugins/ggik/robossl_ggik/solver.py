@@ -11,7 +11,7 @@ Without ``model`` or ``checkpoint`` the shipped model of the robot is used
 from __future__ import annotations
 
 import os
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import torch
 
@@ -21,8 +21,16 @@ from robossl_ggik import kinematics as kin
 from robossl_ggik import robots as robots_mod
 from robossl_ggik.checkpoints import load_model, shipped_checkpoint
 from robossl_ggik.local_solver import WAVES, solve_restarts
-from robossl_ggik.model import GGIK
-from robossl_ggik.sampling import Solutions, check_keep, sample_solutions, select_best
+from robossl_ggik.sampling import (
+    Solutions,
+    check_keep,
+    check_model,
+    sample_solutions,
+    select_best,
+)
+
+if TYPE_CHECKING:  # the networks (and Lightning) load only where a model is used
+    from robossl_ggik.model import GGIK
 
 __all__ = ["solve"]
 
@@ -86,8 +94,10 @@ def solve(
     robot = _as_robot(robot)
     goals = _as_goals(goals)
     check_keep(num_samples, keep)
-    if model is not None and checkpoint is not None:
-        raise ConfigError("give solve() a model or a checkpoint, not both")
+    if model is not None:
+        check_model(model)
+        if checkpoint is not None:
+            raise ConfigError("give solve() a model or a checkpoint, not both")
     if refine and seeds == "random":
         if checkpoint is not None:
             load_model(checkpoint)  # a bad path is an error even where the model is not used

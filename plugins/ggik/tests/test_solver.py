@@ -104,3 +104,24 @@ def test_bad_inputs_are_named(ckpt, panda):
         robossl_ggik.solve(panda, good, checkpoint="/nonexistent.ckpt")
     with pytest.raises(ConfigError, match="robot"):
         robossl_ggik.solve(42, good, checkpoint=ckpt)
+
+
+def test_refine_from_random_seeds_loads_no_networks():
+    """Only sampling needs the model code (and Lightning): a fresh interpreter shows it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, robossl_ggik\n"
+        "from robossl_ggik import robots\n"
+        "r = robots.get('panda')\n"
+        "robossl_ggik.solve(r, r.fk(r.sample(2)), keep=2, refine=True)\n"
+        "print('robossl_ggik.model' in sys.modules, 'lightning' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+
+
+def test_a_model_that_is_not_ggik_is_named(panda):
+    with pytest.raises(ConfigError, match="model must be"):
+        robossl_ggik.solve(panda, torch.eye(4, dtype=torch.float64), model=42)
