@@ -44,6 +44,15 @@ def test_dish_rack_experiment_has_the_dissertations_sizes(composed):
     assert cfg.trainer.accelerator == "gpu"
 
 
+def test_table51_cpu_sweep_shares_one_demo_set_per_noise_setting(composed):
+    # The three training seeds of a Table 5.1 row must read the same collected demos.
+    a = composed("experiment=pvp/table51_cpu", "seed=0", "model.head=gaussian")
+    b = composed("experiment=pvp/table51_cpu", "seed=2", "dataset.noise=false")
+    assert a.dataset.data_seed == b.dataset.data_seed == 0
+    assert a.dataset.noise and not b.dataset.noise and a.model.head == "gaussian"
+    assert list(a.evaluators) == ["placing"] and a.trainer.accelerator == "cpu"
+
+
 def _robossl(tmp_path, *overrides: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "ROBOSSL_CACHE": str(tmp_path / "cache"), "MUJOCO_GL": "egl"}
     return subprocess.run(

@@ -1,0 +1,41 @@
+# @package _global_
+# Table 5.1 (section 5.4.2) at a size two CPU cores run in about 40 minutes: 32 PvP
+# demonstrations at 64x64 (one set with and one without noise augmentation, each collected
+# once: data_seed is fixed, so the three training seeds share it), ResNet18 at width 16,
+# 30 epochs, 8 placing rollouts per model from non-goal initial states. The paper's sizes
+# (128 demos at 128x128, width 64, 30 rollouts) are experiment=pvp/dish_rack on a GPU.
+#   robossl -m experiment=pvp/table51_cpu model.head=gaussian,gmm dataset.noise=true,false seed=0,1,2 \
+#       hydra/launcher=joblib hydra.launcher.n_jobs=3
+#   robossl report outputs/multirun/<stamp> --metric eval/placing --sort model.head
+defaults:
+  - override /simulator: pvp_dish_rack
+  - override /dataset: pvp_demos
+  - override /model: pvp_bc
+  - override /trainer: cpu
+  - override /evaluators: [pvp_placing]
+
+simulator:
+  image_size: 64
+
+dataset:
+  num_demos: 32
+  noise: true
+  data_seed: 0
+  batch_size: 16
+  num_workers: 0
+
+model:
+  head: gmm
+  width: 16
+  hidden: [256, 256]
+  lr: 1.0e-3
+
+trainer:
+  max_epochs: 30
+
+evaluators:
+  placing: {num_rollouts: 8, max_steps: 30}
+
+threads: 1
+monitor: val/loss
+optimized_metric: eval/placing/success_rate
