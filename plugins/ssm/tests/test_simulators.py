@@ -141,3 +141,27 @@ def test_velocity_reacher_holds_the_wrist_inside_its_limit():
     assert max(wrist) == pytest.approx(limit, abs=0.02)
     assert max(wrist) <= limit + 0.01
     env.close()
+
+
+@pytest.mark.parametrize(
+    "experiment, mode, seconds", [("reacher", "torque", 0.1), ("reacher_velocity", "velocity", 0.5)]
+)
+def test_reacher_experiments_compose_their_control_and_the_mpc_protocols(experiment, mode, seconds):
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    try:
+        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
+            cfg = compose("config", overrides=[f"experiment=ssm/{experiment}"])
+    finally:
+        GlobalHydra.instance().clear()
+    kwargs = OmegaConf.to_container(cfg.simulator)
+    assert kwargs.pop("name") == "reacher"
+    env = make_reacher(**kwargs)
+    assert env.control_timestep() == pytest.approx(seconds)
+    assert kwargs.get("control_mode", "torque") == mode
+    env.close()
+    mpc = cfg.evaluators.mpc
+    assert list(mpc.settings[0]) == [0, 0] and list(mpc.alternate) == [2, 2]
+    assert (mpc.steps, mpc.horizon) == (24, 9)
