@@ -1,6 +1,6 @@
 """PhotoBot from the command line: train the offline DINO backbone on the project's renders.
 
-``robossl photobot train-dino --out dino_tiny.pt --images 240 --steps 3000 --size 64``
+``robossl photobot train-dino --out dino_tiny.pt --images 600 --size 96 --width 128``
 renders ``--images`` studio photos (:func:`~robossl_photobot.gallery.generate_gallery`,
 seeded), trains a ViT with the DINO objective on them
 (:func:`~robossl_photobot.dino.train_dino`) and writes the teacher with
@@ -49,6 +49,8 @@ def _train_dino(args: argparse.Namespace) -> int:
         raise ConfigError("--width must be at least 1")
     if not args.lr > 0:
         raise ConfigError("--lr must be positive")
+    if not 0 < args.teacher_temp < 1:
+        raise ConfigError(f"--teacher-temp {args.teacher_temp}: need a temperature in (0, 1)")
     if not 0 <= args.hue <= 1:
         raise ConfigError(f"--hue {args.hue}: need a share of +-180 degrees in [0, 1]")
     for name in ("global_scale", "local_scale"):
@@ -67,7 +69,7 @@ def _train_dino(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     images = _renders(args)
-    rendered = time.perf_counter()
+    rendered, cpu = time.perf_counter(), time.process_time()
     print(f"{len(images)} renders of {images.shape[1]} x {images.shape[2]} px", flush=True)
     model, history = train_dino(
         images,
@@ -81,9 +83,10 @@ def _train_dino(args: argparse.Namespace) -> int:
         global_scale=tuple(args.global_scale),
         local_scale=tuple(args.local_scale),
         hue=args.hue,
+        teacher_temp=args.teacher_temp,
         log_every=max(1, args.steps // 10),
     )
-    trained = time.perf_counter()
+    trained, cpu = time.perf_counter(), time.process_time() - cpu
     tail = slice(-max(1, args.steps // 10), None)
     summary = {
         "checkpoint": str(out),
@@ -100,6 +103,7 @@ def _train_dino(args: argparse.Namespace) -> int:
         "teacher_usage_last": round(float(np.mean(history["usage"][tail])), 1),
         "render_s": round(rendered - start, 1),
         "train_s": round(trained - rendered, 1),
+        "train_cpu_s": round(cpu, 1),
     }
     fd, tmp_path = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
     os.close(fd)
@@ -173,7 +177,10 @@ def _parser() -> argparse.ArgumentParser:
         help="area share of the image a local crop covers",
     )
     train.add_argument(
-        "--hue", type=float, default=1.0, help="hue jitter, share of +-180 degrees (0: none)"
+        "--hue", type=float, default=0.0, help="hue jitter, share of +-180 degrees (0: none)"
+    )
+    train.add_argument(
+        "--teacher-temp", type=float, default=0.04, help="teacher softmax temperature"
     )
     train.add_argument("--variant", default="tiny", help="ViT variant (robossl_photobot.vit)")
     train.add_argument(

@@ -124,13 +124,14 @@ _YIQ = torch.tensor([[0.299, 0.587, 0.114], [0.596, -0.274, -0.322], [0.211, -0.
 _RGB = torch.linalg.inv(_YIQ)
 
 
-def _jitter_colour(crops: Tensor, gen: torch.Generator, hue: float = 1.0, p: float = 0.8) -> Tensor:
+def _jitter_colour(crops: Tensor, gen: torch.Generator, hue: float = 0.0, p: float = 0.8) -> Tensor:
     """With probability ``p`` per crop: brightness, contrast and saturation x U(0.6, 1.4)
     and a hue turn of U(-180, 180) x ``hue`` degrees; then grey with probability 0.2.
 
-    Hue turns of up to the full circle because a studio scene's walls, table and object
-    instances change colour wholesale from one scene to the next: what stays is shape and
-    layout, so that is what the features must carry for cross-scene matches.
+    Hue turns (up to the full circle) because a studio scene's walls, table and object
+    instances change colour wholesale from one scene to the next, and what stays is shape
+    and layout. Off by default: within the CPU budget they leave the teacher near uniform
+    (docs/results/photobot.md, the training tries).
     """
     b = crops.shape[0]
     u = torch.rand(b, 6, generator=gen)
@@ -182,7 +183,7 @@ def multi_crop(
     local_crops: int,
     global_scale: tuple[float, float] = (0.4, 1.0),
     local_scale: tuple[float, float] = (0.05, 0.4),
-    hue: float = 1.0,
+    hue: float = 0.0,
 ) -> list[Tensor]:
     """Two global crops (``global_scale`` of the area) then ``local_crops`` local ones,
     colour-jittered with hue turns up to ``hue`` x 180 degrees.
@@ -216,7 +217,8 @@ class DinoTrainer:
     local_crops: int = 4
     global_scale: tuple[float, float] = (0.4, 1.0)
     local_scale: tuple[float, float] = (0.05, 0.4)
-    hue: float = 1.0
+    hue: float = 0.0
+    teacher_temp: float = 0.04
     total_steps: int | None = None
     warmup: float = 0.1
     seed: int = 0
@@ -230,7 +232,7 @@ class DinoTrainer:
             {"backbone": self.backbone, "head": DinoHead(dim, self.out_dim)}
         )
         self.teacher = copy.deepcopy(self.student).requires_grad_(False)
-        self.loss = DinoLoss(self.out_dim)
+        self.loss = DinoLoss(self.out_dim, teacher_temp=self.teacher_temp)
         self.optimizer = torch.optim.AdamW(
             self.student.parameters(), lr=self.lr, weight_decay=self.weight_decay
         )
