@@ -25,12 +25,14 @@ __all__ = ["LatentMPC", "PlanResult"]
 
 @dataclass(frozen=True)
 class PlanResult:
-    """A solved plan: ``controls (H, m)``, iterations used, whether it converged, cost."""
+    """A solved plan: ``controls (H, m)``, iterations used, whether it converged, cost, and
+    ``states (H+1, n)``, the latent path the last QP's linearisation predicts for it."""
 
     controls: np.ndarray
     iterations: int
     converged: bool
     cost: float
+    states: np.ndarray
 
 
 class LatentMPC:
@@ -71,7 +73,7 @@ class LatentMPC:
         self._B = [cp.Parameter((dim_z, dim_u)) for _ in range(horizon)]
         self._z0, self._goal = cp.Parameter(dim_z), cp.Parameter(dim_z)
         self._u = cp.Variable((horizon, dim_u))
-        z = cp.Variable((horizon + 1, dim_z))
+        self._z = z = cp.Variable((horizon + 1, dim_z))
         cons = [z[0] == self._z0, cp.abs(self._u) <= u_max]
         cost = 0
         for t in range(horizon):
@@ -94,6 +96,7 @@ class LatentMPC:
             A :class:`PlanResult`; ``controls[0]`` is the control to apply.
         """
         plan = np.zeros((self.horizon, self.dim_u)) if initial is None else np.array(initial)
+        states = np.full((self.horizon + 1, self._z.shape[1]), np.nan)
         self._z0.value = belief.mean[0].double().cpu().numpy()
         self._goal.value = goal.double().cpu().numpy().reshape(-1)
         converged, it = False, 0
@@ -106,13 +109,13 @@ class LatentMPC:
             self._problem.solve(warm_start=True)
             if self._u.value is None:  # solver failure: keep the last feasible plan
                 break
-            new = np.asarray(self._u.value)
+            new, states = np.asarray(self._u.value), np.asarray(self._z.value)
             change = float(np.abs(new - plan).max())
             plan = new
             if change < self.tol:
                 converged = True
                 break
-        return PlanResult(plan, it, converged, float(self._problem.value or np.nan))
+        return PlanResult(plan, it, converged, float(self._problem.value or np.nan), states)
 
     @staticmethod
     def shift(plan: np.ndarray) -> np.ndarray:

@@ -287,6 +287,9 @@ def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
         assert joints == pytest.approx(metrics[f"{w}/No1_D2/cost"])
         assert metrics[f"{w}/No0_D0/goal_dist_start"] > 0.0
         assert metrics[f"{w}/No0_D0/planned_goal_dist"] > 0.0
+        assert metrics[f"{w}/No0_D0/qp_goal_dist"] > 0.0
+        assert metrics[f"{w}/No0_D0/drift_goal_dist"] > 0.0
+        assert 0.0 <= metrics[f"{w}/No0_D0/converged"] <= 1.0
         # the arm moves under the controls, so holding the current frame has an error
         assert metrics[f"{w}/No0_D0/static_se"] > 0.0 and metrics[f"{w}/No0_D0/model_se"] > 0.0
     assert metrics["zero_control/cost"] > 0

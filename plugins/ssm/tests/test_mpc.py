@@ -53,6 +53,11 @@ def test_unconstrained_plan_matches_closed_form():
     np.testing.assert_allclose(result.controls, _closed_form(A, B, z0, goal, 6), atol=1e-4)
     # constant matrices: the second linearisation reproduces the first plan
     assert result.converged and result.iterations == 2 and system.calls == 2
+    # the QP's predicted path is the linear system's response to the plan
+    z = z0
+    for t in range(6):
+        z = A @ z + B @ result.controls[t]
+        np.testing.assert_allclose(result.states[t + 1], z, atol=1e-4)
 
 
 def test_control_bounds_hold_and_bind():

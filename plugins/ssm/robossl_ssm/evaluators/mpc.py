@@ -31,6 +31,10 @@ Beside the cost, every episode records why a weighting helps or not:
   same trial.
 - ``planned_goal_dist``: ``||z - z_goal||`` at the end of each step's plan, as the model
   predicts it (what the planner believes it achieves; against ``goal_dist_end``, what it got).
+  ``qp_goal_dist`` is the same as the last QP's linearisation predicts it (the two differ
+  when the linearise-and-solve iteration has not settled; ``converged`` is the share of steps
+  where it did), ``drift_goal_dist`` the same under ``u = 0`` (where the model drifts on its
+  own: the velocity reacher's true dynamics stand still).
 - ``model_se`` / ``static_se``: the model's open-loop prediction error over the MPC horizon,
   in the image space the goal lives in. From each step's belief the model is rolled ``T``
   steps with the controls actually applied and decoded; ``model_se`` is the mean squared error
@@ -90,6 +94,9 @@ DIAGNOSTICS = (
     "goal_dist_start",
     "goal_dist_end",
     "planned_goal_dist",
+    "qp_goal_dist",
+    "drift_goal_dist",
+    "converged",
     "saturation",
     "model_se",
     "static_se",
@@ -304,11 +311,17 @@ class MPCTracking:
         spec = env.action_spec()
         dist_start = float((belief.mean[0] - goal_z).norm())
         saturated, planned, beliefs, applied, seen = [], [], [], [], [frames[-1]]
+        drift, qp, converged = [], [], []
         for k in range(self.steps):
             result = mpc.plan(model, belief, goal_z, plan)
             controls = torch.as_tensor(result.controls, dtype=belief.mean.dtype)[None]
             plan_end = model.linearize_plan(belief, controls)[2][0, -1]
             planned.append(float((plan_end - goal_z).norm()))
+            drift_end = model.linearize_plan(belief, torch.zeros_like(controls))[2][0, -1]
+            drift.append(float((drift_end - goal_z).norm()))
+            qp_end = torch.as_tensor(result.states[-1], dtype=goal_z.dtype)
+            qp.append(float((qp_end - goal_z).norm()))
+            converged.append(float(result.converged))
             beliefs.append(belief)
             u = np.clip(result.controls[0], spec.minimum, spec.maximum)
             applied.append(u)
@@ -342,6 +355,9 @@ class MPCTracking:
             "goal_dist_start": dist_start,
             "goal_dist_end": float((belief.mean[0] - goal_z).norm()),
             "planned_goal_dist": float(np.mean(planned)),
+            "qp_goal_dist": _mean(qp),
+            "drift_goal_dist": float(np.mean(drift)),
+            "converged": float(np.mean(converged)),
             "saturation": float(np.mean(saturated)),
             **self._open_loop_errors(model, beliefs, np.stack(applied), torch.stack(seen)),
         }
