@@ -184,7 +184,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     train.add_argument("--variant", default="tiny", help="ViT variant (robossl_photobot.vit)")
     train.add_argument(
-        "--renders", default=None, help="folder to keep the renders in and reuse them from"
+        "--renders",
+        default=None,
+        help="folder to keep the renders in and reuse them from (as made: --seed then "
+        "seeds the training only)",
     )
     return parser
 
