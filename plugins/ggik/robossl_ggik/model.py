@@ -47,7 +47,10 @@ before it when absent, so old checkpoints and the shipped weights load unchanged
   moves far. ``anchors`` adds, per node, a learnt combination of the five anchor vectors
   ``x, y, q0, pn, qn`` relative to p0 (coefficients from the node's final features, a
   normally initialised head): equivariant, since the anchors move with the problem, and
-  able to place a node anywhere from the first step.
+  able to place a node anywhere from the first step. Measured at equal compute it lowers
+  the prior-sample error by using the latent less (half the KL, less than half the
+  distinct solutions) and fits the loss no faster, so the paper experiments keep ``egnn``
+  (docs/results/ggik_training.md, "Decoder output at equal compute").
 
 The training batch is a mapping of dense tensors named as the fields of
 ``robossl_ggik.graph.DistanceGraph`` (see :func:`robossl_ggik.graph.graph_batch`).

@@ -34,6 +34,8 @@ def test_paper_experiments_use_the_authors_architecture(composed, name):
     m = composed(f"experiment=ggik/{name}").model
     assert (m.hidden, m.mlp_hidden, m.num_layers) == (64, 128, 5)
     assert m.node_types == "dissertation" and m.latent_dim == 16 and m.num_components == 16
+    if name in ("panda", "multi_robot"):  # the decoder-output ablation's choice
+        assert m.output == "egnn" and m.coord_gain == 1e-3 and m.beta == 1.0
 
 
 def test_the_paper_panda_model_builds_at_the_authors_widths(composed):

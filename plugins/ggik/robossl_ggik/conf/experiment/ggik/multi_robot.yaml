@@ -28,6 +28,8 @@ model:
   mlp_hidden: 128
   num_layers: 5
   node_types: dissertation
+  output: egnn               # the decoder-output ablation's choice (ggik_training.md)
+  coord_gain: 1.0e-3
   beta: 1.0
   beta_start: 1.0e-3
   beta_warmup_steps: 100000  # 5 epochs of 20,000 steps

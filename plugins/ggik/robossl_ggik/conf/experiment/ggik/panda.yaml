@@ -30,6 +30,8 @@ model:
   mlp_hidden: 128
   num_layers: 5
   node_types: dissertation
+  output: egnn               # the decoder-output ablation's choice (ggik_training.md)
+  coord_gain: 1.0e-3
   beta: 1.0
   beta_start: 1.0e-3
   beta_warmup_steps: 20000   # 5 epochs of 4,000 steps (panda)
