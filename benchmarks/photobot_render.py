@@ -4,8 +4,9 @@
 geoms to segment ids; the baseline is one plain ``mujoco.Renderer`` RGB render of the same
 compiled model and camera in the same run, so the overhead of the view over MuJoCo itself
 reads directly. Best of ``--repeats`` after a warm-up (see ``timing.best_time``); the
-``move`` row is one ``move_camera`` (GGIK sampling + refinement + collision checks), timed
-after the model has loaded.
+``move`` row is one ``move_camera`` (``robossl_ggik.solve`` with ``refine=True``: random-seed
+restarts of the batched local solver, then joint-limit and collision checks), timed after a
+first move has warmed it up.
 
     MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/photobot_render.py
     MUJOCO_GL=egl .venv/bin/python benchmarks/photobot_render.py --sizes 128,480 --repeats 20
@@ -59,13 +60,13 @@ def main() -> None:
             f"{view_s / raw_s:5.2f}"
         )
     task, physics = env.task, env.physics
-    task.move_camera(physics, cam.look_at([0.4, 0.1, 1.1], SCENE_CENTRE))  # loads GGIK
+    task.move_camera(physics, cam.look_at([0.4, 0.1, 1.1], SCENE_CENTRE))  # warms the solver up
     targets = [cam.look_at([0.35 + 0.02 * i, -0.1, 1.05], SCENE_CENTRE) for i in range(2)]
     moves = iter(targets * (args.repeats + 2))
     move_s = best_time(lambda: task.move_camera(physics, next(moves)), min(args.repeats, 5))
     move = task.move_camera(physics, targets[0])
     print(
-        f"move_camera: {move_s * 1e3:.0f} ms per move (GGIK 32 samples, refined); "
+        f"move_camera: {move_s * 1e3:.0f} ms per move (solve, refine=True); "
         f"reach error {move.error_m * 1e3:.4f} mm, {move.error_deg:.5f} deg"
     )
 
