@@ -363,6 +363,22 @@ class GGIK(L.LightningModule):
         weight = anchor + self.hparams.rec_gain * (1.0 - anchor)
         return (err * weight * g["node_mask"].to(err.dtype)).sum(-1)
 
+    def elbo(
+        self, recon: torch.Tensor, kl: torch.Tensor, g: Mapping[str, torch.Tensor]
+    ) -> torch.Tensor:
+        """Per-problem ELBO in nats at beta = 1 (Table 4.5's "test ELBO"), whatever ``beta``.
+
+        The likelihood is the one the loss implies at beta = 1: each point is Gaussian with
+        variance ``1 / (2 w)`` per coordinate, ``w = rec_gain`` off the anchors (so the
+        width ``sigma_eps = sqrt(1 / (2 rec_gain))``, 0.224 m at ``rec_gain`` 10) and 1 on
+        them. Then ``log N = -w |e|^2 - 3/2 log(pi / w)`` per node, and the ELBO is their sum
+        over real nodes minus the KL; unlike ``val/loss`` it is comparable across ``beta``.
+        """
+        anchor = g["anchor"].to(recon.dtype)
+        weight = anchor + self.hparams.rec_gain * (1.0 - anchor)
+        log_norm = 1.5 * torch.log(torch.pi / weight) * g["node_mask"].to(recon.dtype)
+        return -(self.reconstruction(recon, g) + log_norm.sum(-1)) - kl
+
     def _step(self, batch: Mapping[str, torch.Tensor], stage: str) -> torch.Tensor:
         out = self(batch)
         rec = self.reconstruction(out["recon"], batch).mean()
@@ -376,6 +392,8 @@ class GGIK(L.LightningModule):
         if stage == "train" and self.hparams.beta_warmup_steps:
             self.log("train/beta", beta, batch_size=bs)
         if stage == "val":
+            elbo = self.elbo(out["recon"], out["kl"], batch).mean()
+            self.log("val/elbo_nats", elbo, batch_size=bs)
             # What inference sees (a prior sample) beside what training fits (the posterior).
             prior_z = out["prior"].sample(1)[0]
             for name, z in (("prior", prior_z), ("posterior", out["mu"])):

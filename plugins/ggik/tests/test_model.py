@@ -131,8 +131,22 @@ def test_lightning_fit_logs_train_and_val_loss(tmp_path):
         enable_model_summary=False,
     )
     trainer.fit(model, datamodule=dm)
-    for key in ("train/loss", "val/loss", "val/prior_point_err"):
+    for key in ("train/loss", "val/loss", "val/prior_point_err", "val/elbo_nats"):
         assert torch.isfinite(trainer.callback_metrics[key])
+
+
+def test_elbo_is_the_gaussian_log_likelihood_at_beta_one_minus_the_kl(batch):
+    torch.manual_seed(0)
+    model = GGIK(hidden=16, num_layers=2, latent_dim=4, beta=1e-3, rec_gain=10.0).eval()
+    with torch.no_grad():
+        out = model(batch)
+        elbo = model.elbo(out["recon"], out["kl"], batch)
+    anchor = batch["anchor"].to(torch.float32)
+    std = (1.0 / (2.0 * (anchor + 10.0 * (1.0 - anchor)))).sqrt()[..., None].expand_as(out["recon"])
+    log_lik = torch.distributions.Normal(out["recon"], std).log_prob(batch["pos"]).sum(-1)
+    expected = (log_lik * batch["node_mask"]).sum(-1) - out["kl"]
+    torch.testing.assert_close(elbo, expected, rtol=1e-5, atol=1e-3)
+    assert elbo.shape == (batch["pos"].shape[0],)
 
 
 def test_chunked_sampling_equals_one_pass(batch):

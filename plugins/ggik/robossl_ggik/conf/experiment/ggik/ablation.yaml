@@ -4,7 +4,9 @@
 # width whose parameter count is closest to the EGNN's (model.match_parameters). The data are
 # the five commercial robots at the individual-robot size (512k problems). Run as a sweep:
 #   robossl -m experiment=ggik/ablation model.backbone=egnn,mpnn,gat,gcn,sage
-# then `robossl report outputs/multirun/<stamp>` tabulates val/loss (the negative ELBO).
+# then `robossl report outputs/multirun/<stamp> --metric val/elbo_nats` tabulates the test
+# ELBO in nats at beta = 1 (likelihood width sqrt(1 / (2 rec_gain)) = 0.224 m off the
+# anchors, GGIK.elbo), beside the accuracy evaluator's columns.
 defaults:
   - override /dataset: ggik_ik_problems
   - override /model: ggik
