@@ -141,7 +141,9 @@ class Studio(composer.Task):
         random_state: draws the scene.
         scene: a preset of :data:`~robossl_photobot.entities.scene.PRESETS`, or None (random).
         emotion: forces the person's emotion category (random scenes then have a person).
-        ik_samples: GGIK samples per camera move.
+        ik_samples: bounds the IK candidates per camera move, ``min(16, ik_samples)``
+            (``keep`` of ``robossl_ggik.solve(refine=True)``, random-seed restarts: no
+            GGIK samples are drawn).
     """
 
     def __init__(
@@ -415,7 +417,9 @@ def make_studio(
         emotion: the person's emotion category (random scenes then always have a person).
         width: image width in pixels (default: ``image_size``).
         fovy: vertical field of view of the arm camera, degrees.
-        ik_samples: GGIK samples per camera move.
+        ik_samples: bounds the IK candidates per camera move, ``min(16, ik_samples)``
+            (``keep`` of ``robossl_ggik.solve(refine=True)``, random-seed restarts: no
+            GGIK samples are drawn).
 
     Returns:
         A :class:`StudioEnvironment`; its ``task`` is the :class:`Studio` with the camera API.

@@ -8,4 +8,4 @@ random_state: 0      # the scene; the same seed gives the same scene
 scene: null          # a preset of Fig 6.7 (mug_and_book, ...) or null for a random scene
 emotion: null        # confident | happy | surprised (forces a person into random scenes)
 fovy: 58.0           # vertical field of view, degrees
-ik_samples: 32       # GGIK samples per camera move
+ik_samples: 32       # IK candidates per camera move: min(16, ik_samples), random-seed restarts
