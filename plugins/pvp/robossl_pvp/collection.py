@@ -29,7 +29,7 @@ import torch
 from robossl.errors import ConfigError
 from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF
 from robossl_pvp.demos import DemoWriter
-from robossl_pvp.grasping import AntipodalPlanner, Grasp, GraspPlanner
+from robossl_pvp.grasping import AntipodalPlanner, Grasp, GraspPlanner, with_pose_error
 from robossl_pvp.motion import (
     Calibration,
     IKFailed,
@@ -117,6 +117,10 @@ class CollectionConfig:
         dropped_distance: the object moved this far in the gripper frame, or a pad lost
             contact: it fell. Smaller slips and pivots are left to the final check (an
             object that turned in the hand ends up misplaced).
+        grasp_noise_t, grasp_noise_deg: the perception error of the planned grasp poses,
+            std per axis in metres and degrees (:func:`~robossl_pvp.grasping.with_pose_error`;
+            0: the exact grasps of the mesh sampler). Drawn from the episode seed's own
+            stream, so it changes no other draw of the episode.
     """
 
     target: str = "plates"
@@ -139,6 +143,19 @@ class CollectionConfig:
     max_regrasp_shift: float = 0.02
     max_grasp_tries: int = 6
     dropped_distance: float = 0.05
+    grasp_noise_t: float = 0.0
+    grasp_noise_deg: float = 0.0
+
+    def __post_init__(self):
+        for name in ("grasp_noise_t", "grasp_noise_deg"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0:
+                raise ConfigError(f"CollectionConfig.{name} must be finite and >= 0, got {value}")
+
+
+#: The stream of an episode seed that the grasp-pose error is drawn from (the episode's
+#: own generator is ``default_rng(seed)``; the kinesthetic baseline uses stream 1).
+_GRASP_ERROR_STREAM = 2
 
 
 @dataclass(frozen=True)
@@ -219,7 +236,7 @@ class Collector:
         self.env.reset()
         timings: dict[str, float] = {}
         try:
-            result = self._cycle(rng, timings)
+            result = self._cycle(rng, seed, timings)
         except MotionFailure as failure:
             result = EpisodeResult(failure.cause, detail=str(failure))
         result.timings = timings
@@ -237,7 +254,7 @@ class Collector:
         self.env.random_state.seed(seed % 2**32)
         self.env.reset()
         try:
-            picked = self._pick(rng, {})
+            picked = self._pick(rng, seed, {})
         except MotionFailure as failure:
             return PickResult(failure.cause, detail=str(failure))
         if isinstance(picked, EpisodeResult):
@@ -245,12 +262,14 @@ class Collector:
         return PickResult(None, picked[0])
 
     # -- phases --------------------------------------------------------------------------
-    def _pick(self, rng: np.random.Generator, timings: dict[str, float]):
+    def _pick(self, rng: np.random.Generator, seed: int, timings: dict[str, float]):
         """Plan, reach, grasp and retrieve: ``(target, readings, retrieval log, attrs)``, or
         the failed episode's :class:`EpisodeResult`."""
         cfg, task, physics = self.config, self.task, self.env.physics
         clock = time.perf_counter()
         grasps = self.planner.plan(task, physics, cfg.target, rng)
+        errors = np.random.default_rng([int(seed), _GRASP_ERROR_STREAM])
+        grasps = with_pose_error(grasps, cfg.grasp_noise_t, cfg.grasp_noise_deg, errors)
         timings["grasp_planning"] = time.perf_counter() - clock
         if not grasps:
             return EpisodeResult("no_grasp", detail=f"no antipodal grasp on {cfg.target!r}")
@@ -283,9 +302,9 @@ class Collector:
             )
         return grasp.target, readings, retrieval, attrs
 
-    def _cycle(self, rng: np.random.Generator, timings: dict[str, float]) -> EpisodeResult:
+    def _cycle(self, rng: np.random.Generator, seed: int, timings: dict) -> EpisodeResult:
         cfg, task, physics = self.config, self.task, self.env.physics
-        picked = self._pick(rng, timings)
+        picked = self._pick(rng, seed, timings)
         if isinstance(picked, EpisodeResult):
             return picked
         target, readings, retrieval, attrs = picked

@@ -24,13 +24,14 @@ one direction the rack leaves free.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
 import trimesh
+from scipy.spatial.transform import Rotation
 
-__all__ = ["AntipodalPlanner", "Grasp", "GraspPlanner"]
+__all__ = ["AntipodalPlanner", "Grasp", "GraspPlanner", "with_pose_error"]
 
 DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -61,6 +62,32 @@ class GraspPlanner(Protocol):
     def plan(self, task: Any, physics: Any, target: str, random_state: Any) -> list[Grasp]:
         """Candidate grasps on the objects ``target`` names, best first (may be empty)."""
         ...
+
+
+def with_pose_error(
+    grasps: list[Grasp], sigma_t: float, sigma_deg: float, rng: np.random.Generator
+) -> list[Grasp]:
+    """The grasps as a perception pipeline would report them: each pose off by its own error.
+
+    The sampler plans on exact meshes and poses, so its grasps close centred on the object;
+    the dissertation's grasps come from Contact-GraspNet on a camera's point cloud and carry
+    the errors of calibration, depth noise and the network (section 5.3.1 lists them),
+    which is what lets a stiff close push a plate against its rack. Each grasp's pose is
+    right-multiplied by a random transform: a translation ``N(0, sigma_t^2 I)`` (metres) and
+    a rotation vector ``N(0, sigma_deg^2 I)`` (degrees), both in the grasp frame (isotropic,
+    so the frame does not change their distribution). ``depth`` stays what was planned: the
+    robot does not know its error. No error (both 0) returns the grasps unchanged and draws
+    nothing.
+    """
+    if sigma_t == 0 and sigma_deg == 0:
+        return list(grasps)
+    out = []
+    for grasp in grasps:
+        error = np.eye(4)
+        error[:3, 3] = rng.normal(0.0, sigma_t, 3)
+        error[:3, :3] = Rotation.from_rotvec(np.radians(rng.normal(0.0, sigma_deg, 3))).as_matrix()
+        out.append(replace(grasp, pose=grasp.pose @ error))
+    return out
 
 
 @dataclass

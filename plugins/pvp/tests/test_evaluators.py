@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
-from robossl_pvp.collection import CAUSES
-from robossl_pvp.evaluators.collection import SETTINGS, ablation_row, bar_figure
+from robossl.errors import ConfigError
+from robossl.validation import check_kwargs
+from robossl_pvp.collection import CAUSES, CollectionConfig
+from robossl_pvp.evaluators.collection import (
+    SETTINGS,
+    CollectionAblation,
+    ablation_row,
+    bar_figure,
+)
 
 
 @pytest.mark.parametrize(("failures", "per_intervention"), [(15, 9), (3, 43), (0, 128)])
@@ -28,3 +37,14 @@ def test_ablation_row_counts_each_cause_and_the_figure_stacks_them():
     heights = sum(p.get_height() for p in axes.patches)
     assert heights == 4 * len(SETTINGS)
     assert [s[1:] for s in SETTINGS] == [(False, False), (False, True), (True, False), (True, True)]
+
+
+@pytest.mark.parametrize("key", ["grasp_noise_t", "grasp_noise_deg"])
+def test_grasp_noise_must_be_finite_and_non_negative(key):
+    where = "evaluators.collection"
+    with pytest.raises(ConfigError, match=f"{where}.{key}"):
+        check_kwargs(CollectionAblation, {key: -0.001}, where)
+    assert check_kwargs(CollectionAblation, {key: 0.003}, where) == {key: 0.003}
+    for bad in (-1.0, math.nan):
+        with pytest.raises(ConfigError, match=f"CollectionConfig.{key}"):
+            CollectionConfig(**{key: bad})

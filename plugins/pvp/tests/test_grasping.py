@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial.transform import Rotation
 
-from robossl_pvp.grasping import AntipodalPlanner
+from robossl_pvp.grasping import AntipodalPlanner, Grasp, with_pose_error
 
 
 def standing_plate(radius=0.1, thickness=0.012):
@@ -55,3 +56,31 @@ def test_flat_plate_has_no_grasp_from_above():
     mesh, _ = standing_plate()
     grasps = AntipodalPlanner().grasps_on_mesh(mesh, np.eye(4), "p", np.random.default_rng(0))
     assert grasps == []
+
+
+def test_zero_pose_error_keeps_the_grasps_and_draws_nothing():
+    mesh, pose = standing_plate()
+    grasps = AntipodalPlanner().grasps_on_mesh(mesh, pose, "p", np.random.default_rng(0))
+    rng = np.random.default_rng(5)
+    state = rng.bit_generator.state
+    assert with_pose_error(grasps, 0.0, 0.0, rng) == grasps
+    assert rng.bit_generator.state == state  # the episode's other draws are unchanged
+
+
+def test_pose_error_has_the_set_scale_in_the_grasp_frame():
+    base = np.eye(4)
+    base[:3, :3] = Rotation.from_euler("xyz", [30, -20, 70], degrees=True).as_matrix()
+    base[:3, 3] = [0.5, 0.1, 0.2]
+    grasp = Grasp(base, 0.012, 0.9, "p", 0.015)
+    noisy = with_pose_error([grasp] * 4000, 0.003, 2.0, np.random.default_rng(1))
+    errors = [np.linalg.inv(base) @ g.pose for g in noisy]
+    shift = np.array([e[:3, 3] for e in errors])
+    turn = np.degrees([Rotation.from_matrix(e[:3, :3]).as_rotvec() for e in errors])
+    np.testing.assert_allclose(shift.std(0), 0.003, rtol=0.06)
+    np.testing.assert_allclose(turn.std(0), 2.0, rtol=0.06)
+    np.testing.assert_allclose(shift.mean(0), 0, atol=2e-4)
+    assert all((g.width, g.depth, g.target) == (0.012, 0.015, "p") for g in noisy)
+    # each grasp gets its own error, reproducibly from the generator
+    assert len({g.pose[0, 3] for g in noisy}) == len(noisy)
+    again = with_pose_error([grasp] * 3, 0.003, 2.0, np.random.default_rng(1))
+    np.testing.assert_array_equal(again[2].pose, noisy[2].pose)

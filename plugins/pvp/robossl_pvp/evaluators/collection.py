@@ -14,7 +14,7 @@ from __future__ import annotations
 from matplotlib.figure import Figure
 
 from robossl.evaluation import EvalContext, require, rng, save_figure, write_table
-from robossl.validation import PositiveInt
+from robossl.validation import NonNegativeFloat, PositiveInt
 from robossl_pvp.collection import CAUSES, CollectionConfig, Collector, episode_seed
 
 __all__ = ["SETTINGS", "CollectionAblation", "ablation_row"]
@@ -71,10 +71,20 @@ class CollectionAblation:
     Args:
         num_episodes: episodes per setting (128 in the dissertation).
         target: the grasp planner's language target.
+        grasp_noise_t, grasp_noise_deg: perception error of the planned grasp poses (std
+            per axis, metres and degrees; ``CollectionConfig``); 0 plans exact grasps, which
+            close centred on the plate and leave CCG nothing to relieve.
     """
 
-    def __init__(self, num_episodes: PositiveInt = 128, target: str = "plates"):
+    def __init__(
+        self,
+        num_episodes: PositiveInt = 128,
+        target: str = "plates",
+        grasp_noise_t: NonNegativeFloat = 0.0,
+        grasp_noise_deg: NonNegativeFloat = 0.0,
+    ):
         self.num_episodes, self.target = num_episodes, target
+        self.grasp_noise = {"grasp_noise_t": grasp_noise_t, "grasp_noise_deg": grasp_noise_deg}
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         """Write ``collection.csv/.md`` and ``collection.png``; return per-setting metrics."""
@@ -83,7 +93,9 @@ class CollectionAblation:
         seeds = [episode_seed(base, k) for k in range(self.num_episodes)]
         rows, metrics = [], {}
         for name, ccg, tr in SETTINGS:
-            config = CollectionConfig(target=self.target, ccg=ccg, tactile_regrasp=tr)
+            config = CollectionConfig(
+                target=self.target, ccg=ccg, tactile_regrasp=tr, **self.grasp_noise
+            )
             collector = Collector(ctx.simulator(), config)
             causes = [collector.collect_episode(seed).cause for seed in seeds]
             row = ablation_row(name, ccg, tr, causes)

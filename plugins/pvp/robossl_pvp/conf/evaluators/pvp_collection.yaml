@@ -4,3 +4,7 @@ collection:
   name: pvp.collection
   num_episodes: 128      # per setting, as the dissertation
   target: plates
+  # Perception error of the planned grasp poses, std per axis (metres, degrees). 0: the
+  # exact mesh grasps, which close centred on the plate, so CCG has no preload to relieve.
+  grasp_noise_t: 0.0
+  grasp_noise_deg: 0.0
