@@ -147,9 +147,20 @@ def load_weights(model: Any, path: str | Path) -> dict[str, Any]:
     except (RuntimeError, KeyError, ValueError) as exc:
         raise ConfigError(
             f"Checkpoint {path} does not fit {type(model).__name__}: {type(exc).__name__}: "
-            f"{str(exc).splitlines()[0]}. Is it a checkpoint of this model with these sizes?"
+            f"{_state_dict_mismatch(exc)}. Is it a checkpoint of this model with these sizes "
+            f"and options (compare the run's .hydra/config.yaml with this one's)?"
         ) from exc
     return checkpoint
+
+
+def _state_dict_mismatch(exc: BaseException, limit: int = 400) -> str:
+    """torch's multi-line ``load_state_dict`` report on one line, cut to ``limit`` characters.
+
+    Its first line names only the model; the missing, unexpected or mis-shaped keys that
+    follow are what tell a user which option differs from the one the checkpoint had.
+    """
+    text = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _unreadable(path: str | Path, exc: BaseException) -> str:

@@ -100,3 +100,24 @@ def test_a_run_without_a_model_fails_before_any_data_is_made(run_in_process, tmp
     with pytest.raises(ConfigError, match="training needs a `model`"):
         run_in_process("dataset=coretest")
     assert not (tmp_path / "cache").exists()
+
+
+def test_a_checkpoint_of_other_options_names_the_keys_that_differ(tmp_path):
+    import lightning as L
+    import torch
+    from torch import nn
+
+    from robossl.checkpoints import load_weights
+
+    class TwoLayers(L.LightningModule):
+        def __init__(self, layers: int):
+            super().__init__()
+            self.net = nn.Sequential(*(nn.Linear(2, 2) for _ in range(layers)))
+
+    path = tmp_path / "other.ckpt"
+    torch.save({"state_dict": TwoLayers(1).state_dict()}, path)
+    with pytest.raises(ConfigError) as info:
+        load_weights(TwoLayers(2), path)
+    message = str(info.value)
+    assert "does not fit TwoLayers" in message and "\n" not in message
+    assert "net.1.weight" in message and "net.1.bias" in message  # the missing keys, by name

@@ -69,8 +69,10 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
         hidden_size: GRU units (256).
         lr: Adam learning rate (3e-4).
         rnn_grad_clip: gradient-norm clip of the transition network (0.5; None: off).
-        weight_norm: weight normalisation on every layer except the GRU (section 3.8), the
-            transition's mixing layer and log-variance head included.
+        weight_norm: weight normalisation on every layer except the GRU (section 3.8).
+        transition_weight_norm: with ``weight_norm``, also normalise the transition's mixing
+            layer and log-variance head (section 3.8: every layer but the GRU); false
+            rebuilds checkpoints saved before these two were normalised.
         window_length: sensor samples per image frame (32 synthetic, 10 MIT).
         proprio_channels: channels of the proprioception window (6 synthetic: tip position
             and velocity; 2 MIT: tip position).
@@ -96,6 +98,7 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
         lr: PositiveFloat = 3e-4,
         rnn_grad_clip: PositiveFloat | None = 0.5,
         weight_norm: bool = True,
+        transition_weight_norm: bool = True,
         window_length: PositiveInt = 32,
         proprio_channels: PositiveInt = 6,
         force_torque_channels: PositiveInt = 6,
@@ -125,7 +128,13 @@ class MultimodalSSM(L.LightningModule, LatentSSM):
             self.window_decoder = WindowDecoder(dim_z, ch, window_length, wn)
             self.window_logvar = nn.Parameter(torch.zeros(ch))
         self.dynamics = MatrixMixture(
-            dim_z, action_dim, None, num_bases, hidden_size, learn_variance=True, weight_norm=wn
+            dim_z,
+            action_dim,
+            None,
+            num_bases,
+            hidden_size,
+            learn_variance=True,
+            weight_norm=wn and transition_weight_norm,
         )
 
     # ----------------------------------------------------------------- interface

@@ -149,6 +149,18 @@ def test_weight_norm_covers_every_layer_but_the_gru():
     assert not any(_weight_normed(m) for m in plain.modules())
 
 
+def test_old_checkpoints_rebuild_with_the_transition_left_unnormalised():
+    """``transition_weight_norm=false`` is the layout saved before the mixing layer and the
+    log-variance head were normalised: all else normalised, those two plain."""
+    old = MultimodalSSM(
+        modalities="VHP", dim_z=4, num_bases=3, hidden_size=16, transition_weight_norm=False
+    )
+    assert not _weight_normed(old.dynamics.weights) and not _weight_normed(old.dynamics.logvar)
+    assert "dynamics.weights.weight" in old.state_dict()
+    convs = [m for m in old.modules() if isinstance(m, torch.nn.Conv2d)]
+    assert convs and all(_weight_normed(m) for m in convs)
+
+
 def test_the_first_prior_is_vague():
     """p(z_1) = N(0, initial_var I) (section 3.3: high uncertainty): with a vaguer prior the
     first posterior follows the image expert more closely, and the KL of step 1 changes."""

@@ -8,7 +8,8 @@ num_bases: 15            # linear base transitions mixed by the GRU
 hidden_size: 256         # GRU units
 lr: 3.0e-4               # Adam
 rnn_grad_clip: 0.5       # gradient-norm clip of the transition network (section 3.8)
-weight_norm: true        # on every layer except the GRU (the mixing layer included)
+weight_norm: true        # on every layer except the GRU
+transition_weight_norm: true  # the mixing layer and log-variance head too (false: checkpoints before 2026-12-15)
 window_length: 32        # proprio / force-torque samples per image frame
 proprio_channels: 6      # tip position and velocity (MIT data: 2, the tip position)
 force_torque_channels: 6 # wrist force and torque (MIT data: 3, fx, fy and the torque about z)
