@@ -71,7 +71,9 @@ def solve(
         refine: polish with the batched local solver.
         checkpoint: a checkpoint path; default: the shipped model for this robot (not
             sampled when ``refine`` starts from random seeds).
-        model: a GGIK model to sample from instead of a checkpoint (an evaluator's).
+        model: a GGIK model to sample from instead of a checkpoint (an evaluator's); like
+            ``checkpoint``, unused when ``refine`` starts from random seeds: pass
+            ``seeds="ggik"`` to refine its samples.
         refine_iters: most local-solver iterations per seed when ``refine`` is set.
         generator: torch generator for reproducible samples and seeds.
         max_graphs: graphs per decoder pass (memory bound); None: all goals in one pass.

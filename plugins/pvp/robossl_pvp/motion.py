@@ -3,7 +3,7 @@
 Section 5.3.1 moves the arm between the viewing pose and the pregrasp pose; here that is a
 joint-space path planned with OMPL (RRTConnect, shortcut-simplified, interpolated densely
 enough for the impedance controller to track), whose goal configuration comes from
-``robossl_ggik.solve`` (GGIK samples polished by its local solver) — a declared dependency,
+``robossl_ggik.solve`` (its batched local solver from random restarts) — a declared dependency,
 the chapter-4 plugin's public entry point.
 
 GGIK's Panda is the DH model: its poses are the flange in the frame of link 0. The
@@ -139,7 +139,8 @@ def solve_ik(
     rot_tol: float = 1e-2,
 ) -> np.ndarray:
     """A collision-free configuration putting the grip site at ``grip_pose``, closest to
-    ``near`` (so the transfer motion stays short) among GGIK's refined solutions.
+    ``near`` (so the transfer motion stays short) among 16 refined IK solutions
+    (``robossl_ggik.solve``: random-seed restarts of its batched local solver).
 
     Raises:
         IKFailed: no solution within ``pos_tol`` metres / ``rot_tol`` radians, inside the
@@ -149,9 +150,7 @@ def solve_ik(
 
     goal = calibration.flange_goal(np.asarray(grip_pose, float))
     generator = torch.Generator().manual_seed(seed)
-    solutions = robossl_ggik.solve(
-        robot, goal, num_samples=32, keep=16, refine=True, generator=generator
-    )
+    solutions = robossl_ggik.solve(robot, goal, keep=16, refine=True, generator=generator)
     q = solutions.q[0]
     ok = (solutions.pos_err[0] < pos_tol) & (solutions.rot_err[0] < rot_tol)
     ok &= robot.within_limits(q)
