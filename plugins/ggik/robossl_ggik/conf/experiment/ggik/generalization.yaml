@@ -23,6 +23,12 @@ model:
   mlp_hidden: 128
   num_layers: 5
   node_types: dissertation
+  beta: 1.0                  # the settled objective, as experiment=ggik/panda
+  beta_start: 1.0e-3
+  beta_warmup_steps: 160000  # 5 epochs of 32,000 steps
+  kl_samples: 128
+
+monitor: val/prior_point_err
 
 trainer:
   max_epochs: 360
