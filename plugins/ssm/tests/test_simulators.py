@@ -165,3 +165,7 @@ def test_reacher_experiments_compose_their_control_and_the_mpc_protocols(experim
     mpc = cfg.evaluators.mpc
     assert list(mpc.settings[0]) == [0, 0] and list(mpc.alternate) == [2, 2]
     assert (mpc.steps, mpc.horizon) == (24, 9)
+    if experiment == "reacher_velocity":  # the dissertation's experiment: section 3.8's settings
+        model = cfg.model
+        assert (model.hidden_size, model.weight_norm, model.rnn_grad_clip) == (256, True, 0.5)
+        assert cfg.dataset.batch_size == 32

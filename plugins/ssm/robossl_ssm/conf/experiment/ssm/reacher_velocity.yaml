@@ -5,3 +5,12 @@
 defaults:
   - ssm/reacher
   - override /simulator: ssm_reacher_velocity
+
+# Section 3.8's settings for the structured model (ssm/reacher predates them).
+dataset:
+  batch_size: 32
+
+model:
+  hidden_size: 256
+  weight_norm: true
+  rnn_grad_clip: 0.5
