@@ -113,3 +113,12 @@ def test_a_config_path_shipped_twice_is_reported_and_refused(colliding_site, tmp
     assert inside.returncode != 0
     assert "shipped by robossl-alpha and robossl-beta" in inside.stderr
     assert not list(tmp_path.rglob("metrics.json"))
+
+
+def test_compose_config_gives_the_cli_config_and_leaves_hydra_clear():
+    from robossl.testing import compose_config
+
+    cfg = compose_config("seed=7", "model=example")
+    assert cfg.seed == 7 and cfg.model.name == "example"
+    assert "hydra" not in cfg and "hydra" in compose_config(hydra_config=True)
+    assert not GlobalHydra.instance().is_initialized()

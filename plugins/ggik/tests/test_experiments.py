@@ -4,25 +4,14 @@ architecture with section 4.3.3's node types, the shipped-model experiment as it
 from __future__ import annotations
 
 import pytest
-from hydra import compose, initialize_config_module
-from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
 from robossl.build import build
+from robossl.testing import compose_config
 from robossl_ggik.checkpoints import read_shipped
 from robossl_ggik.model import saved_architecture
 
 PAPER = ("panda", "multi_robot", "joint_limits", "generalization", "ablation")
-
-
-@pytest.fixture
-def composed():
-    def _compose(*overrides: str):
-        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
-            return compose("config", overrides=list(overrides))
-
-    yield _compose
-    GlobalHydra.instance().clear()
 
 
 def _model(cfg):
@@ -30,30 +19,30 @@ def _model(cfg):
 
 
 @pytest.mark.parametrize("name", PAPER)
-def test_paper_experiments_use_the_authors_architecture(composed, name):
-    m = composed(f"experiment=ggik/{name}").model
+def test_paper_experiments_use_the_authors_architecture(name):
+    m = compose_config(f"experiment=ggik/{name}").model
     assert (m.hidden, m.mlp_hidden, m.num_layers) == (64, 128, 5)
     assert m.node_types == "dissertation" and m.latent_dim == 16 and m.num_components == 16
     if name in ("panda", "multi_robot"):  # the decoder-output ablation's choice
         assert m.output == "egnn" and m.coord_gain == 1e-3 and m.beta == 1.0
 
 
-def test_the_paper_panda_model_builds_at_the_authors_widths(composed):
-    model = _model(composed("experiment=ggik/panda"))
+def test_the_paper_panda_model_builds_at_the_authors_widths():
+    model = _model(compose_config("experiment=ggik/panda"))
     layer = model.decoder.layers[0]
     assert layer.edge_rest[2].out_features == 64 and layer.phi_h[0].out_features == 128
     assert model.hparams.node_types == "dissertation"
 
 
-def test_the_shipped_experiment_keeps_what_the_shipped_models_were_trained_with(composed):
-    cfg = composed("experiment=ggik/shipped")
+def test_the_shipped_experiment_keeps_what_the_shipped_models_were_trained_with():
+    cfg = compose_config("experiment=ggik/shipped")
     model = _model(cfg)  # loads the shipped weights: a mismatch would be a ConfigError
     assert saved_architecture(model.hparams) == saved_architecture(read_shipped("panda")[0])
     assert model.hparams.node_types == "authors" and model.output_head is None
 
 
-def test_the_decoder_output_ablation_trains_the_settled_objective(composed):
-    cfg = composed("experiment=ggik/decoder_output", "model.output=anchors")
+def test_the_decoder_output_ablation_trains_the_settled_objective():
+    cfg = compose_config("experiment=ggik/decoder_output", "model.output=anchors")
     m = cfg.model
     assert m.beta == 1.0 and m.beta_start == 1e-3 and m.beta_warmup_steps > 0
     assert m.node_types == "dissertation" and m.output == "anchors"

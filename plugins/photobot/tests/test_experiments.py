@@ -9,25 +9,13 @@ import os
 import subprocess
 import sys
 
-import pytest
-from hydra import compose, initialize_config_module
-from hydra.core.global_hydra import GlobalHydra
+from robossl.testing import compose_config
 
 EVALUATORS = ["suggestion", "ransac", "keypoints", "view_match"]
 
 
-@pytest.fixture
-def composed():
-    def _compose(*overrides: str):
-        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
-            return compose("config", overrides=list(overrides))
-
-    yield _compose
-    GlobalHydra.instance().clear()
-
-
-def test_quick_experiment_is_cpu_small_and_trains_nothing(composed):
-    cfg = composed("experiment=photobot/quick")
+def test_quick_experiment_is_cpu_small_and_trains_nothing():
+    cfg = compose_config("experiment=photobot/quick")
     assert cfg.fit is False and cfg.model is None
     assert list(cfg.evaluators) == EVALUATORS
     assert cfg.evaluators.suggestion.gallery is None and cfg.evaluators.suggestion.num_images == 12
@@ -36,8 +24,8 @@ def test_quick_experiment_is_cpu_small_and_trains_nothing(composed):
     assert cfg.optimized_metric == "eval/view_match/final/keypoint_error_px"
 
 
-def test_paper_experiment_has_the_dissertations_sizes(composed):
-    cfg = composed("experiment=photobot/paper")
+def test_paper_experiment_has_the_dissertations_sizes():
+    cfg = compose_config("experiment=photobot/paper")
     assert cfg.evaluators.suggestion.num_images == 75
     ransac = cfg.evaluators.ransac
     assert (ransac.steps, ransac.num_pairs, ransac.repeats) == (8, 4, 3)
@@ -45,8 +33,8 @@ def test_paper_experiment_has_the_dissertations_sizes(composed):
     assert list(cfg.evaluators.keypoints.ks) == [10, 20, 30, 40, 50]
 
 
-def test_simulator_config_names_the_studio_entry_point(composed):
-    cfg = composed("simulator=photobot_studio", "simulator.image_size=32")
+def test_simulator_config_names_the_studio_entry_point():
+    cfg = compose_config("simulator=photobot_studio", "simulator.image_size=32")
     assert cfg.simulator.name == "photobot.studio" and cfg.simulator.ik_samples == 32
 
 

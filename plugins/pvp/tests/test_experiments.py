@@ -8,24 +8,13 @@ import os
 import subprocess
 import sys
 
-import pytest
 import torch
-from hydra import compose, initialize_config_module
-from hydra.core.global_hydra import GlobalHydra
+
+from robossl.testing import compose_config
 
 
-@pytest.fixture
-def composed():
-    def _compose(*overrides: str):
-        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
-            return compose("config", overrides=list(overrides))
-
-    yield _compose
-    GlobalHydra.instance().clear()
-
-
-def test_quick_experiment_is_cpu_sized(composed):
-    cfg = composed("experiment=pvp/quick")
+def test_quick_experiment_is_cpu_sized():
+    cfg = compose_config("experiment=pvp/quick")
     assert cfg.simulator.name == "pvp.dish_rack" and cfg.simulator.image_size == 64
     assert cfg.dataset.name == "pvp.demos" and cfg.model.name == "pvp.bc"
     assert cfg.trainer.accelerator == "cpu" and cfg.model.width == 16
@@ -35,8 +24,8 @@ def test_quick_experiment_is_cpu_sized(composed):
     assert cfg.optimized_metric == "eval/placing/success_rate"
 
 
-def test_dish_rack_experiment_has_the_dissertations_sizes(composed):
-    cfg = composed("experiment=pvp/dish_rack", "model.head=gaussian", "dataset.noise=false")
+def test_dish_rack_experiment_has_the_dissertations_sizes():
+    cfg = compose_config("experiment=pvp/dish_rack", "model.head=gaussian", "dataset.noise=false")
     assert cfg.dataset.num_demos == 128 and cfg.simulator.image_size == 128
     assert cfg.model.width == 64 and cfg.model.head == "gaussian" and not cfg.dataset.noise
     assert cfg.evaluators.placing.num_rollouts == 30
@@ -44,10 +33,10 @@ def test_dish_rack_experiment_has_the_dissertations_sizes(composed):
     assert cfg.trainer.accelerator == "gpu"
 
 
-def test_table51_cpu_sweep_shares_one_demo_set_per_noise_setting(composed):
+def test_table51_cpu_sweep_shares_one_demo_set_per_noise_setting():
     # The three training seeds of a Table 5.1 row must read the same collected demos.
-    a = composed("experiment=pvp/table51_cpu", "seed=0", "model.head=gaussian")
-    b = composed("experiment=pvp/table51_cpu", "seed=2", "dataset.noise=false")
+    a = compose_config("experiment=pvp/table51_cpu", "seed=0", "model.head=gaussian")
+    b = compose_config("experiment=pvp/table51_cpu", "seed=2", "dataset.noise=false")
     assert a.dataset.data_seed == b.dataset.data_seed == 0
     assert a.dataset.noise and not b.dataset.noise and a.model.head == "gaussian"
     assert list(a.evaluators) == ["placing"] and a.trainer.accelerator == "cpu"

@@ -6,21 +6,10 @@ from __future__ import annotations
 
 import pytest
 import torch
-from hydra import compose, initialize_config_module
-from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 
 from robossl.build import build
-
-
-@pytest.fixture
-def composed():
-    def _compose(*overrides: str):
-        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
-            return compose("config", overrides=list(overrides))
-
-    yield _compose
-    GlobalHydra.instance().clear()
+from robossl.testing import compose_config
 
 
 def _model(cfg):
@@ -31,8 +20,8 @@ def _weight_normed(module) -> bool:
     return hasattr(module, "parametrizations") and "weight" in module.parametrizations
 
 
-def test_the_pendulum_paper_config_has_section_3_8_settings(composed):
-    cfg = composed("experiment=ssm/pendulum")
+def test_the_pendulum_paper_config_has_section_3_8_settings():
+    cfg = compose_config("experiment=ssm/pendulum")
     assert cfg.dataset.batch_size == 32 and cfg.dataset.episode_length == 32
     m = cfg.model
     assert (m.hidden_size, m.weight_norm, m.rnn_grad_clip) == (256, True, 0.5)
@@ -42,21 +31,21 @@ def test_the_pendulum_paper_config_has_section_3_8_settings(composed):
 
 
 @pytest.mark.parametrize("name", ["pendulum", "quick"])
-def test_pendulum_episodes_hold_fig_3_5s_horizon(composed, name):
-    cfg = composed(f"experiment=ssm/{name}")
+def test_pendulum_episodes_hold_fig_3_5s_horizon(name):
+    cfg = compose_config(f"experiment=ssm/{name}")
     p = cfg.evaluators.prediction
     assert (p.num_condition, p.horizon) == (4, 20)
     assert p.num_condition + p.horizon <= cfg.dataset.episode_length
     assert cfg.evaluators.latent_map.horizon + 4 <= cfg.dataset.episode_length
 
 
-def test_the_multimodal_configs_start_vague_and_weight_norm_the_mixing_layer(composed):
-    model = _model(composed("experiment=ssm/pushing"))
+def test_the_multimodal_configs_start_vague_and_weight_norm_the_mixing_layer():
+    model = _model(compose_config("experiment=ssm/pushing"))
     assert model.hparams.initial_var == 20.0 and _weight_normed(model.dynamics.weights)
 
 
-def test_the_mit_experiment_follows_tables_3_2_and_3_3(composed):
-    cfg = composed("experiment=ssm/mit_pushing", "dataset.root=/data/mit")
+def test_the_mit_experiment_follows_tables_3_2_and_3_3():
+    cfg = compose_config("experiment=ssm/mit_pushing", "dataset.root=/data/mit")
     d, e = cfg.dataset, cfg.evaluators
     assert d.name == "ssm.mit_pushing" and d.max_episodes == 2332 and d.episode_length == 48
     assert list(d.shapes) == ["ellip1", "ellip2", "ellip3"] and len(d.surfaces) == 4

@@ -147,15 +147,11 @@ def test_velocity_reacher_holds_the_wrist_inside_its_limit():
     "experiment, mode, seconds", [("reacher", "torque", 0.1), ("reacher_velocity", "velocity", 0.5)]
 )
 def test_reacher_experiments_compose_their_control_and_the_mpc_protocols(experiment, mode, seconds):
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
 
-    try:
-        with initialize_config_module(config_module="robossl.conf", version_base="1.3"):
-            cfg = compose("config", overrides=[f"experiment=ssm/{experiment}"])
-    finally:
-        GlobalHydra.instance().clear()
+    from robossl.testing import compose_config
+
+    cfg = compose_config(f"experiment=ssm/{experiment}")
     kwargs = OmegaConf.to_container(cfg.simulator)
     assert kwargs.pop("name") == "reacher"
     env = make_reacher(**kwargs)
