@@ -118,7 +118,7 @@ def test_a_config_path_shipped_twice_is_reported_and_refused(colliding_site, tmp
 def test_compose_config_gives_the_cli_config_and_leaves_hydra_clear():
     from robossl.testing import compose_config
 
-    cfg = compose_config("seed=7", "model=example")
-    assert cfg.seed == 7 and cfg.model.name == "example"
+    cfg = compose_config("seed=7", "threads=1")
+    assert cfg.seed == 7 and cfg.threads == 1
     assert "hydra" not in cfg and "hydra" in compose_config(hydra_config=True)
     assert not GlobalHydra.instance().is_initialized()
