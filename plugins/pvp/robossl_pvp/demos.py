@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +43,8 @@ from robossl.errors import ConfigError
 __all__ = ["DemoFile", "DemoWriter", "Episode", "is_valid_demo"]
 
 _PARTIAL = ".partial"
+#: How long a commit waits for a reader to release the file before it gives up (seconds).
+_LOCK_WAIT_S = 30.0
 
 
 def is_valid_demo(index: int, valid_fraction: float) -> bool:
@@ -171,13 +174,23 @@ class DemoWriter:
             data.attrs["failures"] = json.dumps(failures, sort_keys=True)
 
     def _open(self) -> h5py.File:
-        try:
-            return h5py.File(self.path, "a")
-        except OSError as err:
-            raise ConfigError(
-                f"{self.path} is not a readable HDF5 demonstrations file ({err}); move it "
-                "aside or choose another file"
-            ) from None
+        """Open for appending; wait out a reader that holds the file's lock.
+
+        HDF5 locks a file while anyone has it open, so a reader looking at the progress
+        (``DemoFile``, h5ls) would otherwise make the next commit fail and stop collection.
+        """
+        deadline = time.monotonic() + _LOCK_WAIT_S
+        while True:
+            try:
+                return h5py.File(self.path, "a")
+            except OSError as err:
+                if "unable to lock file" in str(err) and time.monotonic() < deadline:
+                    time.sleep(0.05)
+                    continue
+                raise ConfigError(
+                    f"{self.path} is not a readable HDF5 demonstrations file ({err}); move it "
+                    "aside or choose another file"
+                ) from None
 
     def _write_masks(self, f: h5py.File, count: int) -> None:
         names = {"train": [], "valid": []}

@@ -127,3 +127,22 @@ def test_sigkill_keeps_every_committed_episode(tmp_path):
     assert writer.add({"wrist_rgb": np.zeros((1, 64, 64, 3), np.uint8)}, np.zeros((1, 7))) == (
         demos.num_demos
     )
+
+
+def test_a_commit_waits_for_a_reader_of_another_process_to_let_go(tmp_path):
+    # HDF5 locks a file while a process has it open; a reader watching the progress must
+    # delay the next commit, not stop the collection.
+    path = tmp_path / "demos.hdf5"
+    writer = DemoWriter(path, ENV_ARGS)
+    writer.add(*episode(2))
+    hold = (
+        "import sys, time, h5py\n"
+        "with h5py.File(sys.argv[1], 'r'):\n"
+        "    print('open', flush=True)\n"
+        "    time.sleep(1.0)\n"
+    )
+    reader = subprocess.Popen([sys.executable, "-c", hold, str(path)], stdout=subprocess.PIPE)
+    assert reader.stdout.readline().strip() == b"open"
+    assert writer.add(*episode(3)) == 1
+    assert reader.wait(timeout=30) == 0
+    assert DemoFile(path).num_demos == 2
