@@ -345,7 +345,6 @@ class Studio(composer.Task):
         solutions = robossl_ggik.solve(
             self.robot,
             goal,
-            num_samples=self.ik_samples,
             keep=min(16, self.ik_samples),
             refine=True,
             generator=torch.Generator().manual_seed(0),
