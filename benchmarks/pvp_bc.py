@@ -49,7 +49,12 @@ HEADS = ("gmm", "gaussian")
 
 
 def matmul_peak(repeats: int) -> float:
-    """GFLOP/s of a 1024x1024 fp32 matmul: what this core's BLAS reaches on dense work."""
+    """GFLOP/s of a 1024x1024 fp32 matmul: what this core's BLAS reaches on dense work.
+
+    Best of many short (~10 ms) calls, so that one of them falls in a window where the
+    shared core is not taken by another job; measured at the start and the end of the run,
+    and the higher of the two is the peak.
+    """
     a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
     return 2 * 1024**3 / best_time(lambda: a @ b, repeats, warmup=1) / 1e9
 
@@ -163,7 +168,7 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=32, help="training batch (paper config)")
     parser.add_argument("--image-size", type=int, default=128)
     parser.add_argument("--width", type=int, default=64, help="ResNet18 first-stage channels")
-    parser.add_argument("--repeats", type=int, default=5, help="timed training steps (best)")
+    parser.add_argument("--repeats", type=int, default=8, help="timed training steps (best)")
     parser.add_argument("--latency-steps", type=int, default=50)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="tiny sizes: a smoke run")
@@ -180,22 +185,33 @@ def main() -> None:
     warnings.filterwarnings("ignore", message=r"You are trying to `self\.log\(\)`")
     started = time.perf_counter()
 
-    peak = matmul_peak(5)
-    print(
-        f"threads={torch.get_num_threads()} load={os.getloadavg()[0]:.2f} batch={args.batch} "
-        f"frames={3 * NUM_FRAMES}x{args.image_size}x{args.image_size} width={args.width}; "
-        f"1024^2 fp32 matmul peak {peak:.1f} GFLOP/s"
-    )
+    load_start = os.getloadavg()[0]
+    peaks = [matmul_peak(30)]
     batch = synthetic_batch(args.batch, args.image_size)
+    train, steps = [], {}
+    for head in HEADS:
+        step = steps[head] = train_step(make_policy(head, args.width), batch)
+        gflop = flops(step)  # also the warm-up step
+        train.append((head, gflop, best_time(step, args.repeats)))
+    shares = breakdown(steps["gmm"])
+    convs = conv_rates(args.batch, args.image_size, args.width, args.repeats)
+    latencies = [
+        (head, *latency(make_policy(head, args.width), args.image_size, args.latency_steps))
+        for head in HEADS
+    ]
+    peaks.append(matmul_peak(30))
+    peak = max(peaks)  # another job on the core only ever lowers a measurement
+
+    print(
+        f"threads={torch.get_num_threads()} load={load_start:.2f} -> {os.getloadavg()[0]:.2f} "
+        f"batch={args.batch} frames={3 * NUM_FRAMES}x{args.image_size}x{args.image_size} "
+        f"width={args.width}; 1024^2 fp32 matmul {peaks[0]:.1f} GFLOP/s at the start, "
+        f"{peaks[1]:.1f} at the end: peak {peak:.1f}"
+    )
     print("\nTraining step (training_step + zero_grad + backward + Adam step):\n")
     print("| head | batch | ms/step | samples/s | GFLOP/step | GFLOP/s | of matmul peak |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
-    steps = {}
-    for head in HEADS:
-        policy = make_policy(head, args.width)
-        step = steps[head] = train_step(policy, batch)
-        gflop = flops(step)  # also the warm-up step
-        seconds = best_time(step, args.repeats)
+    for head, gflop, seconds in train:
         rate = gflop / seconds
         print(
             f"| {head} | {args.batch} | {1e3 * seconds:.0f} | {args.batch / seconds:.1f} | "
@@ -203,7 +219,6 @@ def main() -> None:
         )
 
     print("\nSelf CPU time of one profiled gmm step by operator class:\n")
-    shares = breakdown(steps["gmm"])
     print("| " + " | ".join(shares) + " |")
     print("|" + " ---: |" * len(shares))
     print("| " + " | ".join(f"{100 * v:.0f}%" for v in shares.values()) + " |")
@@ -211,7 +226,7 @@ def main() -> None:
     print(f"\nEach convolution alone, forward + backward, batch {args.batch}:\n")
     print("| layer (channels @ output side) | GFLOP | ms | GFLOP/s | of matmul peak |")
     print("| --- | ---: | ---: | ---: | ---: |")
-    for name, gflop, seconds in conv_rates(args.batch, args.image_size, args.width, args.repeats):
+    for name, gflop, seconds in convs:
         rate = gflop / seconds
         print(
             f"| {name} | {gflop:.2f} | {1e3 * seconds:.1f} | {rate:.1f} | "
@@ -221,11 +236,9 @@ def main() -> None:
     print(f"\nPolicy step latency (evaluator call, batch 1, {args.latency_steps} calls):\n")
     print("| head | median ms | best ms | GFLOP/call | GFLOP/s at best |")
     print("| --- | ---: | ---: | ---: | ---: |")
-    for head in HEADS:
-        policy = make_policy(head, args.width)
-        median, best, gflop = latency(policy, args.image_size, args.latency_steps)
+    for head, median, best, gflop in latencies:
         print(f"| {head} | {median:.1f} | {best:.1f} | {gflop:.2f} | {gflop / best * 1e3:.1f} |")
-    print(f"\ntotal {time.perf_counter() - started:.0f} s, load={os.getloadavg()[0]:.2f}")
+    print(f"\ntotal {time.perf_counter() - started:.0f} s")
 
 
 if __name__ == "__main__":
