@@ -73,7 +73,19 @@ class TactileSensor:
         self._pad_area = float(4 * self._half.prod())
 
     def read(self, physics) -> TactileReading:
-        """The current reading (contacts as of the last physics step or forward)."""
+        """The reading of the current state, with contact forces solved for that state.
+
+        ``physics.step()`` (dm_control's legacy step) ends with ``mj_step1``: the contacts
+        are detected at the new positions but the constraint forces are the previous
+        step's, laid out for the previous contact list. Whenever the set of pad contacts
+        changes from one step to the next (a pad on an edge or across two faces, where
+        the box-box collider alternates between 8 and 12 points) that mismatch read 0 N
+        on a pad that held a cup at 13 N with the fingers still to 0.01 mm, so a held
+        object counted as dropped and a grasp as empty (measured, docs/results/pvp.md).
+        ``mj_forward`` solves the constraints for the current contacts; the next step
+        recomputes everything it writes, so reading changes no trajectory.
+        """
+        mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
         points = [self._pad_points(physics, pad) for pad in self._pads]
         images = np.zeros((2, self.grid, self.grid), np.float32)
         areas, forces, centroids = np.zeros(2), np.zeros(2), np.full((2, 2), np.nan)

@@ -182,6 +182,24 @@ def test_held_plate_does_not_turn_in_the_hand_while_held_still(env):
     assert turned["objects' own"] > 3.0 and turned["pads'"] < 1.5
 
 
+def test_tactile_reads_a_lifted_plate_at_every_step(env):
+    # physics.step() ends with the contacts of the new positions but the forces of the last
+    # solve; when the pad contacts changed between two steps, the old forces read 0 N on a
+    # pad that held the plate (6 of these 500 steps), and the cycle's checks saw a drop.
+    task, physics = reset(env)
+    before = grasp(task, physics, PLATE, 0.02, COMPLIANT)
+    lifted = task.ee_pose(physics)
+    lifted[2, 3] += 0.1
+    task._set_reference(physics, lifted, 1.0)
+    weakest = []
+    for _ in range(500):
+        task._track(physics, ROTATION_COMPLIANT)
+        physics.step()
+        weakest.append(task.tactile(physics).forces.min())
+    assert task.object_pose(physics, PLATE)[2, 3] - before[2, 3] > 0.09  # lifted, held
+    assert min(weakest) > 10.0, f"{sum(f < 1 for f in weakest)} steps read a pad below 1 N"
+
+
 def test_stiff_grasp_of_an_offset_plate_moves_it_in_the_rack(env):
     moved = {}
     for name, stiffness in (("stiff", STIFF), ("compliant", COMPLIANT)):
