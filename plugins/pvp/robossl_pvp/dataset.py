@@ -41,7 +41,7 @@ from robossl_pvp.demos import DemoFile
 __all__ = ["PvPDemos"]
 
 #: Bump when the collection code changes what is written (invalidates cached entries).
-DATA_VERSION = "3"
+DATA_VERSION = "4"
 NUM_FRAMES = 4
 DEMOS = "demos.hdf5"
 

@@ -10,7 +10,12 @@ contact, a finger opening within the gripper's bounds, and both contact normals 
 friction cone of the contact axis. One more filter is physical: gravity's moment about the
 contact axis must be small, since a two-pad grasp resists turning about that axis only by
 the pads' torsional friction (measured here: a plate held 2-6 cm beside its centre of mass
-pivots 4-7 cm in the hand during a retrieval). Anything with :class:`GraspPlanner`'s
+pivots 4-7 cm in the hand during a retrieval). And the last is the pads' fit: each flat pad
+must lie on the surface across its width (:meth:`AntipodalPlanner.pad_support`). A pad
+pressed on an edge or a convex corner touches a line, which the tactile check reads as no
+area, and tactile regrasping can only move the grasp along the approach axis, so it cannot
+repair it (measured on the table setting's bowl and cup walls: 69-85 % of their grasps put a
+pad across a corner of the faceted wall, docs/results/pvp.md). Anything with :class:`GraspPlanner`'s
 ``plan`` can replace the sampler (a learned planner on the scene's RGB-D render,
 ``task.scene_rgbd``).
 
@@ -104,6 +109,14 @@ class AntipodalPlanner:
             dropped: their approach from above would be nearly along the fingers.
         max_moment_arm: largest horizontal distance (metres) of the object's centre of
             mass from the contact axis, i.e. gravity's moment about it per unit weight.
+        pad_width, pad_length: the finger pad's face across the finger and along the
+            approach (the Panda's pads: 16 x 16 mm).
+        pad_centre: where the pad's centre sits along the approach axis from the grip site
+            (negative: towards the palm; the Panda's is 3.6 mm behind it).
+        contact_tolerance: how far (metres) the surface may fall away from the pad's plane
+            and still touch it: the contacts' compliance, 0.1-0.3 mm deep here (measured).
+        min_pad_support: the share of the pad's width the surface must touch on both pads
+            (:meth:`pad_support`); 0 keeps every grasp.
     """
 
     num_samples: int = 256
@@ -113,6 +126,11 @@ class AntipodalPlanner:
     max_depth: float = 0.03
     max_axis_tilt: float = 60.0
     max_moment_arm: float = 0.015
+    pad_width: float = 0.016
+    pad_length: float = 0.016
+    pad_centre: float = -0.0036
+    contact_tolerance: float = 0.0005
+    min_pad_support: float = 0.5
 
     def plan(self, task: Any, physics: Any, target: str, random_state: Any) -> list[Grasp]:
         """Grasps on the objects ``target`` names, in the world, best score first."""
@@ -157,6 +175,8 @@ class AntipodalPlanner:
             depth = self._depth(world, grasp_pose)
             if depth > self.max_depth:
                 continue
+            if self.pad_support(world, grasp_pose, width) < self.min_pad_support:
+                continue
             score = (min(cos_p, cos_q) - cos_cone) / (1 - cos_cone)
             out.append(Grasp(grasp_pose, width, float(score), name, depth))
         return out
@@ -172,6 +192,36 @@ class AntipodalPlanner:
         pose[:3, :3] = np.column_stack([x, np.cross(z, x), z])
         pose[:3, 3] = centre
         return pose
+
+    def pad_support(self, world: trimesh.Trimesh, grasp_pose: np.ndarray, width: float) -> float:
+        """The share of the pad's width the surface touches, the smaller of the two pads.
+
+        Rays are cast from a grid over each pad's face, along the closing axis from 1 cm
+        outside the contact, as the closing pad sweeps. The pad first touches the nearest
+        hit; the surface touches it where it lies within :attr:`contact_tolerance` of that
+        plane. The extent of those points across the pad (not along the approach axis:
+        how deep the pad reaches is tactile regrasping's to correct) is the support. A flat
+        face gives 1, a concave corner 1 (the pad rests on both faces), a convex corner or a
+        ridge a line (0.1-0.3).
+        """
+        x, y, z, centre = grasp_pose[:3, 0], grasp_pose[:3, 1], grasp_pose[:3, 2], grasp_pose[:3, 3]
+        across = np.linspace(-self.pad_width / 2, self.pad_width / 2, 9)
+        along = self.pad_centre + np.linspace(-self.pad_length / 2, self.pad_length / 2, 5)
+        u, v = (a.ravel() for a in np.meshgrid(across, along))
+        reach = width / 2 + 0.01
+        support = 1.0
+        for side in (1.0, -1.0):
+            origins = centre + side * reach * x + u[:, None] * y + v[:, None] * z
+            directions = np.tile(-side * x, (len(u), 1))
+            hits, rays, _ = world.ray.intersects_location(origins, directions, multiple_hits=False)
+            distance = (hits - origins[rays]) @ (-side * x)
+            near = distance <= reach  # on this side of the grasp's mid-plane
+            if not near.any():
+                return 0.0
+            rays, distance = rays[near], distance[near]
+            touching = u[rays[distance <= distance.min() + self.contact_tolerance]]
+            support = min(support, float(touching.max() - touching.min()) / self.pad_width)
+        return support
 
     def _depth(self, world: trimesh.Trimesh, grasp_pose: np.ndarray) -> float:
         """Distance from the grip site to where the object ends towards the palm (0 when

@@ -1,6 +1,7 @@
 """Antipodal grasps on trimesh meshes and the language target."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -42,13 +43,19 @@ def test_width_bounds_and_friction_cone():
     mesh, pose = standing_plate(thickness=0.09)
     assert AntipodalPlanner().grasps_on_mesh(mesh, pose, "p", np.random.default_rng(0)) == []
     # a prism on a wedge whose faces are 30 degrees apart: outside a cone of atan(0.2)
-    # (11 deg), inside one of atan(1) (45 deg)
+    # (11 deg), inside one of atan(1) (45 deg); the pads' fit is off, since flat pads on
+    # faces 30 degrees apart rest on the wedge's edge
     angle = math.radians(30)
     corners = [[0, 0], [0.05, 0], [0.05 * math.cos(angle), 0.05 * math.sin(angle)]]
     wedge = trimesh.creation.extrude_triangulation(corners, [[0, 1, 2]], 0.05)
     rng = np.random.default_rng(0)
-    assert AntipodalPlanner(friction=0.2).grasps_on_mesh(wedge, np.eye(4), "w", rng) == []
-    assert AntipodalPlanner(friction=1.0).grasps_on_mesh(wedge, np.eye(4), "w", rng)
+    assert (
+        AntipodalPlanner(friction=0.2, min_pad_support=0).grasps_on_mesh(wedge, np.eye(4), "w", rng)
+        == []
+    )
+    assert AntipodalPlanner(friction=1.0, min_pad_support=0).grasps_on_mesh(
+        wedge, np.eye(4), "w", rng
+    )
 
 
 def test_flat_plate_has_no_grasp_from_above():
@@ -84,3 +91,36 @@ def test_pose_error_has_the_set_scale_in_the_grasp_frame():
     assert len({g.pose[0, 3] for g in noisy}) == len(noisy)
     again = with_pose_error([grasp] * 3, 0.003, 2.0, np.random.default_rng(1))
     np.testing.assert_array_equal(again[2].pose, noisy[2].pose)
+
+
+def _wall_grasp(angle: float, height: float = 0.075) -> np.ndarray:
+    """A pinch of the cup's wall from above at ``angle`` about its axis, closing radially."""
+    radial = np.array([math.cos(angle), math.sin(angle), 0.0])
+    pose = np.eye(4)
+    pose[:3, :3] = np.column_stack([radial, np.cross([0, 0, -1.0], radial), [0, 0, -1.0]])
+    pose[:3, 3] = 0.0343 * radial + [0, 0, height]  # mid-wall at a face's centre
+    return pose
+
+
+def test_pad_support_keeps_a_face_and_rejects_a_corner_of_the_cup_wall():
+    from robossl_pvp.entities import Cup
+
+    mesh, planner = Cup("cup").mesh, AntipodalPlanner()
+    corner = math.pi / 12  # the 12-sided wall's first corner, between two faces
+    assert planner.pad_support(mesh, _wall_grasp(0.0), 0.005) == pytest.approx(1.0)
+    assert planner.pad_support(mesh, _wall_grasp(corner), 0.005) < 0.3
+    # a shallow pinch is tactile regrasping's case, not the planner's: support stays full
+    assert planner.pad_support(mesh, _wall_grasp(0.0, height=0.088), 0.005) == pytest.approx(1.0)
+
+
+def test_cup_grasps_all_rest_their_pads_on_the_wall():
+    from robossl_pvp.entities import Cup
+
+    mesh, planner = Cup("cup").mesh, AntipodalPlanner()
+    rng = np.random.default_rng(0)
+    kept = planner.grasps_on_mesh(mesh, np.eye(4), "cup", rng)
+    everything = replace(planner, min_pad_support=0.0).grasps_on_mesh(
+        mesh, np.eye(4), "cup", np.random.default_rng(0)
+    )
+    assert 0 < len(kept) < len(everything)
+    assert all(planner.pad_support(mesh, g.pose, g.width) >= 0.5 for g in kept)

@@ -248,6 +248,27 @@ def test_table_setting_starts_with_bowl_and_cup_in_their_goals():
     assert set(view.masks) == set(task.object_names) and len(task.object_names) == 4
 
 
+def test_thin_cup_wall_is_gripped_with_the_hands_full_force():
+    # The finger gain saturated the 20 N limit only for objects thicker than ~10 mm; the
+    # cup's 5 mm wall was squeezed with 11 N, the bowl's 6 mm with 13 N, and bowls fell.
+    env = make_table_setting(image_size=32, random_state=1)
+    env.reset()
+    task, physics = env.task, env.physics
+    cup = next(o for o in task.objects if o.kind == "cup")
+    pose = task.object_pose(physics, cup.name)
+    grip = np.eye(4)
+    grip[:3, :3] = pose[:3, :3] @ np.array([[1.0, 0, 0], [0, -1, 0], [0, 0, -1]])
+    grip[:3, 3] = pose[:3, :3] @ [0.0343, 0.0, 0.075] + pose[:3, 3]  # mid-wall, a face centre
+    above = grip.copy()
+    above[2, 3] += 0.08
+    task.servo(physics, above, 0, STIFF, duration=0.8, hold=0.2)
+    task.servo(physics, grip, 0, STIFF, duration=0.6, hold=0.3)
+    task.servo(physics, grip, 1, COMPLIANT, duration=0.6)
+    reading = task.tactile(physics)
+    assert reading.coverage > 0.9  # the pads lie flat on the wall's face
+    assert reading.forces.min() > 18.0
+
+
 def test_bad_input_is_one_clear_error(env):
     task, physics = reset(env)
     with pytest.raises(ConfigError, match="red plate"):

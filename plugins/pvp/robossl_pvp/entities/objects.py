@@ -8,9 +8,10 @@ A plate is a convex disc with a chamfered rim (thick in the middle, thin at the 
 shape of a real plate's rim as far as a pinch grasp sees it: a deep grasp squeezes the flat
 faces, a shallow one squeezes the inclined chamfer, whose normals push the plate out of the
 fingers (a wedge), so a shallow grasp slips under load while a deep one holds. Bowls and cups
-are rings of wall boxes on a disc, so the fingers can pinch a wall (a single convex mesh
-would be a solid). Objects carry the contact friction (``priority`` over the finger pads),
-so a plate's friction coefficient is the one its grasp feels.
+are rings of convex wall sectors on a disc, so the fingers can pinch a wall (a single convex
+mesh would be a solid); the sectors tile the ring exactly, its faces flat between the
+corners of a regular polygon. Objects carry the contact friction (``priority`` over the
+finger pads), so a plate's friction coefficient is the one its grasp feels.
 """
 
 from __future__ import annotations
@@ -84,12 +85,12 @@ class PvpObject(composer.Entity):
         self._parts.append(part)
         return geom
 
-    def _add_box(self, half_size, pos, yaw: float, mass: float, friction: float):
-        quat = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
-        transform = trimesh.transformations.rotation_matrix(yaw, [0, 0, 1])
-        transform[:3, 3] = pos
-        part = trimesh.creation.box(extents=2 * np.asarray(half_size), transform=transform)
-        self._add_geom(part, mass, friction, type="box", size=half_size, pos=pos, quat=quat)
+    def _add_mesh(self, name: str, part: trimesh.Trimesh, mass: float, friction: float):
+        """A convex mesh geom of ``part`` (object frame)."""
+        asset = self._mjcf_root.asset.add(
+            "mesh", name=name, vertex=part.vertices.ravel(), face=part.faces.ravel()
+        )
+        self._add_geom(part, mass, friction, type="mesh", mesh=asset)
 
     def _add_disc(self, radius: float, half_height: float, z: float, mass, friction):
         part = trimesh.creation.cylinder(radius=radius, height=2 * half_height, sections=32)
@@ -167,16 +168,22 @@ class Coaster(PvpObject):
 
 
 def _ring(obj: PvpObject, radius, height, wall, mass, friction, segments) -> None:
-    """Walls of ``segments`` boxes around a bottom disc; the frame's origin is the bottom."""
+    """Walls of ``segments`` convex sectors around a bottom disc; the frame's origin is the
+    bottom. Sector ``k`` spans the angles between the polygon's corners ``k +- 1/2`` (so its
+    faces' centres lie at ``2 pi k / segments``), outer corners at ``radius``, inner ones at
+    ``radius - wall``. Overlapping boxes (the earlier walls) stuck each box's corner 1.1-1.3
+    mm out past its neighbour's face, where the outer pad of most wall grasps rested on a
+    line (docs/results/pvp.md)."""
     bottom = 0.004
     obj._add_disc(radius, bottom / 2, bottom / 2, mass * 0.3, friction)
-    chord = 2 * radius * np.tan(np.pi / segments) + wall  # boxes overlap at the corners
-    for yaw in np.linspace(0, 2 * np.pi, segments, endpoint=False):
-        centre = (radius - wall / 2) * np.array([np.cos(yaw), np.sin(yaw)])
-        obj._add_box(
-            [wall / 2, chord / 2, height / 2],
-            [centre[0], centre[1], height / 2],
-            yaw,
-            mass * 0.7 / segments,
-            friction,
+    step = 2 * np.pi / segments
+    for k in range(segments):
+        angles = step * (k + np.array([-0.5, 0.5]))
+        ring = np.column_stack([np.cos(angles), np.sin(angles)])
+        corners = np.concatenate([ring * radius, ring * (radius - wall)])
+        vertices = np.concatenate(
+            [np.column_stack([corners, np.full(4, z)]) for z in (0.0, height)]
+        )
+        obj._add_mesh(
+            f"wall_{k}", trimesh.Trimesh(vertices).convex_hull, mass * 0.7 / segments, friction
         )

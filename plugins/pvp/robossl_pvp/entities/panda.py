@@ -10,7 +10,10 @@ files as shipped, each for a physical reason:
   on an object pushes the object towards its centre line, which a stiff arm resists;
 * the finger position gains are raised so a closed command saturates the actuators' 20 N
   force limit whatever the object's thickness (robosuite's gain gives ~6 N on a 12 mm plate:
-  too little to hold it), so the grip force is a constant of the hand, not of the object;
+  too little to hold it), so the grip force is a constant of the hand, not of the object:
+  20 N from 2 mm up (a gain of 4000 N/m reached it only from ~10 mm: the table setting's
+  5-6 mm cup and bowl walls were squeezed with 11-13 N and bowls fell; plates are >= 10 mm,
+  so their grasps are unchanged, the failure-physics tests to the 0.01 mm);
 * the finger pads keep the only contacts with objects (the finger meshes behind them
   collide with the scene but not with objects, see :data:`OBJECT_CONTYPE`), so everything
   that holds an object is what the tactile image sees;
@@ -34,7 +37,7 @@ OBJECT_CONTYPE = 2
 #: A home configuration above the table with the gripper pointing down.
 HOME_QPOS = np.array([0.0, -0.25, 0.0, -2.3, 0.0, 2.05, np.pi / 4])
 
-_FINGER_KP = 4000.0
+_FINGER_KP = 20000.0
 _FINGER_OPEN = 0.04  # joint travel of each finger, metres
 
 
