@@ -33,6 +33,19 @@ def test_dish_rack_experiment_has_the_dissertations_sizes():
     assert cfg.trainer.accelerator == "gpu"
 
 
+def test_table_setting_experiment_has_the_dissertations_sizes_and_picks_both_objects():
+    cfg = compose_config("experiment=pvp/table_setting", "dataset.noise=false")
+    assert cfg.simulator.name == "pvp.table_setting" and cfg.simulator.image_size == 128
+    assert cfg.dataset.num_demos == 128 and not cfg.dataset.noise
+    assert cfg.model.width == 64 and cfg.model.head == "gmm"
+    # the scene has no plate to place (its plate is a support): every pick names "objects"
+    assert cfg.dataset.target == "objects"
+    assert cfg.evaluators.placing.target == cfg.evaluators.collection.target == "objects"
+    assert cfg.evaluators.placing.num_rollouts == 30
+    assert cfg.evaluators.collection.num_episodes == 128
+    assert cfg.trainer.accelerator == "gpu"
+
+
 def test_table51_cpu_sweep_shares_one_demo_set_per_noise_setting():
     # The three training seeds of a Table 5.1 row must read the same collected demos.
     a = compose_config("experiment=pvp/table51_cpu", "seed=0", "model.head=gaussian")
