@@ -24,40 +24,15 @@ import argparse
 import os
 
 import torch
+from ggik_reference import scatter_egnn
 from timing import best_time
 from torch.utils.flop_counter import FlopCounterMode
 
 from robossl_ggik import graph as graphs
 from robossl_ggik import robots
-from robossl_ggik.egnn import EGNN, pair_mask
 from robossl_ggik.graph import graph_batch
 from robossl_ggik.model import GGIK
 from robossl_ggik.sampling import sample_solutions
-
-
-def scatter_egnn(net: EGNN, h, x, e, node_mask):
-    """The EGNN stack of ``net`` on an edge list (messages j -> i) with ``index_add_``."""
-    b, n = node_mask.shape
-    ib, ii, ij = pair_mask(node_mask).nonzero(as_tuple=True)
-    dst, src = ib * n + ii, ib * n + ij
-    h = net.embed(h).reshape(b * n, -1)
-    x = x.reshape(b * n, 3).clone()
-    e = e[ib, ii, ij]
-    valid = node_mask.reshape(-1, 1).to(h.dtype)
-    count = torch.zeros(b * n, 1).index_add_(0, dst, torch.ones(len(dst), 1)).clamp(min=1)
-    for layer in net.layers:
-        rel = x[dst] - x[src]
-        edge = torch.cat([(rel * rel).sum(-1, keepdim=True), e], dim=-1)
-        pre = layer.edge_in_i(h)[dst] + layer.edge_in_j(h)[src] + layer.edge_in_e(edge)
-        m = layer.edge_rest(pre)
-        w = layer.phi_x(m)
-        if layer.coord_tanh:
-            w = torch.tanh(w)
-        dx = torch.zeros_like(x).index_add_(0, dst, rel * w) / count
-        agg = torch.zeros(b * n, m.shape[-1]).index_add_(0, dst, m)
-        x = x + dx * valid
-        h = h + layer.phi_h(torch.cat([h, agg], dim=-1)) * valid
-    return h.reshape(b, n, -1), x.reshape(b, n, 3)
 
 
 def decode_scatter(model: GGIK, g, h_partial, z):

@@ -21,9 +21,10 @@ samples best: 0.6x the error of beta = 1e-3 and 19x the distinct solutions of be
 the start; the paper experiments train that way (docs/results/ggik_training.md).
 
 The KL between a Gaussian and a mixture has no closed form, so it is a Monte Carlo estimate
-over ``kl_samples`` posterior draws (the
-authors' code uses 128; only the distribution heads' log-densities are evaluated per draw,
-so many draws are cheap here). ``beta_start`` and ``beta_warmup_steps`` ramp beta
+over ``kl_samples`` posterior draws (the authors' code uses 128). Only the distribution
+heads' log-densities are evaluated per draw, and the mixture's as one batched matmul per
+node (:meth:`MixturePrior.log_prob`), so 128 draws cost 12 % more than 16 per training step
+(``benchmarks/ggik_training.py``). ``beta_start`` and ``beta_warmup_steps`` ramp beta
 log-linearly from a small value up to ``beta`` (a KL warm-up), so a run can end at beta = 1,
 the true ELBO, without collapsing the posterior at the start.
 
@@ -104,11 +105,6 @@ Output = Literal["egnn", "anchors"]
 NUM_ANCHORS = 6
 
 
-def _normal_log_prob(z: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
-    """Log density of a diagonal Gaussian, summed over the last dimension."""
-    return (-0.5 * ((z - mu) * torch.exp(-log_std)) ** 2 - log_std - 0.5 * _LOG_2PI).sum(-1)
-
-
 def warmup_beta(step: int, beta: float, start: float | None, steps: int) -> float:
     """KL weight at optimiser ``step``: log-linear from ``start`` to ``beta`` over ``steps``."""
     if not steps or start is None or beta == 0:
@@ -126,8 +122,28 @@ class MixturePrior:
     log_std: torch.Tensor
 
     def log_prob(self, z: torch.Tensor) -> torch.Tensor:
-        """``log p(z)`` for ``z (..., F)``, by log-sum-exp over components."""
-        comp = _normal_log_prob(z[..., None, :], self.mu, self.log_std)
+        """``log p(z)`` for ``z (*draws, ..., F)``, ``...`` the prior's batch shape.
+
+        Each component's quadratic form is expanded, ``|(z - m) / s|^2 = z^2 . s^-2
+        - 2 z . m s^-2 + m^2 . s^-2``, so every draw of a node meets all K components in one
+        batched matmul of ``[z^2, z]`` against ``[s^-2, -2 m s^-2]``: the
+        ``(*draws, ..., K, F)`` tensor of differences is never formed. With 128 draws that
+        tensor was half of a training step. Both sides are first centred on the node's mean
+        component mean (an exact shift), so float32 cancellation scales with the spread of
+        the latents, not their offset.
+        """
+        batch, f = self.mu.shape[:-2], z.shape[-1]
+        draws = z.shape[: z.dim() - len(batch) - 1]
+        nodes = math.prod(batch)
+        centre = self.mu.mean(-2)  # (..., F)
+        mu = self.mu - centre[..., None, :]
+        z = (z - centre).expand(*draws, *batch, f).reshape(-1, nodes, f).transpose(0, 1)
+        inv_var = torch.exp(-2.0 * self.log_std)
+        weights = torch.cat([inv_var, -2.0 * mu * inv_var], -1).reshape(nodes, -1, 2 * f)
+        quad = torch.bmm(torch.cat([z * z, z], -1), weights.transpose(1, 2))  # (nodes, D, K)
+        quad = quad.transpose(0, 1).reshape(*draws, *batch, -1)
+        offset = (mu * mu * inv_var + 2.0 * self.log_std).sum(-1) + f * _LOG_2PI  # (..., K)
+        comp = -0.5 * (quad + offset)
         return torch.logsumexp(torch.log_softmax(self.logits, -1) + comp, dim=-1)
 
     def sample(self, num_samples: int, generator: torch.Generator | None = None) -> torch.Tensor:
@@ -346,7 +362,9 @@ class GGIK(L.LightningModule):
         z = mu + torch.exp(log_std) * noise  # (K, B, N, F)
         recon = self.decode(g, h_partial, z[0])
         mask = g["node_mask"].to(z.dtype)
-        log_ratio = _normal_log_prob(z, mu, log_std) - prior.log_prob(z)
+        # log q(z) of its own draws from the standard-normal noise: (z - mu) / std = noise.
+        log_q = (-0.5 * noise * noise - log_std - 0.5 * _LOG_2PI).sum(-1)
+        log_ratio = log_q - prior.log_prob(z)
         kl = (log_ratio * mask).sum(-1).mean(0)
         return {"recon": recon, "kl": kl, "prior": prior, "h_partial": h_partial, "mu": mu}
 

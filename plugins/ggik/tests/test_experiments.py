@@ -47,3 +47,15 @@ def test_the_decoder_output_ablation_trains_the_settled_objective():
     assert m.beta == 1.0 and m.beta_start == 1e-3 and m.beta_warmup_steps > 0
     assert m.node_types == "dissertation" and m.output == "anchors"
     assert cfg.monitor == "val/prior_point_err" and cfg.trainer.accelerator == "cpu"
+
+
+def test_the_cpu_panda_run_is_the_paper_panda_model_on_a_time_budget():
+    paper, cpu = (
+        compose_config("experiment=ggik/panda").model,
+        compose_config("experiment=ggik/panda_cpu"),
+    )
+    for key in ("hidden", "mlp_hidden", "num_layers", "node_types", "output", "beta"):
+        assert cpu.model[key] == paper[key], key
+    assert cpu.model.beta_start == 1e-3 and cpu.model.beta_warmup_steps > 0
+    assert cpu.monitor == "val/prior_point_err" and cpu.trainer.accelerator == "cpu"
+    assert cpu.trainer.max_time == "00:02:00:00"

@@ -1,5 +1,7 @@
 """The GGIK CVAE: distribution shapes, the mixture prior, backbones, and a real tiny fit."""
 
+import math
+
 import lightning as L
 import pytest
 import torch
@@ -46,6 +48,38 @@ def test_mixture_log_prob_matches_direct_sum():
         direct += torch.softmax(logits, -1)[:, k] * comp.exp()
     torch.testing.assert_close(prior.log_prob(z), direct.log())
     assert prior.sample(7, gen).shape == (7, 2, 4)
+
+
+def _direct_mixture_log_prob(prior: MixturePrior, z: torch.Tensor) -> torch.Tensor:
+    """The textbook form: every draw minus every component mean, squared and summed."""
+    diff = (z[..., None, :] - prior.mu) * torch.exp(-prior.log_std)
+    comp = (-0.5 * diff**2 - prior.log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+    return torch.logsumexp(torch.log_softmax(prior.logits, -1) + comp, dim=-1)
+
+
+def test_mixture_log_prob_matmul_form_equals_direct_form_with_gradients():
+    # Draw dims in front of the prior's (B, N) batch, as the K-draw KL calls it; far-off,
+    # sharp components so a cancellation in the expanded quadratic form would show.
+    gen = torch.Generator().manual_seed(3)
+    kw = {"generator": gen, "dtype": torch.float64}
+    logits = torch.randn(2, 5, 16, **kw).requires_grad_()
+    mu = (3.0 + torch.randn(2, 5, 16, 8, **kw)).requires_grad_()
+    log_std = (0.8 * torch.randn(2, 5, 16, 8, **kw) - 1.0).requires_grad_()
+    z = (3.0 + torch.randn(7, 2, 5, 8, **kw)).requires_grad_()
+    prior = MixturePrior(logits, mu, log_std)
+    fast, direct = prior.log_prob(z), _direct_mixture_log_prob(prior, z)
+    assert fast.shape == (7, 2, 5)
+    torch.testing.assert_close(fast, direct, rtol=0, atol=1e-10)
+    leaves = (logits, mu, log_std, z)
+    for a, b in zip(
+        torch.autograd.grad(fast.sum(), leaves),
+        torch.autograd.grad(direct.sum(), leaves),
+        strict=True,
+    ):
+        torch.testing.assert_close(a, b, rtol=0, atol=1e-9)
+    # float32, as training runs: close to the float64 value at the scale of the density.
+    fast32 = MixturePrior(logits.float(), mu.float(), log_std.float()).log_prob(z.float())
+    torch.testing.assert_close(fast32.double(), direct, rtol=1e-5, atol=1e-3)
 
 
 def test_mixture_samples_follow_the_weights():
