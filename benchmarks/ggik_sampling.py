@@ -1,37 +1,42 @@
-"""GGIK sampling throughput (Algorithm 1) vs number of samples and vs DOF, CPU.
+"""GGIK sampling throughput (Algorithm 1) on the CPU: ours beside the authors' formulation.
 
-Four ways to run the same decoder weights, measured in the same process:
+First the rows of the GGIK speed issue (solutions/s at N = 32 for 1 and for 64 goals per
+call, N = 1024 for one goal), each measured three ways in the same process with the same
+weights (the authors' architecture by default: nodes 64, MLPs 128, 5 layers):
 
-- ``dense_dec``: one batched decoder pass over ``(G*N, nodes, nodes, F)`` tensors;
-- ``chunked``: ours, ``GGIK.sample_points`` (prior + decoder), the same batch cut into
-  cache-sized chunks of graphs (the edge tensors are memory-bound on a CPU);
-- ``loop``: the same dense network called once per sample (what a per-sample solver does);
-- ``scatter``: the same EGNN layers on edge lists with ``index_add_`` (the PyG-style
-  sparse formulation of the authors' release), checked to give the same points.
+- ``ours``: ``GGIK.sample_points`` (prior encoder + decoder), the sample graphs cut into
+  chunks that fit the L2 cache (``cache_sized_chunk``);
+- ``fixed_16k``: the same with the earlier fixed chunk of 16,384 node pairs;
+- ``edge_list``: the authors' formulation (``ggik_reference.py``: edge lists, per-edge
+  concatenation, scatter-add) for both GNNs, every sample graph in one call as their
+  release batches them; checked to give the same points.
 
-Also prints the decoder's GFLOP/s in the ``chunked`` path (decoder FLOPs over the
-prior + decoder time) and its fraction of a matmul peak measured in the same run. The
-``solve`` column is all of Algorithm 1: prior, chunked decoder, joint-angle recovery, FK
-and the best-M selection (``sample_solutions``).
+Then, with ``--tables``, time vs the number of samples and vs DOF in four forms of the
+decoder (``dense_dec`` one pass, ``chunked`` ours, ``loop_dec`` one call per sample,
+``scatter_dec`` edge lists) and ``solve``, all of Algorithm 1 (prior, chunked decoder,
+joint-angle recovery, FK, best-M selection). GFLOP/s is decoder FLOPs (torch's counter)
+over the measured time, and its share of a 1024x1024 matmul measured in the same run.
 
-    .venv/bin/python benchmarks/ggik_sampling.py                 # full table (~minutes)
-    .venv/bin/python benchmarks/ggik_sampling.py --quick         # a smoke run
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_sampling.py            # the issue's rows
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_sampling.py --tables   # and the sweeps
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_sampling.py --quick    # a smoke run
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import os
 
 import torch
-from ggik_reference import scatter_egnn
+from ggik_reference import ScatterEGNN, scatter_egnn
 from timing import best_time
 from torch.utils.flop_counter import FlopCounterMode
 
 from robossl_ggik import graph as graphs
 from robossl_ggik import robots
 from robossl_ggik.graph import graph_batch
-from robossl_ggik.model import GGIK
+from robossl_ggik.model import GGIK, cache_sized_chunk
 from robossl_ggik.sampling import sample_solutions
 
 
@@ -53,9 +58,13 @@ def matmul_peak() -> float:
     return 2 * 1024**3 / t / 1e9
 
 
-def setup(robot, goals_n: int, hidden: int, layers: int):
+def build_model(args) -> GGIK:
     torch.manual_seed(0)
-    model = GGIK(hidden=hidden, num_layers=layers).eval()
+    return GGIK(hidden=args.hidden, mlp_hidden=args.mlp_hidden, num_layers=args.layers).eval()
+
+
+def setup(robot, goals_n: int, args):
+    model = build_model(args)
     gen = torch.Generator().manual_seed(0)
     goals = robot.fk(robot.sample(goals_n, gen))
     g = graph_batch(graphs.partial_graph(robot, goals))
@@ -65,7 +74,7 @@ def setup(robot, goals_n: int, hidden: int, layers: int):
 
 @torch.no_grad()
 def row(robot, n: int, args) -> dict:
-    model, goals, g = setup(robot, args.goals, args.hidden, args.layers)
+    model, goals, g = setup(robot, args.goals, args)
     h_partial, prior = model.encode_prior(g)
     z = prior.sample(n)
     out = {"dof": robot.dof, "N": n}
@@ -95,27 +104,55 @@ def row(robot, n: int, args) -> dict:
     return out
 
 
-def train_throughput(hidden: int, layers: int, batch: int, repeats: int) -> tuple[float, float]:
-    """Training problems/s (forward, backward, AdamW step) and GFLOP per problem, Panda."""
-    from robossl_ggik.dataset import IKProblems
+ISSUE_ROWS = ((1, 32), (64, 32), (1, 1024))  # (goals per call, samples per goal)
 
-    dm = IKProblems(robots="panda", num_train=batch, num_val=0, batch_size=batch)
-    dm.setup()
-    b = dm.graphs(torch.arange(batch))
-    torch.manual_seed(0)
-    model = GGIK(hidden=hidden, num_layers=layers)
-    opt = torch.optim.AdamW(model.parameters(), 3e-4)
 
-    def step() -> None:
-        out = model(b)
-        loss = model.reconstruction(out["recon"], b).mean() + out["kl"].mean()
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
+def edge_list_model(model: GGIK) -> GGIK:
+    """A copy of ``model`` whose prior encoder and decoder pass messages on edge lists."""
+    ref = copy.deepcopy(model)
+    ref.enc_partial, ref.decoder = ScatterEGNN(ref.enc_partial), ScatterEGNN(ref.decoder)
+    return ref
 
+
+@torch.no_grad()
+def issue_row(robot, goals_n: int, n: int, args) -> dict:
+    """Solutions/s of ours, the fixed chunk and the authors' formulation, same weights."""
+    model = build_model(args)
+    ref = edge_list_model(model)
+    goals = robot.fk(robot.sample(goals_n, torch.Generator().manual_seed(0)))
+    g = graph_batch(graphs.partial_graph(robot, goals))
+    g = {k: v.float() if v.is_floating_point() else v for k, v in g.items()}
+    seeded = lambda: torch.Generator().manual_seed(1)  # noqa: E731
+    ours, theirs = model.sample_points(g, n, seeded()), ref.sample_points(g, n, seeded(), 1 << 62)
+    assert torch.allclose(ours, theirs, atol=1e-4), "edge-list reference disagrees"
+    calls = {
+        "ours": lambda: model.sample_points(g, n),
+        "fixed_16k": lambda: model.sample_points(g, n, chunk_edges=1 << 14),
+        "edge_list": lambda: ref.sample_points(g, n, chunk_edges=1 << 62),
+    }
+    out = {"goals": goals_n, "N": n}
+    for _ in range(args.repeats):  # interleaved rounds, best of each
+        for name, call in calls.items():
+            out[name] = min(out.get(name, float("inf")), best_time(call, 1, warmup=1))
     with FlopCounterMode(display=False) as fc:
-        step()
-    return batch / best_time(step, repeats, warmup=1), fc.get_total_flops() / 1e9 / batch
+        model.sample_points(g, n)
+    out["gflop"] = fc.get_total_flops() / 1e9
+    return out
+
+
+def print_issue_table(rows: list[dict], peak: float) -> None:
+    cols = ["goals per call", "N", "ours sol/s", "fixed_16k sol/s", "edge_list sol/s"]
+    cols += ["ours / edge_list", "ours / fixed_16k", "ours GFLOP/s", "share of peak"]
+    print("| " + " | ".join(cols) + " |")
+    print("|" + " --- |" * len(cols))
+    for r in rows:
+        sols = {k: r["goals"] * r["N"] / r[k] for k in ("ours", "fixed_16k", "edge_list")}
+        gflops = r["gflop"] / r["ours"]
+        cells = [str(r["goals"]), str(r["N"])] + [f"{sols[k]:.0f}" for k in sols]
+        cells += [f"{sols['ours'] / sols['edge_list']:.2f}x"]
+        cells += [f"{sols['ours'] / sols['fixed_16k']:.2f}x"]
+        cells += [f"{gflops:.1f}", f"{100 * gflops / peak:.0f}%"]
+        print("| " + " | ".join(cells) + " |")
 
 
 def print_table(rows: list[dict], goals: int, peak: float) -> None:
@@ -144,43 +181,38 @@ def print_table(rows: list[dict], goals: int, peak: float) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--goals", type=int, default=1, help="goals per call (G)")
-    parser.add_argument("--hidden", type=int, default=128)
+    parser.add_argument("--hidden", type=int, default=64, help="node/message width")
+    parser.add_argument("--mlp-hidden", type=int, default=128, help="MLP hidden width")
     parser.add_argument("--layers", type=int, default=5)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--max-loop", type=int, default=64, help="largest N for the loop")
     parser.add_argument("--max-scatter", type=int, default=1024)
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument(
-        "--train", action="store_true", help="also measure training throughput (slow)"
-    )
+    parser.add_argument("--quick", action="store_true", help="a smoke run")
+    parser.add_argument("--tables", action="store_true", help="also the N and DOF sweeps")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     samples = [1, 4, 16, 64, 256, 1024]
     dofs = [6, 12, 18, 24, 30, 36]
+    issue_rows = ISSUE_ROWS
     if args.quick:
-        samples, dofs, args.repeats = [1, 16], [6, 12], 1
+        samples, dofs, args.repeats, issue_rows = [1, 16], [6, 12], 1, ((1, 32), (4, 32))
     peak = matmul_peak()
     print(
-        f"threads={args.threads} load={os.getloadavg()[0]:.1f} goals={args.goals} "
-        f"model=hidden {args.hidden} x {args.layers} layers; 1024^2 matmul peak {peak:.1f} GFLOP/s"
+        f"threads={args.threads} load={os.getloadavg()[0]:.1f} model=nodes {args.hidden}, "
+        f"MLPs {args.mlp_hidden}, {args.layers} layers; 1024^2 matmul peak {peak:.1f} GFLOP/s; "
+        f"cache-sized chunk {cache_sized_chunk(args.mlp_hidden)} pairs"
     )
-    print("\nPanda (7 DOF), time vs number of samples N per goal:\n")
     panda = robots.get("panda")
-    print_table([row(panda, n, args) for n in samples], args.goals, peak)
-    print("\nRandom robots (Algorithm 2), time vs DOF at N = 32:\n")
-    rand = [row(robots.random(k, k), 32, args) for k in dofs]
-    print_table(rand, args.goals, peak)
-    if args.train:
-        print("\nTraining (Panda, forward + backward + AdamW):\n")
-        print("| width x layers | batch | problems/s | GFLOP/problem | GFLOP/s | peak |")
-        print("|---|---|---|---|---|---|")
-        for hidden, layers, batch in ((64, 4, 64), (128, 5, 128)):
-            rate, gflop = train_throughput(hidden, layers, batch, args.repeats)
-            print(
-                f"| {hidden} x {layers} | {batch} | {rate:.1f} | {gflop:.2f} | "
-                f"{rate * gflop:.1f} | {100 * rate * gflop / peak:.0f}% |"
-            )
+    rows = [issue_row(panda, k, n, args) for k, n in issue_rows]
+    peak = max(peak, matmul_peak())  # again after the rows: other jobs only lower it
+    print(f"\nPanda, the GGIK speed issue's rows (best of interleaved rounds; peak {peak:.1f}):\n")
+    print_issue_table(rows, peak)
+    if args.tables or args.quick:
+        print(f"\nPanda (7 DOF), {args.goals} goal(s) per call, time vs samples N per goal:\n")
+        print_table([row(panda, n, args) for n in samples], args.goals, peak)
+        print("\nRandom robots (Algorithm 2), time vs DOF at N = 32:\n")
+        print_table([row(robots.random(k, k), 32, args) for k in dofs], args.goals, peak)
 
 
 if __name__ == "__main__":

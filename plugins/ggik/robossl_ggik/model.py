@@ -62,10 +62,12 @@ The training batch is a mapping of dense tensors named as the fields of
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
 import lightning as L
@@ -111,6 +113,32 @@ def warmup_beta(step: int, beta: float, start: float | None, steps: int) -> floa
         return beta
     t = min(1.0, step / steps)
     return math.exp(math.log(start) + t * (math.log(beta) - math.log(start)))
+
+
+def cache_sized_chunk(width: int, dtype_bytes: int = 4) -> int:
+    """Node pairs per decoder chunk on a CPU: one ``(pairs, width)`` tensor in half of L2.
+
+    Each EGNN layer streams several edge tensors of the MLP width through LayerNorm and
+    SiLU; once one outgrows the per-core L2 cache those passes run at memory speed. Half
+    the cache leaves room for the next tensor and the weights. Measured at the authors'
+    widths (MLP 128) on a 2 MiB L2: 2,048 pairs gave 1.1-1.9x the sol/s of the earlier
+    fixed 16,384 (``benchmarks/ggik_sampling.py``).
+    """
+    return max(1, _l2_cache_bytes() // 2 // (width * dtype_bytes))
+
+
+@functools.cache
+def _l2_cache_bytes() -> int:
+    """Per-core L2 size from Linux sysfs; 1 MiB where it cannot be read (other OSes)."""
+    for index in Path("/sys/devices/system/cpu/cpu0/cache").glob("index*"):
+        try:
+            if (index / "level").read_text().strip() == "2":
+                size = (index / "size").read_text().strip()  # e.g. "2048K"
+                scale = {"K": 1 << 10, "M": 1 << 20}.get(size[-1], 1)
+                return int(size.rstrip("KM")) * scale
+        except (OSError, ValueError):
+            break
+    return 1 << 20
 
 
 @dataclass(frozen=True)
@@ -447,17 +475,23 @@ class GGIK(L.LightningModule):
         g: Mapping[str, torch.Tensor],
         num_samples: int,
         generator: torch.Generator | None = None,
-        chunk_edges: int = 1 << 14,
+        chunk_edges: int | None = None,
     ) -> torch.Tensor:
         """Algorithm 1's first two lines: ``Z_N ~ p(Z | G~)``, ``P_N = GNN_dec(G~, Z_N)``.
 
         All samples of all goals form one batch of graphs. On a CPU the decoder's edge
         tensors are memory-bound, so that batch is cut into chunks of about ``chunk_edges``
-        node pairs (cache-sized); on a GPU pass a large value to decode in one call.
+        node pairs; by default as many as keep one edge tensor of the decoder's MLP width
+        in half the per-core L2 cache (:func:`cache_sized_chunk`). On a GPU every graph
+        is decoded in one call.
 
         Returns:
             ``(G, num_samples, N, 3)`` sampled point sets.
         """
+        if chunk_edges is None:
+            width = self.hparams.mlp_hidden or self.hparams.hidden
+            cpu = g["pos"].device.type == "cpu"
+            chunk_edges = cache_sized_chunk(width) if cpu else 1 << 62
         h_partial, prior = self.encode_prior(g)
         z = prior.sample(num_samples, generator).transpose(0, 1)  # (G, S, N, F)
         n = h_partial.shape[-2]

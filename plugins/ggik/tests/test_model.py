@@ -12,7 +12,14 @@ from robossl_ggik import graph as gr
 from robossl_ggik.backbones import BACKBONES, build_backbone, count_parameters, matched_hidden
 from robossl_ggik.checkpoints import load_model, read_shipped, save_shipped
 from robossl_ggik.dataset import IKProblems
-from robossl_ggik.model import GGIK, MixturePrior, saved_architecture, warmup_beta
+from robossl_ggik.model import (
+    GGIK,
+    MixturePrior,
+    _l2_cache_bytes,
+    cache_sized_chunk,
+    saved_architecture,
+    warmup_beta,
+)
 
 
 @pytest.fixture(scope="module")
@@ -190,6 +197,16 @@ def test_chunked_sampling_equals_one_pass(batch):
     one = model.sample_points(g, 5, torch.Generator().manual_seed(4), chunk_edges=1 << 30)
     many = model.sample_points(g, 5, torch.Generator().manual_seed(4), chunk_edges=1)
     torch.testing.assert_close(one, many, atol=1e-5, rtol=0)
+    cache_sized = model.sample_points(g, 5, torch.Generator().manual_seed(4))
+    torch.testing.assert_close(one, cache_sized, atol=1e-5, rtol=0)
+
+
+def test_cache_sized_chunk_fits_one_edge_tensor_in_half_the_l2():
+    l2 = _l2_cache_bytes()
+    assert l2 >= 1 << 16  # read from sysfs on Linux, 1 MiB elsewhere: never a parse slip
+    for width in (64, 128):
+        pairs = cache_sized_chunk(width)
+        assert pairs * width * 4 <= l2 // 2 < (pairs + 1) * width * 4
 
 
 def test_many_draw_kl_agrees_with_one_draw_on_average_and_varies_less(batch):
