@@ -14,10 +14,10 @@ pivots 4-7 cm in the hand during a retrieval). And the last is the pads' fit: ea
 must lie on the surface across its width (:meth:`AntipodalPlanner.pad_support`). A pad
 pressed on an edge or a convex corner touches a line, which the tactile check reads as no
 area, and tactile regrasping can only move the grasp along the approach axis, so it cannot
-repair it (measured on the table setting's bowl and cup walls: 69-85 % of their grasps put a
-pad across a corner of the faceted wall, docs/results/pvp.md). Anything with :class:`GraspPlanner`'s
-``plan`` can replace the sampler (a learned planner on the scene's RGB-D render,
-``task.scene_rgbd``).
+repair it (measured on the table setting's first, box-built bowl and cup walls: 69-85 % of
+their grasps put a pad across a seam of the wall, docs/results/pvp.md). Anything with
+:class:`GraspPlanner`'s ``plan`` can replace the sampler (a learned planner on the scene's
+RGB-D render, ``task.scene_rgbd``).
 
 Gripper frame convention (the Panda's grip site): ``z`` is the approach direction (from the
 palm towards the object), ``x`` the axis along which the fingers close, origin midway
