@@ -18,7 +18,8 @@ peak resident set over the set before the first step (the kernel's peak mark res
 ``/proc/self/clear_refs``), so imports and data do not count. Rounds are interleaved and
 the best of each kept (other jobs on a shared machine only add time). Printed per row:
 problems/s, GFLOP per problem (torch's FLOP counter: matmuls), GFLOP/s and its share of a
-1024x1024 fp32 matmul measured in the same process, step memory, and the speed-up over
+1024x1024 fp32 matmul measured in the same process, step memory, the first step's time
+(a compile, where compiled; then its memory includes the compiler's) and the speed-up over
 ``edge_list``. The three give the same loss (checked in float64 before timing).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_training.py [--rounds 3] [--quick]
@@ -32,6 +33,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 
 import torch
 from ggik_reference import ScatterEGNN
@@ -41,6 +43,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from robossl_ggik.model import GGIK, MixturePrior
 
 FORMULATIONS = ("edge_list", "dense_direct_kl", "ours")
+COMPILED = "ours_compiled"  # with --compile: the three GNNs through torch.compile
 ARCHITECTURE = {"hidden": 64, "mlp_hidden": 128, "num_layers": 5, "kl_samples": 128}
 
 
@@ -60,6 +63,9 @@ def build(formulation: str, dtype: torch.dtype = torch.float32) -> GGIK:
             setattr(model, name, ScatterEGNN(getattr(model, name)))
     if formulation in ("edge_list", "dense_direct_kl"):
         MixturePrior.log_prob = direct_log_prob  # this process measures only this one
+    if formulation == COMPILED:
+        for name in ("enc_partial", "enc_full", "decoder"):
+            setattr(model, name, torch.compile(getattr(model, name)))
     return model
 
 
@@ -111,7 +117,9 @@ def measure(formulation: str, batch: int, repeats: int) -> dict:
     rss_before = _status_kb("VmRSS")
     with open("/proc/self/clear_refs", "w") as f:
         f.write("5")  # reset the peak-RSS mark (Linux)
-    step()  # the first step also allocates AdamW's state
+    start = time.perf_counter()
+    step()  # the first step also allocates AdamW's state (and compiles, where compiled)
+    first_s = time.perf_counter() - start
     step_memory_mb = (_status_kb("VmHWM") - rss_before) / 1024
     with FlopCounterMode(display=False) as counter:
         step()
@@ -123,6 +131,7 @@ def measure(formulation: str, batch: int, repeats: int) -> dict:
         "gflop_problem": counter.get_total_flops() / 1e9 / batch,
         "peak_gflops": peak,
         "step_mb": step_memory_mb,
+        "first_s": first_s,
     }
 
 
@@ -139,6 +148,9 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2, help="timed steps per process")
     parser.add_argument("--batches", type=int, nargs="+", default=[128, 64])
     parser.add_argument("--quick", action="store_true", help="one round, batch 16")
+    parser.add_argument(
+        "--compile", action="store_true", help=f"add {COMPILED} (torch.compile, minutes)"
+    )
     parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -148,10 +160,11 @@ def main() -> None:
     if args.quick:
         args.rounds, args.repeats, args.batches = 1, 1, [16]
     check_same_loss(8)
+    formulations = FORMULATIONS + ((COMPILED,) if args.compile else ())
     best: dict[tuple[str, int], dict] = {}
     for _ in range(args.rounds):
         for batch in args.batches:
-            for formulation in FORMULATIONS:
+            for formulation in formulations:
                 row = run_child(formulation, batch, args.repeats)
                 key = (formulation, batch)
                 if key not in best or row["problems_s"] > best[key]["problems_s"]:
@@ -162,12 +175,12 @@ def main() -> None:
         f"{ARCHITECTURE['num_layers']} layers, {ARCHITECTURE['kl_samples']}-draw KL (Panda)\n"
     )
     cols = ["formulation", "batch", "problems/s", "GFLOP/problem", "GFLOP/s", "matmul peak"]
-    cols += ["share of peak", "step memory", "vs edge_list"]
+    cols += ["share of peak", "step memory", "first step", "vs edge_list"]
     print("| " + " | ".join(cols) + " |")
     print("|" + " --- |" * len(cols))
     for batch in args.batches:
         base = best[("edge_list", batch)]["problems_s"]
-        for formulation in FORMULATIONS:
+        for formulation in formulations:
             r = best[(formulation, batch)]
             gflops = r["problems_s"] * r["gflop_problem"]
             cells = [
@@ -179,6 +192,7 @@ def main() -> None:
                 f"{r['peak_gflops']:.0f}",
                 f"{100 * gflops / r['peak_gflops']:.0f}%",
                 f"{r['step_mb']:.0f} MB",
+                f"{r['first_s']:.1f} s",
                 f"{r['problems_s'] / base:.2f}x",
             ]
             print("| " + " | ".join(cells) + " |")
