@@ -30,7 +30,7 @@ import os
 
 import torch
 from ggik_reference import ScatterEGNN, scatter_egnn
-from timing import best_time
+from timing import best_time, matmul_peak
 from torch.utils.flop_counter import FlopCounterMode
 
 from robossl_ggik import graph as graphs
@@ -50,12 +50,6 @@ def decode_scatter(model: GGIK, g, h_partial, z):
     rep = lambda t: t.expand(s, *t.shape).flatten(0, 1)  # noqa: E731
     _, x = scatter_egnn(model.decoder, feats, rep(pos), rep(dist), rep(g["node_mask"]))
     return x.reshape(s, *pos.shape[:-2], n, 3)
-
-
-def matmul_peak() -> float:
-    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    t = best_time(lambda: a @ b, 5, warmup=1)
-    return 2 * 1024**3 / t / 1e9
 
 
 def build_model(args) -> GGIK:

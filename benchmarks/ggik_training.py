@@ -37,14 +37,15 @@ import time
 
 import torch
 from ggik_reference import ScatterEGNN
-from timing import best_time
+from timing import best_time, matmul_peak
 from torch.utils.flop_counter import FlopCounterMode
 
 from robossl_ggik.model import GGIK, MixturePrior
 
 FORMULATIONS = ("edge_list", "dense_direct_kl", "ours")
+OURS_LOG_PROB = MixturePrior.log_prob
 COMPILED = "ours_compiled"  # with --compile: the three GNNs through torch.compile
-ARCHITECTURE = {"hidden": 64, "mlp_hidden": 128, "num_layers": 5, "kl_samples": 128}
+ARCHITECTURE = {"hidden": 64, "mlp_hidden": 128, "num_layers": 5}
 
 
 def direct_log_prob(prior: MixturePrior, z: torch.Tensor) -> torch.Tensor:
@@ -54,15 +55,16 @@ def direct_log_prob(prior: MixturePrior, z: torch.Tensor) -> torch.Tensor:
     return torch.logsumexp(torch.log_softmax(prior.logits, -1) + comp, dim=-1)
 
 
-def build(formulation: str, dtype: torch.dtype = torch.float32) -> GGIK:
-    """A seeded model in ``formulation``; all three share the same initial weights."""
+def build(formulation: str, kl_samples: int, dtype: torch.dtype = torch.float32) -> GGIK:
+    """A seeded model in ``formulation``; all share the same initial weights."""
     torch.manual_seed(0)
-    model = GGIK(node_types="dissertation", **ARCHITECTURE).to(dtype)
+    model = GGIK(node_types="dissertation", kl_samples=kl_samples, **ARCHITECTURE).to(dtype)
     if formulation == "edge_list":
         for name in ("enc_partial", "enc_full", "decoder"):
             setattr(model, name, ScatterEGNN(getattr(model, name)))
-    if formulation in ("edge_list", "dense_direct_kl"):
-        MixturePrior.log_prob = direct_log_prob  # this process measures only this one
+    # Set for every build, so the float64 check compares each pair whatever the order.
+    direct = formulation in ("edge_list", "dense_direct_kl")
+    MixturePrior.log_prob = direct_log_prob if direct else OURS_LOG_PROB
     if formulation == COMPILED:
         for name in ("enc_partial", "enc_full", "decoder"):
             setattr(model, name, torch.compile(getattr(model, name)))
@@ -82,14 +84,14 @@ def loss_of(model: GGIK, g) -> torch.Tensor:
     return model.reconstruction(out["recon"], g).mean() + out["kl"].mean()
 
 
-def check_same_loss(batch: int) -> None:
+def check_same_loss(batch: int, kl_samples: int) -> None:
     """The three formulations give one loss in float64 (same weights, same noise)."""
     g = panda_batch(batch, torch.float64)
-    ours = build("ours", torch.float64)
+    ours = build("ours", kl_samples, torch.float64)
     torch.manual_seed(1)
     want = loss_of(ours, g)
     for formulation in ("edge_list", "dense_direct_kl"):
-        model = build(formulation, torch.float64)
+        model = build(formulation, kl_samples, torch.float64)
         torch.manual_seed(1)
         got = loss_of(model, g)
         assert torch.allclose(got, want, rtol=1e-10), f"{formulation}: {got} != {want}"
@@ -101,11 +103,12 @@ def _status_kb(field: str) -> int:
     return int(line.split()[1])
 
 
-def measure(formulation: str, batch: int, repeats: int) -> dict:
+def measure(formulation: str, batch: int, repeats: int, kl_samples: int) -> dict:
     """One row, in this process: throughput, FLOPs, matmul peak, peak RSS."""
     torch.set_num_threads(1)
+    peak_before = matmul_peak()
     g = panda_batch(batch)
-    model = build(formulation)
+    model = build(formulation, kl_samples)
     opt = torch.optim.AdamW(model.parameters(), 3e-4)
 
     def step() -> None:
@@ -124,8 +127,7 @@ def measure(formulation: str, batch: int, repeats: int) -> dict:
     with FlopCounterMode(display=False) as counter:
         step()
     seconds = best_time(step, repeats, warmup=1)
-    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    peak = 2 * 1024**3 / best_time(lambda: a @ b, 5, warmup=1) / 1e9
+    peak = max(peak_before, matmul_peak())
     return {
         "problems_s": batch / seconds,
         "gflop_problem": counter.get_total_flops() / 1e9 / batch,
@@ -135,8 +137,9 @@ def measure(formulation: str, batch: int, repeats: int) -> dict:
     }
 
 
-def run_child(formulation: str, batch: int, repeats: int) -> dict:
+def run_child(formulation: str, batch: int, repeats: int, kl_samples: int) -> dict:
     cmd = [sys.executable, __file__, "--child", formulation, str(batch), str(repeats)]
+    cmd += ["--kl-samples", str(kl_samples)]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -147,6 +150,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds (best kept)")
     parser.add_argument("--repeats", type=int, default=2, help="timed steps per process")
     parser.add_argument("--batches", type=int, nargs="+", default=[128, 64])
+    parser.add_argument("--kl-samples", type=int, default=128, help="KL draws (authors: 128)")
     parser.add_argument("--quick", action="store_true", help="one round, batch 16")
     parser.add_argument(
         "--compile", action="store_true", help=f"add {COMPILED} (torch.compile, minutes)"
@@ -155,24 +159,24 @@ def main() -> None:
     args = parser.parse_args()
     if args.child:
         formulation, batch, repeats = args.child
-        print(json.dumps(measure(formulation, int(batch), int(repeats))))
+        print(json.dumps(measure(formulation, int(batch), int(repeats), args.kl_samples)))
         return
     if args.quick:
         args.rounds, args.repeats, args.batches = 1, 1, [16]
-    check_same_loss(8)
+    check_same_loss(8, args.kl_samples)
     formulations = FORMULATIONS + ((COMPILED,) if args.compile else ())
     best: dict[tuple[str, int], dict] = {}
     for _ in range(args.rounds):
         for batch in args.batches:
             for formulation in formulations:
-                row = run_child(formulation, batch, args.repeats)
+                row = run_child(formulation, batch, args.repeats, args.kl_samples)
                 key = (formulation, batch)
                 if key not in best or row["problems_s"] > best[key]["problems_s"]:
                     best[key] = row
     print(
         f"threads=1 load={os.getloadavg()[0]:.1f} rounds={args.rounds} "
         f"model=hidden {ARCHITECTURE['hidden']}, mlp {ARCHITECTURE['mlp_hidden']}, "
-        f"{ARCHITECTURE['num_layers']} layers, {ARCHITECTURE['kl_samples']}-draw KL (Panda)\n"
+        f"{ARCHITECTURE['num_layers']} layers, {args.kl_samples}-draw KL (Panda)\n"
     )
     cols = ["formulation", "batch", "problems/s", "GFLOP/problem", "GFLOP/s", "matmul peak"]
     cols += ["share of peak", "step memory", "first step", "vs edge_list"]

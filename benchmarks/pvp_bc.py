@@ -38,7 +38,7 @@ import warnings
 
 import numpy as np
 import torch
-from timing import best_time
+from timing import best_time, matmul_peak
 from torch import nn
 from torch.profiler import profile
 from torch.utils.flop_counter import FlopCounterMode
@@ -46,17 +46,6 @@ from torch.utils.flop_counter import FlopCounterMode
 from robossl_pvp.policy import ACTION_DIM, NUM_FRAMES, BCPolicy, FrameStack
 
 HEADS = ("gmm", "gaussian")
-
-
-def matmul_peak(repeats: int) -> float:
-    """GFLOP/s of a 1024x1024 fp32 matmul: what this core's BLAS reaches on dense work.
-
-    Best of many short (~10 ms) calls, so that one of them falls in a window where the
-    shared core is not taken by another job; measured at the start and the end of the run,
-    and the higher of the two is the peak.
-    """
-    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    return 2 * 1024**3 / best_time(lambda: a @ b, repeats, warmup=1) / 1e9
 
 
 def make_policy(head: str, width: int) -> BCPolicy:

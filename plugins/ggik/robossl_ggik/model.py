@@ -128,16 +128,17 @@ def cache_sized_chunk(width: int, dtype_bytes: int = 4) -> int:
 
 
 @functools.cache
-def _l2_cache_bytes() -> int:
+def _l2_cache_bytes(sysfs: Path = Path("/sys/devices/system/cpu/cpu0/cache")) -> int:
     """Per-core L2 size from Linux sysfs; 1 MiB where it cannot be read (other OSes)."""
-    for index in Path("/sys/devices/system/cpu/cpu0/cache").glob("index*"):
+    units = {"K": 1 << 10, "M": 1 << 20}
+    for index in sorted(sysfs.glob("index*")):
         try:
-            if (index / "level").read_text().strip() == "2":
-                size = (index / "size").read_text().strip()  # e.g. "2048K"
-                scale = {"K": 1 << 10, "M": 1 << 20}.get(size[-1], 1)
-                return int(size.rstrip("KM")) * scale
+            if (index / "level").read_text().strip() != "2":
+                continue
+            size = (index / "size").read_text().strip()  # e.g. "2048K"
+            return int(size.rstrip("KM")) * units.get(size[-1:], 1)
         except (OSError, ValueError):
-            break
+            continue
     return 1 << 20
 
 
@@ -158,9 +159,15 @@ class MixturePrior:
         ``(*draws, ..., K, F)`` tensor of differences is never formed. With 128 draws that
         tensor was half of a training step. Both sides are first centred on the node's mean
         component mean (an exact shift), so float32 cancellation scales with the spread of
-        the latents, not their offset.
+        the latents, not their offset; it still grows as ``1 / s^2`` (within 1e-3 nats of
+        float64 for the test's components, widths down to 0.026).
         """
         batch, f = self.mu.shape[:-2], z.shape[-1]
+        if z.shape[z.dim() - len(batch) - 1 : -1] != batch:
+            raise ValueError(
+                f"z {tuple(z.shape)} must end in the prior's batch shape {tuple(batch)} and F; "
+                "expand z to it (draws go in front)"
+            )
         draws = z.shape[: z.dim() - len(batch) - 1]
         nodes = math.prod(batch)
         centre = self.mu.mean(-2)  # (..., F)

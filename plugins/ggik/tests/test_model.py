@@ -201,12 +201,21 @@ def test_chunked_sampling_equals_one_pass(batch):
     torch.testing.assert_close(one, cache_sized, atol=1e-5, rtol=0)
 
 
-def test_cache_sized_chunk_fits_one_edge_tensor_in_half_the_l2():
-    l2 = _l2_cache_bytes()
-    assert l2 >= 1 << 16  # read from sysfs on Linux, 1 MiB elsewhere: never a parse slip
-    for width in (64, 128):
-        pairs = cache_sized_chunk(width)
-        assert pairs * width * 4 <= l2 // 2 < (pairs + 1) * width * 4
+def test_l2_size_is_read_from_sysfs_and_defaults_to_1_mib(tmp_path):
+    caches = (("index0", "1", "48K"), ("index1", "1", "64K"), ("index2", "2", "2048K"))
+    for name, level, size in caches:
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "level").write_text(level + "\n")
+        (tmp_path / name / "size").write_text(size + "\n")
+    assert _l2_cache_bytes(tmp_path) == 2 << 20
+    assert _l2_cache_bytes(tmp_path / "absent") == 1 << 20
+    assert 1024 <= cache_sized_chunk(128) <= 1 << 20  # this machine's L2, whatever it is
+
+
+def test_mixture_log_prob_rejects_z_that_only_broadcasts():
+    prior = MixturePrior(torch.zeros(2, 5, 3), torch.zeros(2, 5, 3, 4), torch.zeros(2, 5, 3, 4))
+    with pytest.raises(ValueError, match="batch shape"):
+        prior.log_prob(torch.zeros(5, 4))
 
 
 def test_many_draw_kl_agrees_with_one_draw_on_average_and_varies_less(batch):

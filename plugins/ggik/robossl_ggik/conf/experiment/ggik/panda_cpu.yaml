@@ -11,7 +11,7 @@ defaults:
   - override /evaluators: [ggik_accuracy, ggik_multimodality, ggik_joint_limits]
 
 dataset:
-  num_train: 128000      # 250 epochs of 500 batches would visit it 62 times; two hours visit it ~4
+  num_train: 128000      # epochs of 500 batches (32k problems): two hours visit it about once
   num_val: 1000
   batch_size: 64         # more optimiser steps per CPU second than the paper's 128
 
