@@ -23,10 +23,10 @@ the start; the paper experiments train that way (docs/results/ggik_training.md).
 The KL between a Gaussian and a mixture has no closed form, so it is a Monte Carlo estimate
 over ``kl_samples`` posterior draws (the authors' code uses 128). Only the distribution
 heads' log-densities are evaluated per draw, and the mixture's as one batched matmul per
-node (:meth:`MixturePrior.log_prob`), so 128 draws cost 12 % more than 16 per training step
-(``benchmarks/ggik_training.py``). ``beta_start`` and ``beta_warmup_steps`` ramp beta
-log-linearly from a small value up to ``beta`` (a KL warm-up), so a run can end at beta = 1,
-the true ELBO, without collapsing the posterior at the start.
+node (:meth:`MixturePrior.log_prob`), so 128 draws cost 6 % more time than 16 per training
+step (``benchmarks/ggik_training.py --kl-samples``). ``beta_start`` and ``beta_warmup_steps``
+ramp beta log-linearly from a small value up to ``beta`` (a KL warm-up), so a run can end at
+beta = 1, the true ELBO, without collapsing the posterior at the start.
 
 Validation reports what inference uses: ``val/prior_point_err`` is the mean point error of
 a decoded *prior* sample (Algorithm 1 samples the prior), ``val/posterior_point_err`` that
