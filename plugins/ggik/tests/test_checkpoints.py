@@ -13,7 +13,7 @@ from robossl_ggik.checkpoints import (
     shipped_checkpoint,
     shipped_path,
 )
-from robossl_ggik.model import GGIK
+from robossl_ggik.model import GGIK, saved_architecture
 
 
 def test_shipped_checkpoints_are_package_resources():
@@ -43,11 +43,13 @@ def test_shipped_format_is_weights_only_and_roundtrips(tmp_path):
         load_model(tmp_path / "missing.ckpt")
 
 
-def test_pretrained_model_holds_the_shipped_weights():
-    hparams, state = read_shipped("panda")
-    model = GGIK(hidden=hparams["hidden"], num_layers=hparams["num_layers"], pretrained="panda")
+@pytest.mark.parametrize("name", ["panda", "multi_robot"])
+def test_pretrained_model_holds_the_shipped_weights(name):
+    hparams, state = read_shipped(name)
+    size = saved_architecture(hparams)
+    model = GGIK(**size, pretrained=name)
     for key, value in state.items():
         torch.testing.assert_close(model.state_dict()[key], value)
     assert "pretrained" not in model.hparams  # a checkpoint of it holds its own weights
     with pytest.raises(ConfigError, match="model.hidden=64"):
-        GGIK(hidden=32, num_layers=hparams["num_layers"], pretrained="panda")
+        GGIK(**{**size, "hidden": 32}, pretrained=name)

@@ -34,11 +34,16 @@ def test_the_paper_panda_model_builds_at_the_authors_widths():
     assert model.hparams.node_types == "dissertation"
 
 
-def test_the_shipped_experiment_keeps_what_the_shipped_models_were_trained_with():
-    cfg = compose_config("experiment=ggik/shipped")
-    model = _model(cfg)  # loads the shipped weights: a mismatch would be a ConfigError
-    assert saved_architecture(model.hparams) == saved_architecture(read_shipped("panda")[0])
-    assert model.hparams.node_types == "authors" and model.output_head is None
+@pytest.mark.parametrize(
+    ("experiment", "name", "node_types"),
+    [("shipped", "panda", "dissertation"), ("shipped_multi_robot", "multi_robot", "authors")],
+)
+def test_the_shipped_experiments_keep_what_the_shipped_models_were_trained_with(
+    experiment, name, node_types
+):
+    model = _model(compose_config(f"experiment=ggik/{experiment}"))  # a mismatch: ConfigError
+    assert saved_architecture(model.hparams) == saved_architecture(read_shipped(name)[0])
+    assert model.hparams.node_types == node_types and model.output_head is None
 
 
 def test_the_decoder_output_ablation_trains_the_settled_objective():

@@ -265,8 +265,8 @@ def test_models_without_the_new_keys_read_what_they_were_trained_on(batch, tmp_p
     a = model.sample_points(batch, 3, torch.Generator().manual_seed(2))
     b = old.sample_points(batch, 3, torch.Generator().manual_seed(2))
     assert torch.equal(a, b)
-    # the shipped weights were trained on the authors' layout and load strictly
-    hparams, state = read_shipped("panda")
+    # the shipped five-robot weights were trained on the authors' layout and load strictly
+    hparams, state = read_shipped("multi_robot")
     shipped = GGIK(**hparams)
     shipped.load_state_dict(state)
     torch.testing.assert_close(
@@ -285,14 +285,14 @@ def test_dissertation_node_types_reach_the_networks(batch):
 
 
 def test_a_pretrained_model_must_match_the_shipped_node_types_and_widths():
-    hparams, _ = read_shipped("panda")
+    hparams, _ = read_shipped("multi_robot")
     size = dict(hidden=hparams["hidden"], num_layers=hparams["num_layers"])
     with pytest.raises(ConfigError, match="model.node_types='authors'"):
-        GGIK(**size, node_types="dissertation", pretrained="panda")
+        GGIK(**size, node_types="dissertation", pretrained="multi_robot")
     with pytest.raises(ConfigError, match="model.mlp_hidden=None"):
-        GGIK(**size, mlp_hidden=128, pretrained="panda")
+        GGIK(**size, mlp_hidden=128, pretrained="multi_robot")
     with pytest.raises(ConfigError, match="model.output='egnn'"):
-        GGIK(**size, output="anchors", pretrained="panda")
+        GGIK(**size, output="anchors", pretrained="multi_robot")
 
 
 def test_the_authors_widths_nodes_and_messages_64_mlps_128():

@@ -15,11 +15,11 @@ import sys
 from pathlib import Path
 
 
-def shipped_run(tmp_path: Path, *overrides: str) -> Path:
-    """Run ``experiment=ggik/shipped`` with overrides; returns its run dir."""
+def shipped_run(tmp_path: Path, *overrides: str, experiment: str = "ggik/shipped") -> Path:
+    """Run a shipped-model experiment with overrides; returns its run dir."""
     run_dir = tmp_path / "run"
     env = dict(os.environ, ROBOSSL_CACHE=str(tmp_path / "cache"), OMP_NUM_THREADS="1")
-    args = ["experiment=ggik/shipped", f"hydra.run.dir={run_dir}", *overrides]
+    args = [f"experiment={experiment}", f"hydra.run.dir={run_dir}", *overrides]
     result = subprocess.run(
         [sys.executable, "-m", "robossl.cli", *args],
         cwd=tmp_path,
@@ -47,10 +47,9 @@ def test_shipped_panda_model_is_far_closer_than_random_configurations(tmp_path):
 def test_shipped_multi_robot_model_serves_all_five_robots(tmp_path):
     run_dir = shipped_run(
         tmp_path,
-        "model.pretrained=multi_robot",
-        "dataset.robots=[ur10,kuka,lwa4d,lwa4p,panda]",
         "evaluators=[ggik_accuracy]",
         "evaluators.accuracy.num_problems=40",
+        experiment="ggik/shipped_multi_robot",
     )
     with open(run_dir / "accuracy" / "accuracy.csv", newline="") as f:
         mean = {row["robot"]: float(row["pos_err_mm_mean"]) for row in csv.DictReader(f)}

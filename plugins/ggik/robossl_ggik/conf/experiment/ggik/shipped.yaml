@@ -3,9 +3,8 @@
 # training: Table 4.1 statistics on held-out problems beside random configurations, and the
 # joint-limit share. `model.pretrained` names the shipped weights, so this runs from any
 # directory and from a wheel install.
-#   robossl experiment=ggik/shipped
-#   robossl experiment=ggik/shipped model.pretrained=multi_robot \
-#     "dataset.robots=[ur10,kuka,lwa4d,lwa4p,panda]"                  (Table 4.2 layout)
+#   robossl experiment=ggik/shipped                  (the Panda model)
+#   robossl experiment=ggik/shipped_multi_robot      (the five-robot model, Table 4.2 layout)
 defaults:
   - override /dataset: ggik_ik_problems
   - override /model: ggik
@@ -20,10 +19,12 @@ dataset:
   num_train: 1000        # unused without training; the evaluators read the held-out split
   num_val: 1000
 
-model:                   # the shipped networks' size (docs/results/ggik_training.md)
-  pretrained: panda      # or multi_robot
+model:                   # the shipped Panda network (docs/results/ggik_training.md): the authors' widths
+  pretrained: panda
   hidden: 64
-  num_layers: 4
+  mlp_hidden: 128
+  num_layers: 5
+  node_types: dissertation
 
 evaluators:              # CPU-sized: 200 / 100 goals instead of the dissertation's 2,000 / 1,000
   accuracy: {num_problems: 200, max_graphs: 1024}
