@@ -123,4 +123,6 @@ def test_cup_grasps_all_rest_their_pads_on_the_wall():
         mesh, np.eye(4), "cup", np.random.default_rng(0)
     )
     assert 0 < len(kept) < len(everything)
-    assert all(planner.pad_support(mesh, g.pose, g.width) >= 0.5 for g in kept)
+    # the filter drops exactly the unfiltered candidates whose pads rest on under half a face
+    supported = [planner.pad_support(mesh, g.pose, g.width) >= 0.5 for g in everything]
+    assert len(kept) == sum(supported)
