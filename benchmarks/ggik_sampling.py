@@ -33,6 +33,7 @@ from ggik_reference import ScatterEGNN, scatter_egnn
 from timing import best_time, matmul_peak
 from torch.utils.flop_counter import FlopCounterMode
 
+from robossl.evaluation import markdown_table
 from robossl_ggik import graph as graphs
 from robossl_ggik import robots
 from robossl_ggik.graph import graph_batch
@@ -135,18 +136,22 @@ def issue_row(robot, goals_n: int, n: int, args) -> dict:
 
 
 def print_issue_table(rows: list[dict], peak: float) -> None:
-    cols = ["goals per call", "N", "ours sol/s", "fixed_16k sol/s", "edge_list sol/s"]
-    cols += ["ours / edge_list", "ours / fixed_16k", "ours GFLOP/s", "share of peak"]
-    print("| " + " | ".join(cols) + " |")
-    print("|" + " --- |" * len(cols))
+    table = []
     for r in rows:
         sols = {k: r["goals"] * r["N"] / r[k] for k in ("ours", "fixed_16k", "edge_list")}
         gflops = r["gflop"] / r["ours"]
-        cells = [str(r["goals"]), str(r["N"])] + [f"{sols[k]:.0f}" for k in sols]
-        cells += [f"{sols['ours'] / sols['edge_list']:.2f}x"]
-        cells += [f"{sols['ours'] / sols['fixed_16k']:.2f}x"]
-        cells += [f"{gflops:.1f}", f"{100 * gflops / peak:.0f}%"]
-        print("| " + " | ".join(cells) + " |")
+        table.append(
+            {
+                "goals per call": str(r["goals"]),
+                "N": str(r["N"]),
+                **{f"{k} sol/s": f"{v:.0f}" for k, v in sols.items()},
+                "ours / edge_list": f"{sols['ours'] / sols['edge_list']:.2f}x",
+                "ours / fixed_16k": f"{sols['ours'] / sols['fixed_16k']:.2f}x",
+                "ours GFLOP/s": f"{gflops:.1f}",
+                "share of peak": f"{100 * gflops / peak:.0f}%",
+            }
+        )
+    print(markdown_table(table), end="")
 
 
 def print_table(rows: list[dict], goals: int, peak: float) -> None:

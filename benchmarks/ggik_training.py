@@ -40,6 +40,7 @@ from ggik_reference import ScatterEGNN
 from timing import best_time, matmul_peak
 from torch.utils.flop_counter import FlopCounterMode
 
+from robossl.evaluation import markdown_table
 from robossl_ggik.model import GGIK, MixturePrior
 
 FORMULATIONS = ("edge_list", "dense_direct_kl", "ours")
@@ -178,28 +179,27 @@ def main() -> None:
         f"model=hidden {ARCHITECTURE['hidden']}, mlp {ARCHITECTURE['mlp_hidden']}, "
         f"{ARCHITECTURE['num_layers']} layers, {args.kl_samples}-draw KL (Panda)\n"
     )
-    cols = ["formulation", "batch", "problems/s", "GFLOP/problem", "GFLOP/s", "matmul peak"]
-    cols += ["share of peak", "step memory", "first step", "vs edge_list"]
-    print("| " + " | ".join(cols) + " |")
-    print("|" + " --- |" * len(cols))
+    rows = []
     for batch in args.batches:
         base = best[("edge_list", batch)]["problems_s"]
         for formulation in formulations:
             r = best[(formulation, batch)]
             gflops = r["problems_s"] * r["gflop_problem"]
-            cells = [
-                formulation,
-                str(batch),
-                f"{r['problems_s']:.1f}",
-                f"{r['gflop_problem']:.3f}",
-                f"{gflops:.1f}",
-                f"{r['peak_gflops']:.0f}",
-                f"{100 * gflops / r['peak_gflops']:.0f}%",
-                f"{r['step_mb']:.0f} MB",
-                f"{r['first_s']:.1f} s",
-                f"{r['problems_s'] / base:.2f}x",
-            ]
-            print("| " + " | ".join(cells) + " |")
+            rows.append(
+                {
+                    "formulation": formulation,
+                    "batch": str(batch),
+                    "problems/s": f"{r['problems_s']:.1f}",
+                    "GFLOP/problem": f"{r['gflop_problem']:.3f}",
+                    "GFLOP/s": f"{gflops:.1f}",
+                    "matmul peak": f"{r['peak_gflops']:.0f}",
+                    "share of peak": f"{100 * gflops / r['peak_gflops']:.0f}%",
+                    "step memory": f"{r['step_mb']:.0f} MB",
+                    "first step": f"{r['first_s']:.1f} s",
+                    "vs edge_list": f"{r['problems_s'] / base:.2f}x",
+                }
+            )
+    print(markdown_table(rows), end="")
 
 
 if __name__ == "__main__":

@@ -43,6 +43,7 @@ from torch import nn
 from torch.profiler import profile
 from torch.utils.flop_counter import FlopCounterMode
 
+from robossl.evaluation import markdown_table
 from robossl_pvp.policy import ACTION_DIM, NUM_FRAMES, BCPolicy, FrameStack
 
 HEADS = ("gmm", "gaussian")
@@ -198,35 +199,52 @@ def main() -> None:
         f"{peaks[1]:.1f} at the end: peak {peak:.1f}"
     )
     print("\nTraining step (training_step + zero_grad + backward + Adam step):\n")
-    print("| head | batch | ms/step | samples/s | GFLOP/step | GFLOP/s | of matmul peak |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    rows = []
     for head, gflop, seconds in train:
         rate = gflop / seconds
-        print(
-            f"| {head} | {args.batch} | {1e3 * seconds:.0f} | {args.batch / seconds:.1f} | "
-            f"{gflop:.1f} | {rate:.1f} | {100 * rate / peak:.0f}% |"
+        rows.append(
+            {
+                "head": head,
+                "batch": str(args.batch),
+                "ms/step": f"{1e3 * seconds:.0f}",
+                "samples/s": f"{args.batch / seconds:.1f}",
+                "GFLOP/step": f"{gflop:.1f}",
+                "GFLOP/s": f"{rate:.1f}",
+                "of matmul peak": f"{100 * rate / peak:.0f}%",
+            }
         )
+    print(markdown_table(rows), end="")
 
     print("\nSelf CPU time of one profiled gmm step by operator class:\n")
-    print("| " + " | ".join(shares) + " |")
-    print("|" + " ---: |" * len(shares))
-    print("| " + " | ".join(f"{100 * v:.0f}%" for v in shares.values()) + " |")
+    print(markdown_table([{k: f"{100 * v:.0f}%" for k, v in shares.items()}]), end="")
 
     print(f"\nEach convolution alone, forward + backward, batch {args.batch}:\n")
-    print("| layer (channels @ output side) | GFLOP | ms | GFLOP/s | of matmul peak |")
-    print("| --- | ---: | ---: | ---: | ---: |")
+    rows = []
     for name, gflop, seconds in convs:
         rate = gflop / seconds
-        print(
-            f"| {name} | {gflop:.2f} | {1e3 * seconds:.1f} | {rate:.1f} | "
-            f"{100 * rate / peak:.0f}% |"
+        rows.append(
+            {
+                "layer (channels @ output side)": name,
+                "GFLOP": f"{gflop:.2f}",
+                "ms": f"{1e3 * seconds:.1f}",
+                "GFLOP/s": f"{rate:.1f}",
+                "of matmul peak": f"{100 * rate / peak:.0f}%",
+            }
         )
+    print(markdown_table(rows), end="")
 
     print(f"\nPolicy step latency (evaluator call, batch 1, {args.latency_steps} calls):\n")
-    print("| head | median ms | best ms | GFLOP/call | GFLOP/s at best |")
-    print("| --- | ---: | ---: | ---: | ---: |")
-    for head, median, best, gflop in latencies:
-        print(f"| {head} | {median:.1f} | {best:.1f} | {gflop:.2f} | {gflop / best * 1e3:.1f} |")
+    rows = [
+        {
+            "head": head,
+            "median ms": f"{median:.1f}",
+            "best ms": f"{best:.1f}",
+            "GFLOP/call": f"{gflop:.2f}",
+            "GFLOP/s at best": f"{gflop / best * 1e3:.1f}",
+        }
+        for head, median, best, gflop in latencies
+    ]
+    print(markdown_table(rows), end="")
     print(f"\ntotal {time.perf_counter() - started:.0f} s")
 
 
