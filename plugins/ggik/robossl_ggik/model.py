@@ -121,8 +121,9 @@ def cache_sized_chunk(width: int, dtype_bytes: int = 4) -> int:
     Each EGNN layer streams several edge tensors of the MLP width through LayerNorm and
     SiLU; once one outgrows the per-core L2 cache those passes run at memory speed. Half
     the cache leaves room for the next tensor and the weights. Measured at the authors'
-    widths (MLP 128) on a 2 MiB L2: 2,048 pairs gave 1.1-1.9x the sol/s of the earlier
-    fixed 16,384 (``benchmarks/ggik_sampling.py``).
+    widths (MLP 128) on a 2 MiB L2 (``benchmarks/ggik_sampling.py``): against the earlier
+    fixed 16,384 pairs, 1.1-1.9x the sol/s on a loaded machine and 1.23x for one goal on a
+    quiet one, but 0.85-0.94x for 64 goals or 1,024 samples on a quiet one.
     """
     return max(1, _l2_cache_bytes() // 2 // (width * dtype_bytes))
 
