@@ -1,4 +1,4 @@
-"""GGIK sampling throughput (Algorithm 1) on the CPU: ours beside the authors' formulation.
+"""GGIK sampling throughput (Algorithm 1): ours beside the authors' formulation, CPU or GPU.
 
 First the rows of the GGIK speed issue (solutions/s at N = 32 for 1 and for 64 goals per
 call, N = 1024 for one goal), each measured three ways in the same process with the same
@@ -20,6 +20,11 @@ over the measured time, and its share of a 1024x1024 matmul measured in the same
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_sampling.py            # the issue's rows
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_sampling.py --tables   # and the sweeps
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_sampling.py --quick    # a smoke run
+    .venv/bin/python benchmarks/ggik_sampling.py --device cuda                  # the GPU rows
+
+On a GPU (``--device cuda``) the issue's rows gain Fig. 4.7's (1,000 samples for one goal;
+the dissertation: about 25 ms on an RTX 8000), every call is timed to its last kernel, the
+decoder takes every graph in one call (no chunks) and the peak is an 8192^2 fp32 matmul.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ import os
 
 import torch
 from ggik_reference import ScatterEGNN, scatter_egnn
-from timing import best_time, matmul_peak
+from timing import best_time, device_sync, matmul_peak
 from torch.utils.flop_counter import FlopCounterMode
 
 from robossl.evaluation import markdown_table
@@ -112,11 +117,12 @@ def edge_list_model(model: GGIK) -> GGIK:
 @torch.no_grad()
 def issue_row(robot, goals_n: int, n: int, args) -> dict:
     """Solutions/s of ours, the fixed chunk and the authors' formulation, same weights."""
-    model = build_model(args)
+    device = torch.device(args.device)
+    model = build_model(args).to(device)
     ref = edge_list_model(model)
     goals = robot.fk(robot.sample(goals_n, torch.Generator().manual_seed(0)))
     g = graph_batch(graphs.partial_graph(robot, goals))
-    g = {k: v.float() if v.is_floating_point() else v for k, v in g.items()}
+    g = {k: (v.float() if v.is_floating_point() else v).to(device) for k, v in g.items()}
     seeded = lambda: torch.Generator().manual_seed(1)  # noqa: E731
     ours, theirs = model.sample_points(g, n, seeded()), ref.sample_points(g, n, seeded(), 1 << 62)
     assert torch.allclose(ours, theirs, atol=1e-4), "edge-list reference disagrees"
@@ -126,9 +132,10 @@ def issue_row(robot, goals_n: int, n: int, args) -> dict:
         "edge_list": lambda: ref.sample_points(g, n, chunk_edges=1 << 62),
     }
     out = {"goals": goals_n, "N": n}
+    sync = device_sync(device)
     for _ in range(args.repeats):  # interleaved rounds, best of each
         for name, call in calls.items():
-            out[name] = min(out.get(name, float("inf")), best_time(call, 1, warmup=1))
+            out[name] = min(out.get(name, float("inf")), best_time(call, 1, warmup=1, sync=sync))
     with FlopCounterMode(display=False) as fc:
         model.sample_points(g, n)
     out["gflop"] = fc.get_total_flops() / 1e9
@@ -147,6 +154,7 @@ def print_issue_table(rows: list[dict], peak: float) -> None:
                 **{f"{k} sol/s": f"{v:.0f}" for k, v in sols.items()},
                 "ours / edge_list": f"{sols['ours'] / sols['edge_list']:.2f}x",
                 "ours / fixed_16k": f"{sols['ours'] / sols['fixed_16k']:.2f}x",
+                "ours ms per call": f"{1e3 * r['ours']:.1f}",
                 "ours GFLOP/s": f"{gflops:.1f}",
                 "share of peak": f"{100 * gflops / peak:.0f}%",
             }
@@ -189,22 +197,39 @@ def main() -> None:
     parser.add_argument("--max-scatter", type=int, default=1024)
     parser.add_argument("--quick", action="store_true", help="a smoke run")
     parser.add_argument("--tables", action="store_true", help="also the N and DOF sweeps")
+    parser.add_argument("--device", default="cpu", help="cpu, or cuda for the GPU rows")
     args = parser.parse_args()
+    gpu = torch.device(args.device).type == "cuda"
+    if gpu and not torch.cuda.is_available():
+        parser.error(
+            f"--device {args.device}: torch sees no CUDA device here "
+            "(torch.cuda.is_available() is False); run it on a machine with a GPU, or leave "
+            "--device out for the CPU rows"
+        )
+    if gpu and (args.tables or args.quick):
+        parser.error("--tables and --quick are CPU sweeps; give them without --device cuda")
     torch.set_num_threads(args.threads)
     samples = [1, 4, 16, 64, 256, 1024]
     dofs = [6, 12, 18, 24, 30, 36]
-    issue_rows = ISSUE_ROWS
+    issue_rows = ISSUE_ROWS + (((1, 1000),) if gpu else ())  # Fig. 4.7: 1,000 samples
     if args.quick:
         samples, dofs, args.repeats, issue_rows = [1, 16], [6, 12], 1, ((1, 32), (4, 32))
-    peak = matmul_peak()
+    peak = matmul_peak(device=args.device)
+    where = torch.cuda.get_device_name() if gpu else f"threads={args.threads}"
     print(
-        f"threads={args.threads} load={os.getloadavg()[0]:.1f} model=nodes {args.hidden}, "
-        f"MLPs {args.mlp_hidden}, {args.layers} layers; 1024^2 matmul peak {peak:.1f} GFLOP/s; "
-        f"cache-sized chunk {cache_sized_chunk(args.mlp_hidden)} pairs"
+        f"{where} load={os.getloadavg()[0]:.1f} model=nodes {args.hidden}, "
+        f"MLPs {args.mlp_hidden}, {args.layers} layers; matmul peak {peak:.1f} GFLOP/s; "
+        + (
+            "one decoder call per row"
+            if gpu
+            else f"cache-sized chunk {cache_sized_chunk(args.mlp_hidden)} pairs"
+        )
     )
     panda = robots.get("panda")
     rows = [issue_row(panda, k, n, args) for k, n in issue_rows]
-    peak = max(peak, matmul_peak())  # again after the rows: other jobs only lower it
+    peak = max(
+        peak, matmul_peak(device=args.device)
+    )  # again after the rows: other jobs only lower it
     print(f"\nPanda, the GGIK speed issue's rows (best of interleaved rounds; peak {peak:.1f}):\n")
     print_issue_table(rows, peak)
     if args.tables or args.quick:

@@ -8,27 +8,46 @@ from collections.abc import Callable
 import torch
 
 
-def best_time(fn: Callable[[], object], repeats: int, warmup: int = 0) -> float:
+def best_time(
+    fn: Callable[[], object],
+    repeats: int,
+    warmup: int = 0,
+    sync: Callable[[], None] | None = None,
+) -> float:
     """Fastest wall time of ``repeats`` calls of ``fn`` in seconds, after ``warmup`` untimed calls.
 
-    The minimum, not the mean: on a shared machine other jobs only ever add time.
+    The minimum, not the mean: on a shared machine other jobs only ever add time. ``sync``
+    (``torch.cuda.synchronize`` on a GPU) waits for queued kernels before each clock read,
+    so a call is timed to its last kernel, not to its last launch.
     """
+    sync = sync or (lambda: None)
     for _ in range(warmup):
         fn()
     best = float("inf")
     for _ in range(repeats):
+        sync()
         start = time.perf_counter()
         fn()
+        sync()
         best = min(best, time.perf_counter() - start)
     return best
 
 
-def matmul_peak(repeats: int = 30) -> float:
-    """GFLOP/s of a 1024x1024 fp32 matmul: what this core's BLAS reaches on dense work.
+def device_sync(device: torch.device) -> Callable[[], None] | None:
+    """What :func:`best_time` must call to time work queued on ``device`` (None on a CPU)."""
+    return torch.cuda.synchronize if device.type == "cuda" else None
 
-    Best of many short (~10 ms) calls, so that one of them falls in a window where the
-    shared core is not taken by another job. Scripts measure it at the start and the end of
-    their run and take the higher as the peak their shares are of.
+
+def matmul_peak(repeats: int = 30, device: torch.device | str = "cpu") -> float:
+    """GFLOP/s of a square fp32 matmul: what this core's BLAS (or this GPU) reaches on dense work.
+
+    1024x1024 on a CPU, 8192x8192 on a GPU (a smaller one does not fill it), at the run's
+    ``torch.get_float32_matmul_precision``. Best of many short calls, so that one of them
+    falls in a window where the shared core is not taken by another job. Scripts measure it
+    at the start and the end of their run and take the higher as the peak their shares are of.
     """
-    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    return 2 * 1024**3 / best_time(lambda: a @ b, repeats, warmup=1) / 1e9
+    device = torch.device(device)
+    n = 8192 if device.type == "cuda" else 1024
+    a, b = torch.randn(n, n, device=device), torch.randn(n, n, device=device)
+    seconds = best_time(lambda: a @ b, repeats, warmup=1, sync=device_sync(device))
+    return 2 * n**3 / seconds / 1e9

@@ -35,6 +35,9 @@ on_nonfinite: warn
 # Also save checkpoints/last.ckpt every this many minutes inside an epoch (null: epoch ends,
 # SIGTERM and Ctrl-C only). Useful with long epochs or trainer.max_time.
 checkpoint_every_minutes: null
+# float32 matmuls: highest (exact), high (TF32 on GPUs that have it) or medium (bfloat16).
+# Models may keep parts that need exact float32 out of it (GGIK's KL).
+matmul_precision: highest
 
 simulator: null
 dataset: null

@@ -23,6 +23,8 @@ class RunOptions:
         threads: CPU threads of this job, or ``auto`` (see :mod:`robossl.threads`).
         on_nonfinite: what a NaN/inf training loss does: warn, or stop the run.
         checkpoint_every_minutes: also save ``last.ckpt`` this often during an epoch.
+        matmul_precision: ``torch.set_float32_matmul_precision`` for the run: ``highest``
+            (exact float32), ``high`` (TF32 on GPUs that have it) or ``medium`` (bfloat16).
     """
 
     seed: int
@@ -35,6 +37,7 @@ class RunOptions:
     threads: PositiveInt | Literal["auto"] = "auto"
     on_nonfinite: Literal["warn", "stop"] = "warn"
     checkpoint_every_minutes: PositiveFloat | None = None
+    matmul_precision: Literal["highest", "high", "medium"] = "highest"
 
 
 def read_options(cfg: Any) -> RunOptions:

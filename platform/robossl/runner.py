@@ -35,11 +35,13 @@ def run(cfg: Any) -> float | None:
     ``tensorboard/``, ``checkpoints/`` and one folder per evaluator.
     """
     import lightning as L
+    import torch
 
     rundir = RunDir(Path(cfg.paths.output_dir))
     options = read_options(cfg)
     _check_shadowed_choices()
     apply_threads(resolve_threads(options.threads, parallel_jobs()))
+    torch.set_float32_matmul_precision(options.matmul_precision)
     plan = _checkpoint_plan(options, rundir, cfg)
     if plan.nothing_to_do:
         return _already_finished(rundir, options)

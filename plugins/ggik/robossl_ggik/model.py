@@ -65,7 +65,8 @@ from __future__ import annotations
 import functools
 import inspect
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -143,6 +144,18 @@ def _l2_cache_bytes(sysfs: Path = Path("/sys/devices/system/cpu/cpu0/cache")) ->
     return 1 << 20
 
 
+@contextmanager
+def full_float32(device_type: str) -> Iterator[None]:
+    """Run the enclosed code without autocast and with exact float32 matmuls (no TF32/bf16)."""
+    precision = torch.get_float32_matmul_precision()
+    torch.set_float32_matmul_precision("highest")
+    try:
+        with torch.autocast(device_type, enabled=False):
+            yield
+    finally:
+        torch.set_float32_matmul_precision(precision)
+
+
 @dataclass(frozen=True)
 class MixturePrior:
     """Per-node mixture ``p(z_i | G~)``: logits ``(..., K)``, mean/log-std ``(..., K, F)``."""
@@ -162,25 +175,37 @@ class MixturePrior:
         component mean (an exact shift), so float32 cancellation scales with the spread of
         the latents, not their offset; it still grows as ``1 / s^2`` (within 1e-3 nats of
         float64 for the test's components, widths down to 0.026).
+
+        That cancellation needs at least float32 products, so the density is computed in
+        float32 with autocast off and full-precision matmuls even when the rest of a step
+        runs in bfloat16 (``trainer.precision=bf16-mixed``) or TF32 (``matmul_precision``):
+        a bfloat16 product keeps 8 bits, and the terms cancel by far more.
         """
-        batch, f = self.mu.shape[:-2], z.shape[-1]
+        batch = self.mu.shape[:-2]
         if z.shape[z.dim() - len(batch) - 1 : -1] != batch:
             raise ValueError(
                 f"z {tuple(z.shape)} must end in the prior's batch shape {tuple(batch)} and F; "
                 "expand z to it (draws go in front)"
             )
+        with full_float32(z.device.type):
+            return self._log_prob(z)
+
+    def _log_prob(self, z: torch.Tensor) -> torch.Tensor:
+        batch, f = self.mu.shape[:-2], z.shape[-1]
+        wide = torch.promote_types(torch.promote_types(z.dtype, self.mu.dtype), torch.float32)
+        z, mu, log_std, logits = (t.to(wide) for t in (z, self.mu, self.log_std, self.logits))
         draws = z.shape[: z.dim() - len(batch) - 1]
         nodes = math.prod(batch)
-        centre = self.mu.mean(-2)  # (..., F)
-        mu = self.mu - centre[..., None, :]
+        centre = mu.mean(-2)  # (..., F)
+        mu = mu - centre[..., None, :]
         z = (z - centre).expand(*draws, *batch, f).reshape(-1, nodes, f).transpose(0, 1)
-        inv_var = torch.exp(-2.0 * self.log_std)
+        inv_var = torch.exp(-2.0 * log_std)
         weights = torch.cat([inv_var, -2.0 * mu * inv_var], -1).reshape(nodes, -1, 2 * f)
         quad = torch.bmm(torch.cat([z * z, z], -1), weights.transpose(1, 2))  # (nodes, D, K)
         quad = quad.transpose(0, 1).reshape(*draws, *batch, -1)
-        offset = (mu * mu * inv_var + 2.0 * self.log_std).sum(-1) + f * _LOG_2PI  # (..., K)
+        offset = (mu * mu * inv_var + 2.0 * log_std).sum(-1) + f * _LOG_2PI  # (..., K)
         comp = -0.5 * (quad + offset)
-        return torch.logsumexp(torch.log_softmax(self.logits, -1) + comp, dim=-1)
+        return torch.logsumexp(torch.log_softmax(logits, -1) + comp, dim=-1)
 
     def sample(self, num_samples: int, generator: torch.Generator | None = None) -> torch.Tensor:
         """``(num_samples, ..., F)`` draws: a component per node, then its Gaussian.

@@ -89,6 +89,29 @@ def test_mixture_log_prob_matmul_form_equals_direct_form_with_gradients():
     torch.testing.assert_close(fast32.double(), direct, rtol=1e-5, atol=1e-3)
 
 
+def test_mixture_log_prob_stays_float32_under_bfloat16_autocast():
+    # trainer.precision=bf16-mixed runs matmuls in bfloat16; the expanded quadratic form's
+    # terms cancel by more than bfloat16 keeps, so the density opts out of autocast.
+    gen = torch.Generator().manual_seed(5)
+    logits, mu = torch.randn(4, 6, 16, generator=gen), 2.0 + torch.randn(4, 6, 16, 8, generator=gen)
+    log_std = 0.5 * torch.randn(4, 6, 16, 8, generator=gen) - 1.0
+    z = 2.0 + torch.randn(16, 4, 6, 8, generator=gen)
+    exact = _direct_mixture_log_prob(MixturePrior(logits, mu, log_std), z)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        # as the heads hand them over under autocast: bfloat16 tensors
+        prior = MixturePrior(logits.bfloat16(), mu.bfloat16(), log_std.bfloat16())
+        fast = prior.log_prob(z.bfloat16())
+        plain_bmm = torch.bmm(z[:1, 0].bfloat16(), z[:1, 0].bfloat16().transpose(1, 2))
+    assert plain_bmm.dtype == torch.bfloat16  # autocast is on around the call
+    assert fast.dtype == torch.float32
+    rounded = _direct_mixture_log_prob(
+        MixturePrior(*(t.bfloat16().float() for t in (logits, mu, log_std))), z.bfloat16().float()
+    )
+    torch.testing.assert_close(fast, rounded, rtol=1e-5, atol=1e-3)  # only the inputs' rounding
+    assert (fast - exact).abs().max() < 0.05 * exact.abs().max()
+    assert torch.get_float32_matmul_precision() == "highest"  # restored
+
+
 def test_mixture_samples_follow_the_weights():
     # Two far-apart components with weights 0.8 / 0.2: the sample shares must match.
     logits = torch.log(torch.tensor([[0.8, 0.2]]))
