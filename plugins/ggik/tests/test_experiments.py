@@ -64,3 +64,17 @@ def test_the_cpu_panda_run_is_the_paper_panda_model_on_a_time_budget():
     assert cpu.model.beta_start == 1e-3 and cpu.model.beta_warmup_steps > 0
     assert cpu.monitor == "val/prior_point_err" and cpu.trainer.accelerator == "cpu"
     assert cpu.trainer.max_time == "00:02:00:00"
+
+
+def test_the_cpu_five_robot_run_is_the_paper_model_from_the_shipped_panda_weights():
+    paper, cpu = (
+        compose_config("experiment=ggik/multi_robot"),
+        compose_config("experiment=ggik/multi_robot_cpu"),
+    )
+    for key in ("hidden", "mlp_hidden", "num_layers", "node_types", "output", "beta"):
+        assert cpu.model[key] == paper.model[key], key
+    assert list(cpu.dataset.robots) == list(paper.dataset.robots)
+    # the Panda weights are past their KL warm-up: beta = 1 from the first step
+    assert cpu.model.pretrained == "panda" and cpu.model.beta_warmup_steps == 0
+    assert cpu.monitor == "val/prior_point_err" and cpu.trainer.max_time == "00:02:00:00"
+    _model(cpu)  # the shipped Panda weights fit this network (a mismatch: ConfigError)
