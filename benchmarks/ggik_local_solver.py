@@ -33,6 +33,7 @@ import numpy as np
 import torch
 
 import robossl_ggik
+from robossl.evaluation import markdown_table
 from robossl_ggik import kinematics as kin
 from robossl_ggik import robots
 from robossl_ggik.local_solver import WAVES, solve_local, solve_restarts
@@ -103,7 +104,8 @@ def run_ggik(robot, goals, samples, seed):
     hp = model.hparams
     share = {name: 100 * solved.float().mean().item() for name, solved in first.items()}
     info = (
-        f"shipped model: {hp['backbone']}, hidden {hp['hidden']}, {hp['num_layers']} layers; "
+        f"shipped model: {hp['backbone']}, nodes {hp['hidden']}, MLPs "
+        f"{hp.get('mlp_hidden') or hp['hidden']}, {hp['num_layers']} layers; "
         f"its {samples} samples solve {share['ggik']:.1f} % of goals in {WAVES[0][1]} "
         f"iterations, {samples} random seeds {share['random']:.1f} %"
     )
@@ -253,12 +255,20 @@ def main() -> None:
     )
     for note in notes:
         print(note)
-    print(
-        "| method | success [%] | ms per goal | CPU ms per goal | note |\n"
-        "| --- | ---: | ---: | ---: | --- |"
-    )
-    for name, succ, ms, cpu_ms, note in rows:
-        print(f"| {name} | {succ:.1f} | {ms:.3f} | {cpu_ms:.3f} | {note} |")
+    # The reference is the random-seed solver (the item 4), first row of "ours".
+    reference = next((r[3] for r in rows if "stop at first (f32)" in r[0]), None)
+    table = [
+        {
+            "method": name,
+            "success [%]": f"{succ:.1f}",
+            "ms per goal": f"{ms:.3f}",
+            "CPU ms per goal": f"{cpu_ms:.3f}",
+            "CPU time / random seeds": f"{cpu_ms / reference:.2f}x" if reference else "-",
+            "note": note,
+        }
+        for name, succ, ms, cpu_ms, note in rows
+    ]
+    print(markdown_table(table), end="")
 
 
 if __name__ == "__main__":
