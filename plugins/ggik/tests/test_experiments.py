@@ -36,7 +36,7 @@ def test_the_paper_panda_model_builds_at_the_authors_widths():
 
 @pytest.mark.parametrize(
     ("experiment", "name", "node_types"),
-    [("shipped", "panda", "dissertation"), ("shipped_multi_robot", "multi_robot", "authors")],
+    [("shipped", "panda", "dissertation"), ("shipped_multi_robot", "multi_robot", "dissertation")],
 )
 def test_the_shipped_experiments_keep_what_the_shipped_models_were_trained_with(
     experiment, name, node_types

@@ -288,13 +288,6 @@ def test_models_without_the_new_keys_read_what_they_were_trained_on(batch, tmp_p
     a = model.sample_points(batch, 3, torch.Generator().manual_seed(2))
     b = old.sample_points(batch, 3, torch.Generator().manual_seed(2))
     assert torch.equal(a, b)
-    # the shipped five-robot weights were trained on the authors' layout and load strictly
-    hparams, state = read_shipped("multi_robot")
-    shipped = GGIK(**hparams)
-    shipped.load_state_dict(state)
-    torch.testing.assert_close(
-        shipped._node_features(batch)[..., :3].double(), _old_layout(batch["node_mask"])
-    )
 
 
 def test_dissertation_node_types_reach_the_networks(batch):
@@ -310,12 +303,14 @@ def test_dissertation_node_types_reach_the_networks(batch):
 def test_a_pretrained_model_must_match_the_shipped_node_types_and_widths():
     hparams, _ = read_shipped("multi_robot")
     size = dict(hidden=hparams["hidden"], num_layers=hparams["num_layers"])
-    with pytest.raises(ConfigError, match="model.node_types='authors'"):
-        GGIK(**size, node_types="dissertation", pretrained="multi_robot")
-    with pytest.raises(ConfigError, match="model.mlp_hidden=None"):
-        GGIK(**size, mlp_hidden=128, pretrained="multi_robot")
+    shipped = dict(size, mlp_hidden=hparams["mlp_hidden"], node_types=hparams["node_types"])
+    GGIK(**shipped, pretrained="multi_robot")  # the matching network loads
+    with pytest.raises(ConfigError, match="model.node_types='dissertation'"):
+        GGIK(**{**shipped, "node_types": "authors"}, pretrained="multi_robot")
+    with pytest.raises(ConfigError, match="model.mlp_hidden=128"):
+        GGIK(**{**shipped, "mlp_hidden": None}, pretrained="multi_robot")
     with pytest.raises(ConfigError, match="model.output='egnn'"):
-        GGIK(**size, output="anchors", pretrained="multi_robot")
+        GGIK(**shipped, output="anchors", pretrained="multi_robot")
 
 
 def test_the_authors_widths_nodes_and_messages_64_mlps_128():

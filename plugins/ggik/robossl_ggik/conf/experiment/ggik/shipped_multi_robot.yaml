@@ -1,8 +1,8 @@
 # @package _global_
 # The shipped five-robot model (package data, robossl_ggik/weights/multi_robot.ckpt),
-# evaluated without training, Table 4.2's layout. It was trained before the Panda model was
-# re-trained at the authors' widths, so it keeps the earlier architecture (width 64, 4
-# layers, the authors' node types; docs/results/ggik_training.md).
+# evaluated without training, Table 4.2's layout. The network is the shipped Panda model's
+# (the authors' widths, section 4.3.3's node types), which it was trained from
+# (experiment=ggik/multi_robot_cpu; docs/results/ggik_training.md).
 #   robossl experiment=ggik/shipped_multi_robot
 defaults:
   - ggik/shipped
@@ -12,7 +12,3 @@ dataset:
 
 model:
   pretrained: multi_robot
-  hidden: 64
-  mlp_hidden: null
-  num_layers: 4
-  node_types: authors
