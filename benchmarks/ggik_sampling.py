@@ -216,20 +216,19 @@ def main() -> None:
         samples, dofs, args.repeats, issue_rows = [1, 16], [6, 12], 1, ((1, 32), (4, 32))
     peak = matmul_peak(device=args.device)
     where = torch.cuda.get_device_name() if gpu else f"threads={args.threads}"
+    chunks = (
+        "one decoder call per row"
+        if gpu
+        else f"chunks of {cache_sized_chunk(args.mlp_hidden)} pairs"
+    )
     print(
         f"{where} load={os.getloadavg()[0]:.1f} model=nodes {args.hidden}, "
-        f"MLPs {args.mlp_hidden}, {args.layers} layers; matmul peak {peak:.1f} GFLOP/s; "
-        + (
-            "one decoder call per row"
-            if gpu
-            else f"cache-sized chunk {cache_sized_chunk(args.mlp_hidden)} pairs"
-        )
+        f"MLPs {args.mlp_hidden}, {args.layers} layers; matmul peak {peak:.1f} GFLOP/s; {chunks}"
     )
     panda = robots.get("panda")
     rows = [issue_row(panda, k, n, args) for k, n in issue_rows]
-    peak = max(
-        peak, matmul_peak(device=args.device)
-    )  # again after the rows: other jobs only lower it
+    # again after the rows: other jobs only lower it
+    peak = max(peak, matmul_peak(device=args.device))
     print(f"\nPanda, the GGIK speed issue's rows (best of interleaved rounds; peak {peak:.1f}):\n")
     print_issue_table(rows, peak)
     if args.tables or args.quick:
