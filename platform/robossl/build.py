@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import functools
 import inspect
 from collections.abc import Callable, Mapping
 from typing import Any
 
 from robossl import registry
 from robossl.errors import ConfigError, PluginError
+from robossl.sim import SimulatorSpec
 from robossl.validation import check_kwargs
 
 #: Constructor parameters the core fills in when a plugin asks for them by name.
@@ -69,11 +69,11 @@ def build(kind: str, node: Any, where: str, available: Mapping[str, Any]) -> Any
         ) from exc
 
 
-def simulator_factory(node: Any, where: str = "simulator") -> Callable[[], Any]:
-    """A partial of the simulator plugin: each call makes a fresh environment."""
+def build_simulator(node: Any, cores: int = 1, where: str = "simulator") -> SimulatorSpec:
+    """The :class:`~robossl.sim.SimulatorSpec` of a simulator node (its keys checked)."""
     name, kwargs = split_node(node, where)
     _, target = _load("simulator", name, where)
-    return functools.partial(target, **check_kwargs(target, kwargs, where))
+    return SimulatorSpec(target, check_kwargs(target, kwargs, where), where, cores)
 
 
 def _load(kind: str, name: str, where: str) -> tuple[registry.PluginSpec, Any]:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from robossl.sim import SimulatorSpec
 
 
 @dataclass(frozen=True)
@@ -17,7 +19,8 @@ class EvalContext:
         model: the trained (best or last checkpoint) model, or None for ``fit: false``
             runs without a model.
         datamodule: the run's ``LightningDataModule``, or None.
-        simulator: a factory returning a fresh ``dm_env.Environment`` per call, or None.
+        simulator: the run's :class:`~robossl.sim.SimulatorSpec` (each call returns a fresh
+            ``dm_env.Environment``), or None.
         trainer: the Lightning ``Trainer`` of the run (for ``trainer.test`` / device).
         output_dir: this evaluator's own folder inside the run dir (created).
         log: a TensorBoard ``SummaryWriter``; tags under ``eval/<key>/`` by convention.
@@ -29,7 +32,7 @@ class EvalContext:
     cfg: Any
     model: Any
     datamodule: Any
-    simulator: Callable[[], Any] | None
+    simulator: SimulatorSpec | None
     trainer: Any
     output_dir: Path
     log: Any

@@ -1,7 +1,9 @@
 """The evaluator's toolkit: the contract, its randomness, tables, figures and model state.
 
 An evaluator is a class whose instances are called as ``evaluator(ctx) -> {metric: float}``
-(:class:`Evaluator`). The rules every evaluator can rely on, and must keep:
+(:class:`Evaluator`) and whose ``needs`` class attribute (:class:`Needs`) says which parts
+of the run it reads; the runner checks those before training. The rules every evaluator
+can rely on, and must keep:
 
 - The core logs the returned metrics, once (``metrics.json``, ``results.md``, a Markdown
   table per evaluator and the hparams view in TensorBoard). An evaluator logs only what
@@ -28,6 +30,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from robossl.context import EvalContext
 from robossl.errors import ConfigError
+from robossl.needs import Needs, RunParts
 
 if TYPE_CHECKING:
     import numpy as np
@@ -37,11 +40,12 @@ if TYPE_CHECKING:
 __all__ = [
     "EvalContext",
     "Evaluator",
+    "Needs",
+    "RunParts",
     "derived_seed",
     "generator",
     "markdown_table",
     "model_state",
-    "require",
     "rng",
     "save_figure",
     "write_table",
@@ -56,24 +60,6 @@ class Evaluator(Protocol):
         """Evaluate the finished run; return flat metrics (logged by the core as
         ``eval/<key>/<metric>``)."""
         ...
-
-
-def require(
-    ctx: EvalContext, *, model: bool = True, datamodule: bool = False, simulator: bool = False
-) -> None:
-    """Fail clearly when the run lacks a part this evaluator needs.
-
-    Raises:
-        ConfigError: naming the evaluator and the config that provides the missing part.
-    """
-    needs = [
-        ("a trained model (`model=...` with training, or `ckpt=<path>`)", model, ctx.model),
-        ("a dataset (`dataset=...`)", datamodule, ctx.datamodule),
-        ("a simulator (`simulator=...`)", simulator, ctx.simulator),
-    ]
-    for what, needed, value in needs:
-        if needed and value is None:
-            raise ConfigError(f"Evaluator `evaluators.{ctx.key}` needs {what}; the run has none.")
 
 
 def derived_seed(seed: int, key: str) -> int:

@@ -176,6 +176,13 @@ def _contract_problem(kind: str, obj: object) -> str | None:
     elif kind == "evaluator":
         if not isinstance(obj, type) or not any("__call__" in vars(c) for c in obj.__mro__[:-1]):
             return f"is {_describe(obj)}, not a class whose instances are called as evaluator(ctx)"
+        from robossl.needs import Needs
+
+        if not isinstance(getattr(obj, "needs", None), Needs):
+            return (
+                f"is {_describe(obj)} without a `needs = robossl.evaluation.Needs(...)` class "
+                "attribute saying which parts of a run (model, dataset, simulator) it reads"
+            )
     elif kind == "config" and not hasattr(obj, "__path__"):
         return f"is {_describe(obj)}, not a package of config groups"
     elif kind == "command" and not callable(getattr(obj, "main", None)):

@@ -2,8 +2,8 @@
 
 ``run(cfg)`` is a plain function of a composed config (the CLI only wraps it), so tests
 and other programs call it directly. Everything a user can get wrong is checked before
-training starts: the top-level keys, every plugin's arguments (evaluators included), the
-checkpoint to resume or evaluate.
+training starts: the top-level keys, every plugin's arguments (evaluators included), what
+each evaluator needs of the run, the checkpoint to resume or evaluate.
 """
 
 from __future__ import annotations
@@ -15,15 +15,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from robossl.build import build, simulator_factory
+from robossl.build import build, build_simulator
 from robossl.checkpoints import load_weights, read_checkpoint
 from robossl.configs import check_choices
 from robossl.errors import ConfigError, EvaluatorError
 from robossl.evaluation import check_metrics, derived_seed, markdown_table, restore_model
+from robossl.needs import RunParts, check_evaluators
 from robossl.options import RunOptions, read_options
 from robossl.results import flat_hparams, log_hparams, write_results
 from robossl.rundir import RunDir
-from robossl.threads import apply_threads, parallel_jobs, resolve_threads
+from robossl.threads import apply_threads, parallel_jobs, resolve_threads, simulation_cores
 
 log = logging.getLogger(__name__)
 
@@ -40,7 +41,8 @@ def run(cfg: Any) -> float | None:
     rundir = RunDir(Path(cfg.paths.output_dir))
     options = read_options(cfg)
     _check_shadowed_choices()
-    apply_threads(resolve_threads(options.threads, parallel_jobs()))
+    jobs = parallel_jobs()
+    apply_threads(resolve_threads(options.threads, jobs))
     torch.set_float32_matmul_precision(options.matmul_precision)
     plan = _checkpoint_plan(options, rundir, cfg)
     if plan.nothing_to_do:
@@ -50,11 +52,16 @@ def run(cfg: Any) -> float | None:
     L.seed_everything(options.seed, workers=True, verbose=False)
 
     available: dict[str, Any] = {"seed": options.seed, "cache_dir": str(cfg.paths.cache_dir)}
-    simulator = simulator_factory(cfg.simulator) if cfg.get("simulator") else None
+    simulator = (
+        build_simulator(cfg.simulator, simulation_cores(options.threads, jobs))
+        if cfg.get("simulator")
+        else None
+    )
     available["simulator"] = simulator
     datamodule = build("dataset", cfg.dataset, "dataset", available) if cfg.get("dataset") else None
     model = build("model", cfg.model, "model", available) if cfg.get("model") else None
     evaluators = build_evaluators(cfg, available)
+    check_evaluators(evaluators, RunParts(model, datamodule, simulator))
 
     from robossl.training import make_trainer
 

@@ -11,7 +11,13 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["apply_threads", "parallel_jobs", "resolve_threads", "usable_cores"]
+__all__ = [
+    "apply_threads",
+    "parallel_jobs",
+    "resolve_threads",
+    "simulation_cores",
+    "usable_cores",
+]
 
 
 def usable_cores() -> int:
@@ -28,6 +34,18 @@ def resolve_threads(setting: int | str, jobs: int = 1, cores: int | None = None)
         return int(setting)
     cores = usable_cores() if cores is None else cores
     return max(1, (cores - 1) // max(1, jobs))
+
+
+def simulation_cores(setting: int | str, jobs: int = 1, cores: int | None = None) -> int:
+    """Cores a job's simulation workers may share: ``setting`` itself, else its share of cores.
+
+    Unlike :func:`resolve_threads`, ``auto`` keeps no core back: while workers simulate,
+    the job's own process only waits for their episodes.
+    """
+    if setting != "auto":
+        return int(setting)
+    cores = usable_cores() if cores is None else cores
+    return max(1, cores // max(1, jobs))
 
 
 def parallel_jobs() -> int:

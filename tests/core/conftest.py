@@ -36,6 +36,7 @@ BAD_PLUGIN = {
         [project.entry-points."robossl.evaluators"]
         "bad.kind" = "robossl_badplugins.parts:not_a_class"
         "bad.raises" = "robossl_badplugins.parts:RaisingEvaluator"
+        "bad.needs" = "robossl_badplugins.parts:Undeclared"
 
         [project.entry-points."robossl.commands"]
         echo = "robossl_badplugins.echo"
@@ -64,12 +65,21 @@ BAD_PLUGIN = {
         """Plugins that fail in each way the core must report."""
         import lightning
 
+        from robossl.evaluation import Needs
+
 
         class RaisingModel(lightning.LightningModule):
             """Raises while being built."""
 
             def __init__(self, **kwargs):
                 raise RuntimeError("model refuses to be built")
+
+
+        class Undeclared:
+            """An evaluator that does not say what it needs of a run."""
+
+            def __call__(self, ctx):
+                return {}
 
 
         def not_a_class(ctx):
@@ -79,6 +89,8 @@ BAD_PLUGIN = {
 
         class RaisingEvaluator:
             """Raises when called."""
+
+            needs = Needs()
 
             def __call__(self, ctx):
                 raise ValueError("evaluator exploded on purpose")

@@ -16,7 +16,16 @@ from torch.utils.tensorboard import SummaryWriter
 
 from robossl.context import EvalContext
 from robossl.errors import ConfigError
-from robossl.evaluation import generator, model_state, require, rng, save_figure, write_table
+from robossl.evaluation import (
+    Needs,
+    RunParts,
+    generator,
+    model_state,
+    rng,
+    save_figure,
+    write_table,
+)
+from robossl.needs import check_needs
 from robossl.options import RunOptions
 from robossl.runner import run_evaluators
 
@@ -73,13 +82,30 @@ def test_generators_follow_the_seed_and_the_key(tmp_path):
     assert rng(ctx, "x").random() != rng(ctx, "y").random()
 
 
-def test_model_state_restores_mode_and_require_names_the_missing_part(tmp_path):
+def test_model_state_restores_the_mode_it_found(tmp_path):
     model = torch.nn.Linear(2, 2).eval()
     with model_state(model, train=True, device="cpu") as inner:
         assert inner.training
     assert not model.training
-    with pytest.raises(ConfigError, match="evaluators.probe` needs a dataset"):
-        require(context(tmp_path, model=model), datamodule=True)
+
+
+class NeedsLinear:
+    """Declares a model of one class and a simulator."""
+
+    needs = Needs(model=torch.nn.Linear, simulator=True)
+
+
+def test_declared_needs_refuse_a_missing_part_or_a_model_of_another_class():
+    linear = torch.nn.Linear(2, 2)
+    check_needs("probe", NeedsLinear(), RunParts(model=linear, simulator=object()))
+    with pytest.raises(ConfigError, match="evaluators.probe` .*needs a simulator"):
+        check_needs("probe", NeedsLinear(), RunParts(model=linear))
+    with pytest.raises(ConfigError, match="needs a trained model"):
+        check_needs("probe", NeedsLinear(), RunParts(simulator=object()))
+    with pytest.raises(ConfigError) as caught:
+        check_needs("probe", NeedsLinear(), RunParts(model=torch.nn.ReLU(), simulator=object()))
+    message = str(caught.value)
+    assert "torch.nn.modules.linear.Linear" in message and "ReLU" in message
 
 
 class GlobalDraw:

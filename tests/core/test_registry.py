@@ -80,6 +80,8 @@ def test_broken_import_and_wrong_kind_are_clear(bad_site, in_process_sites):
         registry.load("model", "bad.import")
     with pytest.raises(PluginValidationError, match="not a class whose instances are called"):
         registry.load("evaluator", "bad.kind")
+    with pytest.raises(PluginValidationError, match="without a `needs = robossl.evaluation.Needs"):
+        registry.load("evaluator", "bad.needs")
     status = {i["name"]: i["status"] for i in rows("model", check=True)}
     assert status["bad.import"] == "broken"
 

@@ -310,9 +310,24 @@ def test_bad_config_is_a_config_error_from_the_core_builder(key, node, match):
         build("evaluator", {"name": f"ggik.{key}", **node}, where, {"seed": 0})
 
 
-def test_missing_model_is_a_clear_error(make_ctx):
-    with pytest.raises(ConfigError, match="needs a trained model"):
-        Accuracy(num_problems=1, num_samples=1, keep=1)(make_ctx("nomodel", the_model=None))
+@pytest.mark.slow
+def test_an_evaluator_of_another_chapter_is_refused_before_training(tmp_path):
+    """The runner checks each evaluator's declared needs before any data or training."""
+    robossl = Path(sys.executable).with_name("robossl")
+    run_dir, cache = tmp_path / "run", tmp_path / "cache"
+    args = [
+        str(robossl),
+        "experiment=ggik/quick",
+        "evaluators=[ssm_prediction]",
+        f"paths.cache_dir={cache}",
+        f"hydra.run.dir={run_dir}",
+    ]
+    result = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert result.returncode != 0
+    assert "`evaluators.prediction`" in result.stderr
+    assert "robossl_ssm.latent.LatentSSM" in result.stderr
+    assert "robossl_ggik.model.GGIK" in result.stderr and "Traceback" not in result.stderr
+    assert not (run_dir / "checkpoints").exists() and not cache.exists()
 
 
 # ----------------------------------------------------------------------------- order

@@ -14,10 +14,10 @@ simulator state and returned as its cause; the caller discards the episode and g
 
 from __future__ import annotations
 
+import functools
 import math
-import multiprocessing as mp
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -27,6 +27,7 @@ import numpy as np
 import torch
 
 from robossl.errors import ConfigError
+from robossl.sim import SimulatorSpec, episode_seed, map_episodes
 from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF
 from robossl_pvp.demos import DemoWriter
 from robossl_pvp.grasping import AntipodalPlanner, Grasp, GraspPlanner, with_pose_error
@@ -47,7 +48,6 @@ __all__ = [
     "EpisodeResult",
     "PickResult",
     "collect_demos",
-    "episode_seed",
     "place_actions",
     "relative_actions",
     "resample_nearest",
@@ -447,48 +447,23 @@ def _offset(distance: float) -> np.ndarray:
     return out
 
 
-# -- many episodes: worker processes, one writer -------------------------------------------
-def episode_seed(seed: int, episode: int) -> int:
-    """The seed of episode ``episode`` of a collection seeded ``seed`` (independent streams)."""
-    return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+# -- many episodes: the core's worker pool, one writer -------------------------------------
+def _run_episode(collector: Collector, item: tuple[int, int]) -> tuple[int, EpisodeResult]:
+    seed, episode = item
+    return episode, collector.collect_episode(episode_seed(seed, episode))
 
 
-# -- collection in worker processes ----------------------------------------------------------
-_worker: Collector | None = None
-_worker_error: BaseException | None = None
-
-
-def _init_worker(factory: Callable[[], Any], config: CollectionConfig) -> None:
-    # An initializer that raises makes the pool respawn workers forever: keep the error and
-    # raise it from the first task instead.
-    global _worker, _worker_error
-    try:
-        _worker = Collector(factory(), config)
-    except Exception as err:
-        _worker_error = err
-
-
-def _run_episode(args: tuple[int, int]) -> tuple[int, EpisodeResult]:
-    if _worker_error is not None:
-        raise _worker_error
-    seed, episode = args
-    return episode, _worker.collect_episode(episode_seed(seed, episode))
-
-
-def _results(factory, config, seed, start, num_workers) -> Iterator[tuple[int, EpisodeResult]]:
+def _results(
+    simulator: SimulatorSpec, config: CollectionConfig, seed: int, start: int, num_workers: int
+) -> Iterator[tuple[int, EpisodeResult]]:
     """Episodes ``start, start+1, ...`` in order, from ``num_workers`` processes (0: here)."""
     episodes = ((seed, k) for k in range(start, 2**62))
-    if num_workers == 0:
-        _init_worker(factory, config)
-        yield from map(_run_episode, episodes)
-        return
-    # spawn: a forked child would inherit this process's OpenGL/EGL state.
-    with mp.get_context("spawn").Pool(num_workers, _init_worker, (factory, config)) as pool:
-        yield from pool.imap(_run_episode, episodes)
+    init = functools.partial(Collector, config=config)
+    return map_episodes(simulator, init, _run_episode, episodes, num_workers)
 
 
 def collect_demos(
-    factory: Callable[[], Any],
+    simulator: SimulatorSpec,
     path: str | Path,
     num_demos: int,
     config: CollectionConfig,
@@ -526,7 +501,7 @@ def collect_demos(
     )
     with bar:
         bar.set_postfix(failures or {"failures": 0})
-        for episode, result in _results(factory, config, seed, start, num_workers):
+        for episode, result in _results(simulator, config, seed, start, num_workers):
             if result.cause is None:
                 writer.add(result.obs, result.actions, attrs={**result.attrs, "episode": episode})
                 bar.update(1)

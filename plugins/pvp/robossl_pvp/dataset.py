@@ -20,9 +20,7 @@ normalises with :meth:`PvPDemos.action_stats`.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import shutil
-from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -34,6 +32,7 @@ from torch.utils.data import DataLoader, Dataset
 
 from robossl.cache import cache_key, get_or_build
 from robossl.errors import ConfigError
+from robossl.sim import SimulatorSpec
 from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_pvp.collection import CollectionConfig, collect_demos
 from robossl_pvp.demos import DemoFile
@@ -74,7 +73,7 @@ class PvPDemos(L.LightningDataModule):
     """Placing demonstrations collected by PvP, cached, as stacked wrist frames and actions.
 
     Args:
-        simulator: the simulator factory (injected), e.g. ``pvp.dish_rack``.
+        simulator: the run's simulator (injected), e.g. ``pvp.dish_rack``.
         cache_dir: dataset cache folder (injected).
         seed: run seed (injected); with the options it determines every episode.
         num_demos: successful episodes to collect (train + valid).
@@ -92,7 +91,7 @@ class PvPDemos(L.LightningDataModule):
 
     def __init__(
         self,
-        simulator: Callable[[], Any] | None = None,
+        simulator: SimulatorSpec | None = None,
         cache_dir: str = "data/cache",
         seed: int = 0,
         num_demos: PositiveInt = 16,
@@ -130,7 +129,7 @@ class PvPDemos(L.LightningDataModule):
         """Everything that determines the data, hashed into the cache entry's name."""
         options = dataclasses.asdict(self.config)
         return {
-            **_describe(self.simulator),
+            **self.simulator.cache_key(),
             "num_demos": self.num_demos,
             "seed": self.seed,
             "collection": options,
@@ -242,13 +241,3 @@ class PvPDemos(L.LightningDataModule):
         return DataLoader(
             self._windows("valid"), self.batch_size, shuffle=False, num_workers=self.loader_workers
         )
-
-
-def _describe(factory: Any) -> dict[str, Any]:
-    """A plain description of a simulator factory (a partial), for the cache key."""
-    func, kwargs = factory, {}
-    while isinstance(func, functools.partial):
-        kwargs = {**func.keywords, **kwargs}
-        func = func.func
-    name = f"{getattr(func, '__module__', '?')}:{getattr(func, '__qualname__', repr(func))}"
-    return {"simulator": name, "kwargs": kwargs}

@@ -310,6 +310,31 @@ class PvpTask(composer.Task):
             f"colours {colours} (or 'objects')"
         )
 
+    #: Colours an episode may give the objects (they name them: ``"blue plate"``).
+    episode_colours: tuple[str, ...] = tuple(sorted(COLOURS))
+
+    def check_target(self, target: str) -> None:
+        """Refuse a language target that no episode of this task can answer to.
+
+        Unlike :meth:`resolve_target` (this episode's objects), a colour counts when any
+        episode may draw it, so a run is refused only for a target it could never pick.
+
+        Raises:
+            ConfigError: the target names no kind or drawable colour of the targets.
+        """
+        words = target.strip().lower()
+        singular = words[:-1] if words.endswith("s") else words
+        kinds = sorted({o.kind for o in self._targets})
+        colour, _, kind = singular.rpartition(" ")
+        if singular == "object" or singular in kinds or singular in self.episode_colours:
+            return
+        if colour in self.episode_colours and kind in kinds:
+            return
+        raise ConfigError(
+            f"no object of this task can answer to {target!r}: target kinds {kinds}, colours "
+            f"{list(self.episode_colours)}, '<colour> <kind>' or 'objects'"
+        )
+
     def ee_pose(self, physics) -> np.ndarray:
         """The grip site's pose in the world, (4, 4)."""
         return self.controller.site_pose(physics)
@@ -508,6 +533,8 @@ class DishRack(PvpTask):
         self.rack = Rack(num_slots=num_slots or num_plates)
         self.arena.attach(self.rack)
         self._colours = colours
+        if colours is not None:
+            self.episode_colours = tuple(colours[:num_plates])
         self.plates = [self._add_object(Plate(f"plate {i}", "white")) for i in range(num_plates)]
 
     def initialize_episode_mjcf(self, random_state) -> None:

@@ -3,7 +3,6 @@ one tiny real ``pvp.data_efficiency`` run (one demonstration of each kind, one r
 
 from __future__ import annotations
 
-import functools
 from dataclasses import replace
 
 import numpy as np
@@ -13,6 +12,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 from torch.utils.tensorboard import SummaryWriter
 
 from robossl.evaluation import EvalContext
+from robossl.sim import SimulatorSpec
 from robossl_pvp.demos import DemoFile
 from robossl_pvp.evaluators.data_efficiency import DataEfficiency
 from robossl_pvp.kinesthetic import KinestheticConfig, kinesthetic_length, kinesthetic_poses
@@ -83,7 +83,7 @@ def test_tiny_run_collects_both_kinds_trains_and_places_from_the_same_picks(tmp_
     out = tmp_path / "data_efficiency"
     out.mkdir()
     writer = SummaryWriter(str(tmp_path / "tb"))
-    simulator = functools.partial(make_dish_rack, image_size=64)
+    simulator = SimulatorSpec.of(make_dish_rack, image_size=64)
     ctx = EvalContext(None, None, None, simulator, None, out, writer, 0, "data_efficiency")
     evaluator = DataEfficiency(
         sizes=[1], num_rollouts=1, max_steps=4, epochs=1, width=8, hidden=[16]

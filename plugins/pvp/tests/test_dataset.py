@@ -1,6 +1,5 @@
 """pvp.demos: collection that survives SIGKILL, continues on rerun, caches and serves windows."""
 
-import functools
 import signal
 import subprocess
 import sys
@@ -10,17 +9,19 @@ import numpy as np
 import pytest
 
 from robossl.errors import ConfigError
+from robossl.sim import SimulatorSpec
 from robossl_pvp.dataset import PvPDemos
 from robossl_pvp.demos import DemoFile
 from robossl_pvp.tasks import make_dish_rack
 
-SIMULATOR = functools.partial(make_dish_rack, num_plates=1, image_size=32, random_state=0)
+SIMULATOR = SimulatorSpec.of(make_dish_rack, num_plates=1, image_size=32, random_state=0)
 
 COLLECT = """
-import functools, sys
+import sys
+from robossl.sim import SimulatorSpec
 from robossl_pvp.dataset import PvPDemos
 from robossl_pvp.tasks import make_dish_rack
-simulator = functools.partial(make_dish_rack, num_plates=1, image_size=32, random_state=0)
+simulator = SimulatorSpec.of(make_dish_rack, num_plates=1, image_size=32, random_state=0)
 PvPDemos(simulator, sys.argv[1], num_demos=3, num_workers=0, batch_size=4).prepare_data()
 """
 

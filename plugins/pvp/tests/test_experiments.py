@@ -93,3 +93,12 @@ def test_tiny_quick_run_places_and_refuses_another_models_checkpoint(tmp_path):
     assert refused.returncode != 0
     assert "Traceback" not in refused.stderr
     assert str(foreign) in refused.stderr and "BCPolicy" in refused.stderr
+
+
+def test_a_target_no_episode_can_hold_is_refused_before_any_demo(tmp_path):
+    run_dir = tmp_path / "run"
+    refused = _robossl(tmp_path, "evaluators.placing.target=mug", f"hydra.run.dir={run_dir}")
+    assert refused.returncode != 0 and "Traceback" not in refused.stderr
+    assert "`evaluators.placing`" in refused.stderr and "'mug'" in refused.stderr
+    assert "'<colour> <kind>'" in refused.stderr
+    assert not (tmp_path / "cache").exists() and not (run_dir / "checkpoints").exists()

@@ -296,3 +296,20 @@ def test_missing_robosuite_names_the_install_command(monkeypatch):
     monkeypatch.setattr(importlib.metadata, "distribution", missing)
     with pytest.raises(ConfigError, match="pip install --no-deps robosuite==1.5.2"):
         assets.panda_arm_xml()
+
+
+def test_targets_are_checked_against_what_any_episode_can_name():
+    rack = make_dish_rack(num_plates=2, image_size=32).task
+    for target in ("plates", "plate", "objects", "blue plate", "red", "green plates"):
+        rack.check_target(target)
+    with pytest.raises(ConfigError, match="'mug'"):
+        rack.check_target("mug")
+    fixed = make_dish_rack(num_plates=2, image_size=32, colours=("blue", "red")).task
+    fixed.check_target("red plate")
+    with pytest.raises(ConfigError, match="'green plate'"):
+        fixed.check_target("green plate")
+    table = make_table_setting(image_size=32).task
+    table.check_target("bowl")
+    table.check_target("blue cup")
+    with pytest.raises(ConfigError, match="'coaster'"):
+        table.check_target("coaster")  # a support, never picked

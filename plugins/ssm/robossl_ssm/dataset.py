@@ -17,7 +17,7 @@ pushing, ``proprio``/``force_torque (B, T, 32, 6)``.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -29,8 +29,9 @@ from torch.utils.data import DataLoader, Dataset
 
 from robossl.cache import get_or_build
 from robossl.errors import ConfigError
+from robossl.sim import SimulatorSpec
 from robossl.validation import FiniteFloat, NonNegativeFloat, NonNegativeInt, PositiveInt
-from robossl_ssm.simulators.rollouts import collect_rollouts, describe_factory, probe_simulator
+from robossl_ssm.simulators.rollouts import collect_rollouts, probe_simulator
 
 __all__ = [
     "EpisodeDataModule",
@@ -280,7 +281,7 @@ class RolloutDataModule(EpisodeDataModule):
     """Rollouts of the run's simulator, collected once and cached (plugin ``ssm.rollouts``).
 
     Args:
-        simulator: the simulator factory (injected by the core).
+        simulator: the run's simulator (injected by the core).
         cache_dir: dataset cache folder (injected).
         seed: run seed (injected); with the sizes it determines every episode.
         num_episodes: episodes to collect (train + held out).
@@ -305,7 +306,7 @@ class RolloutDataModule(EpisodeDataModule):
 
     def __init__(
         self,
-        simulator: Callable[[], Any] | None = None,
+        simulator: SimulatorSpec | None = None,
         cache_dir: str = "data/cache",
         seed: int = 0,
         num_episodes: AtLeastTwo = 64,
@@ -343,7 +344,7 @@ class RolloutDataModule(EpisodeDataModule):
     def cache_config(self) -> dict[str, Any]:
         """Everything that determines the data, hashed into the cache entry's name."""
         return {
-            **describe_factory(self.simulator),
+            **self.simulator.cache_key(),
             "num_episodes": self.num_episodes,
             "episode_length": self.episode_length,
             "seed": self.seed,

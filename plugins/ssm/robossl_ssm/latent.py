@@ -23,7 +23,7 @@ from torch import Tensor
 from robossl.errors import ConfigError
 from robossl_ssm.networks import LatentRollout
 
-__all__ = ["WEIGHTINGS", "LatentSSM", "Weighting", "latent_model"]
+__all__ = ["WEIGHTINGS", "LatentSSM", "Weighting"]
 
 Weighting = Literal["heteroscedastic", "homoscedastic"]
 #: Each weighting and whether it applies eq. 3.20.
@@ -92,21 +92,3 @@ class LatentSSM(abc.ABC):
                 f"{type(self).__name__} cannot be evaluated with the {weighting!r} weighting; "
                 f"it offers: {offered}"
             )
-
-
-def latent_model(ctx, *, datamodule: bool = True) -> LatentSSM:
-    """The run's model for an evaluator, checked to be a chapter-3 latent model.
-
-    Raises:
-        ConfigError: the run lacks the model (or the dataset, with ``datamodule``), or its model
-            is not a :class:`LatentSSM`.
-    """
-    from robossl.evaluation import require
-
-    require(ctx, model=True, datamodule=datamodule)
-    if not isinstance(ctx.model, LatentSSM):
-        raise ConfigError(
-            f"Evaluator `evaluators.{ctx.key}` needs a chapter-3 latent model "
-            f"(model=ssm_structured or model=ssm_multimodal), got {type(ctx.model).__name__}"
-        )
-    return ctx.model

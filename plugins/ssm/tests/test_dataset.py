@@ -1,20 +1,19 @@
 """Rollout collection in worker processes, the dataset cache, batches, and seeded corruptions."""
 
-import functools
-
 import numpy as np
 import pytest
 import torch
 
 from robossl.build import build
 from robossl.errors import ConfigError
+from robossl.sim import SimulatorSpec
 from robossl_ssm.corruptions import corrupt
 from robossl_ssm.dataset import RolloutDataModule, check_modalities
 from robossl_ssm.simulators.pendulum import make_pendulum
 from robossl_ssm.simulators.pushing import make_pushing
 from robossl_ssm.simulators.rollouts import collect_rollouts
 
-PENDULUM = functools.partial(make_pendulum, action_repeat=3)
+PENDULUM = SimulatorSpec.of(make_pendulum, action_repeat=3)
 
 
 def _entries(cache_dir):
@@ -68,7 +67,7 @@ def test_two_workers_collect_cache_and_serve_batches(tmp_path):
 
 
 def test_pushing_rollouts_carry_windows_and_train_crops(tmp_path):
-    sim = functools.partial(make_pushing, substeps=8)
+    sim = SimulatorSpec.of(make_pushing, substeps=8)
     dm = RolloutDataModule(
         simulator=sim,
         cache_dir=str(tmp_path),
@@ -90,7 +89,7 @@ def test_pushing_rollouts_carry_windows_and_train_crops(tmp_path):
 
 
 def test_window_rate_mismatch_is_a_config_error(tmp_path):
-    sim = functools.partial(make_pushing, substeps=4)
+    sim = SimulatorSpec.of(make_pushing, substeps=4)
     dm = RolloutDataModule(
         simulator=sim,
         cache_dir=str(tmp_path),
@@ -226,11 +225,9 @@ def test_several_occluding_boxes_cover_about_the_requested_area():
         corrupt(x, "occlusion", 0.3, boxes=0)
 
 
-def test_bad_simulator_config_fails_before_any_worker_starts(tmp_path):
-    sim = functools.partial(make_pendulum, action_repeat=0)
-    dm = RolloutDataModule(
-        simulator=sim, cache_dir=str(tmp_path), num_episodes=4, episode_length=2, num_workers=2
-    )
+def test_bad_simulator_config_fails_before_any_worker_starts():
+    """The spec checks its keywords (and a variant's) when made, so no worker sees them."""
     with pytest.raises(ConfigError, match="action_repeat"):
-        dm.prepare_data()
-    assert not _entries(tmp_path)
+        SimulatorSpec.of(make_pendulum, action_repeat=0)
+    with pytest.raises(ConfigError, match="action_repeat"):
+        PENDULUM.with_(action_repeat=0)

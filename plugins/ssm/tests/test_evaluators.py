@@ -2,7 +2,6 @@
 logged and the returned metrics are not (the core logs those, once)."""
 
 import csv
-import functools
 import math
 
 import lightning as L
@@ -15,6 +14,7 @@ from torch.utils.tensorboard import SummaryWriter
 
 from robossl.context import EvalContext
 from robossl.errors import ConfigError
+from robossl.sim import SimulatorSpec
 from robossl.validation import check_kwargs
 from robossl_ssm.dataset import RolloutDataModule, batches
 from robossl_ssm.evaluators.latent_map import LatentMap, angle_indices, linear_r2, probe_targets
@@ -46,7 +46,7 @@ def pendulum(tmp_path_factory):
     root = tmp_path_factory.mktemp("pendulum")
     torch.manual_seed(0)
     dm = RolloutDataModule(
-        simulator=functools.partial(make_pendulum),
+        simulator=SimulatorSpec.of(make_pendulum),
         cache_dir=str(root / "cache"),
         num_episodes=10,
         episode_length=10,
@@ -151,7 +151,7 @@ def test_latent_map_draws_and_probes(pendulum, tmp_path):
 
 def test_mpc_tracks_on_the_real_pendulum(pendulum, tmp_path):
     model, dm = pendulum
-    ctx = _ctx(tmp_path, "mpc", model, dm, simulator=functools.partial(make_pendulum))
+    ctx = _ctx(tmp_path, "mpc", model, dm, simulator=SimulatorSpec.of(make_pendulum))
     ev = MPCTracking(
         steps=4, horizon=3, settings=[[1, 2]], trials=1, repeats=1, max_iters=3, goal_qpos=[3.1]
     )
@@ -258,7 +258,7 @@ def _reacher_mpc(tmp_path, simulator=None, **options):
     torch.manual_seed(0)
     model = StructuredSSM(action_dim=2, dim_a=4, dim_z=4, num_bases=3, hidden_size=16).eval()
     model.reference_error.fill_(50.0)  # as if calibrated on training frames
-    simulator = simulator or functools.partial(make_reacher)
+    simulator = simulator or SimulatorSpec.of(make_reacher)
     ctx = _ctx(tmp_path, "mpc", model, None, simulator=simulator)
     options = {
         "trials": 1,
@@ -333,7 +333,7 @@ def test_alternating_protocol_occludes_every_other_pair_of_frames():
 
 def test_mpc_alternating_protocol_on_the_velocity_reacher(tmp_path):
     """Fig. 3.11's setting runs beside Fig. 3.10's, occludes exactly its pattern, is drawn."""
-    velocity = functools.partial(make_reacher, control_mode="velocity", action_repeat=25)
+    velocity = SimulatorSpec.of(make_reacher, control_mode="velocity", action_repeat=25)
     ctx, ev = _reacher_mpc(
         tmp_path, velocity, steps=6, horizon=3, settings=[[0, 0]], alternate=[2, 2], repeats=1
     )

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from dm_control import mjcf
 
+from robossl.sim import SimulatorSpec
 from robossl_ssm.simulators import reseed, state_names
 from robossl_ssm.simulators.pushing import make_pushing
 from robossl_ssm.simulators.rollouts import collect_rollouts
@@ -125,7 +126,7 @@ def test_time_limit_truncates_after_whole_control_steps_and_then_restarts():
 
 
 def test_rollout_collection_in_process_is_a_function_of_the_seed():
-    sim = functools.partial(make_pushing, substeps=4, image_size=32)
+    sim = SimulatorSpec.of(make_pushing, substeps=4, image_size=32)
     collect = functools.partial(
         collect_rollouts, sim, 2, 5, seed=3, action_mean=[0.5, 0.0], num_workers=0, progress=False
     )

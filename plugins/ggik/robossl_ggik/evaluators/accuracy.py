@@ -16,11 +16,12 @@ from collections.abc import Sequence
 import torch
 from matplotlib.figure import Figure
 
-from robossl.evaluation import generator, require, save_figure, write_table
+from robossl.evaluation import Needs, generator, save_figure, write_table
 from robossl.validation import NonNegativeFloat, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
 from robossl_ggik.evaluators.table_statistics import accuracy_stats, table_row
+from robossl_ggik.model import GGIK
 from robossl_ggik.robots import Robot
 from robossl_ggik.sampling import check_keep, select_best
 from robossl_ggik.solver import solve
@@ -129,6 +130,8 @@ class Accuracy:
         max_graphs: graphs per decoder pass (memory bound).
     """
 
+    needs = Needs(model=GGIK)
+
     def __init__(
         self,
         robots: Sequence[str] | str | None = None,
@@ -149,7 +152,6 @@ class Accuracy:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``accuracy.csv/.md``, ``accuracy_box.png``; return the pooled statistics."""
-        require(ctx)
         robots = resolve_robots(ctx, self.robots)
         rows, metrics, boxes = evaluate_robots(
             ctx,

@@ -12,12 +12,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from robossl.errors import ConfigError
-from robossl.evaluation import generator, require, write_table
+from robossl.evaluation import Needs, generator, write_table
 from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
 from robossl_ggik import robots as robots_mod
 from robossl_ggik.arguments import DOFs
 from robossl_ggik.evaluators.accuracy import box_plot, evaluate_robots
 from robossl_ggik.evaluators.problems import dataset_robots, named_robots
+from robossl_ggik.model import GGIK
 from robossl_ggik.robots import Robot
 from robossl_ggik.sampling import check_keep
 
@@ -38,6 +39,8 @@ class Generalization:
         baseline_random: also score uniformly random configurations.
         max_graphs: graphs per decoder pass.
     """
+
+    needs = Needs(model=GGIK)
 
     def __init__(
         self,
@@ -72,7 +75,6 @@ class Generalization:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``generalization.csv/.md`` and a box plot; return pooled and per-robot stats."""
-        require(ctx)
         robots = self.robots + self._random_robots(ctx)
         trained = {r.name for r in dataset_robots(ctx)}
         seen = {r.name: {"seen": "yes" if r.name in trained else "no"} for r in robots}

@@ -15,10 +15,11 @@ import torch
 from matplotlib.figure import Figure
 
 from robossl.errors import ConfigError
-from robossl.evaluation import generator, require, save_figure, write_table
+from robossl.evaluation import Needs, generator, save_figure, write_table
 from robossl.validation import NonNegativeFloat, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import dataset_robots, named_robots, test_goals
+from robossl_ggik.model import GGIK
 from robossl_ggik.robots import Robot
 from robossl_ggik.sampling import check_keep
 from robossl_ggik.solver import solve
@@ -69,6 +70,8 @@ class JointLimits:
         max_graphs: graphs per decoder pass.
     """
 
+    needs = Needs(model=GGIK)
+
     def __init__(
         self,
         robot: str | None = None,
@@ -88,7 +91,6 @@ class JointLimits:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``joint_limits.csv/.md`` and ``joint_limits.png``; return the shares."""
-        require(ctx)
         robot = _choose(ctx, self.robot)
         gen = generator(ctx)
         goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)

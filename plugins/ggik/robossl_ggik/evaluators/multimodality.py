@@ -18,10 +18,11 @@ import torch
 from matplotlib.figure import Figure
 
 from robossl.errors import ConfigError
-from robossl.evaluation import generator, require, save_figure, write_table
+from robossl.evaluation import Needs, generator, save_figure, write_table
 from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_ggik.arguments import PositiveFloats, Source
 from robossl_ggik.evaluators.problems import dataset_robots, named_robots, test_goals
+from robossl_ggik.model import GGIK
 from robossl_ggik.robots import Robot
 from robossl_ggik.solver import solve
 
@@ -71,6 +72,8 @@ class Multimodality:
         max_graphs: graphs per decoder pass.
     """
 
+    needs = Needs(model=GGIK)
+
     def __init__(
         self,
         robot: str | None = None,
@@ -93,7 +96,6 @@ class Multimodality:
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``clusters.csv/.md``, ``cluster_counts.csv``, ``clusters.png``,
         ``pairwise.png``; return the mean and median cluster count per radius."""
-        require(ctx)
         robot = _choose(ctx, self.robot)
         gen = generator(ctx)
         goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)

@@ -18,12 +18,13 @@ from collections.abc import Sequence
 
 import torch
 
-from robossl.evaluation import generator, require, write_table
+from robossl.evaluation import Needs, generator, write_table
 from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
 from robossl_ggik.evaluators.table_statistics import accuracy_stats, table_row
 from robossl_ggik.local_solver import solve_local
+from robossl_ggik.model import GGIK
 from robossl_ggik.robots import Robot
 from robossl_ggik.sampling import check_keep, sample_solutions
 
@@ -50,6 +51,8 @@ class Refinement:
         pos_tol_mm, rot_tol_deg: success thresholds (1 mm, 1 deg).
         max_graphs: graphs per decoder pass; a chunk holds ``max_graphs // num_samples`` goals.
     """
+
+    needs = Needs(model=GGIK)
 
     def __init__(
         self,
@@ -87,7 +90,6 @@ class Refinement:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``refinement.csv/.md`` (per robot and pooled); return the pooled rows."""
-        require(ctx)
         model = ctx.model
         device = next(model.parameters()).device
         gen = generator(ctx)

@@ -16,10 +16,11 @@ import time
 import torch
 from matplotlib.figure import Figure
 
-from robossl.evaluation import generator, require, save_figure, write_table
+from robossl.evaluation import Needs, generator, save_figure, write_table
 from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_ggik import robots as robots_mod
 from robossl_ggik.arguments import DOFs, PositiveInts
+from robossl_ggik.model import GGIK
 from robossl_ggik.solver import solve
 
 __all__ = ["Timing", "time_call"]
@@ -55,6 +56,8 @@ class Timing:
         max_graphs: graphs per decoder pass (larger N runs in several passes).
     """
 
+    needs = Needs(model=GGIK)
+
     def __init__(
         self,
         samples: PositiveInts = (1, 4, 16, 64, 256, 1024),
@@ -68,7 +71,6 @@ class Timing:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``timing.csv/.md`` and ``timing.png``; return ms per point and per sample."""
-        require(ctx)
         model = ctx.model
         device = next(model.parameters()).device
         gen = generator(ctx)

@@ -18,7 +18,7 @@ from typing import Annotated, Literal
 import numpy as np
 from annotated_types import Gt
 
-from robossl.evaluation import EvalContext, require, rng, write_table
+from robossl.evaluation import EvalContext, Needs, rng, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.correspondences import correct_share
 from robossl_photobot.evaluators.pairs import (
@@ -43,6 +43,8 @@ class CorrespondenceQuality:
         dino_weights, image_size, width, reference_width, ik_samples: as ``photobot.ransac``.
     """
 
+    needs = Needs()
+
     def __init__(
         self,
         matchers: list[Literal["oracle", "sift", "dino"]] = ["oracle", "sift", "dino"],  # noqa: B006
@@ -61,7 +63,6 @@ class CorrespondenceQuality:
         self.ik_samples = ik_samples
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
-        require(ctx, model=False)
         seed = int(rng(ctx, "pairs").integers(2**31))
         rows, metrics = [], {}
         for kind in ("same", "cross"):

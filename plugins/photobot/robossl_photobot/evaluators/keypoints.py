@@ -8,7 +8,7 @@ from typing import Annotated, Literal
 import numpy as np
 from annotated_types import Gt
 
-from robossl.evaluation import EvalContext, require, save_figure, write_table
+from robossl.evaluation import EvalContext, Needs, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt, Probability
 from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
 from robossl_photobot.evaluators.pairs import PairStudy, scale_threshold
@@ -27,6 +27,8 @@ class KeypointCount:
         scale_thresholds: restate the threshold for the render width (x width / 640).
         The other arguments are those of ``photobot.ransac``.
     """
+
+    needs = Needs()
 
     def __init__(
         self,
@@ -58,7 +60,6 @@ class KeypointCount:
         )  # fmt: skip
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
-        require(ctx, model=False)
         settings = [Setting(f"k={k}", self.estimator, k) for k in self.ks]
         pairs, curves, examples = self.study.error_curves(ctx, settings, self.repeats, self.steps)
         scaled = f", threshold x {self.width}/640" if self.scale_thresholds else ""

@@ -14,7 +14,7 @@ from typing import Annotated, Literal
 import numpy as np
 from annotated_types import Gt
 
-from robossl.evaluation import EvalContext, require, save_figure, write_table
+from robossl.evaluation import EvalContext, Needs, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt, Probability
 from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
 from robossl_photobot.evaluators.pairs import PairStudy, scale_threshold
@@ -42,6 +42,8 @@ class RobustEstimators:
             (same height; narrower, so it is padded).
         ik_samples: GGIK samples per camera move.
     """
+
+    needs = Needs()
 
     def __init__(
         self,
@@ -83,7 +85,6 @@ class RobustEstimators:
         return lines
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
-        require(ctx, model=False)
         settings = self.settings()
         pairs, curves, examples = self.study.error_curves(ctx, settings, self.repeats, self.steps)
         scaled = f", thresholds x {self.width}/640" if self.scale_thresholds else ""

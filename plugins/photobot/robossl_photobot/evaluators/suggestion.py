@@ -23,7 +23,7 @@ import numpy as np
 
 from robossl.cache import get_or_build
 from robossl.errors import ConfigError
-from robossl.evaluation import EvalContext, require, rng, write_table
+from robossl.evaluation import EvalContext, Needs, rng, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.captions import normalise_name
 from robossl_photobot.gallery import Gallery, generate_gallery
@@ -165,6 +165,8 @@ class SuggestionRecall:
         backend: the vector index, ``numpy`` or ``faiss`` (needs faiss-cpu).
     """
 
+    needs = Needs()
+
     def __init__(
         self,
         gallery: str | None = None,
@@ -193,7 +195,6 @@ class SuggestionRecall:
             self.rerankers["chat"] = ChatReranker(base_url, chat_model, api_key_env, timeout_s)
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
-        require(ctx, model=False)
         gallery = Gallery(self.folder())
         names = [image.name for image in gallery]
         infos = [image.caption_inputs for image in gallery]

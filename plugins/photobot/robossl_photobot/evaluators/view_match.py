@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 from annotated_types import Gt
 
-from robossl.evaluation import EvalContext, require, rng, save_figure, write_table
+from robossl.evaluation import EvalContext, Needs, rng, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt, Probability
 from robossl_photobot.camera import pose_error
 from robossl_photobot.evaluators.figures import adjustment_figure
@@ -59,6 +59,8 @@ class ViewMatch:
         The other arguments are those of ``photobot.ransac``.
     """
 
+    needs = Needs()
+
     def __init__(
         self,
         estimator: Literal["none", "ransac", "magsac"] = "magsac",
@@ -86,7 +88,6 @@ class ViewMatch:
         )  # fmt: skip
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
-        require(ctx, model=False)
         pairs = self.study.pairs(ctx)
         seed = int(rng(ctx, "runs").integers(2**20))  # x 1000 + step < 2^31
         matcher = self.study.feature_matcher(seed)

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 from matplotlib.figure import Figure
 
-from robossl.evaluation import EvalContext, require, rng, save_figure, write_table
+from robossl.evaluation import EvalContext, Needs, RunParts, rng, save_figure, write_table
+from robossl.sim import episode_seed
 from robossl.validation import NonNegativeFloat, PositiveInt
-from robossl_pvp.collection import CAUSES, CollectionConfig, Collector, episode_seed
+from robossl_pvp.collection import CAUSES, CollectionConfig, Collector
+from robossl_pvp.evaluators.placing import check_scene_target
 
 __all__ = ["SETTINGS", "CollectionAblation", "ablation_row"]
 
@@ -76,6 +78,8 @@ class CollectionAblation:
             close centred on the plate and leave CCG nothing to relieve.
     """
 
+    needs = Needs(simulator=True)
+
     def __init__(
         self,
         num_episodes: PositiveInt = 128,
@@ -86,9 +90,12 @@ class CollectionAblation:
         self.num_episodes, self.target = num_episodes, target
         self.grasp_noise = {"grasp_noise_t": grasp_noise_t, "grasp_noise_deg": grasp_noise_deg}
 
+    def check_run(self, parts: RunParts) -> None:
+        """The target must be one the run's scene can hold (checked before training)."""
+        check_scene_target(parts.simulator, self.target)
+
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         """Write ``collection.csv/.md`` and ``collection.png``; return per-setting metrics."""
-        require(ctx, model=False, simulator=True)
         base = int(rng(ctx).integers(2**31))
         seeds = [episode_seed(base, k) for k in range(self.num_episodes)]
         rows, metrics = [], {}

@@ -23,9 +23,18 @@ from matplotlib.figure import Figure
 from torch.utils.data import DataLoader
 
 from robossl.errors import ConfigError
-from robossl.evaluation import EvalContext, generator, require, rng, save_figure, write_table
+from robossl.evaluation import (
+    EvalContext,
+    Needs,
+    RunParts,
+    generator,
+    rng,
+    save_figure,
+    write_table,
+)
+from robossl.sim import episode_seed
 from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
-from robossl_pvp.collection import CollectionConfig, Collector, collect_demos, episode_seed
+from robossl_pvp.collection import CollectionConfig, Collector, collect_demos
 from robossl_pvp.dataset import FrameWindows
 from robossl_pvp.demos import DemoFile, DemoWriter
 from robossl_pvp.evaluators.placing import Placing
@@ -75,6 +84,8 @@ class DataEfficiency:
         length_cv: coefficient of variation of the kinesthetic length (5.69 / 41.66).
     """
 
+    needs = Needs(simulator=True)
+
     def __init__(
         self,
         sizes: Sequence[PositiveInt] = (1, 2),
@@ -106,9 +117,12 @@ class DataEfficiency:
         self.model_args = {"head": head, "width": width, "hidden": [int(h) for h in hidden]}
         self.kinesthetic = KinestheticConfig(length_ratio=length_ratio, length_cv=length_cv)
 
+    def check_run(self, parts: RunParts) -> None:
+        """The target must be one the run's scene can hold (checked before training)."""
+        self.placing.check_run(parts)
+
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         """Write the demonstrations, ``data_efficiency.csv/.md`` and the curve."""
-        require(ctx, model=False, simulator=True)
         base = int(rng(ctx, "collection").integers(2**31))
         demos = {"pvp": self._pvp(ctx, base)}
         pvp_steps = float(np.mean([len(a) for a in demos["pvp"][1]])) - self.collection.num_open

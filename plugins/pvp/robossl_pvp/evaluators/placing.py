@@ -17,12 +17,23 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from robossl.errors import ConfigError
-from robossl.evaluation import EvalContext, require, rng, save_figure, write_table
+from robossl.evaluation import EvalContext, Needs, RunParts, rng, save_figure, write_table
+from robossl.sim import SimulatorSpec, episode_seed
 from robossl.validation import PositiveInt
-from robossl_pvp.collection import CollectionConfig, Collector, episode_seed
-from robossl_pvp.policy import FrameStack
+from robossl_pvp.collection import CollectionConfig, Collector
+from robossl_pvp.policy import BCPolicy, FrameStack
 
-__all__ = ["Placing", "frame_strip"]
+__all__ = ["Placing", "check_scene_target", "frame_strip"]
+
+
+def check_scene_target(simulator: SimulatorSpec, target: str) -> None:
+    """Refuse a language target that no episode of ``simulator``'s task can answer to."""
+    env = simulator()
+    try:
+        env.task.check_target(target)
+    finally:
+        env.close()
+
 
 _OPEN = np.array([0, 0, 0, 0, 0, 0, 0.0])  # hold the pose, gripper open
 
@@ -52,6 +63,8 @@ class Placing:
         target: the language target of the pick ("plates", "blue plate", ...).
     """
 
+    needs = Needs(model=BCPolicy, simulator=True)
+
     def __init__(
         self,
         num_rollouts: PositiveInt = 30,
@@ -63,9 +76,12 @@ class Placing:
         self.num_rollouts, self.max_steps, self.num_open = num_rollouts, max_steps, num_open
         self.max_pick_attempts, self.target = max_pick_attempts, target
 
+    def check_run(self, parts: RunParts) -> None:
+        """The target must be one the run's scene can hold (checked before training)."""
+        check_scene_target(parts.simulator, self.target)
+
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         """Write ``placing.csv/.md`` and frame strips of a success and a failure."""
-        require(ctx, model=True, simulator=True)
         collector = Collector(ctx.simulator(), CollectionConfig(target=self.target))
         rows, strips, pick_failures = self.rollouts(ctx.model, collector, rng(ctx))
         write_table(rows, ctx.output_dir, "placing", title=self._title(rows), float_format=".3g")

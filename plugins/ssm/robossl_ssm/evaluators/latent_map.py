@@ -25,10 +25,11 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from robossl.errors import ConfigError  # noqa: E402
-from robossl.evaluation import generator, rng, save_figure, write_table  # noqa: E402
+from robossl.evaluation import Needs, generator, rng, save_figure, write_table  # noqa: E402
 from robossl.validation import NonNegativeInt, PositiveInt, Probability  # noqa: E402
 from robossl_ssm.corruptions import corrupt  # noqa: E402
-from robossl_ssm.latent import latent_model  # noqa: E402
+from robossl_ssm.dataset import EpisodeDataModule  # noqa: E402
+from robossl_ssm.latent import LatentSSM  # noqa: E402
 
 __all__ = ["LatentMap", "angle_indices", "linear_r2", "probe_targets"]
 
@@ -81,6 +82,8 @@ class LatentMap:
         angle_columns: state columns probed through cos/sin (None: columns named "angle").
     """
 
+    needs = Needs(model=LatentSSM, datamodule=EpisodeDataModule)
+
     def __init__(
         self,
         num_condition: PositiveInt = 4,
@@ -103,7 +106,7 @@ class LatentMap:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Collect latents, fit the R^2 probes, draw the maps."""
-        model = latent_model(ctx)
+        model = ctx.model
         names = list(ctx.datamodule.state_names)
         inferred, states, predicted = [], [], {}
         gen = generator(ctx)

@@ -62,9 +62,9 @@ from annotated_types import MinLen  # noqa: E402
 
 from robossl.errors import ConfigError  # noqa: E402
 from robossl.evaluation import (  # noqa: E402
+    Needs,
     generator,
     model_state,
-    require,
     rng,
     save_figure,
     write_table,
@@ -157,6 +157,8 @@ class MPCTracking:
         weightings: which weightings to compare (both by default).
     """
 
+    needs = Needs(model=StructuredSSM, simulator=True)
+
     def __init__(
         self,
         steps: PositiveInt = 24,
@@ -213,12 +215,6 @@ class MPCTracking:
         The controller runs on the CPU (CVXPY solves there); the shared model is moved back
         afterwards.
         """
-        require(ctx, model=True, simulator=True)
-        if not isinstance(ctx.model, StructuredSSM):
-            raise ConfigError(
-                f"Evaluator `evaluators.{ctx.key}` plans with the structured model's local "
-                f"linearisation (model=ssm_structured), got {type(ctx.model).__name__}"
-            )
         for label, _ in self.weightings:
             ctx.model.check_weighting(label)
         with model_state(ctx.model, device="cpu") as model:

@@ -23,11 +23,12 @@ from torchmetrics.functional.image import structural_similarity_index_measure  #
 from typing_extensions import TypedDict  # noqa: E402  (pydantic needs it before Python 3.12)
 
 from robossl.errors import ConfigError  # noqa: E402
-from robossl.evaluation import generator, save_figure, write_table  # noqa: E402
+from robossl.evaluation import Needs, generator, save_figure, write_table  # noqa: E402
 from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt  # noqa: E402
 from robossl_ssm.corruptions import corrupt  # noqa: E402
+from robossl_ssm.dataset import EpisodeDataModule
 from robossl_ssm.evaluators.weighting import metric_key, weighting_modes  # noqa: E402
-from robossl_ssm.latent import Weighting, latent_model  # noqa: E402
+from robossl_ssm.latent import LatentSSM, Weighting  # noqa: E402
 
 __all__ = ["Corruption", "Prediction", "image_metrics"]
 
@@ -75,6 +76,8 @@ class Prediction:
         num_strips: sequences drawn as image strips per condition.
     """
 
+    needs = Needs(model=LatentSSM, datamodule=EpisodeDataModule)
+
     def __init__(
         self,
         num_condition: PositiveInt = 4,
@@ -90,7 +93,7 @@ class Prediction:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Run every condition and weighting on the held-out set; write tables and figures."""
-        model = latent_model(ctx)
+        model = ctx.model
         modes = weighting_modes(model, self.weightings)
         weighted = "heteroscedastic" in model.weightings
         scores: dict[tuple[str, str], dict[str, list]] = {}

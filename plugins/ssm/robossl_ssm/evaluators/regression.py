@@ -20,10 +20,11 @@ import numpy as np
 from annotated_types import MinLen
 
 from robossl.errors import ConfigError
-from robossl.evaluation import save_figure, write_table
+from robossl.evaluation import Needs, save_figure, write_table
 from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
+from robossl_ssm.dataset import EpisodeDataModule
 from robossl_ssm.evaluators.weighting import metric_key
-from robossl_ssm.latent import latent_model
+from robossl_ssm.latent import LatentSSM
 
 __all__ = ["Regression", "fit_predict"]
 
@@ -47,6 +48,8 @@ class Regression:
             frame (the pusher tip: 0, 1); None: plate only.
     """
 
+    needs = Needs(model=LatentSSM, datamodule=EpisodeDataModule)
+
     def __init__(
         self,
         num_condition: PositiveInt = 4,
@@ -67,7 +70,7 @@ class Regression:
 
     def __call__(self, ctx) -> dict[str, float]:
         """Fit the probes on training latents, report held-out RMSE and mean error."""
-        model = latent_model(ctx)
+        model = ctx.model
         data = ctx.datamodule
         fit = self._features(model, data.train_batches(self.max_train_batches, ctx.device))
         test = self._features(model, data.test_batches(self.max_batches, ctx.device))

@@ -1,35 +1,24 @@
-"""Rollout collection under the fixed Gaussian random policy, in worker processes.
+"""Rollout collection under the fixed Gaussian random policy, in the core's worker pool.
 
 Kept free of torch and Lightning so that a spawned worker starts in about a second (importing
 Lightning alone takes ~10 s on this machine): a worker imports this module, builds one
-environment and collects chunks of episodes. Episode ``i`` is a pure function of
-``(seed, i)``, so the result does not depend on the number of workers.
+environment and collects episodes. Episode ``i`` is a pure function of ``(seed, i)``
+(:func:`robossl.sim.episode_seed`), so the result does not depend on the number of workers.
 """
 
 from __future__ import annotations
 
 import functools
-import multiprocessing as mp
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from robossl.errors import ConfigError
+from robossl.sim import SimulatorSpec, episode_seed, map_episodes
 from robossl_ssm.simulators import reseed, state_names
 
-__all__ = [
-    "collect_episode",
-    "collect_rollouts",
-    "describe_factory",
-    "episode_seed",
-    "probe_simulator",
-]
-
-
-def episode_seed(seed: int, episode: int) -> int:
-    """The seed of episode ``episode`` of a collection seeded ``seed`` (independent streams)."""
-    return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+__all__ = ["collect_episode", "collect_rollouts", "probe_simulator"]
 
 
 def collect_episode(
@@ -56,39 +45,27 @@ def collect_episode(
     return out
 
 
-_worker_env: Any = None
-_worker_error: BaseException | None = None
+class _RolloutWorker:
+    """A worker's environment and the policy it collects under (built once per worker)."""
+
+    def __init__(self, env: Any, seed: int, length: int, mean: np.ndarray, std: np.ndarray):
+        self.env, self.seed, self.length, self.mean, self.std = env, seed, length, mean, std
 
 
-def _init_worker(factory: Callable[[], Any]) -> None:
-    # An initializer that raises makes the pool respawn workers forever: keep the error and
-    # raise it from the first task instead.
-    global _worker_env, _worker_error
-    try:
-        _worker_env = factory()
-    except Exception as err:
-        _worker_error = err
-
-
-def _collect_chunk(args: tuple) -> tuple[list[int], dict[str, np.ndarray]]:
-    if _worker_error is not None:
-        raise _worker_error
-    episodes, seed, length, mean, std = args
-    rollouts = [
-        collect_episode(_worker_env, episode_seed(seed, i), length, mean, std) for i in episodes
-    ]
-    return episodes, {k: np.stack([r[k] for r in rollouts]) for k in rollouts[0]}
+def _collect(worker: _RolloutWorker, episode: int) -> dict[str, np.ndarray]:
+    return collect_episode(
+        worker.env, episode_seed(worker.seed, episode), worker.length, worker.mean, worker.std
+    )
 
 
 def collect_rollouts(
-    factory: Callable[[], Any],
+    simulator: SimulatorSpec,
     num_episodes: int,
     episode_length: int,
     seed: int,
     action_mean: float | Sequence[float] = 0.0,
     action_std: float | Sequence[float] = 0.5,
     num_workers: int = 2,
-    chunk_size: int = 4,
     progress: bool = True,
 ) -> dict[str, np.ndarray]:
     """Collect ``num_episodes`` episodes in ``num_workers`` processes (0: in this process).
@@ -100,28 +77,23 @@ def collect_rollouts(
     from tqdm.auto import tqdm
 
     mean, std = np.asarray(action_mean, float), np.asarray(action_std, float)
-    _check_policy(probe_simulator(factory)["action_shape"], mean, std)
-    chunks = [
-        (list(range(s, min(s + chunk_size, num_episodes))), seed, episode_length, mean, std)
-        for s in range(0, num_episodes, chunk_size)
-    ]
-    parts: dict[int, dict[str, np.ndarray]] = {}
-    bar = tqdm(total=num_episodes, desc="ssm rollouts", unit="episode", disable=not progress)
-    with bar:
-        for episodes, arrays in _run_chunks(factory, chunks, num_workers):
-            parts[episodes[0]] = arrays
-            bar.update(len(episodes))
-    ordered = [parts[k] for k in sorted(parts)]
-    return {k: np.concatenate([p[k] for p in ordered]) for k in ordered[0]}
+    _check_policy(probe_simulator(simulator)["action_shape"], mean, std)
+    init = functools.partial(_RolloutWorker, seed=seed, length=episode_length, mean=mean, std=std)
+    episodes = map_episodes(simulator, init, _collect, range(num_episodes), num_workers)
+    bar = tqdm(
+        episodes, total=num_episodes, desc="ssm rollouts", unit="episode", disable=not progress
+    )
+    rollouts = list(bar)
+    return {k: np.stack([r[k] for r in rollouts]) for k in rollouts[0]}
 
 
-def probe_simulator(factory: Callable[[], Any]) -> dict[str, Any]:
+def probe_simulator(simulator: SimulatorSpec) -> dict[str, Any]:
     """Build one environment here (without rendering) to fail early on a bad simulator config.
 
     Returns:
         ``action_shape`` and ``state_names`` of the simulator.
     """
-    env = factory()
+    env = simulator()
     try:
         return {"action_shape": env.action_spec().shape, "state_names": state_names(env)}
     finally:
@@ -137,23 +109,3 @@ def _check_policy(action_shape: tuple[int, ...], mean: np.ndarray, std: np.ndarr
                 f"dataset.{name} has shape {value.shape}, but the simulator's actions have shape "
                 f"{action_shape}; give a scalar or one value per action dimension"
             ) from None
-
-
-def _run_chunks(factory, chunks, num_workers) -> Iterator[tuple[list[int], dict]]:
-    if num_workers == 0:
-        _init_worker(factory)
-        yield from map(_collect_chunk, chunks)
-        return
-    # spawn: a forked child would inherit this process's OpenGL/EGL state.
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(min(num_workers, len(chunks)), _init_worker, (factory,)) as pool:
-        yield from pool.imap_unordered(_collect_chunk, chunks)
-
-
-def describe_factory(factory: Any) -> dict[str, Any]:
-    """A plain description of a simulator factory (a partial), for the cache key."""
-    func, kwargs = factory, {}
-    while isinstance(func, functools.partial):
-        kwargs = {**func.keywords, **kwargs}
-        func = func.func
-    return {"simulator": f"{func.__module__}:{func.__qualname__}", "kwargs": kwargs}
