@@ -2,8 +2,8 @@
 
 ``list`` reads entry-point metadata and source files (nothing is imported) and fits the
 table to the terminal; ``check`` (or ``list --check``) also imports and validates every
-plugin. Both report config files that two plugins ship (one would silently hide the
-other) and options not namespaced by their plugin.
+plugin. Both report entry points not named ``<plugin>.<name>``, config files that two
+plugins ship (one would silently hide the other) and options not namespaced by their plugin.
 """
 
 from __future__ import annotations
@@ -60,6 +60,12 @@ def rows(kind: str | None = None, check: bool = False) -> list[dict[str, str]]:
             }
         )
     return out
+
+
+def naming_problems(kind: str | None = None) -> list[str]:
+    """One line per entry point not named ``<plugin>.<name>`` (metadata alone)."""
+    problems = (registry.naming_problem(spec) for spec in registry.list_plugins(kind))
+    return [line for line in problems if line]
 
 
 def config_problems() -> list[str]:
@@ -138,7 +144,7 @@ def main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     check = args.command == "check" or args.check
     items = rows(getattr(args, "kind", None), check=check)
-    problems = config_problems()
+    problems = naming_problems(getattr(args, "kind", None)) + config_problems()
     if getattr(args, "json", False):
         print(json.dumps(items, indent=2))
         for line in problems:

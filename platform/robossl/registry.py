@@ -72,6 +72,28 @@ def _all_specs() -> tuple[PluginSpec, ...]:
     return tuple(sorted(seen.values(), key=lambda s: (s.kind, s.name, s.distribution)))
 
 
+#: Kinds whose entry points are named ``<plugin>.<name>``; a plugin has one config package
+#: and one command, named after the plugin itself.
+NAMESPACED_KINDS = ("model", "dataset", "simulator", "evaluator")
+
+
+def plugin_prefix(distribution: str) -> str:
+    """The name a distribution's plugins start with: ``robossl-ssm`` -> ``ssm``."""
+    name = distribution.lower().replace("_", "-")
+    return name.removeprefix("robossl-").replace("-", "_")
+
+
+def naming_problem(spec: PluginSpec) -> str | None:
+    """Why ``spec``'s name breaks the ``<plugin>.<name>`` rule, or None when it keeps it."""
+    prefix = plugin_prefix(spec.distribution)
+    if spec.kind not in NAMESPACED_KINDS or spec.name.startswith(f"{prefix}."):
+        return None
+    return (
+        f"{spec.kind} {spec.name!r} of {spec.distribution}: entry points are named "
+        f"'{prefix}.<name>' (e.g. '{prefix}.{spec.name.rpartition('.')[2]}')"
+    )
+
+
 def clear_cache() -> None:
     """Forget the discovered entry points (after installing a plugin in-process)."""
     _all_specs.cache_clear()

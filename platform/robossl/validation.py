@@ -13,6 +13,7 @@ plugin needs no import of pydantic itself.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import inspect
 import math
@@ -56,7 +57,9 @@ def check_kwargs(target: Callable, kwargs: Mapping[str, Any], where: str) -> dic
     """``kwargs`` checked (and converted, e.g. list -> tuple) against ``target``'s signature.
 
     Args:
-        target: a class (its ``__init__`` is read) or a function.
+        target: a class (its ``__init__`` is read) or a function. A parameter annotated
+            with a dataclass takes a nested mapping (one config node of settings), checked
+            key by key against the dataclass's fields and built into it.
         kwargs: the keyword arguments a config node gives.
         where: the config key of the node (``"dataset"``, ``"evaluators.accuracy"``), for
             the messages.
@@ -73,10 +76,22 @@ def check_kwargs(target: Callable, kwargs: Mapping[str, Any], where: str) -> dic
     checked = {}
     for name, value in kwargs.items():
         annotation = hints.get(name)
-        checked[name] = (
-            value if annotation is None else _check_value(annotation, value, where, name)
-        )
+        if annotation is None:
+            checked[name] = value
+        elif _is_settings(annotation) and isinstance(value, Mapping):
+            checked[name] = annotation(**check_kwargs(annotation, value, _key(where, name)))
+        else:
+            checked[name] = _check_value(annotation, value, where, name)
     return checked
+
+
+def _is_settings(annotation: Any) -> bool:
+    """Whether an annotation is a dataclass: one nested config node of related settings.
+
+    Its keys are checked like a plugin's own (close names for a typo, each value against
+    its field's annotation, the message naming ``where.name.key``), then it is built.
+    """
+    return isinstance(annotation, type) and dataclasses.is_dataclass(annotation)
 
 
 def validated(func: Callable) -> Callable:

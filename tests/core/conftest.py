@@ -31,7 +31,7 @@ BAD_PLUGIN = {
         [project.entry-points."robossl.models"]
         "bad.import" = "robossl_badplugins.broken:Model"
         "bad.init" = "robossl_badplugins.parts:RaisingModel"
-        coretest = "robossl_badplugins.parts:RaisingModel"
+        "coretest.regressor" = "robossl_badplugins.parts:RaisingModel"
 
         [project.entry-points."robossl.evaluators"]
         "bad.kind" = "robossl_badplugins.parts:not_a_class"

@@ -64,7 +64,7 @@ def test_a_bad_argument_on_the_command_line_is_one_paragraph(plugin_site, tmp_pa
         (["threads=0"], "`threads=0` is invalid"),
         (["matmul_precision=tf32"], "`matmul_precision='tf32'` is invalid"),
         (["trainer.max_epochs=many"], "`trainer.max_epochs='many'` is invalid"),
-        (["model.name=coretset"], "Did you mean 'coretest'"),
+        (["model.name=coretest.regresor"], "Did you mean 'coretest.regressor'"),
         (["evaluators.coretest_mse.name=coretest.mes"], "Did you mean 'coretest.mse'"),
         (
             ["+evaluators.coretest_mse.max_pionts=5"],

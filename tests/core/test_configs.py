@@ -39,7 +39,7 @@ def test_primary_config_has_core_keys_and_groups(composed):
 
 def test_experiment_overrides_globally_and_selects_plugin_groups(composed):
     cfg = composed("experiment=coretest/quick")
-    assert cfg.model.name == "coretest" and cfg.dataset.name == "coretest.toy"
+    assert cfg.model.name == "coretest.regressor" and cfg.dataset.name == "coretest.toy"
     assert cfg.trainer.max_epochs == 5
     assert cfg.optimized_metric == "eval/coretest_mse/mse"
     assert list(cfg.evaluators) == ["coretest_mse"]
@@ -81,7 +81,7 @@ def test_cli_shows_search_path_and_job_config(plugin_site, tmp_path):
     assert "pkg://robossl_coretest.conf" in info.stdout
     job = robossl(["--cfg", "job", "experiment=coretest/quick"], tmp_path, plugin_site)
     assert job.returncode == 0, job.stderr
-    assert yaml.safe_load(job.stdout)["model"]["name"] == "coretest"
+    assert yaml.safe_load(job.stdout)["model"]["name"] == "coretest.regressor"
 
 
 @pytest.fixture(scope="module")

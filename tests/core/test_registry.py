@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from importlib import metadata
 
 import pytest
 from cli_runner import env_with, robossl
@@ -17,7 +18,7 @@ from robossl.listing import rows
 def test_listing_reads_metadata_only(plugin_site, bad_site):
     code = (
         "import sys; from robossl.listing import rows; r = rows(); "
-        "assert any(i['name'] == 'coretest' for i in r), r; "
+        "assert any(i['name'] == 'coretest.regressor' for i in r), r; "
         "heavy = [m for m in ('torch', 'lightning', 'robossl_coretest.model', 'hydra') "
         "if m in sys.modules]; print(heavy)"
     )
@@ -38,7 +39,7 @@ def test_json_listing_has_every_key_and_filters_by_kind(plugin_site, tmp_path):
     keys = {"kind", "name", "distribution", "version", "target", "summary", "status", "error"}
     assert all(set(i) == keys for i in items)
     assert {i["kind"] for i in items} == {"model"}
-    mine = next(i for i in items if i["name"] == "coretest")
+    mine = next(i for i in items if i["name"] == "coretest.regressor")
     assert mine["distribution"] == "robossl-coretest"
     assert mine["target"] == "robossl_coretest.model:CoretestModel"
     assert mine["summary"].startswith("MLP from 2 inputs")
@@ -61,9 +62,9 @@ def test_duplicate_names_error_names_both_and_dist_prefix_picks(
 ):
     in_process_sites(plugin_site, bad_site)
     with pytest.raises(PluginValidationError) as err:
-        registry.find("model", "coretest")
+        registry.find("model", "coretest.regressor")
     assert "robossl-coretest" in str(err.value) and "robossl-badplugins" in str(err.value)
-    spec = registry.find("model", "robossl-coretest:coretest")
+    spec = registry.find("model", "robossl-coretest:coretest.regressor")
     assert spec.target == "robossl_coretest.model:CoretestModel"
 
 
@@ -103,3 +104,23 @@ def test_listing_fits_the_terminal_and_marks_cut_cells(plugin_site, bad_site, tm
     lines = result.stdout.splitlines()
     assert lines and all(len(line) <= 80 for line in lines)
     assert any("…" in line for line in lines)  # some summary was cut, visibly
+
+
+def _spec(kind: str, name: str, distribution: str) -> registry.PluginSpec:
+    group = registry.GROUPS[kind]
+    entry_point = metadata.EntryPoint(name, "pkg.module:attr", group)
+    return registry.PluginSpec(kind, name, distribution, "1", "pkg.module:attr", entry_point)
+
+
+def test_plugin_names_are_namespaced_by_their_distribution():
+    assert registry.naming_problem(_spec("simulator", "ssm.pendulum", "robossl-ssm")) is None
+    assert registry.naming_problem(_spec("config", "ssm", "robossl-ssm")) is None
+    assert registry.naming_problem(_spec("model", "my_lab.net", "robossl-My-Lab")) is None
+    problem = registry.naming_problem(_spec("simulator", "pendulum", "robossl-ssm"))
+    assert "'ssm.<name>'" in problem and "'ssm.pendulum'" in problem
+
+
+def test_check_reports_a_plugin_named_outside_its_namespace(bad_site, tmp_path):
+    result = robossl(["plugins", "check"], tmp_path, bad_site)
+    assert result.returncode == 1
+    assert "evaluator 'bad.kind' of robossl-badplugins" in " ".join(result.stdout.split())

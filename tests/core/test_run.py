@@ -110,7 +110,11 @@ def test_fit_false_runs_evaluators_only(trained, plugin_site, tmp_path):
 
 
 def test_failing_evaluator_keeps_the_metrics_of_the_others(plugin_site, bad_site, tmp_path):
-    args = [*QUICK, "model.name=robossl-coretest:coretest", "+evaluators.boom.name=bad.raises"]
+    args = [
+        *QUICK,
+        "model.name=robossl-coretest:coretest.regressor",
+        "+evaluators.boom.name=bad.raises",
+    ]
     result = robossl(args, tmp_path, plugin_site, bad_site)
     assert result.returncode != 0
     assert "evaluator exploded on purpose" in result.stderr and "Traceback" not in result.stderr

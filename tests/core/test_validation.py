@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Annotated, Literal
 
 import pytest
@@ -61,3 +62,29 @@ def test_describe_reads_like_the_docs():
     assert describe(Sequence[Annotated[int, Ge(2)]]) == "Sequence[int (>= 2)]"
     assert describe(PositiveFloat) == "float (> 0, finite)"
     assert describe(str | None) == "str | None"
+
+
+@dataclass(frozen=True)
+class Study:
+    """Settings several evaluators share, as one nested node."""
+
+    num_pairs: PositiveInt = 4
+    matcher: Literal["oracle", "sift"] = "oracle"
+
+
+class UsesStudy:
+    def __init__(self, steps: PositiveInt = 8, study: Study = Study()):  # noqa: B008 (frozen)
+        self.study = study
+
+
+def test_a_dataclass_argument_is_one_nested_node_checked_key_by_key():
+    checked = check_kwargs(UsesStudy, {"study": {"num_pairs": 2}}, "evaluators.ransac")
+    assert checked["study"] == Study(num_pairs=2, matcher="oracle")
+    given = Study(matcher="sift")
+    assert check_kwargs(UsesStudy, {"study": given}, "e")["study"] is given
+    with pytest.raises(ConfigError, match=r"`evaluators.ransac.study.num_pairs=0` is invalid"):
+        check_kwargs(UsesStudy, {"study": {"num_pairs": 0}}, "evaluators.ransac")
+    with pytest.raises(ConfigError, match=r"Did you mean `evaluators.ransac.study.matcher`"):
+        check_kwargs(UsesStudy, {"study": {"macher": "sift"}}, "evaluators.ransac")
+    with pytest.raises(ConfigError, match=r"`e.study=3` is invalid"):
+        check_kwargs(UsesStudy, {"study": 3}, "e")

@@ -153,7 +153,7 @@ def test_bad_hyperparameters_are_named():
 
 def test_bad_config_is_a_config_error_from_the_core_builder():
     with pytest.raises(ConfigError, match=r"model\.lr=nan"):
-        build("model", {"name": "ggik", "lr": float("nan")}, "model", {})
+        build("model", {"name": "ggik.cvae", "lr": float("nan")}, "model", {})
     with pytest.raises(ConfigError, match=r"dataset\.batch_size=0"):
         build("dataset", {"name": "ggik.ik_problems", "batch_size": 0}, "dataset", {"seed": 0})
 

@@ -11,11 +11,11 @@ from robossl.evaluation import EvalContext
 from robossl.validation import check_kwargs
 from robossl_photobot.evaluators.correspondences import CorrespondenceQuality
 from robossl_photobot.evaluators.keypoints import KeypointCount
-from robossl_photobot.evaluators.pairs import feature_matcher, make_pairs
+from robossl_photobot.evaluators.pairs import PairStudy, feature_matcher, make_pairs
 from robossl_photobot.evaluators.ransac import RobustEstimators
 from robossl_photobot.evaluators.view_match import ViewMatch, layout_iou
 
-SMALL = dict(num_pairs=1, cross_scene=False, image_size=64, width=80, reference_width=64)
+SMALL = PairStudy(num_pairs=1, cross_scene=False, image_size=64, width=80, reference_width=64)
 
 
 def context(tmp_path, key):
@@ -27,7 +27,7 @@ def context(tmp_path, key):
 
 
 def test_ransac_magsac_converge_where_plain_epnp_is_thrown_off(tmp_path):
-    evaluator = RobustEstimators(repeats=1, steps=3, taus=[10.0], **SMALL)
+    evaluator = RobustEstimators(repeats=1, steps=3, taus=[10.0], study=SMALL)
     metrics = evaluator(context(tmp_path, "ransac"))
     assert metrics["initial_px"] > 5
     # same-scene oracle matches, 30 % outliers: robust PnP lands on the reference's pose
@@ -41,9 +41,10 @@ def test_ransac_magsac_converge_where_plain_epnp_is_thrown_off(tmp_path):
 
 
 def test_thresholds_are_restated_for_the_render_width():
-    scaled = RobustEstimators(taus=[50.0], width=128).settings()
+    study = PairStudy(width=128)
+    scaled = RobustEstimators(taus=[50.0], study=study).settings()
     assert [s.estimator for s in scaled[1:]] == [("ransac", 10.0), ("magsac", 10.0)]
-    kept = RobustEstimators(taus=[50.0], width=128, scale_thresholds=False).settings()
+    kept = RobustEstimators(taus=[50.0], study=study, scale_thresholds=False).settings()
     assert [s.estimator for s in kept[1:]] == [("ransac", 50.0), ("magsac", 50.0)]
     assert (
         [s.label for s in scaled] == [s.label for s in kept] == ["none", "ransac_50", "magsac_50"]
@@ -51,7 +52,7 @@ def test_thresholds_are_restated_for_the_render_width():
 
 
 def test_keypoints_table_has_every_k_and_step(tmp_path):
-    metrics = KeypointCount(ks=[6, 20], repeats=1, steps=2, **SMALL)(context(tmp_path, "kp"))
+    metrics = KeypointCount(ks=[6, 20], repeats=1, steps=2, study=SMALL)(context(tmp_path, "kp"))
     rows = list(csv.DictReader((tmp_path / "kp" / "keypoints.csv").open()))
     assert [(r["k"], r["step"]) for r in rows] == [
         (f"k={k}", str(s)) for k in (6, 20) for s in range(3)
@@ -60,7 +61,7 @@ def test_keypoints_table_has_every_k_and_step(tmp_path):
 
 
 def test_view_match_final_photo_beats_the_suggestion_only_view(tmp_path):
-    metrics = ViewMatch(steps=3, **SMALL)(context(tmp_path, "vm"))
+    metrics = ViewMatch(steps=3, study=SMALL)(context(tmp_path, "vm"))
     assert metrics["final/pose_error_m"] < 0.01 < metrics["initial/pose_error_m"]
     assert metrics["final/layout_iou"] > 0.9 > metrics["initial/layout_iou"]
     assert (tmp_path / "vm" / "example.png").is_file()
@@ -82,9 +83,9 @@ def test_layout_iou_is_one_for_the_reference_itself_and_drops_when_shifted():
 
 def test_bad_arguments_are_refused_before_running(tmp_path):
     with pytest.raises(ConfigError, match="matcher"):
-        check_kwargs(RobustEstimators, {"matcher": "orb"}, "evaluators.ransac")
+        check_kwargs(RobustEstimators, {"study": {"matcher": "orb"}}, "evaluators.ransac")
     with pytest.raises(ConfigError, match="outlier_rate"):
-        check_kwargs(KeypointCount, {"outlier_rate": 1.5}, "evaluators.keypoints")
+        check_kwargs(KeypointCount, {"study": {"outlier_rate": 1.5}}, "evaluators.keypoints")
     with pytest.raises(ConfigError, match="ks"):
         check_kwargs(KeypointCount, {"ks": [3]}, "evaluators.keypoints")
     with pytest.raises(ConfigError, match="no such file"):

@@ -20,7 +20,8 @@ def test_quick_experiment_is_cpu_small_and_trains_nothing():
     assert list(cfg.evaluators) == EVALUATORS
     assert cfg.evaluators.suggestion.gallery is None and cfg.evaluators.suggestion.num_images == 12
     assert cfg.evaluators.ransac.name == "photobot.ransac" and cfg.evaluators.ransac.steps == 4
-    assert cfg.evaluators.ransac.matcher == "oracle" and cfg.evaluators.ransac.num_pairs == 2
+    study = cfg.evaluators.ransac.study
+    assert study.matcher == "oracle" and study.num_pairs == 2
     assert cfg.optimized_metric == "eval/view_match/final/keypoint_error_px"
 
 
@@ -28,7 +29,7 @@ def test_paper_experiment_has_the_dissertations_sizes():
     cfg = compose_config("experiment=photobot/paper")
     assert cfg.evaluators.suggestion.num_images == 75
     ransac = cfg.evaluators.ransac
-    assert (ransac.steps, ransac.num_pairs, ransac.repeats) == (8, 4, 3)
+    assert (ransac.steps, ransac.study.num_pairs, ransac.repeats) == (8, 4, 3)
     assert list(ransac.taus) == [5.0, 10.0, 50.0, 200.0] and ransac.magsac_max_px == 50.0
     assert list(cfg.evaluators.keypoints.ks) == [10, 20, 30, 40, 50]
 
@@ -44,13 +45,13 @@ def test_tiny_quick_run_through_the_cli(tmp_path):
         "evaluators.suggestion.num_images=6",
         "evaluators.suggestion.image_size=48",
         "evaluators.suggestion.num_queries=6",
-        "evaluators.ransac.num_pairs=1",
+        "evaluators.ransac.study.num_pairs=1",
         "evaluators.ransac.steps=2",
         "evaluators.ransac.taus=[10.0]",
-        "evaluators.keypoints.num_pairs=1",
+        "evaluators.keypoints.study.num_pairs=1",
         "evaluators.keypoints.steps=2",
         "evaluators.keypoints.ks=[10]",
-        "evaluators.view_match.num_pairs=1",
+        "evaluators.view_match.study.num_pairs=1",
         "evaluators.view_match.steps=2",
     ]
     env = {**os.environ, "ROBOSSL_CACHE": str(tmp_path / "cache"), "MUJOCO_GL": "egl"}

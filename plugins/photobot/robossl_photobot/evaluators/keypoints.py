@@ -9,7 +9,7 @@ import numpy as np
 from annotated_types import Gt
 
 from robossl.evaluation import EvalContext, Needs, save_figure, write_table
-from robossl.validation import PositiveFloat, PositiveInt, Probability
+from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
 from robossl_photobot.evaluators.pairs import PairStudy, scale_threshold
 from robossl_photobot.evaluators.steps import Setting, curve_rows
@@ -25,7 +25,7 @@ class KeypointCount:
         estimator, threshold_px: the robust estimator (``magsac`` max threshold or ``ransac``
             tau, px at 640 px width; ``none`` ignores the threshold).
         scale_thresholds: restate the threshold for the render width (x width / 640).
-        The other arguments are those of ``photobot.ransac``.
+        study: the pairs and their matcher (as in ``photobot.ransac``).
     """
 
     needs = Needs()
@@ -36,28 +36,17 @@ class KeypointCount:
         estimator: Literal["none", "ransac", "magsac"] = "magsac",
         threshold_px: PositiveFloat = 50.0,
         scale_thresholds: bool = True,
-        num_pairs: PositiveInt = 4,
         repeats: PositiveInt = 3,
         steps: PositiveInt = 8,
-        matcher: Literal["oracle", "sift", "dino"] = "oracle",
-        outlier_rate: Probability = 0.3,
-        dino_weights: str = "random",
-        cross_scene: bool = True,
-        image_size: PositiveInt = 96,
-        width: PositiveInt = 128,
-        reference_width: PositiveInt = 96,
-        ik_samples: Annotated[int, Gt(1)] = 16,
+        study: PairStudy = PairStudy(),  # noqa: B008 (frozen)
     ):
         self.ks = list(ks)
-        tau = scale_threshold(threshold_px, width, scale_thresholds)
+        tau = scale_threshold(threshold_px, study.width, scale_thresholds)
         self.estimator = "none" if estimator == "none" else (estimator, tau)
         self.label = "none" if estimator == "none" else f"{estimator}_{threshold_px:g}"
-        self.scale_thresholds, self.width = scale_thresholds, width
+        self.scale_thresholds, self.width = scale_thresholds, study.width
         self.repeats, self.steps = repeats, steps
-        self.study = PairStudy(
-            num_pairs, matcher, outlier_rate, dino_weights, cross_scene, image_size, width,
-            reference_width, ik_samples,
-        )  # fmt: skip
+        self.study = study
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         settings = [Setting(f"k={k}", self.estimator, k) for k in self.ks]

@@ -25,12 +25,15 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Literal
 
 import cv2
 import numpy as np
 import torch
+from annotated_types import Gt
 
 from robossl.errors import ConfigError
+from robossl.validation import PositiveInt, Probability
 from robossl_photobot.adjust import Adjustment, adjust_view
 from robossl_photobot.camera import back_project, project, sample_depth
 from robossl_photobot.correspondences import DinoMatcher, Matcher, OracleMatcher, SiftMatcher
@@ -106,19 +109,30 @@ class Pair:
 class PairStudy:
     """What the adjustment evaluators share: their pairs, how they are matched, and a caption.
 
-    The evaluators keep these as flat constructor arguments (so the core validates each
-    config key) and hand them to one ``PairStudy``.
+    Each of ``photobot.ransac``, ``photobot.keypoints`` and ``photobot.view_match`` takes it
+    as one config node, ``study``; the core checks its keys against these annotations.
+
+    Attributes:
+        num_pairs: reference/scene pairs (cycling through the four object presets).
+        matcher: ``oracle`` (true matches with ``outlier_rate`` outliers), ``sift`` or
+            ``dino``.
+        outlier_rate: the oracle's share of wrong matches.
+        dino_weights: ``random``, a checkpoint of ours, or the official ViT-S/8 file.
+        cross_scene: reference from another seed of the preset (else the same scene).
+        image_size, width: the robot camera's image; reference_width: the reference's
+            (same height; narrower, so it is padded).
+        ik_samples: GGIK samples per camera move.
     """
 
-    num_pairs: int
-    matcher: str
-    outlier_rate: float
-    dino_weights: str
-    cross_scene: bool
-    image_size: int
-    width: int
-    reference_width: int
-    ik_samples: int
+    num_pairs: PositiveInt = 4
+    matcher: Literal["oracle", "sift", "dino"] = "oracle"
+    outlier_rate: Probability = 0.3
+    dino_weights: str = "random"
+    cross_scene: bool = True
+    image_size: PositiveInt = 96
+    width: PositiveInt = 128
+    reference_width: PositiveInt = 96
+    ik_samples: Annotated[int, Gt(1)] = 16
 
     def pairs(self, ctx) -> list[Pair]:
         """This study's pairs, drawn from the evaluator's ``pairs`` stream."""

@@ -9,13 +9,13 @@ width (tau * width / 640), since a 50 px threshold is 40 % of a 128 px image.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated
 
 import numpy as np
 from annotated_types import Gt
 
 from robossl.evaluation import EvalContext, Needs, save_figure, write_table
-from robossl.validation import PositiveFloat, PositiveInt, Probability
+from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
 from robossl_photobot.evaluators.pairs import PairStudy, scale_threshold
 from robossl_photobot.evaluators.steps import Setting, curve_rows
@@ -27,49 +27,32 @@ class RobustEstimators:
     """Fig 6.8: mean keypoint error per step, no estimator vs RANSAC(tau) vs MAGSAC++.
 
     Args:
-        num_pairs: reference/scene pairs (cycling through the four object presets).
         repeats: runs per pair with other seeds.
         steps: camera moves per run (fixed, no early stop).
         k: correspondences per step.
         taus: RANSAC inlier thresholds, px at 640 px width.
         magsac_max_px: MAGSAC++'s maximum threshold, px at 640 px width.
         scale_thresholds: restate the thresholds for the render width (x width / 640).
-        matcher: ``oracle`` (true matches with ``outlier_rate`` outliers), ``sift`` or ``dino``.
-        outlier_rate: the oracle's share of wrong matches.
-        dino_weights: ``random``, a checkpoint of ours, or the official ViT-S/8 file.
-        cross_scene: reference from another seed of the preset (else the same scene).
-        image_size, width: the robot camera's image; reference_width: the reference's
-            (same height; narrower, so it is padded).
-        ik_samples: GGIK samples per camera move.
+        study: the pairs and their matcher (:class:`~robossl_photobot.evaluators.pairs.
+            PairStudy`; the config node ``study``).
     """
 
     needs = Needs()
 
     def __init__(
         self,
-        num_pairs: PositiveInt = 4,
         repeats: PositiveInt = 3,
         steps: PositiveInt = 8,
         k: Annotated[int, Gt(3)] = 30,
         taus: list[PositiveFloat] = [5.0, 10.0, 50.0, 200.0],  # noqa: B006 (validated copy)
         magsac_max_px: PositiveFloat = 50.0,
         scale_thresholds: bool = True,
-        matcher: Literal["oracle", "sift", "dino"] = "oracle",
-        outlier_rate: Probability = 0.3,
-        dino_weights: str = "random",
-        cross_scene: bool = True,
-        image_size: PositiveInt = 96,
-        width: PositiveInt = 128,
-        reference_width: PositiveInt = 96,
-        ik_samples: Annotated[int, Gt(1)] = 16,
+        study: PairStudy = PairStudy(),  # noqa: B008 (frozen)
     ):
         self.repeats, self.steps, self.k = repeats, steps, k
         self.taus, self.magsac_max_px = list(taus), magsac_max_px
-        self.scale_thresholds, self.width = scale_thresholds, width
-        self.study = PairStudy(
-            num_pairs, matcher, outlier_rate, dino_weights, cross_scene, image_size, width,
-            reference_width, ik_samples,
-        )  # fmt: skip
+        self.scale_thresholds, self.width = scale_thresholds, study.width
+        self.study = study
 
     def settings(self) -> list[Setting]:
         """The lines of the figure, labelled by the dissertation's (640 px) thresholds."""

@@ -17,7 +17,7 @@ import numpy as np
 from annotated_types import Gt
 
 from robossl.evaluation import EvalContext, Needs, rng, save_figure, write_table
-from robossl.validation import PositiveFloat, PositiveInt, Probability
+from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.camera import pose_error
 from robossl_photobot.evaluators.figures import adjustment_figure
 from robossl_photobot.evaluators.pairs import PairStudy, run_adjustment, scale_threshold
@@ -56,7 +56,7 @@ class ViewMatch:
             ``photobot.keypoints``).
         k, steps, patience: correspondences per step, camera moves at most, and the early
             stop (2 in the dissertation).
-        The other arguments are those of ``photobot.ransac``.
+        study: the pairs and their matcher (as in ``photobot.ransac``).
     """
 
     needs = Needs()
@@ -69,23 +69,12 @@ class ViewMatch:
         k: Annotated[int, Gt(3)] = 30,
         steps: PositiveInt = 8,
         patience: PositiveInt = 2,
-        num_pairs: PositiveInt = 4,
-        matcher: Literal["oracle", "sift", "dino"] = "oracle",
-        outlier_rate: Probability = 0.3,
-        dino_weights: str = "random",
-        cross_scene: bool = True,
-        image_size: PositiveInt = 96,
-        width: PositiveInt = 128,
-        reference_width: PositiveInt = 96,
-        ik_samples: Annotated[int, Gt(1)] = 16,
+        study: PairStudy = PairStudy(),  # noqa: B008 (frozen)
     ):
-        tau = scale_threshold(threshold_px, width, scale_thresholds)
+        tau = scale_threshold(threshold_px, study.width, scale_thresholds)
         self.estimator = "none" if estimator == "none" else (estimator, tau)
         self.k, self.steps, self.patience = k, steps, patience
-        self.study = PairStudy(
-            num_pairs, matcher, outlier_rate, dino_weights, cross_scene, image_size, width,
-            reference_width, ik_samples,
-        )  # fmt: skip
+        self.study = study
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         pairs = self.study.pairs(ctx)

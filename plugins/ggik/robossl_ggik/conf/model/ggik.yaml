@@ -1,7 +1,7 @@
 # GGIK CVAE (dissertation sections 4.4-4.5, 4.7.2): three GNNs of one backbone family.
 # mlp_hidden, node_types, output and coord_gain default to what the shipped models and every
 # checkpoint saved before these keys were trained with; the paper experiments set them.
-name: ggik
+name: ggik.cvae
 # egnn (E(3)-equivariant, the dissertation's) | mpnn | gat | gcn | sage (ablation, section 4.8.6)
 backbone: egnn
 hidden: 128            # width of node features and messages

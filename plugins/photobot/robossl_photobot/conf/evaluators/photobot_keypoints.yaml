@@ -5,14 +5,15 @@ keypoints:
   estimator: magsac
   threshold_px: 50.0
   scale_thresholds: true
-  num_pairs: 4
   repeats: 3
   steps: 8
-  matcher: oracle
-  outlier_rate: 0.3
-  dino_weights: random
-  cross_scene: true
-  image_size: 96
-  width: 128
-  reference_width: 96
-  ik_samples: 16
+  study:                  # the pairs and their matcher (PairStudy)
+    num_pairs: 4
+    matcher: oracle
+    outlier_rate: 0.3
+    dino_weights: random
+    cross_scene: true
+    image_size: 96
+    width: 128
+    reference_width: 96
+    ik_samples: 16

@@ -8,12 +8,13 @@ view_match:
   k: 30
   steps: 8
   patience: 2
-  num_pairs: 4
-  matcher: oracle
-  outlier_rate: 0.3
-  dino_weights: random
-  cross_scene: true
-  image_size: 96
-  width: 128
-  reference_width: 96
-  ik_samples: 16
+  study:                  # the pairs and their matcher (PairStudy)
+    num_pairs: 4
+    matcher: oracle
+    outlier_rate: 0.3
+    dino_weights: random
+    cross_scene: true
+    image_size: 96
+    width: 128
+    reference_width: 96
+    ik_samples: 16

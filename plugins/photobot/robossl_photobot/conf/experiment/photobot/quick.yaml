@@ -11,6 +11,6 @@ optimized_metric: eval/view_match/final/keypoint_error_px
 
 evaluators:
   suggestion: {num_images: 12, image_size: 64, num_queries: 12}
-  ransac: {num_pairs: 2, repeats: 1, steps: 4}
-  keypoints: {ks: [10, 30, 50], num_pairs: 2, repeats: 1, steps: 4}
-  view_match: {num_pairs: 2, steps: 4}
+  ransac: {study: {num_pairs: 2}, repeats: 1, steps: 4}
+  keypoints: {ks: [10, 30, 50], study: {num_pairs: 2}, repeats: 1, steps: 4}
+  view_match: {study: {num_pairs: 2}, steps: 4}
