@@ -42,19 +42,24 @@ def test_scaffold_is_listed_runs_and_passes_its_own_test(installed_scaffold, tmp
     expected = [
         "pyproject.toml",
         "README.md",
-        f"robossl_{NAME}/data.py",
-        f"robossl_{NAME}/model.py",
-        f"robossl_{NAME}/evaluator.py",
+        f"robossl_{NAME}/data/toy.py",
+        f"robossl_{NAME}/models/regressor.py",
+        f"robossl_{NAME}/sim/slider.py",
+        f"robossl_{NAME}/evaluators/mse.py",
         f"robossl_{NAME}/conf/experiment/{NAME}/quick.yaml",
+        f"robossl_{NAME}/conf/simulator/{NAME}_slider.yaml",
         f"tests/test_{NAME}.py",
+        "docs/results.md",
+        "benchmarks/slider_steps.py",
     ]
     assert all((folder / rel).is_file() for rel in expected)
 
     listed = robossl(["plugins", "list", "--json"], tmp_path)
     names = {(i["kind"], i["name"]) for i in json.loads(listed.stdout)}
     assert {
-        ("model", NAME),
+        ("model", f"{NAME}.regressor"),
         ("dataset", f"{NAME}.toy"),
+        ("simulator", f"{NAME}.slider"),
         ("evaluator", f"{NAME}.mse"),
         ("config", NAME),
     } <= names
