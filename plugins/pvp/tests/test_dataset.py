@@ -1,9 +1,11 @@
 """pvp.demos: collection that survives SIGKILL, continues on rerun, caches and serves windows."""
 
+import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -86,3 +88,72 @@ def test_unknown_target_names_the_scene(tmp_path):
     data = PvPDemos(SIMULATOR, str(tmp_path), num_demos=1, target="red cup", num_workers=0)
     with pytest.raises(ConfigError, match="no object in the scene answers to 'red cup'"):
         data.prepare_data()
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every live process below ``pid`` (read from /proc; zombies left out)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (FileNotFoundError, ProcessLookupError, IndexError):
+            continue
+        if fields[0] != "Z":
+            children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        below = children.get(todo.pop(), [])
+        found += below
+        todo += below
+    return found
+
+
+def _pool_workers(pid: int) -> list[int]:
+    """The spawned pool workers below ``pid`` (not multiprocessing's resource tracker)."""
+    workers = []
+    for child in _descendants(pid):
+        try:
+            command = Path(f"/proc/{child}/cmdline").read_bytes().replace(b"\0", b" ")
+        except FileNotFoundError:
+            continue
+        if b"spawn_main" in command and b"resource_tracker" not in command:
+            workers.append(child)
+    return workers
+
+
+def _alive(pids: list[int]) -> list[int]:
+    alive = []
+    for pid in pids:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except FileNotFoundError:
+            continue
+        if state != "Z":
+            alive.append(pid)
+    return alive
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_a_killed_collection_leaves_no_worker_behind(tmp_path, sig):
+    """The real CLI collecting with two workers, killed: its workers end with it."""
+    env = {**os.environ, "ROBOSSL_CACHE": str(tmp_path / "cache"), "MUJOCO_GL": "egl"}
+    command = [sys.executable, "-m", "robossl.cli", "experiment=pvp/quick", "dataset.num_workers=2"]
+    command.append(f"hydra.run.dir={tmp_path / 'run'}")
+    proc = subprocess.Popen(command, env=env, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while not (workers := _pool_workers(proc.pid)):
+        assert proc.poll() is None, proc.stderr.read()[-2000:]
+        assert time.monotonic() < deadline, "collection never started its workers"
+        time.sleep(0.1)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    deadline = time.monotonic() + 30
+    while _alive(workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _alive(workers), f"workers {_alive(workers)} outlived the CLI ({sig.name})"
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 128 + signal.SIGTERM
+        assert "stopped by SIGTERM" in err and "Run the same command again" in err
+        assert "Traceback" not in err and "leaked semaphore" not in err
