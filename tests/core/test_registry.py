@@ -19,7 +19,7 @@ def test_listing_reads_metadata_only(plugin_site, bad_site):
     code = (
         "import sys; from robossl.listing import rows; r = rows(); "
         "assert any(i['name'] == 'coretest.regressor' for i in r), r; "
-        "heavy = [m for m in ('torch', 'lightning', 'robossl_coretest.model', 'hydra') "
+        "heavy = [m for m in ('torch', 'lightning', 'robossl_coretest.models.regressor', 'hydra') "
         "if m in sys.modules]; print(heavy)"
     )
     out = subprocess.run(
@@ -41,7 +41,7 @@ def test_json_listing_has_every_key_and_filters_by_kind(plugin_site, tmp_path):
     assert {i["kind"] for i in items} == {"model"}
     mine = next(i for i in items if i["name"] == "coretest.regressor")
     assert mine["distribution"] == "robossl-coretest"
-    assert mine["target"] == "robossl_coretest.model:CoretestModel"
+    assert mine["target"] == "robossl_coretest.models.regressor:CoretestModel"
     assert mine["summary"].startswith("MLP from 2 inputs")
     assert mine["status"] == "found"
 
@@ -65,7 +65,7 @@ def test_duplicate_names_error_names_both_and_dist_prefix_picks(
         registry.find("model", "coretest.regressor")
     assert "robossl-coretest" in str(err.value) and "robossl-badplugins" in str(err.value)
     spec = registry.find("model", "robossl-coretest:coretest.regressor")
-    assert spec.target == "robossl_coretest.model:CoretestModel"
+    assert spec.target == "robossl_coretest.models.regressor:CoretestModel"
 
 
 def test_unknown_name_suggests_close_names(plugin_site, in_process_sites):
