@@ -116,7 +116,7 @@ def warmup_beta(step: int, beta: float, start: float | None, steps: int) -> floa
     return math.exp(math.log(start) + t * (math.log(beta) - math.log(start)))
 
 
-def cache_sized_chunk(width: int, dtype_bytes: int = 4) -> int:
+def cache_sized_chunk(width: int, dtype_bytes: int = 4, l2_bytes: int | None = None) -> int:
     """Node pairs per decoder chunk on a CPU: one ``(pairs, width)`` tensor in half of L2.
 
     Each EGNN layer streams several edge tensors of the MLP width through LayerNorm and
@@ -125,8 +125,10 @@ def cache_sized_chunk(width: int, dtype_bytes: int = 4) -> int:
     widths (MLP 128) on a 2 MiB L2 (``benchmarks/ggik_sampling.py``): against the earlier
     fixed 16,384 pairs, 1.1-1.9x the sol/s on a loaded machine and 1.23x for one goal on a
     quiet one, but 0.85-0.94x for 64 goals or 1,024 samples on a quiet one.
+    ``l2_bytes`` defaults to this host's per-core L2 (:func:`_l2_cache_bytes`).
     """
-    return max(1, _l2_cache_bytes() // 2 // (width * dtype_bytes))
+    l2 = _l2_cache_bytes() if l2_bytes is None else l2_bytes
+    return max(1, l2 // 2 // (width * dtype_bytes))
 
 
 @functools.cache

@@ -224,15 +224,38 @@ def test_chunked_sampling_equals_one_pass(batch):
     torch.testing.assert_close(one, cache_sized, atol=1e-5, rtol=0)
 
 
+def _write_sysfs_caches(root, *caches: tuple[str, str]):
+    """A ``/sys/devices/system/cpu/cpuN/cache`` tree: one ``indexN`` folder per (level, size)."""
+    root.mkdir()
+    for i, (level, size) in enumerate(caches):
+        (root / f"index{i}").mkdir()
+        (root / f"index{i}" / "level").write_text(level + "\n")
+        (root / f"index{i}" / "size").write_text(size + "\n")
+    return root
+
+
 def test_l2_size_is_read_from_sysfs_and_defaults_to_1_mib(tmp_path):
-    caches = (("index0", "1", "48K"), ("index1", "1", "64K"), ("index2", "2", "2048K"))
-    for name, level, size in caches:
-        (tmp_path / name).mkdir()
-        (tmp_path / name / "level").write_text(level + "\n")
-        (tmp_path / name / "size").write_text(size + "\n")
-    assert _l2_cache_bytes(tmp_path) == 2 << 20
+    # Written trees, not this host's: its L2 may be 512 KiB, 2 MiB or unreadable.
+    l1_l2 = _write_sysfs_caches(tmp_path / "a", ("1", "48K"), ("1", "64K"), ("2", "2048K"))
+    assert _l2_cache_bytes(l1_l2) == 2 << 20
+    small = _write_sysfs_caches(tmp_path / "b", ("1", "32K"), ("2", "512K"), ("3", "32768K"))
+    assert _l2_cache_bytes(small) == 512 << 10
+    in_mib = _write_sysfs_caches(tmp_path / "c", ("1", "32K"), ("2", "1M"))
+    assert _l2_cache_bytes(in_mib) == 1 << 20
+    garbled_then_good = _write_sysfs_caches(tmp_path / "d", ("2", "lots"), ("2", "256K"))
+    assert _l2_cache_bytes(garbled_then_good) == 256 << 10
+    no_l2 = _write_sysfs_caches(tmp_path / "e", ("1", "32K"), ("3", "8192K"))
+    assert _l2_cache_bytes(no_l2) == 1 << 20
     assert _l2_cache_bytes(tmp_path / "absent") == 1 << 20
-    assert 1024 <= cache_sized_chunk(128) <= 1 << 20  # this machine's L2, whatever it is
+
+
+def test_cache_sized_chunk_fills_half_of_l2_with_one_edge_tensor():
+    assert cache_sized_chunk(128, l2_bytes=2 << 20) == 2048  # 2048 x 128 x 4 B = 1 MiB
+    assert cache_sized_chunk(128, l2_bytes=512 << 10) == 512
+    assert cache_sized_chunk(64, dtype_bytes=8, l2_bytes=512 << 10) == 512
+    assert cache_sized_chunk(1 << 20, l2_bytes=512 << 10) == 1  # never zero pairs
+    # Unset, it is the same rule on this host's L2, whatever size that is.
+    assert cache_sized_chunk(128) == cache_sized_chunk(128, l2_bytes=_l2_cache_bytes())
 
 
 def test_mixture_log_prob_rejects_z_that_only_broadcasts():
