@@ -85,32 +85,50 @@ def test_a_corrupt_checkpoint_is_the_same_clear_error_everywhere(finished, plugi
         assert "Traceback" not in result.stderr and "weights_only" not in result.stderr
 
 
+def wait_for_saved_epoch(path: Path, epoch: int, proc: subprocess.Popen, log: Path) -> None:
+    """Return once ``path`` holds a state of ``epoch`` or later (saves are atomic renames).
+
+    An event, not a duration: however loaded the machine, the signal that follows lands
+    after that save. The deadline only ends a run that hangs.
+    """
+    deadline = time.monotonic() + 900
+    while not (path.is_file() and state(path)[0] >= epoch):
+        assert proc.poll() is None, f"the run ended early:\n{log.read_text()[-3000:]}"
+        assert time.monotonic() < deadline, f"no epoch-{epoch} save in 900 s"
+        time.sleep(0.1)
+
+
 def test_sigterm_stops_the_sweep_saves_a_resumable_checkpoint_and_exits_nonzero(
     plugin_site, tmp_path
 ):
     sweep = tmp_path / "preempted"
     args = ["-m", *WORSENING, "dataset.num_samples=4000", "trainer.max_epochs=400", "seed=0,1"]
-    proc = subprocess.Popen(
-        [*ROBOSSL, *args, f"hydra.sweep.dir={sweep}"],
-        cwd=tmp_path,
-        env=env_with(plugin_site, ROBOSSL_CACHE=str(tmp_path / "cache")),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    log = tmp_path / "sweep.log"
+    with log.open("w") as out:  # a file, not a pipe: a full pipe would block the run
+        proc = subprocess.Popen(
+            [*ROBOSSL, *args, f"hydra.sweep.dir={sweep}"],
+            cwd=tmp_path,
+            env=env_with(plugin_site, ROBOSSL_CACHE=str(tmp_path / "cache")),
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
     run_dir = sweep / "0"
     last = run_dir / "checkpoints" / "last.ckpt"
-    deadline = time.monotonic() + 120
-    while not last.exists() and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.1)
-    time.sleep(0.5)  # into a later epoch
-    proc.send_signal(signal.SIGTERM)
-    _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 128 + signal.SIGTERM
-    assert "stopped by SIGTERM" in stderr and f"robossl resume {run_dir}" in stderr
+    try:
+        wait_for_saved_epoch(last, 1, proc, log)  # epoch 1 ended: the run is past its first
+        seen = state(last)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=300)
+    finally:
+        proc.kill()
+    output = log.read_text()
+    assert proc.returncode == 128 + signal.SIGTERM, output[-3000:]
+    assert "stopped by SIGTERM" in output and f"robossl resume {run_dir}" in output
     assert not (sweep / "1").exists()  # the sweep stopped with its job
     epoch, step = state(last)
-    assert epoch >= 1 and not (run_dir / "metrics.json").exists()
+    assert f"(epoch {epoch}, step {step})" in output  # the message names the state on disk
+    assert (epoch, step) >= seen and not (run_dir / "metrics.json").exists()
 
     result = robossl(
         ["resume", str(run_dir), f"trainer.max_epochs={epoch + 2}"], tmp_path, plugin_site
