@@ -1,16 +1,16 @@
 """Re-rankers: the offline overlap score, and the chat endpoint against a real local server.
 
 The server (stdlib ``http.server`` on 127.0.0.1, one thread) answers per path: well,
-with nonsense of several kinds, an HTTP error, or slower than the client's timeout; a
-closed port stands for an endpoint that is down. Every failure must end in the offline
-ranking, a note and a warning, within the timeout, without the key anywhere.
+with nonsense of several kinds, an HTTP error, or only once the test lets it (after the
+client's timeout, however slow the machine); a closed port stands for an endpoint that is
+down. Every failure must end in the offline ranking, a note and a warning, within the
+timeout, without the key anywhere.
 """
 
 import json
 import logging
 import socket
 import threading
-import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
@@ -25,7 +25,8 @@ from robossl_photobot.rerank import (
 )
 
 KEY = "sk-test-7f3a9c-secret"
-SLOW_S = 3.0
+#: Client timeout of the endpoints that answer at once: a hang guard, never reached.
+PROMPT_S = 30.0
 
 
 def candidate(index, objects, people, emotion, score):
@@ -73,7 +74,7 @@ class Endpoint(BaseHTTPRequestHandler):
         self.server.requests.append((self.path, dict(self.headers), body))
         mode = self.path.split("/")[1]
         if mode == "slow":
-            time.sleep(SLOW_S)
+            self.server.release.wait(timeout=60)  # set by the test once the client gave up
         if mode == "error":
             self.send_response(500)
             self.end_headers()
@@ -108,6 +109,7 @@ def server():
     httpd = ThreadingHTTPServer(("127.0.0.1", 0), Endpoint)
     httpd.daemon_threads = True
     httpd.requests = []
+    httpd.release = threading.Event()
     thread = threading.Thread(target=httpd.serve_forever, daemon=True)
     thread.start()
     yield httpd
@@ -124,7 +126,7 @@ QUERY = Query("a happy photo", ("mug", "plant"), 1)
 
 def test_chat_reranker_takes_the_endpoints_picks_and_reasons(server, monkeypatch):
     monkeypatch.setenv("PHOTOBOT_TEST_KEY", KEY)
-    reranker = ChatReranker(url(server, "good"), "test-model", "PHOTOBOT_TEST_KEY", 2.0)
+    reranker = ChatReranker(url(server, "good"), "test-model", "PHOTOBOT_TEST_KEY", PROMPT_S)
     ranking = reranker.rerank(QUERY, CANDIDATES, 3)
     assert [p.candidate.index for p in ranking.picks] == [3, 1, 4]
     assert [p.explanation for p in ranking.picks] == [
@@ -157,19 +159,22 @@ def test_nonsense_or_errors_fall_back_to_the_offline_ranking(
     server, monkeypatch, caplog, mode, reason
 ):
     monkeypatch.setenv("PHOTOBOT_TEST_KEY", KEY)
-    ranking = ChatReranker(url(server, mode), "m", "PHOTOBOT_TEST_KEY", 2.0).rerank(
+    ranking = ChatReranker(url(server, mode), "m", "PHOTOBOT_TEST_KEY", PROMPT_S).rerank(
         QUERY, CANDIDATES, 3
     )
     assert_fallback(ranking, caplog, reason)
 
 
 def test_slow_endpoint_falls_back_within_the_timeout(server, monkeypatch, caplog):
-    # The slow endpoint does answer, validly, after SLOW_S: a fallback that says "timed out"
-    # shows the re-ranker gave up at its 0.5 s deadline instead of waiting for that answer.
+    # The slow endpoint does answer, validly, but only once released: a fallback that says
+    # "timed out" shows the re-ranker gave up at its 0.5 s deadline instead of waiting.
     monkeypatch.setenv("PHOTOBOT_TEST_KEY", KEY)
-    ranking = ChatReranker(url(server, "slow"), "m", "PHOTOBOT_TEST_KEY", 0.5).rerank(
-        QUERY, CANDIDATES, 3
-    )
+    try:
+        ranking = ChatReranker(url(server, "slow"), "m", "PHOTOBOT_TEST_KEY", 0.5).rerank(
+            QUERY, CANDIDATES, 3
+        )
+    finally:
+        server.release.set()
     assert_fallback(ranking, caplog, "timed out")
 
 
@@ -178,7 +183,7 @@ def test_endpoint_that_is_down_falls_back(monkeypatch, caplog):
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
     monkeypatch.setenv("PHOTOBOT_TEST_KEY", KEY)
-    reranker = ChatReranker(f"http://127.0.0.1:{port}/v1/", "m", "PHOTOBOT_TEST_KEY", 1.0)
+    reranker = ChatReranker(f"http://127.0.0.1:{port}/v1/", "m", "PHOTOBOT_TEST_KEY", PROMPT_S)
     assert_fallback(reranker.rerank(QUERY, CANDIDATES, 3), caplog, "Connection refused")
 
 
