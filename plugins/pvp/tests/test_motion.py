@@ -81,7 +81,9 @@ def wall(q):
 
 
 def test_rrtconnect_path_avoids_the_obstacle():
-    planner = JointPlanner([-2, -2], [2, 2], wall, time_limit=2.0, resolution=0.01)
+    # RRTConnect stops at its first path (milliseconds here): the limit only guards a hang,
+    # so a loaded machine cannot make this fail (it was 2 s of wall-clock time)
+    planner = JointPlanner([-2, -2], [2, 2], wall, time_limit=30.0, resolution=0.01)
     start, goal = np.array([-1.0, 0.0]), np.array([1.0, 0.0])
     path = planner.plan(start, goal)
     np.testing.assert_allclose(path[0], start)
