@@ -38,9 +38,10 @@ def test_sigkill_keeps_committed_episodes_and_a_rerun_continues(tmp_path):
     data = PvPDemos(SIMULATOR, str(cache), num_demos=3, num_workers=0, batch_size=4)
     work = data.work_file
     proc = subprocess.Popen([sys.executable, "-c", COLLECT, str(cache)])
-    deadline = time.monotonic() + 180
+    deadline = time.monotonic() + 600  # a hang guard: the event is the first commit
     while committed(work) < 1:
-        assert proc.poll() is None and time.monotonic() < deadline, "collection did not commit"
+        assert proc.poll() is None, "collection ended before its first commit"
+        assert time.monotonic() < deadline, "collection did not commit in 600 s"
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait()

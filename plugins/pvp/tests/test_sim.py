@@ -201,17 +201,32 @@ def test_tactile_reads_a_lifted_plate_at_every_step(env):
 
 
 def test_stiff_grasp_of_an_offset_plate_moves_it_in_the_rack(env):
+    """Closing on a plate 12 mm off the fingers' centre: a stiff arm pushes it along, CCG yields.
+
+    Measured (the plate's displacement from before the close to after the release) for
+    episode seeds 0-4, grasp offsets -12, -8, -4, +4 and +8 mm and translational gains 15
+    (CCG), 100, 300 and 900 (STIFF), under MuJoCo 4.0.1 and 4.2.0. What moves the numbers is
+    the MuJoCo release (``mujoco>=3.2`` is not pinned, so a fresh install takes the newest):
+    OpenBLAS kernels (OPENBLAS_CORETYPE Haswell, Sandybridge, Prescott), 2 threads instead of
+    1 and offset changes of 1e-11 to 1e-8 m changed no digit. At -12 mm, over all five
+    seeds and both releases, STIFF moved the plate 8.3-13.5 mm and CCG 0.28-2.0 mm (seed 0:
+    9.4 mm stiff; CCG 0.28 mm on 4.2.0, 1.29 mm on 4.0.1), so 5 mm and 3 mm leave at least
+    1.5x on each side; the test fails with CCG closing as stiffly (9.4 mm) or STIFF as
+    compliantly (0.28 mm). The -8 mm grasp used before separated the two only for seed 0
+    on MuJoCo 4.0.1 (6.7 vs 0.03 mm); on 4.2.0 it gives 1.8 vs 0.17 mm, and seeds 1-4
+    stay under 1 mm both ways on either release: a stiff arm there hardly preloads the plate.
+    """
     moved = {}
     for name, stiffness in (("stiff", STIFF), ("compliant", COMPLIANT)):
         task, physics = reset(env)
-        before = grasp(task, physics, PLATE, 0.018, stiffness, offset=-0.008)
+        before = grasp(task, physics, PLATE, 0.018, stiffness, offset=-0.012)
         task.servo(physics, task.ee_pose(physics), 0, stiffness, duration=0.5)
         moved[name] = np.linalg.norm(task.object_pose(physics, PLATE)[:3, 3] - before[:3, 3])
     print(
         f"plate moved after release: stiff {moved['stiff'] * 1e3:.2f} mm, "
         f"compliant {moved['compliant'] * 1e3:.2f} mm"
     )
-    assert moved["stiff"] > 3e-3 and moved["compliant"] < 1e-3
+    assert moved["stiff"] > 5e-3 and moved["compliant"] < 3e-3
 
 
 def test_scene_rgbd_segments_every_plate(env):
