@@ -5,6 +5,10 @@ that sees none of this checkout (third-party packages come from the development 
 through a ``.pth`` line, since installing torch again is minutes of download). Each
 chapter's quick evaluation then runs there, from a folder outside the repo, so configs,
 shipped weights and entry points must all come from the installed packages.
+
+This is also the suite's one run of ``robossl experiment=ggik/shipped`` (the second half of
+``make demo``), run the way a user runs it: the real CLI, from a folder outside the
+repository, the weights named by ``model.pretrained`` and found inside the installed package.
 """
 
 from __future__ import annotations
@@ -104,6 +108,17 @@ def robossl(python: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess:
     return run(str(python), "-m", "robossl.cli", *args, cwd=cwd, env=env, timeout=600)
 
 
+def assert_shipped_panda_model_beats_random(m: dict[str, float]) -> None:
+    """``experiment=ggik/shipped``'s metrics: the shipped Panda model, far from random."""
+    ours, rand = "eval/accuracy/", "eval/accuracy/random/"
+    assert m[ours + "pos_err_mm_mean"] < 0.5 * m[rand + "pos_err_mm_mean"]
+    assert m[ours + "pos_err_mm_min"] < 0.5 * m[rand + "pos_err_mm_min"]  # best of 32 samples
+    assert m[ours + "rot_err_deg_mean"] < 0.5 * m[rand + "rot_err_deg_mean"]
+    # trained inside the datasheet limits, its samples respect them more often than chance
+    within = m["eval/joint_limits/within_limits_rate"]
+    assert within > 1.5 * m["eval/joint_limits/uniform_within_rate"]
+
+
 def test_installed_wheels_run_each_chapter_from_outside_the_repo(fresh_python, tmp_path):
     where = robossl(fresh_python, tmp_path, "plugins", "check").stdout
     assert "robossl-ggik" in where and "robossl-ssm" in where and "broken" not in where
@@ -121,11 +136,10 @@ def test_installed_wheels_run_each_chapter_from_outside_the_repo(fresh_python, t
         "experiment=ggik/shipped",
         f"hydra.run.dir={ggik}",
         "dataset.num_train=64",
-        "dataset.num_val=64",
-        "evaluators.accuracy.num_problems=16",
-        "evaluators.joint_limits.num_problems=8",
+        "dataset.num_val=100",
+        "evaluators.accuracy.num_problems=100",
     )
-    assert json.loads((ggik / "metrics.json").read_text())["eval/accuracy/pos_err_mm_mean"] > 0
+    assert_shipped_panda_model_beats_random(json.loads((ggik / "metrics.json").read_text()))
 
     ssm = tmp_path / "ssm"
     robossl(
