@@ -6,7 +6,7 @@ PLUGINS := $(sort $(patsubst %/pyproject.toml,%,$(wildcard plugins/*/pyproject.t
 STAMP := $(VENV)/.robossl-installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test lint format bench clean
+.PHONY: install demo test test-fast lint format bench clean
 
 install: $(STAMP)
 
@@ -26,6 +26,11 @@ demo: install
 
 test: install
 	$(BIN)/python -m pytest -n 2 -q --durations=15
+
+# The inner loop: every test but the `slow` ones (conftest.py: the CLI, a fresh interpreter,
+# wheels, whole runs, long simulations); under 3 minutes on 2 cores.
+test-fast: install
+	$(BIN)/python -m pytest -n 2 -q -m "not slow" --durations=10
 
 lint: install
 	$(BIN)/ruff check platform plugins tests benchmarks
