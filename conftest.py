@@ -5,12 +5,13 @@ The suite runs as two xdist workers on two cores; a second torch thread per work
 adds contention (3-5x slower small ops here). Subprocesses inherit both variables.
 
 ``slow`` (``make test-fast`` deselects it) is put on every test that starts another
-process: the real CLI, a fresh interpreter, ``pip`` building a wheel, a ``spawn`` worker;
-and on every test that runs the platform's whole run (``robossl.runner.run``: build, fit,
-evaluate). It is found in the test's code, the fixtures it uses and the test-side helpers
-either calls (functions defined in ``tests/`` folders, ``cli_runner`` included), so a new
-test that starts the CLI is slow without anyone marking it. Tests slow for other reasons
-(long simulations, training in the test's own loop) carry ``@pytest.mark.slow`` themselves.
+process (the real CLI, a fresh interpreter, ``pip`` building a wheel, a ``spawn`` worker),
+runs the platform's whole run (``robossl.runner.run``: build, fit, evaluate) or fits a
+Lightning ``Trainer``. It is found in the test's code, the fixtures it uses and the
+test-side helpers either calls (functions defined in ``tests/`` folders, ``cli_runner``
+included), so a new test that starts the CLI or trains is slow without anyone marking it.
+Tests slow for other reasons (long simulations, a chapter's own training loop) carry
+``@pytest.mark.slow`` themselves.
 """
 
 import functools
@@ -38,6 +39,16 @@ def _starts_a_process(obj: object) -> bool:
     return isinstance(name, str) and name.startswith(_PROCESS_MODULES)
 
 
+def _is_lightning(obj: object) -> bool:
+    """The ``lightning`` package (``import lightning as L``) or its ``Trainer``."""
+    name = obj.__name__ if isinstance(obj, types.ModuleType) else getattr(obj, "__module__", "")
+    return (
+        isinstance(name, str)
+        and name in {"lightning", "lightning.pytorch"}
+        or (isinstance(obj, type) and obj.__name__ == "Trainer" and name.startswith("lightning"))
+    )
+
+
 @functools.cache
 def _whole_run() -> tuple[object, object]:
     """``robossl.runner`` and its ``run``: a test that calls it builds, trains, evaluates."""
@@ -63,34 +74,41 @@ def _is_test_code(obj: object) -> bool:
     return "tests" in path.parts and "site-packages" not in path.parts
 
 
-def _starts_process_or_run(func: object, seen: set[int]) -> bool:
-    """True if ``func``, or a test-side helper it calls, starts a process or a whole run."""
+def _uses(func: object, names: set[str], objects: dict[int, object], seen: set[int]) -> None:
+    """Add the names ``func`` uses, and the globals they are, recursing into test code."""
     func = inspect.unwrap(func)
-    if id(func) in seen or not isinstance(func, types.FunctionType):
-        return False
+    if not isinstance(func, types.FunctionType) or id(func) in seen:
+        return
     seen.add(id(func))
-    names = _code_names(func.__code__)
-    runner, run = _whole_run()
-    for name in names:
+    own = _code_names(func.__code__)
+    names |= own
+    for name in own:
         obj = func.__globals__.get(name)
-        if obj is None:
-            continue
-        if _starts_a_process(obj) or obj is run or (obj is runner and "run" in names):
-            return True
-        if _is_test_code(obj) and _starts_process_or_run(obj, seen):
-            return True
-    return False
+        if obj is not None:
+            objects[id(obj)] = obj
+            if _is_test_code(obj):
+                _uses(obj, names, objects, seen)
 
 
 def _is_slow(item: pytest.Item) -> bool:
+    """Starts a process, runs ``robossl.runner.run``, or fits a Lightning ``Trainer``."""
+    names: set[str] = set()
+    objects: dict[int, object] = {}
     seen: set[int] = set()
-    if _starts_process_or_run(getattr(item, "function", None), seen):
-        return True
+    _uses(getattr(item, "function", None), names, objects, seen)
     fixtures = getattr(item, "_fixtureinfo", None)
     for defs in fixtures.name2fixturedefs.values() if fixtures else ():
-        if any(_starts_process_or_run(d.func, seen) for d in defs if _is_test_code(d.func)):
-            return True
-    return False
+        for fixture in defs:
+            if _is_test_code(inspect.unwrap(fixture.func)):
+                _uses(fixture.func, names, objects, seen)
+    runner, run = _whole_run()
+    used = objects.values()
+    return (
+        any(_starts_a_process(obj) for obj in used)
+        or any(obj is run for obj in used)
+        or ("run" in names and any(obj is runner for obj in used))
+        or ("fit" in names and any(_is_lightning(obj) for obj in used))
+    )
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

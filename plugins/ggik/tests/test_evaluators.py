@@ -344,6 +344,7 @@ def _run_all(make_ctx, keys: list[str], tag: str) -> dict[str, dict[str, float]]
     return out
 
 
+@pytest.mark.slow
 def test_evaluators_give_the_same_metrics_in_any_order(make_ctx, model):
     keys = ["accuracy", "joint_limits", "multimodality", "refinement", "generalization"]
     before = {k: v.clone() for k, v in model.state_dict().items()}

@@ -158,6 +158,7 @@ def test_bad_config_is_a_config_error_from_the_core_builder():
         build("dataset", {"name": "ggik.ik_problems", "batch_size": 0}, "dataset", {"seed": 0})
 
 
+@pytest.mark.slow
 def test_loss_decreases_on_a_tiny_real_fit():
     torch.manual_seed(0)
     dm = IKProblems(robots="panda", num_train=64, num_val=0, batch_size=64, seed=0)

@@ -106,6 +106,7 @@ def test_bad_inputs_are_named(ckpt, panda):
         robossl_ggik.solve(42, good, checkpoint=ckpt)
 
 
+@pytest.mark.slow
 def test_refine_from_random_seeds_loads_no_networks():
     """Only sampling needs the model code (and Lightning): a fresh interpreter shows it."""
     import subprocess

@@ -3,6 +3,7 @@ reference's pose, and the loop stops once the keypoint distance stops improving.
 
 import cv2
 import numpy as np
+import pytest
 
 from robossl_photobot.adjust import adjust_view
 from robossl_photobot.camera import pose_error, project
@@ -10,6 +11,7 @@ from robossl_photobot.correspondences import OracleMatcher, transfer_points
 from robossl_photobot.studio import make_studio
 
 
+@pytest.mark.slow
 def test_adjustment_reaches_the_reference_pose_with_outliers():
     env = make_studio(image_size=96, random_state=0, scene="mug_and_book", ik_samples=16)
     env.reset()

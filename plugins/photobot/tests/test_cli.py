@@ -2,6 +2,7 @@
 
 from importlib.metadata import entry_points
 
+import pytest
 import torch
 
 from robossl_photobot import cli
@@ -15,6 +16,7 @@ def test_the_command_is_an_entry_point_with_a_summary():
     assert module is cli and module.__doc__.splitlines()[0].strip()
 
 
+@pytest.mark.slow
 def test_train_dino_writes_a_loadable_checkpoint(tmp_path, capsys):
     out = tmp_path / "weights" / "dino.pt"
     argv = ["train-dino", "--out", str(out), "--images", "4", "--steps", "2", "--size", "64"]

@@ -97,6 +97,7 @@ def test_sift_matches_one_scene_from_two_poses(scene):
     assert len(matcher.match(np.zeros((64, 64, 3), np.uint8), views["b"][0], 30)) == 0
 
 
+@pytest.mark.slow
 def test_dino_matcher_random_tiny_vit(scene):
     """Even random weights give keys that match one scene far above chance (a 10 px disc is
     under 2 % of a 128 px image); an image against itself matches exactly."""

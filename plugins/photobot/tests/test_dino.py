@@ -67,6 +67,7 @@ def test_centering_follows_the_teacher_mean():
     assert float(value) > math.log(4) - 1e-6  # a uniform student is never below log K
 
 
+@pytest.mark.slow
 def test_loss_falls_and_the_teacher_is_an_ema_of_the_student():
     images = _renders()
     torch.manual_seed(0)

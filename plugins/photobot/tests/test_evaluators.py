@@ -26,6 +26,7 @@ def context(tmp_path, key):
     )
 
 
+@pytest.mark.slow
 def test_ransac_magsac_converge_where_plain_epnp_is_thrown_off(tmp_path):
     evaluator = RobustEstimators(repeats=1, steps=3, taus=[10.0], **SMALL)
     metrics = evaluator(context(tmp_path, "ransac"))
@@ -50,6 +51,7 @@ def test_thresholds_are_restated_for_the_render_width():
     )
 
 
+@pytest.mark.slow
 def test_keypoints_table_has_every_k_and_step(tmp_path):
     metrics = KeypointCount(ks=[6, 20], repeats=1, steps=2, **SMALL)(context(tmp_path, "kp"))
     rows = list(csv.DictReader((tmp_path / "kp" / "keypoints.csv").open()))
@@ -59,6 +61,7 @@ def test_keypoints_table_has_every_k_and_step(tmp_path):
     assert metrics["final_px/k20"] < metrics["initial_px"]
 
 
+@pytest.mark.slow
 def test_view_match_final_photo_beats_the_suggestion_only_view(tmp_path):
     metrics = ViewMatch(steps=3, **SMALL)(context(tmp_path, "vm"))
     assert metrics["final/pose_error_m"] < 0.01 < metrics["initial/pose_error_m"]
@@ -91,6 +94,7 @@ def test_bad_arguments_are_refused_before_running(tmp_path):
         feature_matcher("dino", str(tmp_path / "missing.pth"), 64, 0)
 
 
+@pytest.mark.slow
 def test_correspondence_quality_scores_the_oracle_as_perfect(tmp_path):
     metrics = CorrespondenceQuality(
         matchers=["oracle", "sift"], num_pairs=1, image_size=64, width=80, reference_width=64

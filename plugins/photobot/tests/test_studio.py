@@ -75,6 +75,7 @@ def test_an_unreachable_pose_gets_the_closest_reachable_one_and_says_so(studio):
     assert np.linalg.norm(move.T_world_camera[:3, 3] - [0, 0, 0.6]) < 1.3  # within the arm's span
 
 
+@pytest.mark.slow
 def test_same_seed_same_scene_other_seed_another():
     views, infos = [], []
     for seed in (11, 11, 12):

@@ -140,6 +140,7 @@ def test_ik_reaches_grip_site_poses_in_mujoco(collector):
     np.testing.assert_array_equal(task.arm_qpos(physics), before)  # the state is restored
 
 
+@pytest.mark.slow
 def test_one_real_episode(collector):
     """A full cycle at 64x64: a demonstration of eq 5.5's shape, or a cause from the list."""
     from robossl_pvp.collection import CAUSES

@@ -79,6 +79,7 @@ def test_paths_and_lengths_vary_as_section_5_4_3_measured():
         kinesthetic_poses(START, GOAL, 3, rng, config)
 
 
+@pytest.mark.slow
 def test_tiny_run_collects_both_kinds_trains_and_places_from_the_same_picks(tmp_path):
     out = tmp_path / "data_efficiency"
     out.mkdir()

@@ -82,6 +82,7 @@ def test_bad_arguments_are_one_error():
         PvPDemos(None)
 
 
+@pytest.mark.slow
 def test_unknown_target_names_the_scene(tmp_path):
     data = PvPDemos(SIMULATOR, str(tmp_path), num_demos=1, target="red cup", num_workers=0)
     with pytest.raises(ConfigError, match="no object in the scene answers to 'red cup'"):

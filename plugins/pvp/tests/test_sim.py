@@ -68,6 +68,7 @@ def test_dish_rack_scene_and_observables(env):
     assert task.ee_pose(physics).shape == (4, 4) and task.arm_qpos(physics).shape == (7,)
 
 
+@pytest.mark.slow
 def test_episodes_vary_plates_from_the_random_state():
     env = make_dish_rack(num_plates=2, image_size=16, random_state=3)
     env.reset()
@@ -117,6 +118,7 @@ def test_impedance_controller_tracks_a_pose(env):
     assert len(samples) == 145 and samples[1][0] == pytest.approx(1 / 120, abs=0.002)
 
 
+@pytest.mark.slow
 def test_lower_stiffness_gives_proportionally_larger_error_under_force(env):
     errors = []
     for kp in (800.0, 200.0):
@@ -130,6 +132,7 @@ def test_lower_stiffness_gives_proportionally_larger_error_under_force(env):
     assert errors[1] / errors[0] == pytest.approx(4.0, rel=0.15)
 
 
+@pytest.mark.slow
 def test_deep_grasp_has_a_larger_contact_area_than_a_shallow_one(env):
     areas = {}
     for depth in (0.018, 0.003):
@@ -142,6 +145,7 @@ def test_deep_grasp_has_a_larger_contact_area_than_a_shallow_one(env):
     assert areas[0.018] > 50e-6 and areas[0.003] < 0.3 * areas[0.018]
 
 
+@pytest.mark.slow
 def test_shallow_grasp_slips_out_during_a_fast_retrieval(env):
     slip = {}
     for depth in (0.018, 0.003):
@@ -157,6 +161,7 @@ def test_shallow_grasp_slips_out_during_a_fast_retrieval(env):
     assert slip[0.018] < 0.015 and slip[0.003] > 0.05
 
 
+@pytest.mark.slow
 def test_held_plate_does_not_turn_in_the_hand_while_held_still(env):
     # Under the pyramidal cone with the objects' own torsional friction (0.005) a held plate
     # crept about the pads' axis at ~4 deg/s and PvP episodes ended misplaced; the pads'
@@ -182,6 +187,7 @@ def test_held_plate_does_not_turn_in_the_hand_while_held_still(env):
     assert turned["objects' own"] > 3.0 and turned["pads'"] < 1.5
 
 
+@pytest.mark.slow
 def test_tactile_reads_a_lifted_plate_at_every_step(env):
     # physics.step() ends with the contacts of the new positions but the forces of the last
     # solve; when the pad contacts changed between two steps, the old forces read 0 N on a
@@ -200,6 +206,7 @@ def test_tactile_reads_a_lifted_plate_at_every_step(env):
     assert min(weakest) > 10.0, f"{sum(f < 1 for f in weakest)} steps read a pad below 1 N"
 
 
+@pytest.mark.slow
 def test_stiff_grasp_of_an_offset_plate_moves_it_in_the_rack(env):
     """Closing on a plate 12 mm off the fingers' centre: a stiff arm pushes it along, CCG yields.
 
@@ -263,6 +270,7 @@ def test_table_setting_starts_with_bowl_and_cup_in_their_goals():
     assert set(view.masks) == set(task.object_names) and len(task.object_names) == 4
 
 
+@pytest.mark.slow
 def test_thin_cup_wall_is_gripped_with_the_hands_full_force():
     # The finger gain saturated the 20 N limit only for objects thicker than ~10 mm; the
     # cup's 5 mm wall was squeezed with 11 N, the bowl's 6 mm with 13 N, and bowls fell.

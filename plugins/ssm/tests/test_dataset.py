@@ -26,6 +26,7 @@ def _files(cache_dir):
     return {p: p.stat().st_mtime_ns for e in _entries(cache_dir) for p in e.rglob("*")}
 
 
+@pytest.mark.slow
 def test_two_workers_collect_cache_and_serve_batches(tmp_path):
     kwargs = dict(
         simulator=PENDULUM,

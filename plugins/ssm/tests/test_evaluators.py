@@ -220,6 +220,7 @@ def test_weightings_the_model_does_not_offer_are_config_errors(tmp_path):
         Prediction(num_condition=3, horizon=4, weightings=["heteroscedastic"])(ctx)
 
 
+@pytest.mark.slow
 def test_linear_probe_recovers_a_linear_map_and_mlp_a_nonlinear_one():
     rng = np.random.default_rng(0)
     x = rng.normal(size=(600, 3))
@@ -269,6 +270,7 @@ def _reacher_mpc(tmp_path, simulator=None, **options):
     return ctx, MPCTracking(**options)
 
 
+@pytest.mark.slow
 def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
     """Both joints reach the goal pose, the diagnostics are recorded, u = 0 is the bar."""
     ctx, ev = _reacher_mpc(tmp_path, steps=5, horizon=3, settings=[[0, 0], [1, 2]], repeats=1)
@@ -305,6 +307,7 @@ def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
     assert (ctx.output_dir / "trajectory.png").is_file()
 
 
+@pytest.mark.slow
 def test_mpc_episode_does_not_depend_on_the_episodes_before_it(tmp_path):
     # An unoccluded episode is a function of its trial alone, so its repeats must cost the same;
     # a solver warm start carried over from the previous episode made them differ (and broke
@@ -331,6 +334,7 @@ def test_alternating_protocol_occludes_every_other_pair_of_frames():
     assert alternating_steps(1, 3, 8) == {1, 2, 3, 5, 6, 7}
 
 
+@pytest.mark.slow
 def test_mpc_alternating_protocol_on_the_velocity_reacher(tmp_path):
     """Fig. 3.11's setting runs beside Fig. 3.10's, occludes exactly its pattern, is drawn."""
     velocity = functools.partial(make_reacher, control_mode="velocity", action_repeat=25)
