@@ -91,10 +91,14 @@ class Endpoint(BaseHTTPRequestHandler):
             "html": "<html>busy</html>",
             "slow": _chat('{"picks": [{"id": 0}, {"id": 1}, {"id": 2}]}'),
         }[mode]
-        self.send_response(200)
-        self.send_header("Content-Type", "application/json")
-        self.end_headers()
-        self.wfile.write(payload.encode())
+        try:
+            self.send_response(200)
+            self.send_header("Content-Type", "application/json")
+            self.end_headers()
+            self.wfile.write(payload.encode())
+        except (BrokenPipeError, ConnectionResetError):
+            if mode != "slow":  # the slow endpoint's client has given up: that is the point
+                raise
 
     def log_message(self, *args):
         pass
