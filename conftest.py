@@ -90,17 +90,14 @@ def _uses(func: object, names: set[str], objects: dict[int, object], seen: set[i
                 _uses(obj, names, objects, seen)
 
 
-def _is_slow(item: pytest.Item) -> bool:
-    """Starts a process, runs ``robossl.runner.run``, or fits a Lightning ``Trainer``."""
+def starts_a_process_runs_or_trains(*functions: object) -> bool:
+    """Whether these functions (a test and its fixtures), or the test-side helpers they call,
+    start a process, call ``robossl.runner.run`` or fit a Lightning ``Trainer``."""
     names: set[str] = set()
     objects: dict[int, object] = {}
     seen: set[int] = set()
-    _uses(getattr(item, "function", None), names, objects, seen)
-    fixtures = getattr(item, "_fixtureinfo", None)
-    for defs in fixtures.name2fixturedefs.values() if fixtures else ():
-        for fixture in defs:
-            if _is_test_code(inspect.unwrap(fixture.func)):
-                _uses(fixture.func, names, objects, seen)
+    for func in functions:
+        _uses(func, names, objects, seen)
     runner, run = _whole_run()
     used = objects.values()
     return (
@@ -109,6 +106,13 @@ def _is_slow(item: pytest.Item) -> bool:
         or ("run" in names and any(obj is runner for obj in used))
         or ("fit" in names and any(_is_lightning(obj) for obj in used))
     )
+
+
+def _is_slow(item: pytest.Item) -> bool:
+    fixtures = getattr(item, "_fixtureinfo", None)
+    defs = [d for ds in fixtures.name2fixturedefs.values() for d in ds] if fixtures else []
+    own = [d.func for d in defs if _is_test_code(inspect.unwrap(d.func))]
+    return starts_a_process_runs_or_trains(getattr(item, "function", None), *own)
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
