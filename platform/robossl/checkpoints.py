@@ -21,7 +21,13 @@ from lightning.pytorch.utilities.exceptions import SIGTERMException
 
 from robossl.errors import ConfigError
 
-__all__ = ["BestCheckpoint", "LatestCheckpoint", "load_weights", "read_checkpoint"]
+__all__ = [
+    "BestCheckpoint",
+    "LatestCheckpoint",
+    "load_weights",
+    "read_checkpoint",
+    "write_checkpoint",
+]
 
 
 def save_atomically(trainer: Trainer, path: Path) -> None:
@@ -151,6 +157,20 @@ def load_weights(model: Any, path: str | Path) -> dict[str, Any]:
             f"and options (compare the run's .hydra/config.yaml with this one's)?"
         ) from exc
     return checkpoint
+
+
+def write_checkpoint(checkpoint: dict[str, Any], path: str | Path) -> None:
+    """Save a checkpoint's contents to ``path`` through a temporary file and a rename.
+
+    For the files the core changes after training (the measurements of
+    :mod:`robossl.after_fit`); what Lightning saves goes through :func:`save_atomically`.
+    """
+    import torch
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(checkpoint, tmp)
+    os.replace(tmp, path)
 
 
 def _state_dict_mismatch(exc: BaseException, limit: int = 400) -> str:

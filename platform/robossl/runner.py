@@ -1,5 +1,8 @@
 """One run, straight through: check, seed, build, fit, load the best weights, evaluate, write.
 
+A model with an ``after_fit`` hook (:mod:`robossl.after_fit`) measures its trained weights
+between fit and the evaluators; the core saves the result into the checkpoints.
+
 ``run(cfg)`` is a plain function of a composed config (the CLI only wraps it), so tests
 and other programs call it directly. Everything a user can get wrong is checked before
 training starts: the top-level keys, every plugin's arguments (evaluators included), the
@@ -15,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from robossl.after_fit import MeasuresAfterFit, measure_after_fit
 from robossl.build import build, simulator_factory
 from robossl.checkpoints import load_weights, read_checkpoint
 from robossl.configs import check_choices
@@ -70,6 +74,9 @@ def run(cfg: Any) -> float | None:
         best = watch.best_path()
         if best:
             load_weights(model, best)
+        if best and isinstance(model, MeasuresAfterFit):
+            final, kept = Path(best), watch.kept_checkpoints()
+            measure_after_fit(model, datamodule, kept, final, trainer.is_global_zero)
 
     metrics = _scalar_metrics(trainer.callback_metrics)
     failures: list[tuple[str, BaseException]] = []

@@ -71,6 +71,11 @@ class TrainingWatch:
             return self.best.best_model_path
         return str(self.latest.path) if self.latest.path.is_file() else ""
 
+    def kept_checkpoints(self) -> list[Path]:
+        """The checkpoint files the run holds now: ``best.ckpt`` (when monitored), ``last.ckpt``."""
+        paths = [Path(self.best.best_model_path)] if self.best and self.best.best_model_path else []
+        return [*paths, self.latest.path] if self.latest.path.is_file() else paths
+
     def report_divergence(self) -> None:
         """Warn at the end of a run whose training loss became NaN or infinite."""
         if self.finite.first_bad is not None:

@@ -14,9 +14,10 @@ Heteroscedastic weighting (section 3.5, eq. 3.20): at inference, each measuremen
 is scaled by ``alpha_t = log(1 + Lbar_train / L_t)``, where ``L_t`` is the frame's
 reconstruction error and ``Lbar_train`` the mean error over the ``N`` images of the training
 set. It is a statistic of trained weights, so it is measured once, when training ends, over every
-frame of the training set, for each checkpoint the run wrote (its weights differ), and stored in
-that checkpoint as the ``reference_error`` buffer: the weights a run evaluates carry their own
-value. We follow the dissertation (precision times alpha); the authors' released code instead
+frame of the training set, by :meth:`StructuredSSM.after_fit`: the runner's after-fit hook
+(:mod:`robossl.after_fit`) calls it with the weights of each checkpoint the run kept and saves
+the ``reference_error`` buffer in that checkpoint, so the weights a run evaluates carry their
+own value. We follow the dissertation (precision times alpha); the authors' released code instead
 multiplied the covariance by ``10 log(1 + L_t / Lbar)``.
 """
 
@@ -24,9 +25,7 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Literal
 
 import lightning as L
@@ -34,7 +33,6 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from robossl.checkpoints import LatestCheckpoint, read_checkpoint
 from robossl.errors import ConfigError
 from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
 from robossl_ssm.latent import WEIGHTINGS, LatentSSM, Weighting
@@ -182,9 +180,10 @@ class StructuredSSM(L.LightningModule, LatentSSM):
         if not self._calibrated():
             raise ConfigError(
                 "StructuredSSM: the training reconstruction error Lbar (eq. 3.20) is not set "
-                "(it is measured when training ends; a run stopped before that, or a checkpoint "
-                "from before this change, lacks it); fit the model, or call "
-                "model.calibrate(train_loader), or set model.heteroscedastic=false"
+                "(robossl's runner measures it with `after_fit` when training ends; a run stopped "
+                "before that, or a model trained outside the runner, lacks it); fit the model "
+                "through robossl, or call model.calibrate(train_loader), or set "
+                "model.heteroscedastic=false"
             )
         return torch.log1p(self.reference_error / error.clamp_min(1e-6)).clamp_min(1e-6)
 
@@ -441,31 +440,14 @@ class StructuredSSM(L.LightningModule, LatentSSM):
         """Negative ELBO per frame on the first window of each sequence."""
         return self._step(batch, "val", random_crop=False)
 
-    def on_train_end(self) -> None:
-        """Measure ``Lbar_train`` over the whole training set, once, for every checkpoint.
+    def after_fit(self, datamodule) -> None:
+        """Measure ``Lbar_train`` (eq. 3.20) over the whole training set with these weights.
 
-        The checkpoint callbacks have written their last files by now. Each file whose weights
-        differ from the final ones (``best.ckpt``) is measured with its own weights; the module
-        ends with its final weights and their value.
+        robossl's after-fit hook (:mod:`robossl.after_fit`): the runner calls it once training
+        ends, on the weights of each checkpoint it kept, and saves the value with them.
         """
-        trainer = self.trainer
-        loader = _train_loader(trainer)
-        if loader is None:
-            return
-        final = self.calibrate(loader)
-        weights = {k: v.detach().clone() for k, v in self.state_dict().items()}
-        for path in _checkpoint_files(trainer):
-            checkpoint = read_checkpoint(path)
-            state = checkpoint["state_dict"]
-            value = final
-            if not _same_weights(state, weights):
-                self.load_state_dict({**state, "reference_error": self.reference_error})
-                value = self.calibrate(loader)
-                self.load_state_dict(weights)
-            state["reference_error"] = torch.tensor(value)
-            if trainer.is_global_zero:
-                _save_atomically(checkpoint, path)
-            log.info("Lbar_train = %.4g (eq. 3.20) over the training set for %s", value, path)
+        value = self.calibrate(datamodule.train_dataloader())
+        log.info("Lbar_train = %.4g (eq. 3.20) over the training set", value)
 
     @torch.no_grad()
     def calibrate(self, loader) -> float:
@@ -515,41 +497,6 @@ def _crop(images: Tensor, actions: Tensor, window: int, random_crop: bool):
         return images, actions
     start = int(torch.randint(0, T - window + 1, ())) if random_crop else 0
     return images[:, start : start + window], actions[:, start : start + window]
-
-
-def _train_loader(trainer):
-    dm = getattr(trainer, "datamodule", None)
-    if dm is not None:
-        return dm.train_dataloader()
-    return getattr(trainer, "train_dataloader", None)
-
-
-def _checkpoint_files(trainer) -> list[Path]:
-    """The checkpoint files this run's checkpoint callbacks hold now (best, last)."""
-    from lightning.pytorch.callbacks import ModelCheckpoint
-
-    paths: set[str] = set()
-    for callback in trainer.checkpoint_callbacks:
-        if isinstance(callback, ModelCheckpoint):
-            paths |= {callback.best_model_path, callback.last_model_path}
-        elif isinstance(callback, LatestCheckpoint):
-            paths.add(str(callback.path))
-    return sorted(Path(p) for p in paths if p and Path(p).is_file())
-
-
-def _same_weights(state: dict, weights: dict) -> bool:
-    """Whether a checkpoint's state dict holds ``weights`` (``reference_error`` aside)."""
-    keys = set(weights) - {"reference_error"}
-    return keys == set(state) - {"reference_error"} and all(
-        torch.equal(state[k].cpu(), weights[k].cpu()) for k in keys
-    )
-
-
-def _save_atomically(checkpoint: dict, path: Path) -> None:
-    """Rewrite a checkpoint through a temporary file and a rename (never half-written)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(checkpoint, tmp)
-    os.replace(tmp, path)
 
 
 def _check_horizon(num_condition: int, horizon: int, length: int) -> None:

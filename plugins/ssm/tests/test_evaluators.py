@@ -37,6 +37,8 @@ def _fit(model, datamodule, root, epochs=2):
         enable_model_summary=False,
         default_root_dir=root,
     ).fit(model, datamodule=datamodule)
+    if isinstance(model, StructuredSSM):
+        model.after_fit(datamodule)  # as the runner does after fit
     return model.eval()
 
 

@@ -7,7 +7,6 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from torch.utils.data import DataLoader, Dataset
 
 from robossl.build import build
-from robossl.checkpoints import BestCheckpoint, LatestCheckpoint
 from robossl.errors import ConfigError
 from robossl_ssm.latent import LatentSSM
 from robossl_ssm.structured import StructuredSSM
@@ -67,6 +66,7 @@ def fitted(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("structured")
     trainer = _trainer(tmp, 5)
     trainer.fit(model, DataLoader(data, batch_size=8, shuffle=True), DataLoader(data, 8))
+    model.calibrate(DataLoader(data, batch_size=8))  # what the runner's after_fit does
     return model, trainer, batch, before
 
 
@@ -82,32 +82,15 @@ def _mean_error(model, data) -> float:
         return float(model.reconstruction_error(images, model.encoder(images).mean).mean())
 
 
-def test_reference_error_covers_the_whole_training_set_once_per_checkpoint(tmp_path):
-    """Lbar_train (eq. 3.20) is measured when training ends, over all training frames (here
-    20 one-episode batches, more than any sample of batches), for each checkpoint's weights."""
-    torch.manual_seed(0)
+def test_after_fit_measures_lbar_over_every_training_frame():
+    """Lbar_train (eq. 3.20) is the mean error over all training frames, here 20 one-episode
+    batches (more than any sample of batches); it turns the heteroscedastic weighting on."""
+    model = StructuredSSM(dim_a=2, dim_z=3, num_bases=2, hidden_size=8, window=4)
     data = Blobs(20, 4)
-    model = StructuredSSM(dim_a=2, dim_z=3, num_bases=2, hidden_size=8, lr=1e-2, window=4)
-    # the core's callbacks; mode=max keeps the worst epoch as "best", so best.ckpt and
-    # last.ckpt hold different weights
-    best_callback = BestCheckpoint(tmp_path, monitor="val/loss", mode="max")
-    latest = LatestCheckpoint(tmp_path)
-    trainer = L.Trainer(
-        max_epochs=3,
-        accelerator="cpu",
-        logger=False,
-        enable_progress_bar=False,
-        enable_model_summary=False,
-        callbacks=[best_callback, latest],
-    )
-    trainer.fit(model, DataLoader(data, batch_size=1, shuffle=True), DataLoader(data, 20))
+    assert model.weightings == ("homoscedastic",)
+    model.after_fit(L.LightningDataModule.from_datasets(train_dataset=data, batch_size=1))
     assert float(model.reference_error) == pytest.approx(_mean_error(model, data), rel=1e-5)
-    last = StructuredSSM.load_from_checkpoint(latest.path, weights_only=True)
-    assert float(last.reference_error) == pytest.approx(float(model.reference_error))
-    best = StructuredSSM.load_from_checkpoint(best_callback.best_model_path, weights_only=True)
-    assert float(best.reference_error) == pytest.approx(_mean_error(best, data), rel=1e-5)
-    assert float(best.reference_error) != pytest.approx(float(last.reference_error))
-    assert "heteroscedastic" in best.weightings
+    assert "heteroscedastic" in model.weightings
 
 
 def _layers(model):
