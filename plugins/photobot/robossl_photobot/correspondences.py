@@ -156,7 +156,7 @@ class DinoMatcher:
 
     Args:
         model: the ViT (random, :func:`~robossl_photobot.vit.load_dino_weights`, or trained by
-            :mod:`~robossl_photobot.dino`); its stride is set to ``stride``.
+            :mod:`~robossl_photobot.dino_model`); its stride is set to ``stride``.
         layer: the block whose keys are the descriptors (0-based); default ``depth - 3``,
             layer 9 of ViT-S/8 as in Amir et al.
         stride: patch-embedding stride (4 for 8 px patches: a 55 x 55 grid at 224 px).
@@ -199,7 +199,7 @@ class DinoMatcher:
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, **kwargs) -> DinoMatcher:
-        """A ViT saved by :func:`~robossl_photobot.vit.save_checkpoint` (e.g. DINO-trained)."""
+        """The ViT of a checkpoint of ours (:func:`~robossl_photobot.vit.load_checkpoint`)."""
         return cls(load_checkpoint(path), **kwargs)
 
     def dense(self, image: np.ndarray) -> _Dense:

@@ -13,26 +13,21 @@ trained by the project itself with the same objective, small enough for a CPU:
 - loss: cross-entropy of the teacher's distribution on one global crop against the
   student's on every other crop.
 
-:func:`train_dino` returns the trained backbone, which
-:class:`~robossl_photobot.correspondences.DinoMatcher` uses exactly as it would the official
-weights.
+This module is the objective; :class:`~robossl_photobot.dino_model.DinoModel` is the
+LightningModule that the runner trains with it (``robossl experiment=photobot/dino``), and
+its teacher's backbone is what :class:`~robossl_photobot.correspondences.DinoMatcher` uses,
+exactly as it would the official weights.
 """
 
 from __future__ import annotations
 
-import copy
 import math
-from dataclasses import dataclass, field
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from robossl.errors import ConfigError
-from robossl_photobot.vit import VisionTransformer, build_vit
-
-__all__ = ["DinoHead", "DinoLoss", "DinoTrainer", "multi_crop", "train_dino"]
+__all__ = ["DinoHead", "DinoLoss", "learning_rate", "multi_crop", "teacher_momentum"]
 
 _MEAN = torch.tensor([0.485, 0.456, 0.406]).view(1, 3, 1, 1)
 _STD = torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1)
@@ -94,9 +89,12 @@ class DinoLoss(nn.Module):
         self.register_buffer("started", torch.tensor(False))
         self.stats = (float("nan"), float("nan"))
 
-    def forward(self, student: list[Tensor], teacher: list[Tensor]) -> Tensor:
-        """``student``: logits per crop (globals first); ``teacher``: logits per global crop."""
-        if not self.started:  # start the running mean at the first batch's, not at 0
+    def forward(self, student: list[Tensor], teacher: list[Tensor], update: bool = True) -> Tensor:
+        """``student``: logits per crop (globals first); ``teacher``: logits per global crop.
+
+        ``update`` false (validation) leaves the centre as it is.
+        """
+        if update and not self.started:  # start the running mean at the first batch's, not 0
             self.center.copy_(torch.cat(teacher).mean(0, keepdim=True))
             self.started.fill_(True)
         targets = [F.softmax((t - self.center) / self.teacher_temp, dim=-1) for t in teacher]
@@ -110,7 +108,8 @@ class DinoLoss(nn.Module):
                     total - (target * F.log_softmax(logits / self.student_temp, -1)).sum(-1).mean()
                 )
                 terms += 1
-        self._update_center(torch.cat(teacher))
+        if update:
+            self._update_center(torch.cat(teacher))
         return total / terms
 
     @torch.no_grad()
@@ -194,129 +193,21 @@ def multi_crop(
     return crops + [_crop(images, local_size, local_scale, gen, hue) for _ in range(local_crops)]
 
 
-@dataclass
-class DinoTrainer:
-    """One student/teacher pair and its optimiser; :meth:`step` trains on one batch.
-
-    With ``total_steps`` set, the schedules are DINO's: the learning rate warms up linearly
-    over the first ``warmup`` share of the steps and then decays on a cosine to 1 % of
-    ``lr``, and the teacher's momentum rises on a cosine from ``momentum`` to 1, so the
-    teacher settles as the student does. Without it both stay constant.
-
-    ``history`` holds per step the loss and the teacher's collapse figures (see
-    :func:`_collapse_stats`): ``loss``, ``entropy`` and ``usage``.
-    """
-
-    backbone: VisionTransformer
-    out_dim: int = 256
-    lr: float = 1e-4
-    weight_decay: float = 0.04
-    momentum: float = 0.996
-    global_size: int = 64
-    local_size: int = 32
-    local_crops: int = 4
-    global_scale: tuple[float, float] = (0.4, 1.0)
-    local_scale: tuple[float, float] = (0.05, 0.4)
-    hue: float = 0.0
-    teacher_temp: float = 0.04
-    total_steps: int | None = None
-    warmup: float = 0.1
-    seed: int = 0
-    history: dict[str, list[float]] = field(
-        default_factory=lambda: {"loss": [], "entropy": [], "usage": []}
-    )
-
-    def __post_init__(self):
-        dim = self.backbone.config.embed_dim
-        self.student = nn.ModuleDict(
-            {"backbone": self.backbone, "head": DinoHead(dim, self.out_dim)}
-        )
-        self.teacher = copy.deepcopy(self.student).requires_grad_(False)
-        self.loss = DinoLoss(self.out_dim, teacher_temp=self.teacher_temp)
-        self.optimizer = torch.optim.AdamW(
-            self.student.parameters(), lr=self.lr, weight_decay=self.weight_decay
-        )
-        self.gen = torch.Generator().manual_seed(self.seed)
-
-    def _run(self, net: nn.ModuleDict, crops: list[Tensor]) -> list[Tensor]:
-        return [net["head"](net["backbone"](c)) for c in crops]
-
-    def schedule(self, step: int) -> tuple[float, float]:
-        """``(learning rate, teacher momentum)`` at ``step`` (0-based)."""
-        if self.total_steps is None:
-            return self.lr, self.momentum
-        progress = min(step / max(self.total_steps - 1, 1), 1.0)
-        warm = max(1, round(self.warmup * self.total_steps))
-        cosine = 0.5 * (1 + math.cos(math.pi * progress))
-        lr = self.lr * (step + 1) / warm if step < warm else self.lr * (0.01 + 0.99 * cosine)
-        return lr, 1 - (1 - self.momentum) * cosine
-
-    def step(self, images: Tensor) -> float:
-        """One update of the student on a batch ``(B, 3, H, W)`` in [0, 1], then the EMA."""
-        lr, momentum = self.schedule(len(self.history["loss"]))
-        for group in self.optimizer.param_groups:
-            group["lr"] = lr
-        crops = multi_crop(
-            images,
-            self.gen,
-            self.global_size,
-            self.local_size,
-            self.local_crops,
-            self.global_scale,
-            self.local_scale,
-            self.hue,
-        )
-        self.student.train()
-        with torch.no_grad():
-            teacher = self._run(self.teacher, crops[:2])
-        loss = self.loss(self._run(self.student, crops), teacher)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        nn.utils.clip_grad_norm_(self.student.parameters(), 3.0)
-        self.optimizer.step()
-        with torch.no_grad():
-            for t, s in zip(self.teacher.parameters(), self.student.parameters(), strict=True):
-                t.mul_(momentum).add_(s.detach(), alpha=1 - momentum)
-        entropy, usage = self.loss.stats
-        self.history["loss"].append(float(loss.detach()))
-        self.history["entropy"].append(entropy)
-        self.history["usage"].append(usage)
-        return self.history["loss"][-1]
+def learning_rate(step: int, total_steps: int, lr: float, warmup: float) -> float:
+    """DINO's learning rate at ``step`` (0-based) of ``total_steps``: a linear warm-up over
+    the first ``warmup`` share of the steps, then a cosine decay to 1 % of ``lr``."""
+    warm = max(1, round(warmup * total_steps))
+    if step < warm:
+        return lr * (step + 1) / warm
+    return lr * (0.01 + 0.99 * _cosine(step, total_steps))
 
 
-def train_dino(
-    images: np.ndarray,
-    steps: int,
-    *,
-    variant: str = "tiny",
-    batch_size: int = 16,
-    seed: int = 0,
-    log_every: int = 0,
-    **trainer_kwargs,
-) -> tuple[VisionTransformer, dict[str, list[float]]]:
-    """Train a ViT of ``variant`` with DINO on RGB renders ``(N, H, W, 3)`` uint8.
+def teacher_momentum(step: int, total_steps: int, momentum: float) -> float:
+    """The teacher's EMA momentum at ``step``: rises on a cosine from ``momentum`` to 1, so
+    the teacher settles as the student does."""
+    return 1 - (1 - momentum) * _cosine(step, total_steps)
 
-    The schedules run over ``steps`` (see :class:`DinoTrainer`). Returns the *teacher's*
-    backbone (DINO's evaluated network, the smoother of the two) in eval mode, and the
-    trainer's ``history``; ``log_every`` > 0 prints the figures every that many steps.
-    """
-    if images.ndim != 4 or images.shape[-1] != 3 or len(images) == 0:
-        raise ConfigError(f"DINO needs RGB images (N, H, W, 3), got an array of {images.shape}")
-    torch.manual_seed(seed)
-    trainer = DinoTrainer(build_vit(variant), seed=seed, total_steps=steps, **trainer_kwargs)
-    data = torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float() / 255.0
-    order = torch.Generator().manual_seed(seed + 1)
-    for step in range(steps):
-        batch = data[torch.randint(len(data), (min(batch_size, len(data)),), generator=order)]
-        trainer.step(batch)
-        if log_every and (step + 1) % log_every == 0:
-            h = trainer.history
-            window = slice(-log_every, None)
-            print(
-                f"step {step + 1}: loss {np.mean(h['loss'][window]):.3f}, teacher entropy "
-                f"{np.mean(h['entropy'][window]):.2f} nats, usage "
-                f"{np.mean(h['usage'][window]):.1f} of {trainer.out_dim}",
-                flush=True,
-            )
-    backbone = trainer.teacher["backbone"]
-    return backbone.eval(), trainer.history
+
+def _cosine(step: int, total_steps: int) -> float:
+    progress = min(step / max(total_steps - 1, 1), 1.0)
+    return 0.5 * (1 + math.cos(math.pi * progress))

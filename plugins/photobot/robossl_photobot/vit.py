@@ -15,14 +15,15 @@ alone, in our own code, with what that method needs and nothing more:
   last layer in one pass.
 
 Weights come from :func:`load_dino_weights` (the official DINO ViT-S/8 file, see there for
-how to obtain it) or from :func:`load_checkpoint` (a ViT trained by :mod:`.dino`).
+how to obtain it) or from :func:`load_checkpoint` (a ViT DINO-trained by a run of
+``photobot.dino``, :mod:`.dino_model`).
 """
 
 from __future__ import annotations
 
 import math
 import re
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -39,8 +40,8 @@ __all__ = [
     "build_vit",
     "load_checkpoint",
     "load_dino_weights",
+    "is_checkpoint",
     "official_to_ours",
-    "save_checkpoint",
 ]
 
 
@@ -305,32 +306,44 @@ def _load_strict(model: nn.Module, state: dict[str, Tensor], what: str, hint: st
     model.load_state_dict(state)
 
 
-def save_checkpoint(
-    model: VisionTransformer, path: str | Path, training: dict | None = None
-) -> Path:
-    """Write the ViT's sizes and weights, loadable with ``torch.load(weights_only=True)``.
-
-    ``training`` (plain values: the command, its figures) is stored beside them, so a
-    shipped checkpoint says how it was made.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    data = {"config": asdict(model.config), "state_dict": model.state_dict()}
-    if training is not None:
-        data["training"] = training
-    torch.save(data, path)
-    return path
-
-
 def load_checkpoint(path: str | Path) -> VisionTransformer:
-    """A ViT written by :func:`save_checkpoint` (sizes from the file, stride = patch)."""
+    """The ViT of a checkpoint of ours (sizes from the file, stride = patch).
+
+    Either a run of ``photobot.dino`` (``<run dir>/checkpoints/last.ckpt``: the teacher's
+    backbone, DINO's evaluated network) or a ``{"config", "state_dict"}`` file as the
+    retired ``robossl photobot train-dino`` wrote.
+    """
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"ViT checkpoint {path} does not exist")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
-        model = VisionTransformer(ViTConfig(**data["config"]))
+        config, state = _vit_of(data)
+        model = VisionTransformer(config)
     except Exception as exc:
-        raise ConfigError(f"{path} is not a ViT checkpoint of robossl_photobot ({exc})") from exc
-    _load_strict(model, data["state_dict"], f"ViT checkpoint {path}")
+        raise ConfigError(
+            f"{path} is not a ViT checkpoint of robossl_photobot ({exc}); give the "
+            "checkpoints/last.ckpt of a `robossl experiment=photobot/dino` run"
+        ) from exc
+    _load_strict(model, state, f"ViT checkpoint {path}")
     return model
+
+
+def is_checkpoint(data: object) -> bool:
+    """Whether ``torch.load`` of a file gave a checkpoint :func:`load_checkpoint` reads."""
+    if not isinstance(data, dict) or not isinstance(data.get("state_dict"), dict):
+        return False
+    return "config" in data or any(key.startswith(_TEACHER) for key in data["state_dict"])
+
+
+#: where a ``photobot.dino`` run's state dict keeps the teacher's ViT
+_TEACHER = "teacher.backbone."
+
+
+def _vit_of(data: dict) -> tuple[ViTConfig, dict[str, Tensor]]:
+    """The ViT sizes and weights held by a checkpoint of ours (see :func:`load_checkpoint`)."""
+    if "config" in data:
+        return ViTConfig(**data["config"]), data["state_dict"]
+    variant = data["hyper_parameters"]["variant"]
+    state = {k[len(_TEACHER) :]: v for k, v in data["state_dict"].items() if k.startswith(_TEACHER)}
+    return VARIANTS[variant], state

@@ -3,20 +3,23 @@
 import copy
 import math
 
+import lightning as L
 import mujoco
 import numpy as np
 import pytest
 import torch
+from torch.utils.data import DataLoader
 
+from robossl.errors import ConfigError
 from robossl_photobot.dino import (
     DinoLoss,
-    DinoTrainer,
     _collapse_stats,
     _jitter_colour,
+    learning_rate,
     multi_crop,
-    train_dino,
+    teacher_momentum,
 )
-from robossl_photobot.vit import build_vit
+from robossl_photobot.dino_model import DinoModel
 
 _XML = """
 <mujoco>
@@ -67,39 +70,60 @@ def test_centering_follows_the_teacher_mean():
     assert float(value) > math.log(4) - 1e-6  # a uniform student is never below log K
 
 
+class _Losses(L.Callback):
+    def __init__(self):
+        self.losses = []
+
+    def on_train_batch_end(self, trainer, pl_module, outputs, batch, batch_idx):
+        self.losses.append(float(outputs["loss"]))
+
+
 def test_loss_falls_and_the_teacher_is_an_ema_of_the_student():
-    images = _renders()
+    images = torch.from_numpy(_renders()).permute(0, 3, 1, 2).float() / 255
     torch.manual_seed(0)
-    trainer = DinoTrainer(build_vit("tiny"), local_crops=2, seed=0)
-    start = copy.deepcopy(trainer.teacher.state_dict())
-    data = torch.from_numpy(images).permute(0, 3, 1, 2).float() / 255
-    for _ in range(25):
-        trainer.step(data)
-    history = trainer.history["loss"]
-    assert np.mean(history[-5:]) < history[0] - 0.3, history
-    moved = [k for k, v in trainer.teacher.state_dict().items() if not torch.equal(v, start[k])]
+    model = DinoModel(local_crops=2, seed=0)
+    start = copy.deepcopy(model.teacher.state_dict())
+    losses = _Losses()
+    L.Trainer(
+        max_steps=25,
+        accelerator="cpu",
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        callbacks=[losses],
+    ).fit(model, DataLoader(images, batch_size=len(images)))
+    assert np.mean(losses.losses[-5:]) < losses.losses[0] - 0.3, losses.losses
+    moved = [k for k, v in model.teacher.state_dict().items() if not torch.equal(v, start[k])]
     assert len(moved) == len(start)
-    student = dict(trainer.student.named_parameters())
-    for name, value in trainer.teacher.named_parameters():
+    student = dict(model.student.named_parameters())
+    for name, value in model.teacher.named_parameters():
         assert not value.requires_grad
         assert not torch.equal(value, student[name])  # lags behind the student
 
 
-def test_train_dino_returns_the_teacher_backbone_in_eval_mode():
-    model, history = train_dino(_renders(4), 2, batch_size=4, local_crops=1)
-    assert not model.training and [len(v) for v in history.values()] == [2, 2, 2]
-    with torch.no_grad():
-        assert model(torch.zeros(1, 3, 64, 64)).shape == (1, 96)
-
-
 def test_schedules_warm_up_then_decay_and_the_momentum_rises_to_one():
-    trainer = DinoTrainer(build_vit("tiny"), lr=1e-3, momentum=0.99, total_steps=100)
-    lrs, momenta = zip(*(trainer.schedule(step) for step in range(100)), strict=True)
+    lrs = [learning_rate(step, 100, 1e-3, 0.1) for step in range(100)]
     assert lrs[0] == pytest.approx(1e-4) and lrs[9] == pytest.approx(1e-3)  # 10 % warm-up
     assert all(a >= b for a, b in zip(lrs[9:], lrs[10:], strict=False))
     assert lrs[-1] == pytest.approx(1e-5)
+    momenta = [teacher_momentum(step, 100, 0.99) for step in range(100)]
     assert momenta[0] == pytest.approx(0.99) and momenta[-1] == pytest.approx(1.0)
-    assert DinoTrainer(build_vit("tiny"), lr=1e-3).schedule(50) == (1e-3, 0.996)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"variant": "huge"}, "model.variant"),
+        ({"momentum": 1.0}, "model.momentum"),
+        ({"teacher_temp": 0.0}, "model.teacher_temp"),
+        ({"hue": 1.5}, "model.hue"),
+        ({"local_scale": (0.5, 0.2)}, "model.local_scale"),
+    ],
+)
+def test_bad_options_name_their_key(kwargs, key):
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        DinoModel(**kwargs)
 
 
 def test_collapse_stats_tell_a_uniform_from_a_constant_from_a_healthy_teacher():

@@ -1,5 +1,7 @@
 """The ViT's shapes, stride, attention and the loading of official-layout DINO weights."""
 
+from dataclasses import asdict
+
 import pytest
 import torch
 
@@ -9,7 +11,6 @@ from robossl_photobot.vit import (
     load_checkpoint,
     load_dino_weights,
     official_to_ours,
-    save_checkpoint,
 )
 
 _OURS_TO_OFFICIAL = [
@@ -110,11 +111,17 @@ def test_wrong_or_missing_weights_name_the_config_key(tmp_path):
         load_dino_weights(model, tiny)
 
 
-def test_checkpoint_round_trip(tmp_path):
+def test_a_train_dino_file_still_loads(tmp_path):
+    """The ``{"config", "state_dict"}`` files the retired ``train-dino`` command wrote."""
     torch.manual_seed(1)
     model = build_vit("tiny")
-    loaded = load_checkpoint(save_checkpoint(model, tmp_path / "vit.pt"))
+    path = tmp_path / "vit.pt"
+    torch.save({"config": asdict(model.config), "state_dict": model.state_dict()}, path)
+    loaded = load_checkpoint(path)
     assert loaded.config == model.config
     images = torch.randn(1, 3, 64, 64)
     with torch.no_grad():
         assert torch.equal(loaded.eval()(images), model.eval()(images))
+    with pytest.raises(ConfigError, match=r"not a ViT checkpoint.*experiment=photobot/dino"):
+        torch.save({"state_dict": {}}, path)
+        load_checkpoint(path)

@@ -1,1 +1,2 @@
-"""Hydra config groups of robossl-photobot (simulator/, evaluators/, experiment/photobot/)."""
+"""Hydra config groups of robossl-photobot (model/, dataset/, simulator/, evaluators/,
+experiment/photobot/)."""

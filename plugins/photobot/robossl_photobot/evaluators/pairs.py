@@ -36,7 +36,7 @@ from robossl_photobot.camera import back_project, project, sample_depth
 from robossl_photobot.correspondences import DinoMatcher, Matcher, OracleMatcher, SiftMatcher
 from robossl_photobot.pnp import PaddedReference, pad_reference
 from robossl_photobot.studio import View, make_studio
-from robossl_photobot.vit import build_vit, load_checkpoint
+from robossl_photobot.vit import build_vit, is_checkpoint, load_checkpoint
 
 __all__ = [
     "Pair",
@@ -282,9 +282,10 @@ def feature_matcher(kind: str, dino_weights: str, image_size: int, seed: int) ->
     whose matcher needs each pair's truth: :func:`oracle_matcher`).
 
     ``dino_weights``: ``random`` (a tiny ViT/8 with seeded random weights, the baseline), a
-    checkpoint of :func:`~robossl_photobot.vit.save_checkpoint`, or the official ViT-S/8
-    weights file. Renders are fed at their own height: upsampling a 96 px render to 224 px
-    adds no detail and costs 5x the time.
+    checkpoint of ours (:func:`~robossl_photobot.vit.load_checkpoint`: the ``last.ckpt`` of an
+    ``experiment=photobot/dino`` run), or the official ViT-S/8 weights file. Renders are
+    fed at their own height: upsampling a 96 px render to 224 px adds no detail and costs
+    5x the time.
     """
     if kind == "oracle":
         return None
@@ -311,7 +312,7 @@ def _is_our_checkpoint(path: str) -> bool:
         data = torch.load(file, map_location="cpu", weights_only=True)
     except Exception:
         return False  # not ours: load_dino_weights gives the precise message
-    return isinstance(data, dict) and {"config", "state_dict"} <= set(data)
+    return is_checkpoint(data)
 
 
 def scale_threshold(threshold_px: float, width: int, scale: bool) -> float:
