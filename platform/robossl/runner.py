@@ -72,11 +72,11 @@ def run(cfg: Any) -> float | None:
             log.info("Training starts from the weights of %s", plan.init_weights)
         watch.fit(trainer, model, datamodule, plan.path)
         best = watch.best_path()
-        if best:
-            load_weights(model, best)
-        if best and isinstance(model, MeasuresAfterFit):
+        if best and isinstance(model, MeasuresAfterFit):  # ends with the weights of best
             final, kept = Path(best), watch.kept_checkpoints()
             measure_after_fit(model, datamodule, kept, final, trainer.is_global_zero)
+        elif best:
+            load_weights(model, best)
 
     metrics = _scalar_metrics(trainer.callback_metrics)
     failures: list[tuple[str, BaseException]] = []
