@@ -19,12 +19,13 @@ normalises with :meth:`PvPDemos.action_stats`.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import shutil
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import lightning as L
 import numpy as np
@@ -34,9 +35,10 @@ from torch.utils.data import DataLoader, Dataset
 
 from robossl.cache import cache_key, get_or_build
 from robossl.errors import ConfigError
-from robossl.validation import NonNegativeInt, PositiveInt
+from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
 from robossl_pvp.collection import CollectionConfig, collect_demos
 from robossl_pvp.demos import DemoFile
+from robossl_pvp.kinesthetic import KinestheticConfig, record_demos
 
 __all__ = ["PvPDemos"]
 
@@ -73,6 +75,12 @@ class FrameWindows(Dataset):
 class PvPDemos(L.LightningDataModule):
     """Placing demonstrations collected by PvP, cached, as stacked wrist frames and actions.
 
+    ``source=kinesthetic`` serves Fig 5.8's baseline instead: the scripted kinesthetic
+    teacher (:mod:`robossl_pvp.kinesthetic`), its lengths scaled from the mean length of the
+    PvP demonstrations of the same settings (collected, or found in the cache, first).
+    Episode ``k`` is the same whatever ``num_demos`` is, so a smaller set is the start of a
+    larger one (nested subsets, as Fig 5.8 needs).
+
     Args:
         simulator: the simulator factory (injected), e.g. ``pvp.dish_rack``.
         cache_dir: dataset cache folder (injected).
@@ -88,6 +96,9 @@ class PvPDemos(L.LightningDataModule):
         num_workers: collection processes (0: collect in this process).
         loader_workers: DataLoader worker processes.
         data_seed: seed of the collection; None uses the run seed.
+        source: ``pvp`` (the robot's own reversed retrievals) or ``kinesthetic``.
+        length_ratio: kinesthetic over PvP mean length (5.4.3: 41.66 / 29.41).
+        length_cv: coefficient of variation of the kinesthetic length (5.69 / 41.66).
     """
 
     def __init__(
@@ -106,6 +117,9 @@ class PvPDemos(L.LightningDataModule):
         num_workers: NonNegativeInt = 2,
         loader_workers: NonNegativeInt = 0,
         data_seed: int | None = None,
+        source: Literal["pvp", "kinesthetic"] = "pvp",
+        length_ratio: PositiveFloat = 41.66 / 29.41,
+        length_cv: PositiveFloat = 5.69 / 41.66,
     ):
         super().__init__()
         if simulator is None:
@@ -122,6 +136,8 @@ class PvPDemos(L.LightningDataModule):
         self.valid_fraction, self.batch_size = valid_fraction, batch_size
         self.num_workers, self.loader_workers = num_workers, loader_workers
         self.seed = seed if data_seed is None else data_seed
+        self.source = source
+        self.kinesthetic = KinestheticConfig(length_ratio=length_ratio, length_cv=length_cv)
         self._demos: DemoFile | None = None
         self._data: dict[str, list[np.ndarray]] | None = None
 
@@ -129,13 +145,17 @@ class PvPDemos(L.LightningDataModule):
     def cache_config(self) -> dict[str, Any]:
         """Everything that determines the data, hashed into the cache entry's name."""
         options = dataclasses.asdict(self.config)
-        return {
+        config = {
             **_describe(self.simulator),
             "num_demos": self.num_demos,
             "seed": self.seed,
             "collection": options,
             "valid_fraction": self.valid_fraction,
         }
+        if self.source == "kinesthetic":  # PvP entries keep the keys they had before sources
+            teacher = dataclasses.asdict(self.kinesthetic)
+            config.update(source=self.source, kinesthetic=teacher)
+        return config
 
     @property
     def work_file(self) -> Path:
@@ -153,6 +173,13 @@ class PvPDemos(L.LightningDataModule):
         )
 
     def _build(self, folder: Path) -> None:
+        if self.source == "kinesthetic":
+            self._record_kinesthetic()
+        else:
+            self._collect_pvp()
+        shutil.move(self.work_file, folder / DEMOS)
+
+    def _collect_pvp(self) -> None:
         collect_demos(
             self.simulator,
             self.work_file,
@@ -164,7 +191,29 @@ class PvPDemos(L.LightningDataModule):
             self.num_workers,
             self.valid_fraction,
         )
-        shutil.move(self.work_file, folder / DEMOS)
+
+    def _record_kinesthetic(self) -> None:
+        """The scripted teacher's demonstrations, their lengths scaled from PvP's."""
+        pvp = DemoFile(self._pvp_twin()._entry() / DEMOS, action_dim=7)
+        pvp_steps = float(np.mean(pvp.lengths)) - self.config.num_open
+        record_demos(
+            self.simulator,
+            self.work_file,
+            self.num_demos,
+            self.config,
+            self.seed,
+            pvp_steps,
+            self.kinesthetic,
+            self.cache_config(),
+            self.max_attempts,
+            self.valid_fraction,
+        )
+
+    def _pvp_twin(self) -> PvPDemos:
+        """These settings with ``source=pvp``: the PvP set the kinesthetic lengths scale from."""
+        twin = copy.copy(self)
+        twin.source, twin._demos, twin._data = "pvp", None, None
+        return twin
 
     def setup(self, stage: str | None = None) -> None:
         """Open the cached file and load its episodes into memory."""

@@ -20,19 +20,37 @@ teacher stands in for the person, with the variability a person brings:
   instead).
 
 The poses here are pure geometry (``(4, 4)`` world-frame arrays); the recording through the
-simulator is :func:`record_demo`.
+simulator is :func:`record_demo`, and a whole set of them :func:`record_demos`, which
+``pvp.demos`` runs for ``dataset.source=kinesthetic``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from robossl_pvp.collection import Collector, place_actions, relative_actions
+from robossl.errors import ConfigError
+from robossl_pvp.collection import (
+    CollectionConfig,
+    Collector,
+    episode_seed,
+    place_actions,
+    relative_actions,
+)
+from robossl_pvp.demos import DemoWriter
 
-__all__ = ["KinestheticConfig", "kinesthetic_length", "kinesthetic_poses", "record_demo"]
+__all__ = [
+    "KinestheticConfig",
+    "kinesthetic_length",
+    "kinesthetic_poses",
+    "record_demo",
+    "record_demos",
+]
 
 
 @dataclass(frozen=True)
@@ -158,3 +176,55 @@ def record_demo(
     if not task.object_in_goal(physics, picked.target):
         return "misplaced", {}, None
     return None, {"wrist_rgb": np.stack(frames)}, actions
+
+
+def record_demos(
+    factory: Callable[[], Any],
+    path: str | Path,
+    num_demos: int,
+    collection: CollectionConfig,
+    seed: int,
+    pvp_steps: float,
+    config: KinestheticConfig,
+    env_args: dict[str, Any],
+    max_attempts: int,
+    valid_fraction: float,
+) -> DemoWriter:
+    """Record kinesthetic demonstrations into ``path`` until it holds ``num_demos``.
+
+    Episode ``k`` starts from the PvP pick of ``episode_seed(seed + 1, k)`` (its own seeds,
+    apart from the PvP collection's); only placed demonstrations are kept, as a person would
+    redo one, and the others are counted by cause. A file left by a stopped run is continued
+    at the next episode.
+
+    Raises:
+        ConfigError: ``max_attempts`` episodes ran without enough placed demonstrations.
+    """
+    from tqdm.auto import tqdm
+
+    writer = DemoWriter(path, env_args, valid_fraction)
+    if writer.num_demos >= num_demos:
+        return writer
+    collector = Collector(factory(), collection)
+    episode = writer.num_demos + sum(writer.failures().values())
+    bar = tqdm(total=num_demos, initial=writer.num_demos, desc="kinesthetic demos", unit="demo")
+    with bar:
+        while writer.num_demos < num_demos:
+            if episode >= max_attempts:
+                raise ConfigError(
+                    f"kinesthetic demonstrations: {writer.num_demos} of {num_demos} in "
+                    f"{episode} episodes (failures {writer.failures()}); kept in {path}; raise "
+                    "dataset.max_attempts to go on"
+                )
+            seed_k = episode_seed(seed + 1, episode)
+            cause, obs, actions = record_demo(
+                collector, seed_k, pvp_steps, config, collection.num_open
+            )
+            if cause is None:
+                writer.add(obs, actions, attrs={"episode": episode, "seed": seed_k})
+                bar.update(1)
+            else:
+                writer.count_failure(cause)
+                bar.set_postfix(writer.failures())
+            episode += 1
+    return writer

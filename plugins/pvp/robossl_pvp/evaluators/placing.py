@@ -88,7 +88,8 @@ class Placing:
 
         Returns the rows, the wrist frames of the first success and first failure (keyed by
         success), and the failed picks. Two calls with equally seeded generators start from
-        the same picks, so ``pvp.data_efficiency`` compares its models on the same states.
+        the same picks, so the runs of one seed (Fig 5.8's multirun,
+        ``experiment=pvp/data_efficiency``) score their models on the same states.
 
         Raises:
             ConfigError: no pick succeeded in ``max_pick_attempts * num_rollouts`` tries.

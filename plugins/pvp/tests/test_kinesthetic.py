@@ -1,22 +1,23 @@
 """Fig 5.8's kinesthetic baseline: the scripted teacher's geometry and statistics exactly, and
-one tiny real ``pvp.data_efficiency`` run (one demonstration of each kind, one rollout)."""
+one tiny real run of ``experiment=pvp/data_efficiency`` with ``dataset.source=kinesthetic``."""
 
 from __future__ import annotations
 
-import functools
+import json
 from dataclasses import replace
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-from torch.utils.tensorboard import SummaryWriter
 
-from robossl.evaluation import EvalContext
+from robossl.checkpoints import read_checkpoint
+from robossl.errors import ConfigError
+from robossl.runner import run
+from robossl.testing import compose_config
+from robossl.validation import check_kwargs
+from robossl_pvp.dataset import PvPDemos
 from robossl_pvp.demos import DemoFile
-from robossl_pvp.evaluators.data_efficiency import DataEfficiency
 from robossl_pvp.kinesthetic import KinestheticConfig, kinesthetic_length, kinesthetic_poses
-from robossl_pvp.tasks import make_dish_rack
 
 
 def _pose(rotvec, position) -> np.ndarray:
@@ -79,33 +80,51 @@ def test_paths_and_lengths_vary_as_section_5_4_3_measured():
         kinesthetic_poses(START, GOAL, 3, rng, config)
 
 
-def test_tiny_run_collects_both_kinds_trains_and_places_from_the_same_picks(tmp_path):
-    out = tmp_path / "data_efficiency"
-    out.mkdir()
-    writer = SummaryWriter(str(tmp_path / "tb"))
-    simulator = functools.partial(make_dish_rack, image_size=64)
-    ctx = EvalContext(None, None, None, simulator, None, out, writer, 0, "data_efficiency")
-    evaluator = DataEfficiency(
-        sizes=[1], num_rollouts=1, max_steps=4, epochs=1, width=8, hidden=[16]
+TINY = [
+    "experiment=pvp/data_efficiency",
+    "dataset.num_demos=1",
+    "dataset.num_workers=0",
+    "model.width=8",
+    "model.hidden=[16]",
+    "trainer.max_epochs=1",
+    "evaluators.placing.num_rollouts=1",
+    "evaluators.placing.max_steps=4",
+]
+
+
+def test_the_experiment_trains_on_every_demo_and_scores_placing():
+    cfg = compose_config("experiment=pvp/data_efficiency")
+    assert (cfg.dataset.source, cfg.dataset.valid_fraction) == ("pvp", 0.0)
+    assert cfg.trainer.limit_val_batches == 0 and cfg.monitor is None
+    assert list(cfg.evaluators) == ["placing"] and cfg.evaluators.placing.num_rollouts == 4
+    assert cfg.optimized_metric == "eval/placing/success_rate"
+    with pytest.raises(ConfigError, match="dataset.source"):
+        check_kwargs(PvPDemos, {"source": "teleoperation"}, "dataset")
+
+
+@pytest.mark.slow
+def test_a_kinesthetic_run_trains_the_policy_and_places_from_the_pvp_picks(tmp_path):
+    """One kinesthetic demonstration, scaled from the PvP set of the same settings (both
+    cached), trains the BC policy through the runner; pvp.placing scores it."""
+    out, cache = tmp_path / "run", tmp_path / "cache"
+    cfg = compose_config(
+        *TINY,
+        "dataset.source=kinesthetic",
+        "seed=2",  # the teacher places its first episode (seed 0 misplaces its first four)
+        f"paths.output_dir={out}",
+        f"paths.cache_dir={cache}",
     )
-    metrics = evaluator(ctx)
-    assert set(metrics) == {
-        f"{s}/{m}"
-        for s in ("pvp", "kinesthetic")
-        for m in ("mean_length", "std_length", "1/success_rate")
+    run(cfg)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert 0 <= metrics["eval/placing/success_rate"] <= 1 and "train/loss" in metrics
+    assert read_checkpoint(out / "checkpoints" / "last.ckpt")["epoch"] == 0
+    entries = sorted(cache.glob("pvp-demos-*/demos.hdf5"))
+    assert len(entries) == 2  # PvP first, then the teacher
+    kinds = {
+        DemoFile(p, action_dim=7).env_args.get("source", "pvp"): DemoFile(p, action_dim=7)
+        for p in entries
     }
-    for source in ("pvp", "kinesthetic"):
-        demos = DemoFile(out / f"{source}_demos.hdf5", action_dim=7)
-        assert demos.num_demos == 1 and demos.env_args["source"] == source
-        assert metrics[f"{source}/mean_length"] == demos.lengths[0]
+    assert set(kinds) == {"pvp", "kinesthetic"}
+    assert kinds["kinesthetic"].num_demos == 1 and kinds["pvp"].num_demos == 1
     # the scripted teacher is slower than the reversed retrieval, as a person was
-    assert metrics["kinesthetic/mean_length"] > metrics["pvp/mean_length"]
-    rows = (out / "data_efficiency.csv").read_text().splitlines()
-    assert len(rows) == 3
-    pick_failures = {row.split(",")[5] for row in rows[1:]}
-    assert len(pick_failures) == 1  # both models started from the same picks
-    assert (out / "data_efficiency.png").is_file()
-    writer.close()
-    events = EventAccumulator(str(tmp_path / "tb"))
-    events.Reload()
-    assert not events.Tags()["scalars"]  # the core logs the metrics, not the evaluator
+    assert kinds["kinesthetic"].lengths[0] > kinds["pvp"].lengths[0]
