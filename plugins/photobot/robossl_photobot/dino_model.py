@@ -76,6 +76,7 @@ class DinoModel(L.LightningModule):
         self.teacher = copy.deepcopy(self.student).requires_grad_(False)
         self.loss = DinoLoss(out_dim, teacher_temp=teacher_temp)
         self.crops = torch.Generator().manual_seed(seed)
+        self._val_crops = torch.Generator()  # reseeded at each validation
 
     def _multi_crop(self, images: Tensor, gen: torch.Generator) -> list[Tensor]:
         h = self.hparams
@@ -113,7 +114,7 @@ class DinoModel(L.LightningModule):
         return loss
 
     def on_validation_epoch_start(self) -> None:
-        self._val_crops = torch.Generator().manual_seed(self.hparams.seed + 1)
+        self._val_crops.manual_seed(self.hparams.seed + 1)
 
     def validation_step(self, batch: Tensor, batch_idx: int) -> None:
         """The same loss on held-out renders, the same crops at every validation."""
