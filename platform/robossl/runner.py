@@ -1,5 +1,8 @@
 """One run, straight through: check, seed, build, fit, load the best weights, evaluate, write.
 
+A model with an ``after_fit`` hook (:mod:`robossl.after_fit`) measures its trained weights
+between fit and the evaluators; the core saves the result into the checkpoints.
+
 ``run(cfg)`` is a plain function of a composed config (the CLI only wraps it), so tests
 and other programs call it directly. Everything a user can get wrong is checked before
 training starts: the top-level keys, every plugin's arguments (evaluators included), what
@@ -15,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from robossl.after_fit import MeasuresAfterFit, measure_after_fit
 from robossl.build import build, build_simulator
 from robossl.checkpoints import load_weights, read_checkpoint
 from robossl.configs import check_choices
@@ -75,7 +79,10 @@ def run(cfg: Any) -> float | None:
             log.info("Training starts from the weights of %s", plan.init_weights)
         watch.fit(trainer, model, datamodule, plan.path)
         best = watch.best_path()
-        if best:
+        if best and isinstance(model, MeasuresAfterFit):  # ends with the weights of best
+            final, kept = Path(best), watch.kept_checkpoints()
+            measure_after_fit(model, datamodule, kept, final, trainer.is_global_zero)
+        elif best:
             load_weights(model, best)
 
     metrics = _scalar_metrics(trainer.callback_metrics)
