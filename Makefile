@@ -3,6 +3,8 @@ VENV ?= .venv
 PYTHON ?= python3
 BIN := $(VENV)/bin
 PLUGINS := $(sort $(patsubst %/pyproject.toml,%,$(wildcard plugins/*/pyproject.toml)))
+# A plugin's install steps that pip cannot express live in its own install.sh (run after pip).
+INSTALL_HOOKS := $(sort $(wildcard plugins/*/install.sh))
 STAMP := $(VENV)/.robossl-installed
 export MUJOCO_GL ?= egl
 
@@ -11,14 +13,12 @@ export MUJOCO_GL ?= egl
 install: $(STAMP)
 
 # torch is pinned to the CPU wheel this machine carries; everything else installs editable.
-$(STAMP): pyproject.toml $(wildcard plugins/*/pyproject.toml)
+$(STAMP): pyproject.toml $(wildcard plugins/*/pyproject.toml) $(INSTALL_HOOKS)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet torch==2.13.0
-	# Chapter 5 reads the Panda's MJCF and meshes from the robosuite wheel; its own pins clash
-	# with this environment, so it comes without dependencies (only its asset files are used).
-	$(BIN)/python -m pip install --quiet --no-deps robosuite==1.5.2
 	$(BIN)/python -m pip install --quiet -e ".[dev]" $(foreach p,$(PLUGINS),-e $(p))
+	$(foreach hook,$(INSTALL_HOOKS),bash $(hook) $(BIN)/python &&) true
 	touch $@
 
 demo: install

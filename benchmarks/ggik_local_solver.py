@@ -34,15 +34,16 @@ import torch
 
 import robossl_ggik
 from robossl.evaluation import markdown_table
-from robossl_ggik import kinematics as kin
-from robossl_ggik import robots
-from robossl_ggik.local_solver import WAVES, solve_local, solve_restarts
+from robossl_robots import kinematics as kin
+from robossl_robots import robots
+from robossl_robots.ik import inverse_kinematics
+from robossl_robots.local_solver import WAVES, solve_local, solve_restarts
 
 POS_TOL, ROT_TOL = 1e-3, math.radians(1.0)
 
 
 def _urdf() -> str:
-    return str(resources.files("robossl_ggik") / "data" / "panda_arm.urdf")
+    return str(resources.files("robossl_robots") / "data" / "panda_arm.urdf")
 
 
 def _success(robot, q: torch.Tensor, goals: torch.Tensor) -> torch.Tensor:
@@ -82,12 +83,13 @@ def run_ggik(robot, goals, samples, seed):
     """The two calls of ``solve(..., refine=True, seeds="ggik", stop="any")``, timed apart."""
     from robossl_ggik.checkpoints import load_model, shipped_checkpoint
     from robossl_ggik.sampling import sample_solutions
-    from robossl_ggik.solver import refine_solutions
 
     model = load_model(shipped_checkpoint(robot.name))
     gen = torch.Generator().manual_seed(seed)
     best, s_wall, s_cpu = _timed(sample_solutions, model, robot, goals, samples, samples, gen)
-    res, r_wall, r_cpu = _timed(refine_solutions, robot, goals, best.q, samples, 100, "any", gen)
+    res, r_wall, r_cpu = _timed(
+        inverse_kinematics, robot, goals, samples, seeds=best.q, stop="any", generator=gen
+    )
     # how much the samples help: the first wave from them against one from random seeds
     first = {
         name: solve_local(

@@ -40,10 +40,10 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from robossl.evaluation import markdown_table
 from robossl_ggik import graph as graphs
-from robossl_ggik import robots
 from robossl_ggik.graph import graph_batch
 from robossl_ggik.model import GGIK, cache_sized_chunk
 from robossl_ggik.sampling import sample_solutions
+from robossl_robots import robots
 
 
 def decode_scatter(model: GGIK, g, h_partial, z):

@@ -4,9 +4,9 @@
 geoms to segment ids; the baseline is one plain ``mujoco.Renderer`` RGB render of the same
 compiled model and camera in the same run, so the overhead of the view over MuJoCo itself
 reads directly. Best of ``--repeats`` after a warm-up (see ``timing.best_time``); the
-``move`` row is one ``move_camera`` (``robossl_ggik.solve`` with ``refine=True``: random-seed
-restarts of the batched local solver, then joint-limit and collision checks), timed after a
-first move has warmed it up.
+``move`` row is one ``move_camera`` (``robossl_robots.reach.reachable_configuration``:
+random-seed restarts of the batched local solver, then joint-limit and collision checks),
+timed after a first move has warmed it up.
 
     MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/photobot_render.py
     MUJOCO_GL=egl .venv/bin/python benchmarks/photobot_render.py --sizes 128,480 --repeats 20

@@ -3,12 +3,15 @@
 ``list`` reads entry-point metadata and source files (nothing is imported) and fits the
 table to the terminal; ``check`` (or ``list --check``) also imports and validates every
 plugin. Both report config files that two plugins ship (one would silently hide the
-other) and options not namespaced by their plugin.
+other) and options not namespaced by their plugin. Library distributions (robossl code
+with no entry points, :func:`robossl.registry.list_libraries`) are rows of kind
+``library``, one per import package; ``check`` imports them.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import shutil
@@ -19,6 +22,9 @@ from robossl import configs, registry
 from robossl.errors import PluginError
 
 COLUMNS = ("kind", "name", "distribution", "version", "summary", "status")
+LIBRARY = "library"
+#: what ``--kind`` accepts: the plugin kinds and libraries
+KINDS = (*sorted(registry.GROUPS), LIBRARY)
 #: columns that shrink, most first, when the table is wider than the terminal
 _SHRINKABLE = ("summary", "distribution", "name")
 _MIN_WIDTH = {"summary": 20, "distribution": 12, "name": 12}
@@ -31,6 +37,8 @@ def rows(kind: str | None = None, check: bool = False) -> list[dict[str, str]]:
     Without ``check`` nothing is imported: status is ``found`` or ``broken`` from the
     source files. With ``check`` each plugin is imported and validated (status ``ok``).
     """
+    if kind == LIBRARY:
+        return library_rows(check)
     specs = registry.list_plugins(kind)
     counts: dict[tuple[str, str], int] = {}
     for spec in specs:
@@ -59,7 +67,44 @@ def rows(kind: str | None = None, check: bool = False) -> list[dict[str, str]]:
                 "error": error,
             }
         )
+    return out if kind is not None else out + library_rows(check)
+
+
+def library_rows(check: bool = False) -> list[dict[str, str]]:
+    """One row per import package of each library distribution (same keys as :func:`rows`).
+
+    Without ``check`` the package is only located (``found``, or ``broken`` when it is not
+    importable); with ``check`` it is imported (``ok``).
+    """
+    out = []
+    for lib in registry.list_libraries():
+        for package in lib.packages:
+            status, error = _library_status(package, check)
+            out.append(
+                {
+                    "kind": LIBRARY,
+                    "name": package,
+                    "distribution": lib.distribution,
+                    "version": lib.version,
+                    "target": package,
+                    "summary": lib.summary,
+                    "status": status,
+                    "error": error,
+                }
+            )
     return out
+
+
+def _library_status(package: str, check: bool) -> tuple[str, str]:
+    if registry.locate_package(package) is None:
+        return "broken", f"package {package!r} of this library is not importable"
+    if not check:
+        return "found", ""
+    try:
+        importlib.import_module(package)
+    except Exception as exc:  # a library's import error is its row's error, nothing else's
+        return "broken", f"importing {package} failed: {type(exc).__name__}: {exc}"
+    return "ok", ""
 
 
 def config_problems() -> list[str]:
@@ -129,7 +174,7 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="robossl plugins", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     lister = sub.add_parser("list", help="list installed plugins (imports nothing)")
-    lister.add_argument("--kind", choices=sorted(registry.GROUPS), help="only this kind")
+    lister.add_argument("--kind", choices=KINDS, help="only this kind")
     lister.add_argument("--json", action="store_true", help="print a JSON list of objects")
     lister.add_argument(
         "--check", action="store_true", help="import and validate every plugin (slower)"

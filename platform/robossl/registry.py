@@ -4,6 +4,11 @@ Listing reads entry-point metadata and locates source files without importing
 them, so ``robossl plugins list`` stays fast and a broken plugin cannot break
 the listing. ``load`` imports one plugin on first use and checks it against
 the contract of its kind.
+
+A distribution that requires ``robossl`` but declares none of its entry points is a
+*library* (``robossl-robots``): code that plugins import, nothing the runner builds.
+:func:`list_libraries` finds those from the same metadata, so a library is listed
+rather than missing, and a plugin whose entry-point group is misspelt shows up as one.
 """
 
 from __future__ import annotations
@@ -11,6 +16,7 @@ from __future__ import annotations
 import ast
 import difflib
 import importlib.util
+import re
 from dataclasses import dataclass, field
 from functools import cache
 from importlib import metadata
@@ -72,9 +78,48 @@ def _all_specs() -> tuple[PluginSpec, ...]:
     return tuple(sorted(seen.values(), key=lambda s: (s.kind, s.name, s.distribution)))
 
 
+@dataclass(frozen=True)
+class LibrarySpec:
+    """A library distribution as listed: its import packages and its metadata."""
+
+    distribution: str
+    version: str
+    summary: str
+    packages: tuple[str, ...]
+
+
+@cache
+def list_libraries() -> tuple[LibrarySpec, ...]:
+    """Installed distributions that require robossl and declare no robossl entry point."""
+    groups = set(GROUPS.values())
+    found: dict[str, LibrarySpec] = {}
+    for dist in metadata.distributions():
+        name = dist.metadata["Name"] or "?"
+        if name in found or not _requires_robossl(dist.requires or []):
+            continue
+        if any(ep.group in groups for ep in dist.entry_points):
+            continue
+        top_level = (dist.read_text("top_level.txt") or "").split()
+        packages = tuple(top_level) or (re.sub(r"[-.]+", "_", name).lower(),)
+        summary = dist.metadata["Summary"] or ""
+        found[name] = LibrarySpec(name, dist.version or "?", summary, packages)
+    return tuple(sorted(found.values(), key=lambda s: s.distribution))
+
+
+def _requires_robossl(requirements: list[str]) -> bool:
+    """Whether a ``Requires-Dist`` list names the core unconditionally (no extra)."""
+    for requirement in requirements:
+        spec, _, marker = requirement.partition(";")
+        project = re.split(r"[\s\[<>=!~(]", spec.strip(), maxsplit=1)[0]
+        if project.lower() == "robossl" and "extra" not in marker:
+            return True
+    return False
+
+
 def clear_cache() -> None:
     """Forget the discovered entry points (after installing a plugin in-process)."""
     _all_specs.cache_clear()
+    list_libraries.cache_clear()
 
 
 def list_plugins(kind: str | None = None) -> list[PluginSpec]:

@@ -86,6 +86,45 @@ BAD_PLUGIN = {
 }
 
 
+LIBRARY = {
+    "pyproject.toml": """
+        [build-system]
+        requires = ["setuptools>=69"]
+        build-backend = "setuptools.build_meta"
+
+        [project]
+        name = "robossl-corelib"
+        version = "0.0.2"
+        description = "Shared code for the core's tests: a library, no entry points."
+        dependencies = ["robossl"]
+
+        [tool.setuptools]
+        packages = ["robossl_corelib"]
+    """,
+    "robossl_corelib/__init__.py": '"""Helpers other plugins import."""\n',
+}
+
+#: Needs robossl only for an extra and has no entry points: not a robossl library.
+OPTIONAL_USER = {
+    "pyproject.toml": """
+        [build-system]
+        requires = ["setuptools>=69"]
+        build-backend = "setuptools.build_meta"
+
+        [project]
+        name = "robossl-optional-user"
+        version = "0.0.1"
+
+        [project.optional-dependencies]
+        robossl = ["robossl"]
+
+        [tool.setuptools]
+        packages = ["robossl_optional_user"]
+    """,
+    "robossl_optional_user/__init__.py": '"""Uses robossl when it is there."""\n',
+}
+
+
 def _write_tree(root: Path, files: dict[str, str]) -> None:
     for name, text in files.items():
         path = root / name
@@ -110,6 +149,17 @@ def bad_site(tmp_path_factory) -> Path:
     _write_tree(root / "src", BAD_PLUGIN)
     site = root / "site"
     pip_install_target(root / "src", site)
+    return site
+
+
+@pytest.fixture(scope="session")
+def library_site(tmp_path_factory) -> Path:
+    """A folder holding ``robossl-corelib`` (a library) and ``robossl-optional-user``."""
+    root = tmp_path_factory.mktemp("library")
+    site = root / "site"
+    for name, files in (("corelib", LIBRARY), ("optional", OPTIONAL_USER)):
+        _write_tree(root / name, files)
+        pip_install_target(root / name, site)
     return site
 
 

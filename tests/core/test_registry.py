@@ -45,6 +45,38 @@ def test_json_listing_has_every_key_and_filters_by_kind(plugin_site, tmp_path):
     assert mine["status"] == "found"
 
 
+def test_a_distribution_with_no_entry_points_is_listed_as_a_library(
+    plugin_site, library_site, tmp_path
+):
+    result = robossl(
+        ["plugins", "list", "--json", "--kind", "library"], tmp_path, plugin_site, library_site
+    )
+    assert result.returncode == 0, result.stderr
+    items = json.loads(result.stdout)
+    assert {i["kind"] for i in items} == {"library"}
+    mine = [i for i in items if i["distribution"] == "robossl-corelib"]
+    assert mine == [
+        {
+            "kind": "library",
+            "name": "robossl_corelib",
+            "distribution": "robossl-corelib",
+            "version": "0.0.2",
+            "target": "robossl_corelib",
+            "summary": "Shared code for the core's tests: a library, no entry points.",
+            "status": "found",
+            "error": "",
+        }
+    ]
+    # a plugin is not a library, nor is a distribution that needs robossl only for an extra
+    others = {i["distribution"] for i in items}
+    assert not others & {"robossl-coretest", "robossl-optional-user", "robossl"}
+    table = robossl(
+        ["plugins", "list", "--check"], tmp_path, plugin_site, library_site, COLUMNS="1000"
+    )
+    row = [ln for ln in table.stdout.splitlines() if "robossl-corelib" in ln]
+    assert len(row) == 1 and row[0].startswith("library") and row[0].rstrip().endswith("ok")
+
+
 def test_table_lists_broken_plugin_with_its_error_and_the_rest(plugin_site, bad_site, tmp_path):
     result = robossl(
         ["plugins", "list", "--check"], tmp_path, plugin_site, bad_site, COLUMNS="1000"

@@ -92,6 +92,7 @@ def test_wheels_ship_configs_templates_weights_and_the_hydra_plugin(wheels):
         "robossl/templates/plugin/pyproject.toml.tmpl",
         "hydra_plugins/robossl_searchpath/__init__.py",
         "robossl_ggik/weights/panda.ckpt",
+        "robossl_robots/data/panda_arm.urdf",
         "robossl_ggik/conf/experiment/ggik/shipped.yaml",
         "robossl_ssm/conf/experiment/ssm/quick.yaml",
     } <= names
@@ -107,6 +108,7 @@ def robossl(python: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess:
 def test_installed_wheels_run_each_chapter_from_outside_the_repo(fresh_python, tmp_path):
     where = robossl(fresh_python, tmp_path, "plugins", "check").stdout
     assert "robossl-ggik" in where and "robossl-ssm" in where and "broken" not in where
+    assert any(ln.startswith("library") and "robossl-robots" in ln for ln in where.splitlines())
     origin = run(
         str(fresh_python),
         "-c",

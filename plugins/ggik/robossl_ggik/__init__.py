@@ -1,8 +1,9 @@
 """robossl-ggik: generative graphical inverse kinematics (dissertation chapter 4).
 
+The CVAE, its data sets, evaluators and ``robossl_ggik.solve``; the robots, kinematics and
+the local IK solver it samples and refines for are the robot library's (``robossl_robots``).
 Importing the package is cheap: ``robossl_ggik.solve`` (:func:`robossl_ggik.solver.solve`)
-loads the model code on first use, so users of ``robossl_ggik.robots`` or
-``robossl_ggik.kinematics`` never pay for the networks.
+loads the model code on first use.
 """
 
 from __future__ import annotations

@@ -31,10 +31,10 @@ from torch.utils.data import DataLoader, Dataset
 
 from robossl.errors import ConfigError
 from robossl.validation import NonNegativeInt, PositiveInt, validated
-from robossl_ggik import kinematics as kin
-from robossl_ggik import robots as robots_mod
 from robossl_ggik.arguments import DOFs
 from robossl_ggik.graph import graph_batch, graph_from_config
+from robossl_robots import kinematics as kin
+from robossl_robots import robots as robots_mod
 
 DATA_VERSION = "1"
 

@@ -25,9 +25,9 @@ import torch
 from torch import Tensor
 
 from robossl.errors import ConfigError
-from robossl_ggik import kinematics as kin
-from robossl_ggik.kinematics import KinematicChain
-from robossl_ggik.robots import Robot
+from robossl_robots import kinematics as kin
+from robossl_robots.kinematics import KinematicChain
+from robossl_robots.robots import Robot
 
 #: Columns of ``node_type``, the three classes of section 4.3.3: the base coordinate system
 #: {p0, x, y, q0}, a general joint or link, the end effector {pn, qn}.

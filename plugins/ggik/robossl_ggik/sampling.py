@@ -4,11 +4,13 @@
 ``M`` configurations with the lowest pose error ``|Log(T^-1 T_goal)|``. All goals and all
 samples go through the networks, the joint recovery and FK as one batch, or as a few
 batches of ``max_graphs`` graphs when that bounds the memory (:func:`sample_solutions`).
+The selection and its :class:`~robossl_robots.ik.Solutions` are the robot library's, shared
+with IK that samples no model.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from typing import TYPE_CHECKING
 
 import torch
@@ -16,49 +18,11 @@ import torch
 from robossl.errors import ConfigError
 from robossl.validation import PositiveInt, validated
 from robossl_ggik import graph as graphs
-from robossl_ggik import kinematics as kin
 from robossl_ggik.graph import graph_batch
+from robossl_robots.ik import Solutions, select_best
 
 if TYPE_CHECKING:  # the networks (and Lightning) load only where a model is used
     from robossl_ggik.model import GGIK
-
-
-@dataclass(frozen=True)
-class Solutions:
-    """IK solutions per goal, best first.
-
-    Attributes:
-        q: ``(G, M, dof)`` joint angles, sorted by pose error.
-        pos_err: ``(G, M)`` position error in metres.
-        rot_err: ``(G, M)`` rotation error in radians.
-        pose_err: ``(G, M)`` the sort key ``|Log(T^-1 T_goal)|``.
-    """
-
-    q: torch.Tensor
-    pos_err: torch.Tensor
-    rot_err: torch.Tensor
-    pose_err: torch.Tensor
-
-
-def score(robot, q: torch.Tensor, goals: torch.Tensor) -> tuple[torch.Tensor, ...]:
-    """Position, rotation and se(3) errors of configurations ``q (G, S, dof)`` to ``goals``."""
-    T = robot.fk(q)
-    goal = goals[:, None].to(T.dtype)
-    pos_err, rot_err = kin.pose_error(T, goal)
-    pose_err = kin.se3_log(kin.rigid_inverse(T) @ goal).norm(dim=-1)
-    return pos_err, rot_err, pose_err
-
-
-def select_best(robot, q: torch.Tensor, goals: torch.Tensor, keep: int) -> Solutions:
-    """``selectSol`` of Algorithm 1: the ``keep`` configurations of lowest pose error per goal."""
-    pos_err, rot_err, pose_err = score(robot, q, goals)
-    order = pose_err.argsort(dim=-1)[:, :keep]
-
-    def take(t: torch.Tensor) -> torch.Tensor:
-        idx = order if t.dim() == 2 else order[..., None].expand(*order.shape, t.shape[-1])
-        return torch.gather(t, 1, idx)
-
-    return Solutions(take(q), take(pos_err), take(rot_err), take(pose_err))
 
 
 def check_model(model) -> None:

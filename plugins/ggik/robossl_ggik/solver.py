@@ -17,17 +17,10 @@ import torch
 
 from robossl.errors import ConfigError
 from robossl.validation import NonNegativeInt, PositiveInt, validated
-from robossl_ggik import kinematics as kin
-from robossl_ggik import robots as robots_mod
 from robossl_ggik.checkpoints import load_model, shipped_checkpoint
-from robossl_ggik.local_solver import WAVES, solve_restarts
-from robossl_ggik.sampling import (
-    Solutions,
-    check_keep,
-    check_model,
-    sample_solutions,
-    select_best,
-)
+from robossl_ggik.sampling import check_keep, check_model, sample_solutions
+from robossl_robots import robots as robots_mod
+from robossl_robots.ik import Solutions, as_goals, inverse_kinematics
 
 if TYPE_CHECKING:  # the networks (and Lightning) load only where a model is used
     from robossl_ggik.model import GGIK
@@ -54,8 +47,8 @@ def solve(
     """Solve IK for a batch of goal poses with GGIK (Algorithm 1), optionally refined.
 
     Without ``refine`` the answer is the model's samples. With it the batched local solver
-    (:mod:`~robossl_ggik.local_solver`, float32; the returned errors are float64) refines
-    seeds with random restarts in waves (:func:`~robossl_ggik.local_solver.solve_restarts`)
+    (:mod:`~robossl_robots.local_solver`, float32; the returned errors are float64) refines
+    seeds with random restarts in waves (:func:`~robossl_robots.local_solver.solve_restarts`)
     until a goal has as many converged configurations as ``stop`` asks for. The seeds are
     uniform random by default: on a CPU, 4 samples per goal from the shipped Panda model cost
     8.2 ms of CPU per goal against 0.12 ms for the whole random-seed refine, and they solve
@@ -64,7 +57,7 @@ def solve(
     ``seeds="ggik"`` starts from the model's samples all the same.
 
     Args:
-        robot: a :class:`~robossl_ggik.robots.Robot` or a robot name (``"panda"``).
+        robot: a :class:`~robossl_robots.robots.Robot` or a robot name (``"panda"``).
         goals: ``(G, 4, 4)`` (or one ``(4, 4)``) homogeneous end-effector poses.
         num_samples: ``N``, samples drawn per goal (with ``refine``: only for ``seeds="ggik"``).
         keep: ``M``, the best samples (or refined configurations) returned per goal.
@@ -86,7 +79,7 @@ def solve(
             tried).
 
     Returns:
-        :class:`~robossl_ggik.sampling.Solutions` with ``q (G, keep, dof)`` sorted by pose
+        :class:`~robossl_robots.ik.Solutions` with ``q (G, keep, dof)`` sorted by pose
         error and ``pos_err``/``rot_err (G, keep)`` in metres/radians. Unreachable goals
         give the best effort and its errors, no exception.
 
@@ -94,7 +87,7 @@ def solve(
         ConfigError: bad robot, goals, counts or checkpoint, naming the argument.
     """
     robot = _as_robot(robot)
-    goals = _as_goals(goals)
+    goals = as_goals(goals)
     check_keep(num_samples, keep)
     if model is not None:
         check_model(model)
@@ -103,44 +96,17 @@ def solve(
     if refine and seeds == "random":
         if checkpoint is not None:
             load_model(checkpoint)  # a bad path is an error even where the model is not used
-        return refine_solutions(robot, goals, None, keep, refine_iters, stop, generator)
+        return inverse_kinematics(
+            robot, goals, keep, iters=refine_iters, stop=stop, generator=generator
+        )
     if model is None:
         model = load_model(checkpoint if checkpoint is not None else shipped_checkpoint(robot.name))
     best = sample_solutions(model, robot, goals, num_samples, keep, generator, max_graphs)
     if not refine:
         return best
-    return refine_solutions(robot, goals, best.q, keep, refine_iters, stop, generator)
-
-
-def refine_solutions(
-    robot: robots_mod.Robot,
-    goals: torch.Tensor,
-    q0: torch.Tensor | None,
-    keep: int,
-    iters: int,
-    stop: Literal["each", "any"],
-    generator: torch.Generator | None,
-) -> Solutions:
-    """The refine of :func:`solve`: ``keep`` configurations per goal from seeds ``q0``.
-
-    ``q0 (G, keep, dof)`` or None: random restarts only
-    (:func:`~robossl_ggik.local_solver.solve_restarts`, its waves capped at ``iters``
-    iterations), until a goal has one converged configuration (``stop="any"``) or ``keep``
-    (``"each"``). The solver runs in float32 (twice as fast as float64 and far below the
-    1e-5 m / 1e-5 rad tolerance in error); the result is scored in float64.
-    """
-    waves = tuple((n, min(it, iters)) for n, it in WAVES)
-    q = solve_restarts(
-        robot,
-        goals.to(torch.float32),
-        None if q0 is None else q0.to(torch.float32),
-        waves,
-        keep=keep,
-        solutions=1 if stop == "any" else keep,
-        generator=generator,
-        goals_checked=True,
-    ).q
-    return select_best(robot, q.double(), goals, keep)
+    return inverse_kinematics(
+        robot, goals, keep, seeds=best.q, iters=refine_iters, stop=stop, generator=generator
+    )
 
 
 def _as_robot(robot: robots_mod.Robot | str) -> robots_mod.Robot:
@@ -149,17 +115,7 @@ def _as_robot(robot: robots_mod.Robot | str) -> robots_mod.Robot:
         return robots_mod.get(robot)
     if not isinstance(robot, robots_mod.Robot):
         raise ConfigError(
-            f"robot must be a robossl_ggik.robots.Robot or a robot name, got {type(robot).__name__}"
+            "robot must be a robossl_robots.robots.Robot or a robot name, "
+            f"got {type(robot).__name__}"
         )
     return robot
-
-
-def _as_goals(goals) -> torch.Tensor:
-    """``(G, 4, 4)`` float64 rigid transforms, or a ConfigError naming ``goals``."""
-    goals = torch.as_tensor(goals, dtype=torch.float64)
-    if goals.shape == (4, 4):
-        goals = goals[None]
-    if goals.dim() != 3:
-        raise ConfigError(f"goals must have shape (G, 4, 4), got {tuple(goals.shape)}")
-    kin.check_poses(goals, "goals")
-    return goals

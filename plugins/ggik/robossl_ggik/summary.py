@@ -11,10 +11,10 @@ import os
 
 import torch
 
-from robossl_ggik import kinematics as kin
-from robossl_ggik import robots as robots_mod
 from robossl_ggik.evaluators.table_statistics import error_stats
 from robossl_ggik.solver import solve
+from robossl_robots import kinematics as kin
+from robossl_robots import robots as robots_mod
 
 
 def summarize(

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from robossl_ggik import robots
+from robossl_robots import robots
 
 
 @pytest.fixture

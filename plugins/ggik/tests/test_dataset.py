@@ -6,8 +6,9 @@ import pytest
 import torch
 
 from robossl.errors import ConfigError
-from robossl_ggik import graph, robots
+from robossl_ggik import graph
 from robossl_ggik.dataset import IKProblems
+from robossl_robots import robots
 
 
 def test_single_robot_samples_inside_limits_and_goals_match_fk():

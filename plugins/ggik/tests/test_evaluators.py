@@ -16,7 +16,6 @@ from torch.utils.tensorboard import SummaryWriter
 from robossl.build import build
 from robossl.context import EvalContext
 from robossl.errors import ConfigError
-from robossl_ggik import robots
 from robossl_ggik.dataset import IKProblems
 from robossl_ggik.evaluators.accuracy import Accuracy
 from robossl_ggik.evaluators.generalization import Generalization
@@ -36,6 +35,7 @@ from robossl_ggik.evaluators.table_statistics import (
 )
 from robossl_ggik.evaluators.timing import Timing
 from robossl_ggik.model import GGIK
+from robossl_robots import robots
 
 STAT_COLS = ("mean", "min", "max", "Q1", "Q3")
 

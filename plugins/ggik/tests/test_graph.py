@@ -5,8 +5,8 @@ import torch
 
 from robossl.errors import ConfigError
 from robossl_ggik import graph as gr
-from robossl_ggik import kinematics as kin
-from robossl_ggik import robots
+from robossl_robots import kinematics as kin
+from robossl_robots import robots
 
 
 def test_node_layout_and_base_points(panda, generator):

@@ -4,9 +4,9 @@ import pytest
 import torch
 
 from robossl.errors import ConfigError
-from robossl_ggik import kinematics as kin
 from robossl_ggik.model import GGIK
-from robossl_ggik.sampling import sample_configurations, sample_solutions, select_best
+from robossl_ggik.sampling import sample_configurations, sample_solutions
+from robossl_robots import kinematics as kin
 
 
 @pytest.fixture(scope="module")
@@ -25,17 +25,6 @@ def test_sample_solutions_shapes_and_sorting(model, panda, generator):
     pos, rot = kin.pose_error(panda.fk(sol.q), goals[:, None])
     torch.testing.assert_close(sol.pos_err, pos)
     torch.testing.assert_close(sol.rot_err, rot)
-
-
-def test_select_best_keeps_the_lowest_errors(panda, generator):
-    goal_q = panda.sample(2, generator)
-    goals = panda.fk(goal_q)
-    noise = torch.linspace(0.0, 0.5, 6, dtype=torch.float64)
-    q = goal_q[:, None] + noise[torch.randperm(6, generator=generator)][None, :, None]
-    best = select_best(panda, q, goals, keep=2)
-    # the exact solution (noise 0) and the next-smallest perturbation come first
-    assert torch.allclose(best.q[:, 0], goal_q)
-    assert (best.pose_err[:, 0] < 1e-9).all()
 
 
 def test_one_batched_pass_covers_all_goals_and_samples(model, panda, generator):

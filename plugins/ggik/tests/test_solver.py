@@ -113,7 +113,7 @@ def test_refine_from_random_seeds_loads_no_networks():
 
     code = (
         "import sys, robossl_ggik\n"
-        "from robossl_ggik import robots\n"
+        "from robossl_robots import robots\n"
         "r = robots.get('panda')\n"
         "robossl_ggik.solve(r, r.fk(r.sample(2)), keep=2, refine=True)\n"
         "print('robossl_ggik.model' in sys.modules, 'lightning' in sys.modules)\n"

@@ -6,10 +6,11 @@ from ``random_state`` when the task is built (same seed, same scene) and never c
 ``reset``, which only brings the arm home: a view-adjustment run keeps its scene.
 
 The camera is moved by commanding the arm (:meth:`Studio.move_camera`): the target camera
-pose becomes a flange goal of GGIK's DH Panda through the calibrated constant transforms
-(:func:`~robossl_photobot.entities.panda.calibrate`), ``robossl_ggik.solve`` samples and
-refines joint solutions, and the one nearest the current joints among those that reach the
-pose, respect the limits and keep the arm and camera out of the scene is set. Motion is
+pose becomes a flange goal of the DH Panda through the calibrated constant transforms
+(:meth:`~robossl_photobot.entities.panda.PandaCamera.calibrate`), and the robot library's
+:func:`~robossl_robots.reach.reachable_configuration` picks, among refined IK solutions, the
+one nearest the current joints that reaches the pose, respects the limits and keeps the arm
+and camera out of the scene. Motion is
 kinematic (joints set, kinematics recomputed, no dynamics): a camera needs its pose, not a
 trajectory. When no solution reaches the pose the closest reachable one is taken and the
 :class:`Move` says so. As a ``dm_env`` the action is likewise a joint configuration, set
@@ -24,7 +25,6 @@ from typing import Annotated, Literal
 
 import mujoco
 import numpy as np
-import torch
 from annotated_types import Gt, Lt
 from dm_control import composer
 from dm_control.composer.observation import observable
@@ -40,11 +40,12 @@ from robossl_photobot.entities import (
     Room,
     Stool,
     Table,
-    calibrate,
     sample_scene,
 )
 from robossl_photobot.entities.mannequin import pose_angles
 from robossl_photobot.entities.scene import place_objects
+from robossl_robots import robots
+from robossl_robots.reach import reachable_configuration
 
 __all__ = [
     "Move",
@@ -142,8 +143,8 @@ class Studio(composer.Task):
         scene: a preset of :data:`~robossl_photobot.entities.scene.PRESETS`, or None (random).
         emotion: forces the person's emotion category (random scenes then have a person).
         ik_samples: bounds the IK candidates per camera move, ``min(16, ik_samples)``
-            (``keep`` of ``robossl_ggik.solve(refine=True)``, random-seed restarts: no
-            GGIK samples are drawn).
+            (``keep`` of :func:`~robossl_robots.reach.reachable_configuration`: random-seed
+            restarts of the local IK solver).
     """
 
     def __init__(
@@ -228,9 +229,7 @@ class Studio(composer.Task):
         return specs.BoundedArray((7,), np.float64, self.arm.lower, self.arm.upper, name="qpos")
 
     def after_compile(self, physics, random_state) -> None:
-        """Resolve indices, map geoms to segments, calibrate against GGIK, pose everything."""
-        from robossl_ggik import robots
-
+        """Resolve indices, map geoms to segments, calibrate the DH Panda, pose everything."""
         self.arm.bind(physics)
         lookup = np.zeros(physics.model.ngeom + 1, np.int32)  # index -1 (no geom) -> 0
         for index, (_, geoms) in enumerate(self._segments):
@@ -244,7 +243,7 @@ class Studio(composer.Task):
         self._keypoint_names = list(sites)
         self._keypoint_ids = np.array([physics.bind(s).element_id for s in sites.values()], int)
         self.robot = robots.get("panda")
-        self.calibration = calibrate(physics, self.arm, self.robot)
+        self.calibration = self.arm.calibrate(physics, self.robot)
         self._pose_scene(physics)
 
     def _pose_scene(self, physics) -> None:
@@ -338,40 +337,27 @@ class Studio(composer.Task):
             A :class:`Move`; an unreachable target leaves the camera at the closest
             reachable solution found, or where it was if every solution collides.
         """
-        import robossl_ggik
-
         target = np.asarray(T_world_camera, float)
-        goal = self.calibration.flange_goal(target)
-        solutions = robossl_ggik.solve(
-            self.robot,
-            goal,
-            keep=min(16, self.ik_samples),
-            refine=True,
-            generator=torch.Generator().manual_seed(0),
-        )
-        q = solutions.q[0].numpy()
-        valid = self.robot.within_limits(solutions.q[0]).numpy().copy()
         current = self.arm.qpos(physics)
-        for i in np.flatnonzero(valid):
-            valid[i] = not self.arm.in_collision(physics, q[i])
-        close = (solutions.pos_err[0].numpy() < tol_m) & (
-            np.degrees(solutions.rot_err[0].numpy()) < tol_deg
+        reach = reachable_configuration(
+            self.robot,
+            self.calibration,
+            target,
+            current,
+            lambda q: self.arm.in_collision(physics, q),
+            keep=min(16, self.ik_samples),
+            pos_tol=tol_m,
+            rot_tol=np.radians(tol_deg),
+            closest_if_unreached=True,
         )
-        if (valid & close).any():
-            candidates = np.flatnonzero(valid & close)
-            chosen = candidates[np.argmin(np.linalg.norm(q[candidates] - current, axis=1))]
-        elif valid.any():
-            chosen = np.flatnonzero(valid)[0]  # sorted by pose error: the closest reachable
-        else:
-            chosen = None
-        self._target = current if chosen is None else q[chosen]
+        self._target = current if reach.q is None else reach.q
         self.arm.set_qpos(physics, self._target)
         pose = self.camera_pose(physics)
         error_m, error_deg = cam.pose_error(pose, target)
-        reached = chosen is not None and error_m < tol_m and error_deg < tol_deg
+        reached = reach.q is not None and error_m < tol_m and error_deg < tol_deg
         if reached:
             message = f"reached the camera pose ({error_m * 1e3:.2f} mm, {error_deg:.3f} deg)"
-        elif chosen is None:
+        elif reach.q is None:
             message = (
                 "no IK solution for the camera pose is collision-free and within the "
                 "joint limits; the camera did not move "
@@ -417,8 +403,8 @@ def make_studio(
         width: image width in pixels (default: ``image_size``).
         fovy: vertical field of view of the arm camera, degrees.
         ik_samples: bounds the IK candidates per camera move, ``min(16, ik_samples)``
-            (``keep`` of ``robossl_ggik.solve(refine=True)``, random-seed restarts: no
-            GGIK samples are drawn).
+            (``keep`` of :func:`~robossl_robots.reach.reachable_configuration`: random-seed
+            restarts of the local IK solver).
 
     Returns:
         A :class:`StudioEnvironment`; its ``task`` is the :class:`Studio` with the camera API.

@@ -30,15 +30,11 @@ from robossl.errors import ConfigError
 from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF
 from robossl_pvp.demos import DemoWriter
 from robossl_pvp.grasping import AntipodalPlanner, Grasp, GraspPlanner, with_pose_error
-from robossl_pvp.motion import (
-    Calibration,
-    IKFailed,
-    JointPlanner,
-    MotionFailure,
-    calibrate,
-    solve_ik,
-)
+from robossl_pvp.motion import IKFailed, JointPlanner, MotionFailure
 from robossl_pvp.noise import NoiseConfig, place_commands, pose_to_command
+from robossl_robots import robots
+from robossl_robots.calibration import Calibration, calibrate
+from robossl_robots.reach import reachable_configuration
 
 __all__ = [
     "CAUSES",
@@ -197,8 +193,6 @@ class Collector:
     def __init__(
         self, env, config: CollectionConfig | None = None, planner: GraspPlanner | None = None
     ):
-        from robossl_ggik import robots
-
         self.env, self.config = env, config or CollectionConfig()
         self.planner = planner or AntipodalPlanner()
         self.robot = robots.get("panda")
@@ -210,7 +204,7 @@ class Collector:
         return self.env.task
 
     def calibration(self) -> Calibration:
-        """GGIK-to-simulator transforms, measured once per environment (its base is fixed)."""
+        """DH-Panda-to-simulator transforms, measured once per environment (its base is fixed)."""
         if self._calibration is None:
             generator = torch.Generator().manual_seed(0)
             configurations = self.robot.sample(6, generator).numpy()
@@ -328,7 +322,7 @@ class Collector:
         calibration, q_now = self.calibration(), task.arm_qpos(physics)
 
         def collides(q):
-            return task.in_collision(physics, q)
+            return task.panda.in_collision(physics, q)
 
         tried = [grasps[i] for i in rng.permutation(len(grasps))[: cfg.max_grasp_tries]]
         last: MotionFailure | None = None
@@ -337,13 +331,32 @@ class Collector:
                 pose = grasp.pose @ turn
                 pregrasp = pose @ _offset(-cfg.pregrasp_offset)
                 try:
-                    q_pre = solve_ik(self.robot, calibration, pregrasp, q_now, collides)
-                    solve_ik(self.robot, calibration, pose, q_pre, collides)
+                    q_pre = self._configuration(calibration, pregrasp, q_now, collides)
+                    self._configuration(calibration, pose, q_pre, collides)
                 except IKFailed as failure:
                     last = failure
                     continue
                 return replace(grasp, pose=pose), q_pre
         raise last
+
+    def _configuration(
+        self, calibration: Calibration, pose: np.ndarray, near: np.ndarray, collides
+    ) -> np.ndarray:
+        """The collision-free configuration reaching grip-site ``pose`` nearest ``near``.
+
+        Raises:
+            IKFailed: none of the 16 IK solutions reaches it within 1 mm / 0.01 rad inside the
+                joint limits and free of collisions (a failure cause of the episode).
+        """
+        reach = reachable_configuration(self.robot, calibration, pose, near, collides)
+        if not reach.reached:
+            raise IKFailed(
+                f"no collision-free IK solution reaches the grip-site pose at "
+                f"{np.round(pose[:3, 3], 3).tolist()} ({reach.num_reaching} of "
+                f"{reach.num_solutions} IK solutions within tolerance, all in collision or "
+                "none reaching it)"
+            )
+        return reach.q
 
     def _transfer(self, q_goal: np.ndarray) -> None:
         """RRTConnect from the current configuration, tracked waypoint by waypoint."""
@@ -351,11 +364,11 @@ class Collector:
         planner = JointPlanner(
             self.robot.lower.numpy(),
             self.robot.upper.numpy(),
-            lambda q: task.in_collision(physics, q),
+            lambda q: task.panda.in_collision(physics, q),
         )
         path = planner.plan(task.arm_qpos(physics), q_goal)
         fk = self.robot.fk(torch.as_tensor(path)).numpy()
-        poses = self.calibration().grip_pose(fk)
+        poses = self.calibration().world_pose(fk)
         steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
         for pose, step in zip(poses[1:], steps, strict=True):
             task.servo(physics, pose, gripper=0.0, duration=max(step / cfg.transfer_speed, 0.02))

@@ -6,7 +6,8 @@ in, starts every object in its goal pose (PvP collects by retrieving objects tha
 sit where they belong), and judges success on the simulator state. It is also the one door
 to the physics for collection, evaluators and policy rollouts (README's task API):
 :meth:`PvpTask.servo` runs the impedance controller, :meth:`PvpTask.tactile` reads the pads,
-:meth:`PvpTask.scene_rgbd` renders the planning camera, :meth:`PvpTask.in_collision` checks a
+:meth:`PvpTask.scene_rgbd` renders the planning camera, and the arm's own
+:meth:`~robossl_robots.panda.PandaArm.in_collision` (``task.panda.in_collision``) checks a
 configuration for the motion planner.
 
 Actions (``env.step``) are README's 7 floats at 5 Hz: a relative end-effector motion in the
@@ -237,9 +238,6 @@ class PvpTask(composer.Task):
         self._object_geoms = {o.name: physics.bind(o.geoms).element_id for o in self._objects}
         all_object_geoms = np.concatenate(list(self._object_geoms.values()))
         self.tactile_sensor.after_compile(physics, self.panda.pad_ids, all_object_geoms)
-        self._robot_geom = np.zeros(physics.model.ngeom, dtype=bool)
-        self._robot_geom[physics.bind(self.panda.arm_geoms).element_id] = True
-        self._robot_geom[self.panda.pad_ids] = True
         self._camera_id = int(physics.bind(self.scene_camera.camera).element_id)
         self._set_pad_contacts(physics)
 
@@ -399,28 +397,6 @@ class PvpTask(composer.Task):
         pose[:3, :3] = physics.data.cam_xmat[camera].reshape(3, 3) @ np.diag([1.0, -1, -1])
         pose[:3, 3] = physics.data.cam_xpos[camera]
         return SceneView(rgb, depth, K, pose, masks)
-
-    def in_collision(self, physics, q: np.ndarray) -> bool:
-        """Whether the arm at joint angles ``q`` touches anything (itself included).
-
-        Runs kinematics and collision detection only, then restores the state exactly
-        (``mj_forward`` of the saved positions), so a planner may call it between steps.
-        """
-        model, data = physics.model.ptr, physics.data.ptr
-        saved = data.qpos.copy()
-        data.qpos[self.panda.qpos_index] = q
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_collision(model, data)
-        hit = False
-        robot = self._robot_geom
-        for i in range(data.ncon):
-            contact = data.contact[i]
-            if (robot[contact.geom1] or robot[contact.geom2]) and contact.dist < 0:
-                hit = True
-                break
-        data.qpos[:] = saved
-        mujoco.mj_forward(model, data)
-        return hit
 
     # ----- composer hooks: 5 Hz actions through the controller ---------------------------
 

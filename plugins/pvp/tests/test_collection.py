@@ -124,20 +124,34 @@ def test_ik_reaches_grip_site_poses_in_mujoco(collector):
     """The calibration is constant and IK solutions land on the grip-site target to ~1 mm."""
     import torch
 
-    from robossl_pvp.motion import solve_ik
-
     calibration = collector.calibration()
-    assert calibration.residual < 1e-5
+    assert calibration.residual_m < 1e-5
     task, physics = collector.task, collector.env.physics
     before = task.arm_qpos(physics)
     q_ref = collector.robot.sample(3, torch.Generator().manual_seed(4)).numpy()
     for q in q_ref:
         target = collector._grip_pose_at(q)
-        solution = solve_ik(collector.robot, calibration, target, q, lambda q: False)
+        solution = collector._configuration(calibration, target, q, lambda q: False)
         reached = collector._grip_pose_at(solution)
         assert np.linalg.norm(reached[:3, 3] - target[:3, 3]) < 1.5e-3
         assert np.linalg.norm(reached[:3, :3] - target[:3, :3]) < 2e-2
     np.testing.assert_array_equal(task.arm_qpos(physics), before)  # the state is restored
+
+
+def test_unreachable_or_colliding_grip_poses_fail_the_episode_as_ik_failed(collector):
+    from robossl.errors import ConfigError
+    from robossl_pvp.motion import IKFailed
+
+    calibration = collector.calibration()
+    far = np.eye(4)
+    far[:3, 3] = [2.5, 0.0, 1.0]
+    with pytest.raises(IKFailed, match="no collision-free IK solution") as err:
+        collector._configuration(calibration, far, np.zeros(7), lambda q: False)
+    assert err.value.cause == "ik_failed" and isinstance(err.value, ConfigError)
+    q = collector.task.arm_qpos(collector.env.physics)
+    reachable = collector._grip_pose_at(q)
+    with pytest.raises(IKFailed, match="within tolerance, all in collision"):
+        collector._configuration(calibration, reachable, q, lambda q: True)
 
 
 def test_one_real_episode(collector):

@@ -1,78 +1,9 @@
-"""Transfer motions: the GGIK calibration, IK through robossl_ggik.solve, RRTConnect paths."""
+"""Transfer motions: RRTConnect paths in joint space and their failures."""
 
 import numpy as np
 import pytest
-import torch
-from scipy.spatial.transform import Rotation
 
-from robossl.errors import ConfigError
-from robossl_ggik import robots
-from robossl_pvp.motion import IKFailed, JointPlanner, PlanningFailed, calibrate, solve_ik
-
-PANDA = robots.get("panda")
-
-
-def random_pose(rng, scale=0.3):
-    out = np.eye(4)
-    out[:3, :3] = Rotation.random(random_state=rng.integers(1000)).as_matrix()
-    out[:3, 3] = scale * rng.normal(size=3)
-    return out
-
-
-def configurations(n, seed=1):
-    return PANDA.sample(n, torch.Generator().manual_seed(seed)).numpy()
-
-
-def test_calibration_recovers_base_and_tool():
-    rng = np.random.default_rng(0)
-    base, tool = random_pose(rng), random_pose(rng, 0.1)
-
-    def sim(q):
-        return base @ PANDA.fk(torch.as_tensor(q)).numpy() @ tool
-
-    calibration = calibrate(sim, PANDA, configurations(5))
-    np.testing.assert_allclose(calibration.base, base, atol=1e-9)
-    np.testing.assert_allclose(calibration.tool, tool, atol=1e-9)
-    assert calibration.residual < 1e-9
-    q = configurations(1, seed=9)[0]
-    np.testing.assert_allclose(
-        calibration.grip_pose(PANDA.fk(torch.as_tensor(q)).numpy()), sim(q), atol=1e-9
-    )
-
-
-def test_calibration_refuses_a_model_with_other_joint_zeros():
-    def sim(q):
-        return PANDA.fk(torch.as_tensor(q + np.array([0, 0, 0, 0.05, 0, 0, 0]))).numpy()
-
-    with pytest.raises(ConfigError, match="does not match GGIK's DH Panda"):
-        calibrate(sim, PANDA, configurations(5))
-
-
-def identity_calibration():
-    return calibrate(lambda q: PANDA.fk(torch.as_tensor(q)).numpy(), PANDA, configurations(4))
-
-
-def test_ik_reaches_the_pose_near_the_reference():
-    calibration = identity_calibration()
-    q_true = configurations(1, seed=3)[0]
-    target = calibration.grip_pose(PANDA.fk(torch.as_tensor(q_true)).numpy())
-    q = solve_ik(PANDA, calibration, target, q_true, lambda q: False)
-    reached = calibration.grip_pose(PANDA.fk(torch.as_tensor(q)).numpy())
-    assert np.linalg.norm(reached[:3, 3] - target[:3, 3]) < 1e-3
-    assert np.linalg.norm(reached[:3, :3] - target[:3, :3]) < 1e-2
-    assert PANDA.within_limits(torch.as_tensor(q))
-
-
-def test_unreachable_or_colliding_targets_fail_as_ik_failed():
-    calibration = identity_calibration()
-    far = np.eye(4)
-    far[:3, 3] = [2.0, 0.0, 0.5]
-    with pytest.raises(IKFailed, match="no collision-free IK solution") as err:
-        solve_ik(PANDA, calibration, far, np.zeros(7), lambda q: False)
-    assert err.value.cause == "ik_failed" and isinstance(err.value, ConfigError)
-    reachable = PANDA.fk(torch.as_tensor(configurations(1, seed=3)[0])).numpy()
-    with pytest.raises(IKFailed):
-        solve_ik(PANDA, calibration, reachable, np.zeros(7), lambda q: True)
+from robossl_pvp.motion import JointPlanner, PlanningFailed
 
 
 def wall(q):

@@ -4,13 +4,10 @@ One dish-rack environment is shared (building one compiles the Panda's 58 meshes
 test that moves it starts from a seeded reset, so the plates are the same each time.
 """
 
-import importlib.metadata
-
 import numpy as np
 import pytest
 
 from robossl.errors import ConfigError
-from robossl_pvp import assets
 from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF, Stiffness, pose_error
 from robossl_pvp.tasks import PadContact, make_dish_rack, make_table_setting
 
@@ -231,10 +228,10 @@ def test_in_collision_checks_and_restores_the_state(env):
     task, physics = reset(env)
     state = physics.get_state().copy()
     q = task.arm_qpos(physics)
-    assert not task.in_collision(physics, q)
+    assert not task.panda.in_collision(physics, q)
     down = q.copy()
     down[1] += 0.8  # shoulder forward: the hand in the rack and on the table
-    assert task.in_collision(physics, down)
+    assert task.panda.in_collision(physics, down)
     np.testing.assert_array_equal(physics.get_state(), state)
 
 
@@ -287,12 +284,3 @@ def test_bad_input_is_one_clear_error(env):
         make_dish_rack(num_plates=0)
     with pytest.raises(ValueError, match="translational"):
         Stiffness(translational=-1.0)
-
-
-def test_missing_robosuite_names_the_install_command(monkeypatch):
-    def missing(name):
-        raise importlib.metadata.PackageNotFoundError(name)
-
-    monkeypatch.setattr(importlib.metadata, "distribution", missing)
-    with pytest.raises(ConfigError, match="pip install --no-deps robosuite==1.5.2"):
-        assets.panda_arm_xml()

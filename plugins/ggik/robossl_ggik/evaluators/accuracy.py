@@ -21,9 +21,10 @@ from robossl.validation import NonNegativeFloat, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
 from robossl_ggik.evaluators.table_statistics import accuracy_stats, table_row
-from robossl_ggik.robots import Robot
-from robossl_ggik.sampling import check_keep, select_best
+from robossl_ggik.sampling import check_keep
 from robossl_ggik.solver import solve
+from robossl_robots.ik import select_best
+from robossl_robots.robots import Robot
 
 __all__ = ["Accuracy", "evaluate_robots"]
 

@@ -14,12 +14,12 @@ from collections.abc import Sequence
 from robossl.errors import ConfigError
 from robossl.evaluation import generator, require, write_table
 from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
-from robossl_ggik import robots as robots_mod
 from robossl_ggik.arguments import DOFs
 from robossl_ggik.evaluators.accuracy import box_plot, evaluate_robots
 from robossl_ggik.evaluators.problems import dataset_robots, named_robots
-from robossl_ggik.robots import Robot
 from robossl_ggik.sampling import check_keep
+from robossl_robots import robots as robots_mod
+from robossl_robots.robots import Robot
 
 __all__ = ["Generalization"]
 

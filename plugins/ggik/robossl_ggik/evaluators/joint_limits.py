@@ -19,9 +19,9 @@ from robossl.evaluation import generator, require, save_figure, write_table
 from robossl.validation import NonNegativeFloat, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import dataset_robots, named_robots, test_goals
-from robossl_ggik.robots import Robot
 from robossl_ggik.sampling import check_keep
 from robossl_ggik.solver import solve
+from robossl_robots.robots import Robot
 
 __all__ = ["JointLimits", "nearest_in_limits", "uniform_within_rate"]
 

@@ -22,8 +22,8 @@ from robossl.evaluation import generator, require, save_figure, write_table
 from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_ggik.arguments import PositiveFloats, Source
 from robossl_ggik.evaluators.problems import dataset_robots, named_robots, test_goals
-from robossl_ggik.robots import Robot
 from robossl_ggik.solver import solve
+from robossl_robots.robots import Robot
 
 __all__ = ["Multimodality", "count_clusters", "torus_embedding"]
 

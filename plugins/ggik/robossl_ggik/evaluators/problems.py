@@ -14,9 +14,9 @@ from collections.abc import Sequence
 import torch
 
 from robossl.errors import ConfigError
-from robossl_ggik import robots as robots_mod
 from robossl_ggik.dataset import IKProblems
-from robossl_ggik.robots import Robot
+from robossl_robots import robots as robots_mod
+from robossl_robots.robots import Robot
 
 
 def dataset_of(ctx) -> IKProblems | None:

@@ -4,7 +4,7 @@ Three ways to produce ``keep`` solutions per goal, on the same goals:
 
 - ``ggik``: Algorithm 1 (``num_samples`` samples, the best ``keep``);
 - ``local+ggik``: those ``keep`` samples refined by the batched Levenberg-Marquardt solver of
-  :mod:`robossl_ggik.local_solver` (our counterpart of TRAC-IK), time of both included;
+  :mod:`robossl_robots.local_solver` (our counterpart of TRAC-IK), time of both included;
 - ``local+random``: the same solver from ``keep`` uniform random configurations.
 
 Errors use the table layout of :mod:`.table_statistics`; the time per solution is the wall time of a
@@ -23,9 +23,9 @@ from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
 from robossl_ggik.evaluators.table_statistics import accuracy_stats, table_row
-from robossl_ggik.local_solver import solve_local
-from robossl_ggik.robots import Robot
 from robossl_ggik.sampling import check_keep, sample_solutions
+from robossl_robots.local_solver import solve_local
+from robossl_robots.robots import Robot
 
 __all__ = ["METHODS", "Refinement"]
 METHODS = ("ggik", "local+ggik", "local+random")

@@ -18,9 +18,9 @@ from matplotlib.figure import Figure
 
 from robossl.evaluation import generator, require, save_figure, write_table
 from robossl.validation import NonNegativeInt, PositiveInt
-from robossl_ggik import robots as robots_mod
 from robossl_ggik.arguments import DOFs, PositiveInts
 from robossl_ggik.solver import solve
+from robossl_robots import robots as robots_mod
 
 __all__ = ["Timing", "time_call"]
 

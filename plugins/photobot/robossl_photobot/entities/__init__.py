@@ -2,7 +2,7 @@
 
 from robossl_photobot.entities.mannequin import ARCHETYPES, EMOTIONS, PARAMETERS, Mannequin, Stool
 from robossl_photobot.entities.objects import CATEGORIES, DISTRACTORS, CatalogueObject
-from robossl_photobot.entities.panda import HOME_QPOS, Calibration, PandaCamera, calibrate
+from robossl_photobot.entities.panda import HOME_QPOS, PandaCamera
 from robossl_photobot.entities.room import Room, Table
 from robossl_photobot.entities.scene import PRESETS, SceneSpec, sample_scene
 
@@ -14,7 +14,6 @@ __all__ = [
     "HOME_QPOS",
     "PARAMETERS",
     "PRESETS",
-    "Calibration",
     "CatalogueObject",
     "Mannequin",
     "PandaCamera",
@@ -22,6 +21,5 @@ __all__ = [
     "SceneSpec",
     "Stool",
     "Table",
-    "calibrate",
     "sample_scene",
 ]

@@ -1,61 +1,37 @@
-"""The Franka Panda holding an RGB-D camera, and its calibration against GGIK's DH Panda.
+"""The Franka Panda holding an RGB-D camera, and its calibration against the DH Panda.
 
-The arm is robosuite's Panda MJCF with its meshes (the chapter-5 assets, read from the
-installed robosuite wheel without importing robosuite, whose ``__init__`` needs packages
-pinned against this environment). Instead of the gripper, a RealSense-sized camera housing
-(90 x 25 x 25 mm) sits on the flange with the MuJoCo camera at its front face, looking along
-the flange's approach axis. Its actuators are removed: the camera is positioned
-kinematically (joint angles set and the kinematics recomputed), which is all a camera needs
-and keeps every view exactly at the IK solution.
+The arm is the robot library's :class:`~robossl_robots.panda.PandaArm` (robosuite's Panda MJCF
+with its meshes). Instead of the gripper, a RealSense-sized camera housing (90 x 25 x 25 mm)
+sits on the flange with the MuJoCo camera at its front face, looking along the flange's
+approach axis. Its actuators are removed: the camera is positioned kinematically (joint angles
+set and the kinematics recomputed), which is all a camera needs and keeps every view exactly
+at the IK solution.
 
-GGIK (chapter 4) solves IK for the DH Panda, whose poses are the flange in link 0's frame.
-``T_world_camera(q) = base @ FK(q) @ tool`` with two constant transforms; :func:`calibrate`
-measures them from MuJoCo and checks that they explain other configurations to a micrometre
-(they would not if robosuite's joint zeros or link offsets differed from the DH table).
+IK is solved for the DH Panda (:mod:`robossl_robots.robots`), whose poses are the flange in
+link 0's frame. ``T_world_camera(q) = base @ FK(q) @ tool`` with two constant transforms;
+:meth:`PandaCamera.calibrate` measures them from MuJoCo with the robot library's
+:func:`~robossl_robots.calibration.calibrate` (they would not explain other configurations if
+robosuite's joint zeros or link offsets differed from the DH table).
 """
 
 from __future__ import annotations
 
-import importlib.metadata
-from dataclasses import dataclass
-from pathlib import Path
-
-import mujoco
 import numpy as np
-import torch
-from dm_control import composer, mjcf
 
-from robossl.errors import ConfigError
-from robossl_photobot.camera import opencv_from_mujoco, pose_error
+from robossl_photobot.camera import opencv_from_mujoco
 from robossl_photobot.entities.base import SCENE_BIT
+from robossl_robots.calibration import Calibration, calibrate
+from robossl_robots.panda import PandaArm
+from robossl_robots.robots import Robot
 
-__all__ = ["HOME_QPOS", "Calibration", "PandaCamera", "calibrate", "panda_xml"]
-
-_INSTALL_HINT = "pip install --no-deps robosuite==1.5.2"
+__all__ = ["HOME_QPOS", "PandaCamera"]
 
 #: The start of every episode: the camera at about (0.4, 0, 1.1) m looking at the scene's
 #: centre (an IK solution of ``look_at`` rounded to 1e-4 rad; the studio's initial view).
 HOME_QPOS = np.array([0.0599, -0.6457, 0.0009, -2.8647, 0.1908, 3.4456, 2.1957])
 
 
-def panda_xml() -> Path:
-    """robosuite's Panda arm MJCF (meshes beside it), located through package metadata."""
-    relative = "robosuite/models/assets/robots/panda/robot.xml"
-    try:
-        path = Path(str(importlib.metadata.distribution("robosuite").locate_file(relative)))
-    except importlib.metadata.PackageNotFoundError:
-        raise ConfigError(
-            "photobot.studio builds its Panda from the robosuite wheel's MJCF and meshes, "
-            f"which is not installed; install the asset files with: {_INSTALL_HINT}"
-        ) from None
-    if not path.is_file():
-        raise ConfigError(
-            f"robosuite is installed but {path} is missing; reinstall: {_INSTALL_HINT}"
-        )
-    return path
-
-
-class PandaCamera(composer.Entity):
+class PandaCamera(PandaArm):
     """robosuite's Panda on a pedestal with an RGB-D camera on its flange.
 
     Args:
@@ -65,20 +41,17 @@ class PandaCamera(composer.Entity):
 
     Attributes:
         camera: the MJCF camera element.
-        joints: the seven arm joints.
-        base_body: link 0 (GGIK's base frame).
+        joints, base_body, flange_body: see :class:`~robossl_robots.panda.PandaArm`.
     """
 
     def _build(self, fovy: float = 58.0, pedestal_height: float = 0.6):
-        root = self._mjcf_root = mjcf.from_path(str(panda_xml()))
-        root.model = "panda"
+        super()._build()
+        root = self._mjcf_root
         for actuator in list(root.actuator.all_children()):
             actuator.remove()
-        self.joints = [root.find("joint", f"joint{i}") for i in range(1, 8)]
         for geom in root.find_all("geom"):
             if geom.contype is None and geom.conaffinity is None:  # the collision meshes
                 geom.contype, geom.conaffinity = SCENE_BIT, 0
-        self.base_body = root.find("body", "link0")
         root.worldbody.add(
             "geom",
             name="pedestal",
@@ -89,8 +62,7 @@ class PandaCamera(composer.Entity):
             contype=0,
             conaffinity=0,
         )
-        hand = root.find("body", "right_hand")
-        mount = hand.add("body", name="camera_mount", pos=[0, 0, 0.0])
+        mount = self.flange_body.add("body", name="camera_mount", pos=[0, 0, 0.0])
         mount.add(
             "geom",
             name="adapter",
@@ -117,21 +89,11 @@ class PandaCamera(composer.Entity):
         )
         self.fovy = float(fovy)
 
-    @property
-    def mjcf_model(self):
-        """The arm, its pedestal and the camera."""
-        return self._mjcf_root
-
     def bind(self, physics) -> None:
         """Resolve the indices used at every move (a binding is slow); after compilation."""
-        self.qpos_index = np.array(physics.bind(self.joints).qposadr)
-        self.dof_index = np.array(physics.bind(self.joints).dofadr)
+        self.bind_arm(physics)
         self.camera_id = int(physics.bind(self.camera).element_id)
-        self.base_id = int(physics.bind(self.base_body).element_id)
         self.lower, self.upper = physics.bind(self.joints).range.T.copy()
-        self.geom_ids = np.array(
-            [physics.bind(g).element_id for g in self._mjcf_root.find_all("geom")]
-        )
 
     def set_qpos(self, physics, q: np.ndarray) -> None:
         """Put the arm at ``q`` at rest and recompute positions (kinematic motion)."""
@@ -150,77 +112,23 @@ class PandaCamera(composer.Entity):
         T[:3, 3] = physics.data.cam_xpos[self.camera_id]
         return opencv_from_mujoco(T)
 
-    def base_pose(self, physics) -> np.ndarray:
-        """World pose of link 0."""
-        T = np.eye(4)
-        T[:3, :3] = physics.data.xmat[self.base_id].reshape(3, 3)
-        T[:3, 3] = physics.data.xpos[self.base_id]
-        return T
+    def calibrate(self, physics, robot: Robot, num_checks: int = 8) -> Calibration:
+        """The DH flange to this camera (OpenCV frame), measured and checked in MuJoCo.
 
-    def in_collision(self, physics, q: np.ndarray) -> bool:
-        """Whether the arm or camera at ``q`` touches the scene; restores nothing (callers
-        set the configuration they keep afterwards)."""
-        model, data = physics.model.ptr, physics.data.ptr
-        data.qpos[self.qpos_index] = q
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_collision(model, data)
-        return bool(data.ncon)
+        The base is MuJoCo's link 0 (the DH model's frame 0 coincides with it: joint 1 lies on
+        its z-axis at the DH ``d1``); the tool is read at the home configuration; both are
+        checked on ``num_checks`` configurations spread over the joint limits to 1e-6 m. The
+        arm is left at home.
+        """
+        rng = np.random.default_rng(0)
+        checks = np.vstack([HOME_QPOS, rng.uniform(self.lower, self.upper, (num_checks, 7))])
 
+        def camera_at(q: np.ndarray) -> np.ndarray:
+            self.set_qpos(physics, q)
+            return self.camera_pose(physics)
 
-@dataclass(frozen=True)
-class Calibration:
-    """``T_world_camera(q) = base @ FK(q) @ tool`` (OpenCV camera frame).
-
-    Attributes:
-        base: ``(4, 4)`` GGIK's base frame (link 0) in the world.
-        tool: ``(4, 4)`` the OpenCV camera frame in GGIK's flange frame.
-        residual_m, residual_deg: the largest disagreement with MuJoCo over the check
-            configurations.
-    """
-
-    base: np.ndarray
-    tool: np.ndarray
-    residual_m: float
-    residual_deg: float
-
-    def camera_pose(self, flange: np.ndarray) -> np.ndarray:
-        """World camera pose of a GGIK flange pose."""
-        return self.base @ flange @ self.tool
-
-    def flange_goal(self, T_world_camera: np.ndarray) -> np.ndarray:
-        """The GGIK flange goal that puts the camera at ``T_world_camera``."""
-        return np.linalg.inv(self.base) @ T_world_camera @ np.linalg.inv(self.tool)
-
-
-def calibrate(
-    physics, arm: PandaCamera, robot, num_checks: int = 8, tol_m: float = 1e-6
-) -> Calibration:
-    """Measure ``base`` and ``tool`` of :class:`Calibration` and check them.
-
-    The base is MuJoCo's link 0 (the DH model's frame 0 coincides with it: joint 1 lies on
-    its z-axis at the DH ``d1``); the tool is read at the home configuration; both are
-    then checked on ``num_checks`` configurations spread over the joint limits. The arm is
-    left at home.
-
-    Raises:
-        ConfigError: the transforms do not explain every check configuration to ``tol_m``.
-    """
-    rng = np.random.default_rng(0)
-    checks = np.vstack([HOME_QPOS, rng.uniform(arm.lower, arm.upper, (num_checks, 7))])
-    fk = robot.fk(torch.as_tensor(checks)).numpy()
-    poses = []
-    for q in checks:
-        arm.set_qpos(physics, q)
-        poses.append(arm.camera_pose(physics))
-    base = arm.base_pose(physics)
-    tool = np.linalg.inv(base @ fk[0]) @ poses[0]
-    errors = np.array([pose_error(base @ f @ tool, p) for f, p in zip(fk, poses, strict=True)])
-    arm.set_qpos(physics, HOME_QPOS)
-    calibration = Calibration(base, tool, float(errors[:, 0].max()), float(errors[:, 1].max()))
-    if calibration.residual_m > tol_m or calibration.residual_deg > 1e-4:
-        raise ConfigError(
-            "the studio's Panda does not match GGIK's DH Panda up to constant base and tool "
-            f"transforms (residual {calibration.residual_m * 1e3:.4f} mm, "
-            f"{calibration.residual_deg:.2e} deg); its joint zeros or link offsets differ"
-        )
-    return calibration
+        self.set_qpos(physics, HOME_QPOS)  # link 0's pose comes from a kinematics pass
+        base = self.base_pose(physics)
+        calibration = calibrate(camera_at, robot, checks, base=base, tol_m=1e-6, tol_deg=1e-4)
+        self.set_qpos(physics, HOME_QPOS)
+        return calibration

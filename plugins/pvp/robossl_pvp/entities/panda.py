@@ -1,6 +1,7 @@
 """The Franka Panda arm with its parallel-jaw gripper, a wrist camera and finger-pad taxels.
 
-The arm and gripper are robosuite's MJCF with meshes (see :mod:`robossl_pvp.assets`): seven
+The arm is the robot library's :class:`~robossl_robots.panda.PandaArm` (robosuite's MJCF
+with meshes), the gripper robosuite's too: seven
 joints driven by ``motor`` actuators (the impedance controller of :mod:`robossl_pvp.control`
 writes joint torques) and two fingers driven by position actuators. Three changes to the
 files as shipped, each for a physical reason:
@@ -26,7 +27,7 @@ import numpy as np
 from dm_control import composer, mjcf
 from dm_control.composer.observation import observable
 
-from robossl_pvp import assets
+from robossl_robots.panda import PandaArm, panda_gripper_xml
 
 __all__ = ["OBJECT_CONTYPE", "Panda", "PandaObservables", "DataReading"]
 
@@ -58,17 +59,15 @@ class DataReading(observable.Observable):
         return lambda: getattr(data, self._field)[index].copy()
 
 
-class Panda(composer.Entity):
+class Panda(PandaArm):
     """robosuite's Panda arm with its gripper attached at the flange."""
 
     def _build(self, wrist_camera_fovy: float = 70.0):
-        self._mjcf_root = mjcf.from_path(str(assets.panda_arm_xml()))
-        self._mjcf_root.model = "panda"
-        gripper = mjcf.from_path(str(assets.panda_gripper_xml()))
+        super()._build()
+        gripper = mjcf.from_path(str(panda_gripper_xml()))
         gripper.model = "hand"
-        flange = self._mjcf_root.find("body", "right_hand").add("site", name="flange")
+        flange = self.flange_body.add("site", name="flange")
         flange.attach(gripper)
-        self.joints = [self._mjcf_root.find("joint", f"joint{i}") for i in range(1, 8)]
         self.motors = [self._mjcf_root.find("actuator", f"torq_j{i}") for i in range(1, 8)]
         self.fingers = [gripper.find("joint", f"finger_joint{i}") for i in (1, 2)]
         gripper.equality.add(
@@ -93,26 +92,16 @@ class Panda(composer.Entity):
             xyaxes=[1, 0, 0, 0, -0.97, 0.25],
             fovy=wrist_camera_fovy,
         )
-        self.arm_geoms = [
-            g for g in self._mjcf_root.find_all("geom") if _collides(g) and g not in self.pads
-        ]
 
     def _build_observables(self) -> PandaObservables:
         return PandaObservables(self)
-
-    @property
-    def mjcf_model(self) -> mjcf.RootElement:
-        """The arm, the attached gripper and the wrist camera."""
-        return self._mjcf_root
 
     def bind_indices(self, physics) -> None:
         """Resolve the indices the controller and the readings use (a binding is slow).
 
         Called by the task's ``after_compile``, which composer runs before the entities'.
         """
-        bound = physics.bind(self.joints)
-        self.qpos_index = np.array(bound.qposadr)
-        self.dof_index = np.array(bound.dofadr)
+        self.bind_arm(physics)
         self.motor_index = np.array(physics.bind(self.motors).element_id)
         self.motor_range = physics.bind(self.motors).ctrlrange.copy()
         self.finger_ctrl_index = np.array(physics.bind(self.finger_actuators).element_id)
@@ -144,12 +133,6 @@ class Panda(composer.Entity):
         """Distance between the fingers' joint positions (0 closed, 0.08 open), metres."""
         q = physics.data.qpos[self.finger_qpos_index]
         return float(q[0] - q[1])
-
-
-def _collides(geom) -> bool:
-    contype = 1 if geom.contype is None else geom.contype
-    conaffinity = 1 if geom.conaffinity is None else geom.conaffinity
-    return bool(contype or conaffinity)
 
 
 class PandaObservables(composer.Observables):

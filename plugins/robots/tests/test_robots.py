@@ -8,11 +8,11 @@ import pytest
 import torch
 
 from robossl.errors import ConfigError
-from robossl_ggik import robots
+from robossl_robots import robots
 
 
 def _asset(name: str) -> str:
-    return str(resources.files("robossl_ggik") / "data" / name)
+    return str(resources.files("robossl_robots") / "data" / name)
 
 
 def test_the_five_robots_of_the_chapter():
@@ -137,7 +137,7 @@ def test_stack_pads_robots_of_different_dof(generator):
     q = torch.zeros(2, 7, dtype=torch.float64)
     q[0, :6] = ur10.sample(1, generator)[0]
     q[1] = kuka.sample(1, generator)[0]
-    from robossl_ggik import kinematics as kin
+    from robossl_robots import kinematics as kin
 
     T = kin.fk_chain(chain, q)
     torch.testing.assert_close(T[0], ur10.fk(q[0, :6]))

@@ -1,6 +1,6 @@
 """Robots of chapter 4: five commercial arms, randomised DH robots (Algorithm 2), URDF chains.
 
-A :class:`Robot` is a named :class:`~robossl_ggik.kinematics.KinematicChain` (float64) with joint
+A :class:`Robot` is a named :class:`~robossl_robots.kinematics.KinematicChain` (float64) with joint
 limits. ``fk``/``frames``/``jacobian`` return tensors in the dtype of ``q``, batched over any
 leading dimensions, so one robot can be evaluated on a (goals x samples) batch in one call.
 """
@@ -17,8 +17,8 @@ import torch
 from torch import Tensor
 
 from robossl.errors import ConfigError
-from robossl_ggik import kinematics as kin
-from robossl_ggik.kinematics import KinematicChain
+from robossl_robots import kinematics as kin
+from robossl_robots.kinematics import KinematicChain
 
 PI = math.pi
 HALF_PI = math.pi / 2

@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from robossl.errors import ConfigError
-from robossl_ggik import kinematics as kin
-from robossl_ggik import robots
+from robossl_robots import kinematics as kin
+from robossl_robots import robots
 
 
 def test_planar_two_link_matches_closed_form(generator):

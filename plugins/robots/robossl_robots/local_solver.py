@@ -29,8 +29,8 @@ from robossl.validation import (
     PositiveInt,
     validated,
 )
-from robossl_ggik import kinematics as kin
-from robossl_ggik.robots import Robot
+from robossl_robots import kinematics as kin
+from robossl_robots.robots import Robot
 
 
 class LocalSolution(NamedTuple):
@@ -249,7 +249,7 @@ def solve_local(
             soon as ``solutions`` of them converged: the cheapest way to get one solution, or
             a few, per goal).
         solutions: converged seeds that end a goal under ``stop="any"``.
-        goals_checked: the caller has checked ``goals`` already (``robossl_ggik.solve``
+        goals_checked: the caller has checked ``goals`` already (``ik.inverse_kinematics``
             does), so they are not checked a second time.
 
     Returns:

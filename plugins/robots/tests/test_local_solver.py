@@ -7,9 +7,9 @@ import pytest
 import torch
 
 from robossl.errors import ConfigError
-from robossl_ggik import kinematics as kin
-from robossl_ggik import local_solver, robots
-from robossl_ggik.local_solver import solve_local, solve_restarts
+from robossl_robots import kinematics as kin
+from robossl_robots import local_solver, robots
+from robossl_robots.local_solver import solve_local, solve_restarts
 
 
 def _goals(robot, n, generator, dtype=torch.float64):
@@ -110,7 +110,7 @@ def test_solver_works_for_random_and_urdf_robots(generator):
     goals = _goals(robot, 10, generator)
     sol = solve_local(robot, goals, num_seeds=16, generator=generator)
     assert sol.converged.any(1).float().mean() >= 0.9
-    urdf = resources.files("robossl_ggik") / "data" / "planar_2link.urdf"
+    urdf = resources.files("robossl_robots") / "data" / "planar_2link.urdf"
     arm = robots.from_urdf(str(urdf), "world", "tool")
     q = torch.tensor([[0.4, -0.9], [-1.2, 1.5]], dtype=torch.float64)
     sol = solve_local(arm, arm.fk(q), num_seeds=8, generator=generator)
