@@ -7,7 +7,7 @@ from ``random_state`` when the task is built (same seed, same scene) and never c
 
 The camera is moved by commanding the arm (:meth:`Studio.move_camera`): the target camera
 pose becomes a flange goal of the DH Panda through the calibrated constant transforms
-(:meth:`~robossl_photobot.entities.panda.PandaCamera.calibrate`), and the robot library's
+(:meth:`~robossl_photobot.entities.panda.PandaCamera.measure_calibration`), and the robot library's
 :func:`~robossl_robots.reach.reachable_configuration` picks, among refined IK solutions, the
 one nearest the current joints that reaches the pose, respects the limits and keeps the arm
 and camera out of the scene. Motion is
@@ -243,7 +243,7 @@ class Studio(composer.Task):
         self._keypoint_names = list(sites)
         self._keypoint_ids = np.array([physics.bind(s).element_id for s in sites.values()], int)
         self.robot = robots.get("panda")
-        self.calibration = self.arm.calibrate(physics, self.robot)
+        self.calibration = self.arm.measure_calibration(physics, self.robot)
         self._pose_scene(physics)
 
     def _pose_scene(self, physics) -> None:

@@ -9,7 +9,7 @@ at the IK solution.
 
 IK is solved for the DH Panda (:mod:`robossl_robots.robots`), whose poses are the flange in
 link 0's frame. ``T_world_camera(q) = base @ FK(q) @ tool`` with two constant transforms;
-:meth:`PandaCamera.calibrate` measures them from MuJoCo with the robot library's
+:meth:`PandaCamera.measure_calibration` measures them from MuJoCo with the robot library's
 :func:`~robossl_robots.calibration.calibrate` (they would not explain other configurations if
 robosuite's joint zeros or link offsets differed from the DH table).
 """
@@ -112,7 +112,7 @@ class PandaCamera(PandaArm):
         T[:3, 3] = physics.data.cam_xpos[self.camera_id]
         return opencv_from_mujoco(T)
 
-    def calibrate(self, physics, robot: Robot, num_checks: int = 8) -> Calibration:
+    def measure_calibration(self, physics, robot: Robot, num_checks: int = 8) -> Calibration:
         """The DH flange to this camera (OpenCV frame), measured and checked in MuJoCo.
 
         The base is MuJoCo's link 0 (the DH model's frame 0 coincides with it: joint 1 lies on
