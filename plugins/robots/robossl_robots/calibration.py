@@ -9,6 +9,7 @@ what would happen if the simulator's joint zeros or link offsets differed from t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -85,7 +86,7 @@ def calibrate(
     predicted = base @ fk @ tool
     residual_m = float(np.max(np.linalg.norm(predicted[:, :3, 3] - sim[:, :3, 3], axis=-1)))
     relative = torch.as_tensor(np.swapaxes(predicted[:, :3, :3], 1, 2) @ sim[:, :3, :3])
-    residual_deg = float(np.degrees(kin.rotation_angle(relative).max()))  # exact near 0
+    residual_deg = math.degrees(float(kin.rotation_angle(relative).max()))  # exact near 0
     if residual_m > tol_m or residual_deg > tol_deg:
         raise ConfigError(
             f"the simulator's arm does not match the DH {robot.name} up to constant base and "
