@@ -18,10 +18,10 @@ from matplotlib.figure import Figure
 
 from robossl.evaluation import Needs, generator, save_figure, write_table
 from robossl.validation import NonNegativeInt, PositiveInt
-from robossl_ggik import robots as robots_mod
 from robossl_ggik.arguments import DOFs, PositiveInts
 from robossl_ggik.model import GGIK
 from robossl_ggik.solver import solve
+from robossl_robots import robots as robots_mod
 
 __all__ = ["Timing", "time_call"]
 
