@@ -8,7 +8,7 @@ import json
 import pytest
 import torch
 
-from robossl.build import build, simulator_factory
+from robossl.build import build, build_simulator
 from robossl.checkpoints import read_checkpoint
 from robossl.runner import run
 from robossl.testing import compose_config
@@ -45,7 +45,7 @@ def _lbar_by_hand(path, cfg) -> float:
     available = {
         "seed": cfg.seed,
         "cache_dir": str(cfg.paths.cache_dir),
-        "simulator": simulator_factory(cfg.simulator),
+        "simulator": build_simulator(cfg.simulator),
     }
     data = build("dataset", cfg.dataset, "dataset", available)
     data.setup("fit")

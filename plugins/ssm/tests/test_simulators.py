@@ -153,7 +153,7 @@ def test_reacher_experiments_compose_their_control_and_the_mpc_protocols(experim
 
     cfg = compose_config(f"experiment=ssm/{experiment}")
     kwargs = OmegaConf.to_container(cfg.simulator)
-    assert kwargs.pop("name") == "reacher"
+    assert kwargs.pop("name") == "ssm.reacher"
     env = make_reacher(**kwargs)
     assert env.control_timestep() == pytest.approx(seconds)
     assert kwargs.get("control_mode", "torque") == mode
