@@ -9,6 +9,10 @@ and renames the folder into place, all while holding a per-entry file lock. So
 parallel sweep jobs generate once, never see a half-written entry, and an entry
 whose files no longer match the manifest is regenerated.
 
+Every call checks every file of the entry by content (its sha256), not only by size: a
+block of zeros written into a file keeps its size, and data used damaged changes results
+without a word. docs/cache.md gives the cost on the largest entry an experiment writes.
+
 Entries are read-only once built: a file added, removed or changed afterwards makes
 the entry count as corrupt. Progress bars during a long build are the plugin's own.
 """
@@ -25,7 +29,7 @@ import shutil
 import uuid
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from filelock import FileLock, Timeout
 
@@ -49,8 +53,6 @@ def get_or_build(
     config: Mapping[str, Any],
     version: str,
     build: Callable[[Path], None],
-    *,
-    verify: Literal["full", "size"] = "full",
 ) -> Path:
     """Return the entry folder for ``(config, version)``, building it first if needed.
 
@@ -64,25 +66,21 @@ def get_or_build(
         build: called as ``build(folder)`` with an empty temporary folder to fill. It
             runs at most once per entry across processes; if it raises, nothing is
             kept and the exception propagates.
-        verify: ``"full"`` checks size and sha256 of every file on each call;
-            ``"size"`` checks sizes only (catches truncation, not same-size damage).
 
     Returns:
         The entry folder, holding exactly what ``build`` wrote plus ``manifest.json``.
 
     Raises:
-        ConfigError: ``name``, ``config``, ``version``, ``verify`` or ``cache_dir`` is
-            unusable; the message says which and why.
+        ConfigError: ``name``, ``config``, ``version`` or ``cache_dir`` is unusable; the
+            message says which and why.
     """
-    if verify not in ("full", "size"):
-        raise ConfigError(f"get_or_build: verify must be 'full' or 'size', got {verify!r}")
     _check_name(name)
     key = cache_key(config, version)
     root = _make_root(cache_dir)
     entry = root / f"{name}-{key[:_HASH_CHARS]}"
     with _locked(root / f"{entry.name}.lock", entry):
         _remove_temp_folders(entry)
-        problem = _check_entry(entry, key, verify)
+        problem = _check_entry(entry, key)
         if problem is None:
             return entry
         if problem != "missing":
@@ -171,8 +169,8 @@ class _locked:
         self._lock.release()
 
 
-def _check_entry(entry: Path, key: str, verify: str) -> str | None:
-    """Why ``entry`` cannot be used as is, or None when it matches its manifest."""
+def _check_entry(entry: Path, key: str) -> str | None:
+    """Why ``entry`` cannot be used as is, or None when every file matches its manifest."""
     if not entry.exists() and not entry.is_symlink():
         return "missing"
     if not entry.is_dir():
@@ -194,7 +192,7 @@ def _check_entry(entry: Path, key: str, verify: str) -> str | None:
         path = entry / rel
         if path.stat().st_size != want["size"]:
             return f"{rel} has the wrong size"
-        if verify == "full" and _sha256(path) != want["sha256"]:
+        if _sha256(path) != want["sha256"]:
             return f"{rel} fails its sha256 check"
     return None
 

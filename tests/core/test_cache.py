@@ -141,31 +141,32 @@ def test_omegaconf_config_shares_the_entry_of_the_plain_dict(tmp_path: Path) -> 
     assert cache_key(node.dataset, "1") == cache_key({**CONFIG, "n": 64}, "1")
 
 
-@pytest.mark.parametrize("verify", ["full", "size"])
-def test_truncated_file_is_regenerated(tmp_path: Path, verify: str) -> None:
+def test_truncated_file_is_regenerated(tmp_path: Path) -> None:
     counter = tmp_path / "builds.txt"
     build = partial(write_data, counter=counter)
     entry = get_or_build(tmp_path / "cache", "ik-problems", CONFIG, "1", build)
     (entry / "problems.bin").write_bytes(b"half")
-    again = get_or_build(tmp_path / "cache", "ik-problems", CONFIG, "1", build, verify=verify)
+    again = get_or_build(tmp_path / "cache", "ik-problems", CONFIG, "1", build)
     assert again == entry
     assert builds(counter) == 2
     assert (entry / "problems.bin").read_bytes() == bytes(range(256)) * 16
     assert leftovers(tmp_path / "cache") == []
 
 
-def test_same_size_corruption_is_caught_by_full_verification_only(tmp_path: Path) -> None:
+@pytest.mark.parametrize("offset", [0, 100, 4096 - 1024])
+def test_same_size_damage_is_caught_by_content(tmp_path: Path, offset: int) -> None:
     counter = tmp_path / "builds.txt"
     build = partial(write_data, counter=counter)
     entry = get_or_build(tmp_path / "cache", "ik-problems", CONFIG, "1", build)
-    data = bytearray((entry / "problems.bin").read_bytes())
-    data[100] ^= 0xFF
-    (entry / "problems.bin").write_bytes(bytes(data))
-    get_or_build(tmp_path / "cache", "ik-problems", CONFIG, "1", build, verify="size")
-    assert builds(counter) == 1  # documented: sizes alone cannot see a flipped byte
-    get_or_build(tmp_path / "cache", "ik-problems", CONFIG, "1", build, verify="full")
+    with (entry / "problems.bin").open("r+b") as f:  # zeros over the data, size unchanged
+        f.seek(offset)
+        f.write(bytes(1024))
+    assert (entry / "problems.bin").stat().st_size == 4096
+    again = get_or_build(tmp_path / "cache", "ik-problems", CONFIG, "1", build)
+    assert again == entry
     assert builds(counter) == 2
     assert (entry / "problems.bin").read_bytes() == bytes(range(256)) * 16
+    assert leftovers(tmp_path / "cache") == []
 
 
 @pytest.mark.parametrize("damage", ["delete_file", "add_file", "delete_manifest", "bad_manifest"])
@@ -261,11 +262,9 @@ def test_non_json_config_is_a_config_error(tmp_path: Path, config, where: str) -
         get_or_build(tmp_path / "cache", "ik-problems", config, "1", lambda folder: None)
 
 
-def test_bad_version_verify_and_cache_dir_are_config_errors(tmp_path: Path) -> None:
+def test_bad_version_and_cache_dir_are_config_errors(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="version"):
         get_or_build(tmp_path / "cache", "ik-problems", CONFIG, 1, lambda folder: None)
-    with pytest.raises(ConfigError, match="verify"):
-        get_or_build(tmp_path / "cache", "ik-problems", CONFIG, "1", lambda f: None, verify="md5")
     (tmp_path / "file").write_text("not a folder")
     with pytest.raises(ConfigError, match="cache_dir"):
         get_or_build(tmp_path / "file", "ik-problems", CONFIG, "1", lambda folder: None)

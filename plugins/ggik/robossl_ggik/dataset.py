@@ -213,7 +213,6 @@ class IKProblems(L.LightningDataModule):
             self.config(),
             DATA_VERSION,
             self._build,
-            verify="size",
         )
         return folder / "problems.pt"
 

@@ -67,6 +67,25 @@ def test_cache_builds_once_and_reloads_identically(tmp_path):
     assert not torch.equal(a.data["q"], c.data["q"])
 
 
+def test_zeros_written_into_the_cached_problems_are_seen_and_the_entry_rebuilt(tmp_path):
+    # The probe of issue 18: 4 KiB of zeros inside problems.pt keeps its size and still
+    # unpickles, so only a check of the content can see it.
+    kwargs = dict(robots="kuka", num_train=200, num_val=50, seed=5, cache_dir=str(tmp_path))
+    fresh = IKProblems(**kwargs)
+    fresh.setup()
+    (problems,) = tmp_path.glob("ggik-ik-problems-*/problems.pt")
+    size = problems.stat().st_size
+    with problems.open("r+b") as f:
+        f.seek(size // 2)
+        f.write(bytes(4096))
+    assert problems.stat().st_size == size
+    again = IKProblems(**kwargs)
+    again.setup()
+    for key, value in fresh.data.items():
+        torch.testing.assert_close(again.data[key], value, rtol=0, atol=0)
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
 def test_evaluators_read_held_out_goals_and_sampling_limits():
     dm = IKProblems(robots=["ur10", "panda"], num_train=8, num_val=6, joint_limits=False, seed=0)
     goals = dm.held_out_goals("panda", 10)  # generates on first use
