@@ -4,26 +4,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterable, Mapping
-from pathlib import Path
 from typing import Any
 
+from robossl.io import atomic_write
 from robossl.rundir import RunDir
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename (never half-written)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def write_results(rundir: RunDir, metrics: Mapping[str, float], failed: Iterable[str] = ()) -> None:
@@ -32,8 +17,8 @@ def write_results(rundir: RunDir, metrics: Mapping[str, float], failed: Iterable
     ``metrics.json`` is written last: its presence marks the run as finished.
     """
     clean = {k: (v if math.isfinite(v) else None) for k, v in sorted(metrics.items())}
-    atomic_write_text(rundir.results_file, _markdown(rundir, clean, list(failed)))
-    atomic_write_text(rundir.metrics_file, json.dumps(clean, indent=2) + "\n")
+    atomic_write(rundir.results_file, _markdown(rundir, clean, list(failed)))
+    atomic_write(rundir.metrics_file, json.dumps(clean, indent=2) + "\n")
 
 
 def _markdown(rundir: RunDir, metrics: Mapping[str, Any], failed: list[str]) -> str:

@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -33,6 +31,7 @@ import cv2
 import numpy as np
 
 from robossl.errors import ConfigError
+from robossl.io import atomic_folder
 from robossl.validation import PositiveInt, validated
 from robossl_photobot import camera as cam
 
@@ -189,8 +188,6 @@ def generate_gallery(
         raise ConfigError(
             f"gallery folder {folder} already exists and is not empty; remove it or pick another"
         )
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{folder.name}.tmp-", dir=folder.parent))
     rs = np.random.RandomState(seed)
     presets = (
         "mug_and_book",
@@ -198,7 +195,7 @@ def generate_gallery(
         "mug_and_book_distractors",
         "plate_and_utensils_distractors",
     )
-    try:
+    with atomic_folder(folder) as work:
         index, scene_index = 0, 0
         while index < num_images:
             scene_seed = int(rs.randint(2**31))
@@ -214,12 +211,6 @@ def generate_gallery(
                 _photograph(env, rs, work, f"{index:04d}")
                 index += 1
             scene_index += 1
-        if folder.exists():
-            folder.rmdir()
-        os.replace(work, folder)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
     return Gallery(folder)
 
 
