@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from robossl.build import build, simulator_factory
-from robossl.checkpoints import load_weights, read_checkpoint
+from robossl.checkpoints import LoadedCheckpoint, load_weights
 from robossl.configs import check_choices
 from robossl.errors import ConfigError, EvaluatorError
 from robossl.evaluation import check_metrics, derived_seed, markdown_table, restore_model
@@ -58,13 +58,13 @@ def run(cfg: Any) -> float | None:
 
     from robossl.training import make_trainer
 
-    trainer, watch = make_trainer(cfg, options, rundir, resume_step=plan.resume_step)
+    trainer, watch = make_trainer(cfg, options, rundir, resume=plan.resume)
     if plan.evaluate_only:
-        if plan.path is not None:
-            load_weights(model, plan.path)
+        if plan.checkpoint is not None:
+            load_weights(model, plan.checkpoint)
     else:
         if plan.init_weights is not None:
-            load_weights(model, plan.init_weights)
+            load_weights(model, plan.checkpoint)
             log.info("Training starts from the weights of %s", plan.init_weights)
         watch.fit(trainer, model, datamodule, plan.path)
         best = watch.best_path()
@@ -112,7 +112,7 @@ def _require_model(cfg: Any, plan: CheckpointPlan) -> None:
         return
     if not plan.evaluate_only:
         key, why = "fit", "training needs a `model`; set `fit=false` to only evaluate"
-    elif plan.path is not None:
+    elif plan.checkpoint is not None:
         key, why = "ckpt", "evaluating a checkpoint needs a `model` to load it into"
     else:
         return
@@ -127,16 +127,21 @@ class CheckpointPlan:
         evaluate_only: skip training (``fit=false``, or ``ckpt=<path>``).
         path: the checkpoint to resume (``ckpt=last``) or evaluate; None for neither.
         init_weights: the checkpoint whose weights a new training run starts from.
-        resume_step: the logger step the resumed run continues from (its TensorBoard
-            events from there on are replaced, so the curves stay continuous).
+        checkpoint: the contents of ``path`` or ``init_weights``, read and verified once
+            here and handed to the model (or, for a resume, to Lightning) once.
         nothing_to_do: ``ckpt=last`` of a run that already finished all its epochs.
     """
 
     evaluate_only: bool
     path: Path | None = None
     init_weights: Path | None = None
-    resume_step: int | None = None
+    checkpoint: LoadedCheckpoint | None = None
     nothing_to_do: bool = False
+
+    @property
+    def resume(self) -> LoadedCheckpoint | None:
+        """The checkpoint training resumes from (its logger step continues the curves)."""
+        return self.checkpoint if self.path is not None and not self.evaluate_only else None
 
 
 def _checkpoint_plan(options: RunOptions, rundir: RunDir, cfg: Any) -> CheckpointPlan:
@@ -144,8 +149,9 @@ def _checkpoint_plan(options: RunOptions, rundir: RunDir, cfg: Any) -> Checkpoin
 
     ``ckpt=last`` resumes training from this run dir's ``checkpoints/last.ckpt``;
     ``ckpt=<path>`` evaluates that checkpoint without training; ``init_weights=<path>``
-    fine-tunes (fresh optimiser and schedule). Every checkpoint is read once here, so a
-    missing or corrupt file is one clear error before anything is built.
+    fine-tunes (fresh optimiser and schedule). The checkpoint is read and verified here,
+    once per run, so a missing, damaged or foreign file is one clear error before anything
+    is built; the plan carries its contents to where they are used.
     """
     if options.init_weights is not None:
         if not options.fit or options.ckpt is not None:
@@ -155,8 +161,9 @@ def _checkpoint_plan(options: RunOptions, rundir: RunDir, cfg: Any) -> Checkpoin
                 "`ckpt=<path>` alone to evaluate a checkpoint, `ckpt=last` alone to resume."
             )
         init = _existing(options.init_weights, "init_weights")
-        read_checkpoint(init)
-        return CheckpointPlan(evaluate_only=False, init_weights=init)
+        return CheckpointPlan(
+            evaluate_only=False, init_weights=init, checkpoint=LoadedCheckpoint.read(init)
+        )
     if options.ckpt is None:
         return CheckpointPlan(evaluate_only=not options.fit)
     if options.ckpt == "last":
@@ -165,17 +172,16 @@ def _checkpoint_plan(options: RunOptions, rundir: RunDir, cfg: Any) -> Checkpoin
                 f"`ckpt=last`: there is no {rundir.last_checkpoint}. Resume an interrupted run in "
                 f"its own dir with `robossl resume <run dir>` (or add `hydra.run.dir=<run dir>`)."
             )
-        state = read_checkpoint(rundir.last_checkpoint)
+        state = LoadedCheckpoint.read(rundir.last_checkpoint)
         done = rundir.is_finished() and _trained_out(state, cfg.trainer)
         return CheckpointPlan(
             evaluate_only=not options.fit,
             path=rundir.last_checkpoint,
-            resume_step=_logger_step(state),
+            checkpoint=None if done else state,
             nothing_to_do=done,
         )
     path = _existing(options.ckpt, "ckpt")
-    read_checkpoint(path)
-    return CheckpointPlan(evaluate_only=True, path=path)
+    return CheckpointPlan(evaluate_only=True, path=path, checkpoint=LoadedCheckpoint.read(path))
 
 
 def _existing(value: str, key: str) -> Path:
@@ -187,18 +193,12 @@ def _existing(value: str, key: str) -> Path:
     return path
 
 
-def _trained_out(state: Mapping[str, Any], trainer_cfg: Any) -> bool:
+def _trained_out(state: LoadedCheckpoint, trainer_cfg: Any) -> bool:
     """Whether a checkpoint already holds every epoch (and step) the trainer config asks for."""
     max_epochs, max_steps = trainer_cfg.get("max_epochs"), trainer_cfg.get("max_steps", -1)
     if max_steps is not None and max_steps > 0:
-        return int(state.get("global_step", 0)) >= max_steps
-    return max_epochs is not None and int(state.get("epoch", -1)) + 1 >= max_epochs
-
-
-def _logger_step(state: Mapping[str, Any]) -> int:
-    """The step the TensorBoard logger writes next after resuming from ``state``."""
-    loops = state.get("loops", {}).get("fit_loop", {}).get("epoch_loop.state_dict", {})
-    return int(loops.get("_batches_that_stepped", state.get("global_step", 0)))
+        return state.global_step >= max_steps
+    return max_epochs is not None and state.epoch + 1 >= max_epochs
 
 
 def _already_finished(rundir: RunDir, options: RunOptions) -> float | None:

@@ -12,7 +12,12 @@ import signal
 from pathlib import Path
 from typing import Any
 
-from robossl.checkpoints import BestCheckpoint, LatestCheckpoint
+from robossl.checkpoints import (
+    BestCheckpoint,
+    ChecksummedCheckpointIO,
+    LatestCheckpoint,
+    LoadedCheckpoint,
+)
 from robossl.errors import ConfigError, RunInterrupted
 from robossl.guards import FiniteLossCheck, LogInterval, MonitorCheck
 from robossl.options import RunOptions
@@ -27,9 +32,12 @@ _TIP = "💡 Tip:"  # Lightning's advertisement for its cloud services, printed 
 class TrainingWatch:
     """The callbacks of one run, and what they saw."""
 
-    def __init__(self, rundir: RunDir, options: RunOptions):
+    def __init__(self, rundir: RunDir, options: RunOptions, resume: LoadedCheckpoint | None):
         self.rundir = rundir
-        self.latest = LatestCheckpoint(rundir.checkpoints, options.checkpoint_every_minutes)
+        resumed_at = None if resume is None else (resume.epoch, resume.global_step)
+        self.latest = LatestCheckpoint(
+            rundir.checkpoints, options.checkpoint_every_minutes, resumed_at
+        )
         self.best = (
             BestCheckpoint(rundir.checkpoints, options.monitor, options.monitor_mode)
             if options.monitor
@@ -78,9 +86,13 @@ class TrainingWatch:
 
 
 def make_trainer(
-    cfg: Any, options: RunOptions, rundir: RunDir, resume_step: int | None = None
+    cfg: Any, options: RunOptions, rundir: RunDir, resume: LoadedCheckpoint | None = None
 ) -> tuple[Any, TrainingWatch]:
-    """The Lightning Trainer of ``cfg.trainer`` with the core's logger and callbacks.
+    """The Lightning Trainer of ``cfg.trainer`` with the core's logger, callbacks and
+    checksummed checkpoint I/O.
+
+    ``resume`` is the checkpoint ``fit`` continues from, already read: Lightning gets its
+    contents instead of reading the file again, and the logger continues its curves.
 
     Raises:
         ConfigError: a ``trainer.*`` value does not fit the Trainer's argument types, or the
@@ -93,16 +105,17 @@ def make_trainer(
     trainer_args = OmegaConf.to_container(cfg.trainer, resolve=True)
     target = trainer_args.pop("_target_", "lightning.Trainer")
     check_kwargs(_trainer_class(target), trainer_args, "trainer")
-    watch = TrainingWatch(rundir, options)
+    watch = TrainingWatch(rundir, options, resume)
     logger_kwargs: dict[str, Any] = {"save_dir": str(rundir.path)}
-    if resume_step is not None and "TensorBoardLogger" in str(cfg.logger.get("_target_", "")):
-        logger_kwargs["purge_step"] = resume_step
+    if resume is not None and "TensorBoardLogger" in str(cfg.logger.get("_target_", "")):
+        logger_kwargs["purge_step"] = resume.logger_step
     try:
         logger = instantiate(cfg.logger, **logger_kwargs)
         trainer = instantiate(
             cfg.trainer,
             logger=logger,
             callbacks=watch.callbacks,
+            plugins=[*_user_plugins(cfg.trainer), ChecksummedCheckpointIO(resume)],
             default_root_dir=str(rundir.path),
         )
     except Exception as exc:
@@ -111,6 +124,17 @@ def make_trainer(
             f"Check the `trainer.*` overrides (Lightning Trainer arguments)."
         ) from exc
     return trainer, watch
+
+
+def _user_plugins(trainer_cfg: Any) -> list[Any]:
+    """The ``trainer.plugins`` a config gives (precision, environments), kept beside ours."""
+    from hydra.utils import instantiate
+    from omegaconf import ListConfig
+
+    plugins = trainer_cfg.get("plugins")
+    if plugins is None:
+        return []
+    return list(instantiate(plugins)) if isinstance(plugins, ListConfig) else [instantiate(plugins)]
 
 
 def _trainer_class(target: str) -> Any:

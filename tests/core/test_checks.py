@@ -105,10 +105,9 @@ def test_a_run_without_a_model_fails_before_any_data_is_made(run_in_process, tmp
 
 def test_a_checkpoint_of_other_options_names_the_keys_that_differ(tmp_path):
     import lightning as L
-    import torch
     from torch import nn
 
-    from robossl.checkpoints import load_weights
+    from robossl.checkpoints import load_weights, write_checkpoint
 
     class TwoLayers(L.LightningModule):
         def __init__(self, layers: int):
@@ -116,7 +115,7 @@ def test_a_checkpoint_of_other_options_names_the_keys_that_differ(tmp_path):
             self.net = nn.Sequential(*(nn.Linear(2, 2) for _ in range(layers)))
 
     path = tmp_path / "other.ckpt"
-    torch.save({"state_dict": TwoLayers(1).state_dict()}, path)
+    write_checkpoint({"state_dict": TwoLayers(1).state_dict()}, path)
     with pytest.raises(ConfigError) as info:
         load_weights(TwoLayers(2), path)
     message = str(info.value)

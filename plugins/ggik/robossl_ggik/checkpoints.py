@@ -4,7 +4,10 @@ The shipped models live in ``robossl_ggik/weights/<name>.ckpt`` inside the insta
 and are found with :mod:`importlib.resources`, so they work from a wheel as well as from
 a checkout. A shipped file holds only ``hyper_parameters`` and ``state_dict`` (no optimizer
 state): small, and loadable with ``torch.load(weights_only=True)``. Lightning checkpoints of
-a run have the same two keys, so :func:`load_model` reads both.
+a run have the same two keys, so :func:`load_model` reads both. Both are written and read
+through the core (:func:`robossl.checkpoints.write_checkpoint` / ``read_checkpoint``), so
+each has its ``<name>.ckpt.sha256`` beside it (shipped in the package too) and a damaged
+file is refused, never loaded.
 """
 
 from __future__ import annotations
@@ -42,12 +45,15 @@ def shipped_checkpoint(robot_name: str) -> Path:
 
 def read_shipped(name: str) -> tuple[dict[str, Any], dict[str, torch.Tensor]]:
     """``(hyper_parameters, state_dict)`` of shipped model ``name``."""
-    ckpt = torch.load(shipped_path(name), map_location="cpu", weights_only=True)
+    from robossl.checkpoints import read_checkpoint  # Lightning: only when a model is read
+
+    ckpt = read_checkpoint(shipped_path(name))
     return dict(ckpt["hyper_parameters"]), ckpt["state_dict"]
 
 
 def load_model(path: str | os.PathLike[str]) -> GGIK:
     """A GGIK model in eval mode from a Lightning or shipped checkpoint, cached per file."""
+    from robossl.checkpoints import read_checkpoint
     from robossl_ggik.model import GGIK  # the model module imports this one
 
     path = Path(path)
@@ -55,8 +61,8 @@ def load_model(path: str | os.PathLike[str]) -> GGIK:
         raise ConfigError(f"checkpoint={str(path)!r} does not exist")
     key = (str(path.resolve()), path.stat().st_mtime)
     if key not in _MODELS:
+        ckpt = read_checkpoint(path)
         try:
-            ckpt = torch.load(path, map_location="cpu", weights_only=True)
             model = GGIK(**ckpt["hyper_parameters"])
             model.load_state_dict(ckpt["state_dict"])
         except (KeyError, RuntimeError, TypeError, OSError) as err:
@@ -66,11 +72,9 @@ def load_model(path: str | os.PathLike[str]) -> GGIK:
 
 
 def save_shipped(model: GGIK, path: str | os.PathLike[str]) -> Path:
-    """Write only hyperparameters and weights (no optimizer state): small and weights-only."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write only hyperparameters and weights (no optimizer state): small and weights-only,
+    atomically and with its checksum file."""
+    from robossl.checkpoints import write_checkpoint
+
     state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save({"hyper_parameters": dict(model.hparams), "state_dict": state}, tmp)
-    tmp.replace(path)
-    return path
+    return write_checkpoint({"hyper_parameters": dict(model.hparams), "state_dict": state}, path)

@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from robossl.build import build
+from robossl.checkpoints import read_checkpoint, write_checkpoint
 from robossl.errors import ConfigError
 from robossl_ggik import graph as gr
 from robossl_ggik.backbones import BACKBONES, build_backbone, count_parameters, matched_hidden
@@ -275,10 +276,10 @@ def test_models_without_the_new_keys_read_what_they_were_trained_on(batch, tmp_p
     torch.manual_seed(0)
     model = GGIK(hidden=16, num_layers=2).eval()
     path = save_shipped(model, tmp_path / "old.ckpt")
-    ckpt = torch.load(path, weights_only=True)
+    ckpt = read_checkpoint(path)
     for key in ("mlp_hidden", "node_types", "output", "coord_gain"):
         del ckpt["hyper_parameters"][key]
-    torch.save(ckpt, path)
+    write_checkpoint(ckpt, path)
     old = load_model(path)
     assert saved_architecture(ckpt["hyper_parameters"]) == saved_architecture(model.hparams)
     assert old.hparams.node_types == "authors" and old.hparams.output == "egnn"

@@ -4,8 +4,8 @@
 renders ``--images`` studio photos (:func:`~robossl_photobot.gallery.generate_gallery`,
 seeded), trains a ViT with the DINO objective on them
 (:func:`~robossl_photobot.dino.train_dino`) and writes the teacher with
-:func:`~robossl_photobot.vit.save_checkpoint`, atomically (a temporary file in the target's
-folder, then a rename), so an interrupted run leaves no half-written checkpoint. The
+:func:`~robossl_photobot.vit.save_checkpoint`, atomically and with its checksum file, so an
+interrupted run leaves no half-written checkpoint. The
 result is what ``photobot.correspondences``' ``dino_weights=<path>`` reads. The core
 dispatches ``robossl photobot ...`` here through the entry-point group ``robossl.commands``;
 ``python -m robossl_photobot.cli ...`` runs the same.
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import tempfile
 import time
@@ -105,14 +104,7 @@ def _train_dino(args: argparse.Namespace) -> int:
         "train_s": round(trained - rendered, 1),
         "train_cpu_s": round(cpu, 1),
     }
-    fd, tmp_path = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    os.close(fd)
-    try:
-        save_checkpoint(model, tmp_path, training=summary)
-        os.replace(tmp_path, out)
-    except BaseException:
-        Path(tmp_path).unlink(missing_ok=True)
-        raise
+    save_checkpoint(model, out, training=summary)
     print(json.dumps(summary, indent=1))
     return 0
 

@@ -29,6 +29,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from robossl.checkpoints import read_checkpoint, write_checkpoint
 from robossl.errors import ConfigError
 
 __all__ = [
@@ -308,27 +309,26 @@ def _load_strict(model: nn.Module, state: dict[str, Tensor], what: str, hint: st
 def save_checkpoint(
     model: VisionTransformer, path: str | Path, training: dict | None = None
 ) -> Path:
-    """Write the ViT's sizes and weights, loadable with ``torch.load(weights_only=True)``.
+    """Write the ViT's sizes and weights, loadable with ``torch.load(weights_only=True)``,
+    atomically and with its checksum file (:func:`robossl.checkpoints.write_checkpoint`).
 
     ``training`` (plain values: the command, its figures) is stored beside them, so a
     shipped checkpoint says how it was made.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     data = {"config": asdict(model.config), "state_dict": model.state_dict()}
     if training is not None:
         data["training"] = training
-    torch.save(data, path)
-    return path
+    return write_checkpoint(data, path)
 
 
 def load_checkpoint(path: str | Path) -> VisionTransformer:
-    """A ViT written by :func:`save_checkpoint` (sizes from the file, stride = patch)."""
+    """A ViT written by :func:`save_checkpoint` (sizes from the file, stride = patch), its
+    checksum verified first."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"ViT checkpoint {path} does not exist")
+    data = read_checkpoint(path)
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
         model = VisionTransformer(ViTConfig(**data["config"]))
     except Exception as exc:
         raise ConfigError(f"{path} is not a ViT checkpoint of robossl_photobot ({exc})") from exc

@@ -10,6 +10,7 @@ import sys
 
 import torch
 
+from robossl.checkpoints import write_checkpoint
 from robossl.testing import compose_config
 
 
@@ -88,7 +89,7 @@ def test_tiny_quick_run_places_and_refuses_another_models_checkpoint(tmp_path):
     assert list((run_dir / "placing").glob("rollout_*.png"))
 
     foreign = tmp_path / "foreign.ckpt"
-    torch.save({"state_dict": {"encoder.weight": torch.zeros(3, 3)}}, foreign)
+    write_checkpoint({"state_dict": {"encoder.weight": torch.zeros(3, 3)}}, foreign)
     refused = _robossl(tmp_path, *tiny, f"ckpt={foreign}", f"hydra.run.dir={tmp_path / 'ev'}")
     assert refused.returncode != 0
     assert "Traceback" not in refused.stderr

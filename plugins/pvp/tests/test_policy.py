@@ -13,7 +13,7 @@ import pytest
 import torch
 from torch.utils.data import DataLoader, Dataset
 
-from robossl.checkpoints import load_weights
+from robossl.checkpoints import load_weights, write_checkpoint
 from robossl.errors import ConfigError
 from robossl.evaluation import model_state
 from robossl.validation import check_kwargs
@@ -186,7 +186,9 @@ def test_checkpoint_reloads_without_data_and_acts_the_same(tmp_path):
     policy = BCPolicy(head="gmm", **TINY)
     policy.set_action_stats(-SCALE, SCALE)
     path = tmp_path / "policy.ckpt"
-    torch.save({"state_dict": policy.state_dict(), "hyper_parameters": dict(policy.hparams)}, path)
+    write_checkpoint(
+        {"state_dict": policy.state_dict(), "hyper_parameters": dict(policy.hparams)}, path
+    )
     reloaded = BCPolicy(head="gmm", **TINY)
     load_weights(reloaded, path)
     frames = torch.rand(3, 12, SIZE, SIZE)
@@ -195,9 +197,9 @@ def test_checkpoint_reloads_without_data_and_acts_the_same(tmp_path):
 
 def test_checkpoint_of_another_model_is_one_config_error(tmp_path):
     gaussian = tmp_path / "gaussian.ckpt"
-    torch.save({"state_dict": BCPolicy(head="gaussian", **TINY).state_dict()}, gaussian)
+    write_checkpoint({"state_dict": BCPolicy(head="gaussian", **TINY).state_dict()}, gaussian)
     other = tmp_path / "resnet.ckpt"
-    torch.save({"state_dict": ResNet18(12, 8, num_classes=10).state_dict()}, other)
+    write_checkpoint({"state_dict": ResNet18(12, 8, num_classes=10).state_dict()}, other)
     for path in (gaussian, other):
         with pytest.raises(ConfigError, match="does not fit BCPolicy") as info:
             load_weights(BCPolicy(head="gmm", **TINY), path)

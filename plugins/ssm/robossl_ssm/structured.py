@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -34,7 +33,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from robossl.checkpoints import LatestCheckpoint, read_checkpoint
+from robossl.checkpoints import LatestCheckpoint, read_checkpoint, write_checkpoint
 from robossl.errors import ConfigError
 from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
 from robossl_ssm.latent import WEIGHTINGS, LatentSSM, Weighting
@@ -464,7 +463,7 @@ class StructuredSSM(L.LightningModule, LatentSSM):
                 self.load_state_dict(weights)
             state["reference_error"] = torch.tensor(value)
             if trainer.is_global_zero:
-                _save_atomically(checkpoint, path)
+                write_checkpoint(checkpoint, path)
             log.info("Lbar_train = %.4g (eq. 3.20) over the training set for %s", value, path)
 
     @torch.no_grad()
@@ -543,13 +542,6 @@ def _same_weights(state: dict, weights: dict) -> bool:
     return keys == set(state) - {"reference_error"} and all(
         torch.equal(state[k].cpu(), weights[k].cpu()) for k in keys
     )
-
-
-def _save_atomically(checkpoint: dict, path: Path) -> None:
-    """Rewrite a checkpoint through a temporary file and a rename (never half-written)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(checkpoint, tmp)
-    os.replace(tmp, path)
 
 
 def _check_horizon(num_condition: int, horizon: int, length: int) -> None:

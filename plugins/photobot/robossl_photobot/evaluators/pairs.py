@@ -30,6 +30,7 @@ import cv2
 import numpy as np
 import torch
 
+from robossl.checkpoints import checksum_path
 from robossl.errors import ConfigError
 from robossl_photobot.adjust import Adjustment, adjust_view
 from robossl_photobot.camera import back_project, project, sample_depth
@@ -304,14 +305,12 @@ def oracle_matcher(pair: Pair, padded: PaddedReference, outlier_rate: float, see
 
 
 def _is_our_checkpoint(path: str) -> bool:
+    """Whether ``path`` was written by :func:`~robossl_photobot.vit.save_checkpoint`: those
+    carry a checksum file, the official weights do not (and are read as a state dict)."""
     file = Path(path).expanduser()
     if not file.is_file():
         raise ConfigError(f"dino_weights={path}: no such file (or `random` for random weights)")
-    try:
-        data = torch.load(file, map_location="cpu", weights_only=True)
-    except Exception:
-        return False  # not ours: load_dino_weights gives the precise message
-    return isinstance(data, dict) and {"config", "state_dict"} <= set(data)
+    return checksum_path(file).is_file()
 
 
 def scale_threshold(threshold_px: float, width: int, scale: bool) -> float:
