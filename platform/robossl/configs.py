@@ -24,6 +24,7 @@ __all__ = [
     "check_choices",
     "check_option",
     "collisions",
+    "group_keys",
     "group_options",
     "namespace_problems",
     "sources",
@@ -105,6 +106,34 @@ def group_options(group: str) -> list[str]:
             for f in source.files
             if f.startswith(prefix)
         }
+    )
+
+
+def group_keys(group: str) -> set[str]:
+    """The top-level keys the option files of ``group`` define (``accuracy`` for the file
+    ``evaluators/ggik_accuracy.yaml``), read from the files without composing anything."""
+    prefix = group.rstrip("/") + "/"
+    keys: set[str] = set()
+    for source in sources():
+        folder = registry.locate_package(source.package)
+        for rel in source.files if folder is not None else ():
+            if rel.startswith(prefix):
+                keys |= _top_keys(folder / rel)
+    return keys
+
+
+@cache
+def _top_keys(path: Path) -> frozenset[str]:
+    import yaml
+
+    try:
+        content = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError):
+        return frozenset()
+    return (
+        frozenset(k for k in content if k != "defaults")
+        if isinstance(content, dict)
+        else frozenset()
     )
 
 

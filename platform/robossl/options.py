@@ -1,10 +1,19 @@
-"""The run's own top-level keys (``seed``, ``fit``, ``ckpt``, ...), checked before anything runs."""
+"""The run's own top-level keys (``seed``, ``fit``, ``ckpt``, ...), checked before anything runs.
+
+Keys a command line adds with ``+`` are checked here too: Hydra creates whatever ``+key=value``
+names, so a misspelt ``+seeed=3`` or ``+evaluators.acuracy.num_problems=20`` would otherwise
+run as if it were not there.
+"""
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, fields
+from functools import cache
 from typing import Any, Literal
 
+from robossl.errors import ConfigError
 from robossl.validation import PositiveFloat, PositiveInt, check_kwargs
 
 
@@ -58,3 +67,89 @@ def _plain(values: dict[str, Any]) -> dict[str, Any]:
         k: str(v) if k in ("ckpt", "init_weights") and v is not None else v
         for k, v in values.items()
     }
+
+
+def check_added_keys(cfg: Any, overrides: Sequence[str]) -> None:
+    """Refuse the keys ``overrides`` add with ``+``/``++`` that no config file defines.
+
+    A new top-level key is refused unless the primary config has it; a new node under
+    ``evaluators`` is refused when no evaluator file or experiment defines that key and the
+    node names no plugin (so it would never run). Nested keys of a model, dataset, trainer
+    or selected evaluator are left to their signature check.
+
+    Raises:
+        ConfigError: naming the override, the close names and the keys that exist.
+    """
+    added = {override: tuple(key.split(".")) for override, key in _added(overrides)}
+    for override, parts in added.items():
+        if parts[0] not in run_keys():
+            fix = "Fix the spelling; an existing key is set without `+` (`seed=3`)."
+            _refuse(override, parts[0], sorted(run_keys()), "a key of the run", fix)
+        if parts[0] == "evaluators" and len(parts) > 1:
+            _check_added_evaluator(cfg, override, parts[1], added.values())
+
+
+@cache
+def run_keys() -> frozenset[str]:
+    """The top-level keys of the primary config ``robossl/conf/config.yaml``."""
+    from importlib import resources
+
+    from omegaconf import OmegaConf
+
+    primary = OmegaConf.load(resources.files("robossl.conf") / "config.yaml")
+    groups = {
+        key
+        for entry in primary.get("defaults", [])
+        if isinstance(entry, dict) or OmegaConf.is_dict(entry)
+        for key, option in entry.items()
+        if option is not None
+    }
+    return frozenset({*primary.keys(), *groups} - {"defaults"})
+
+
+def _added(overrides: Sequence[str]) -> list[tuple[str, str]]:
+    """``(override text, key)`` of each ``+``/``++`` override of a value (not of a group)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from robossl.configs import groups
+
+    known = groups()
+    return [
+        (o.input_line, o.key_or_group)
+        for o in OverridesParser.create().parse_overrides(list(overrides))
+        if (o.is_add() or o.is_force_add()) and o.package is None and o.key_or_group not in known
+    ]
+
+
+def _check_added_evaluator(
+    cfg: Any, override: str, key: str, added: Iterable[tuple[str, ...]]
+) -> None:
+    """An evaluator node the command line alone made and that names no plugin is refused."""
+    from omegaconf import OmegaConf
+
+    from robossl.configs import group_keys
+
+    known = group_keys("evaluators")
+    if key in known:
+        return
+    node = (cfg.get("evaluators") or {}).get(key)
+    from_command_line = {p[2] for p in added if p[:2] == ("evaluators", key) and len(p) > 2}
+    if OmegaConf.is_dict(node) and ("name" in node or set(node) - from_command_line):
+        return
+    others = set(cfg.get("evaluators") or {}) - {key}
+    fix = (
+        "Fix the spelling; to define a new evaluator on the command line, name its plugin "
+        f"too (`+evaluators.{key}.name=<plugin>`)."
+    )
+    what = "an evaluator of any config file or experiment, and names no plugin"
+    _refuse(override, f"evaluators.{key}", sorted(known | others), what, fix)
+
+
+def _refuse(override: str, key: str, names: list[str], what: str, fix: str) -> None:
+    prefix = "evaluators." if key.startswith("evaluators.") else ""
+    close = difflib.get_close_matches(key.removeprefix(prefix), names, n=3, cutoff=0.6)
+    hint = f" Did you mean {' or '.join(f'`{prefix}{c}`' for c in close)}?" if close else ""
+    raise ConfigError(
+        f"`{key}` (added by `{override}`) is not {what}, so the run would go on without it."
+        f"{hint} The known names are: {', '.join(names)}. {fix}"
+    )

@@ -20,7 +20,7 @@ from robossl.checkpoints import LoadedCheckpoint, load_weights
 from robossl.configs import check_choices
 from robossl.errors import ConfigError, EvaluatorError
 from robossl.evaluation import check_metrics, derived_seed, markdown_table, restore_model
-from robossl.options import RunOptions, read_options
+from robossl.options import RunOptions, check_added_keys, read_options
 from robossl.results import flat_hparams, log_hparams, write_results
 from robossl.rundir import RunDir
 from robossl.threads import apply_threads, parallel_jobs, resolve_threads
@@ -39,7 +39,7 @@ def run(cfg: Any) -> float | None:
 
     rundir = RunDir(Path(cfg.paths.output_dir))
     options = read_options(cfg)
-    _check_shadowed_choices()
+    _check_command_line(cfg)
     apply_threads(resolve_threads(options.threads, parallel_jobs()))
     torch.set_float32_matmul_precision(options.matmul_precision)
     plan = _checkpoint_plan(options, rundir, cfg)
@@ -98,12 +98,14 @@ def run(cfg: Any) -> float | None:
     return _optimized(options, metrics)
 
 
-def _check_shadowed_choices() -> None:
-    """Fail when the composed run selected a config file that two plugins ship."""
+def _check_command_line(cfg: Any) -> None:
+    """Fail when the composed run selected a config file that two plugins ship, or when the
+    command line added a key (``+key=...``) that no config defines."""
     from hydra.core.hydra_config import HydraConfig
 
     if HydraConfig.initialized():
         check_choices(dict(HydraConfig.get().runtime.choices))
+        check_added_keys(cfg, list(HydraConfig.get().overrides.task))
 
 
 def _require_model(cfg: Any, plan: CheckpointPlan) -> None:

@@ -129,9 +129,16 @@ def test_model_raising_in_init_names_the_plugin(plugin_site, bad_site, tmp_path)
 
 
 def test_evaluator_options_without_a_selection_are_not_run(plugin_site, tmp_path):
-    args = [*QUICK, "+evaluators.unselected.max_points=5"]
+    # `accuracy` is an evaluator file's key (ggik's), so tuning it unselected is legitimate;
+    # a node defined on the command line with its plugin's name runs like a selected one
+    args = [
+        *QUICK,
+        "+evaluators.accuracy.num_problems=5",
+        "+evaluators.mine.name=coretest.mse",
+        "+evaluators.mine.max_points=50",
+    ]
     result = robossl(args, tmp_path, plugin_site)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert "evaluators.unselected sets options but names no plugin" in result.stdout
+    assert "evaluators.accuracy sets options but names no plugin" in result.stdout
     (metrics_file,) = tmp_path.rglob("metrics.json")
-    assert "eval/coretest_mse/mse" in json.loads(metrics_file.read_text())
+    assert {"eval/coretest_mse/mse", "eval/mine/mse"} <= set(json.loads(metrics_file.read_text()))
