@@ -46,6 +46,7 @@ __all__ = [
     "checksum_path",
     "load_weights",
     "read_checkpoint",
+    "use_checksummed_io",
     "write_checkpoint",
 ]
 
@@ -67,6 +68,10 @@ class BestCheckpoint(ModelCheckpoint):
             save_last=False,
             enable_version_counter=False,
         )
+
+    def setup(self, trainer: Trainer, pl_module: LightningModule, stage: str) -> None:
+        super().setup(trainer, pl_module, stage)
+        use_checksummed_io(trainer)
 
 
 class LatestCheckpoint(Checkpoint):
@@ -94,6 +99,9 @@ class LatestCheckpoint(Checkpoint):
         #: the one this run resumed from (known without reading the file again)
         self.saved_at: tuple[int, int] | None = resumed_at
         self.interrupted_by: signal.Signals | None = None
+
+    def setup(self, trainer: Trainer, pl_module: LightningModule, stage: str) -> None:
+        use_checksummed_io(trainer)
 
     def _save(self, trainer: Trainer) -> None:
         trainer.save_checkpoint(self.path, weights_only=False)
@@ -206,6 +214,14 @@ class ChecksummedCheckpointIO(TorchCheckpointIO):
         """Delete a checkpoint and its checksum file."""
         super().remove_checkpoint(path)
         checksum_path(path).unlink(missing_ok=True)
+
+
+def use_checksummed_io(trainer: Trainer) -> None:
+    """Make ``trainer`` save through :class:`ChecksummedCheckpointIO` (the core's callbacks
+    call this, so a Trainer built without :func:`robossl.training.make_trainer` still
+    writes checkpoints with their checksums); one it already has is kept."""
+    if not isinstance(trainer.strategy.checkpoint_io, ChecksummedCheckpointIO):
+        trainer.strategy.checkpoint_io = ChecksummedCheckpointIO()
 
 
 def checksum_path(path: str | Path) -> Path:

@@ -76,12 +76,14 @@ def test_a_corrupt_checkpoint_is_the_same_clear_error_everywhere(finished, plugi
     (run_dir / "checkpoints" / "last.ckpt").write_bytes(b"\x80\x02 half a pickle")
     text_file = tmp_path / "notes.txt"
     text_file.write_text("not a checkpoint")
-    for args in (["resume", str(run_dir)], [*WORSENING, f"ckpt={text_file}"]):
+    cases = [
+        (["resume", str(run_dir)], "is damaged"),  # no longer matches its .sha256
+        ([*WORSENING, f"ckpt={text_file}"], "has no checksum file"),
+    ]
+    for args, why in cases:
         result = robossl(args, tmp_path, plugin_site)
         assert result.returncode != 0
-        assert (
-            "could not be read" in result.stderr and "not a Lightning checkpoint" in result.stderr
-        )
+        assert why in result.stderr and "Checkpoint" in result.stderr
         assert "Traceback" not in result.stderr and "weights_only" not in result.stderr
 
 

@@ -23,7 +23,8 @@ def test_train_dino_writes_a_loadable_checkpoint(tmp_path, capsys):
     model = load_checkpoint(out)
     assert model.config.embed_dim == 96 and all(torch.isfinite(p).all() for p in model.parameters())
     assert DinoMatcher.from_checkpoint(out).model.config == model.config
-    assert [p.name for p in out.parent.iterdir()] == ["dino.pt"]  # no temporary left behind
+    names = sorted(p.name for p in out.parent.iterdir())
+    assert names == ["dino.pt", "dino.pt.sha256"]  # its checksum, no temporary left behind
     training = torch.load(out, weights_only=True)["training"]
     assert training["command"].startswith("robossl photobot train-dino --out")
     assert 0 < training["teacher_usage_last"] <= 256
