@@ -69,6 +69,7 @@ def test_resuming_a_finished_run_changes_nothing(finished, plugin_site, tmp_path
     assert {p: p.read_bytes() for p in finished.rglob("*") if p.is_file()} == before
 
 
+@pytest.mark.slow
 def test_a_corrupt_checkpoint_is_the_same_clear_error_everywhere(finished, plugin_site, tmp_path):
     run_dir = tmp_path / "corrupt"
     shutil.copytree(finished, run_dir)

@@ -128,6 +128,7 @@ def test_model_raising_in_init_names_the_plugin(plugin_site, bad_site, tmp_path)
     assert "model refuses to be built" in result.stderr
 
 
+@pytest.mark.slow
 def test_evaluator_options_without_a_selection_are_not_run(plugin_site, tmp_path):
     # `accuracy` is an evaluator file's key (ggik's), so tuning it unselected is legitimate;
     # a node defined on the command line with its plugin's name runs like a selected one
