@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import argparse
 import re
-import shutil
-import tempfile
 from importlib import resources
 from pathlib import Path
 
 from robossl.errors import ConfigError
+from robossl.io import atomic_folder
 
 NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_]{0,39}$")
 
@@ -43,24 +42,15 @@ def scaffold(name: str, directory: Path) -> Path:
     target = directory / name
     if target.exists():
         raise ConfigError(f"{target} already exists; choose another name or `--dir`.")
-    directory.mkdir(parents=True, exist_ok=True)
     values = tokens(name)
     template = resources.files("robossl") / "templates" / "plugin"
-    staging = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=directory))
-    try:
-        with resources.as_file(template) as root:
-            for source in sorted(Path(root).rglob("*.tmpl")):
-                relative = source.relative_to(root).with_suffix("")
-                parts = [
-                    values["__PKG__"] if p == "pkg" else _fill(p, values) for p in relative.parts
-                ]
-                out = staging.joinpath(*parts)
-                out.parent.mkdir(parents=True, exist_ok=True)
-                out.write_text(_fill(source.read_text(encoding="utf-8"), values), encoding="utf-8")
-        staging.rename(target)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
+    with atomic_folder(target) as staging, resources.as_file(template) as root:
+        for source in sorted(Path(root).rglob("*.tmpl")):
+            relative = source.relative_to(root).with_suffix("")
+            parts = [values["__PKG__"] if p == "pkg" else _fill(p, values) for p in relative.parts]
+            out = staging.joinpath(*parts)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(_fill(source.read_text(encoding="utf-8"), values), encoding="utf-8")
     return target
 
 
