@@ -100,7 +100,7 @@ def run_keys() -> frozenset[str]:
     groups = {
         key
         for entry in primary.get("defaults", [])
-        if isinstance(entry, dict) or OmegaConf.is_dict(entry)
+        if OmegaConf.is_dict(entry)
         for key, option in entry.items()
         if option is not None
     }
