@@ -30,6 +30,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from robossl.checkpoints import read_checkpoint
 from robossl.errors import ConfigError
 
 __all__ = [
@@ -307,7 +308,8 @@ def _load_strict(model: nn.Module, state: dict[str, Tensor], what: str, hint: st
 
 
 def load_checkpoint(path: str | Path) -> VisionTransformer:
-    """The ViT of a checkpoint of ours (sizes from the file, stride = patch).
+    """The ViT of a checkpoint of ours (sizes from the file, stride = patch), its checksum
+    verified first.
 
     Either a run of ``photobot.dino`` (``<run dir>/checkpoints/last.ckpt``: the teacher's
     backbone, DINO's evaluated network) or a ``{"config", "state_dict"}`` file as the
@@ -316,8 +318,8 @@ def load_checkpoint(path: str | Path) -> VisionTransformer:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"ViT checkpoint {path} does not exist")
+    data = read_checkpoint(path)
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
         config, state = _vit_of(data)
         model = VisionTransformer(config)
     except Exception as exc:

@@ -32,6 +32,7 @@ import numpy as np
 import torch
 from annotated_types import Gt
 
+from robossl.checkpoints import checksum_path
 from robossl.errors import ConfigError
 from robossl.validation import PositiveInt, Probability
 from robossl_photobot.adjust import Adjustment, adjust_view
@@ -39,7 +40,7 @@ from robossl_photobot.camera import back_project, project, sample_depth
 from robossl_photobot.correspondences import DinoMatcher, Matcher, OracleMatcher, SiftMatcher
 from robossl_photobot.pnp import PaddedReference, pad_reference
 from robossl_photobot.studio import View, make_studio
-from robossl_photobot.vit import build_vit, is_checkpoint, load_checkpoint
+from robossl_photobot.vit import build_vit, load_checkpoint
 
 __all__ = [
     "Pair",
@@ -319,14 +320,12 @@ def oracle_matcher(pair: Pair, padded: PaddedReference, outlier_rate: float, see
 
 
 def _is_our_checkpoint(path: str) -> bool:
+    """Whether ``path`` was written by :func:`~robossl_photobot.vit.save_checkpoint`: those
+    carry a checksum file, the official weights do not (and are read as a state dict)."""
     file = Path(path).expanduser()
     if not file.is_file():
         raise ConfigError(f"dino_weights={path}: no such file (or `random` for random weights)")
-    try:
-        data = torch.load(file, map_location="cpu", weights_only=True)
-    except Exception:
-        return False  # not ours: load_dino_weights gives the precise message
-    return is_checkpoint(data)
+    return checksum_path(file).is_file()
 
 
 def scale_threshold(threshold_px: float, width: int, scale: bool) -> float:
