@@ -5,6 +5,7 @@ from dataclasses import asdict
 import pytest
 import torch
 
+from robossl.checkpoints import write_checkpoint
 from robossl.errors import ConfigError
 from robossl_photobot.vit import (
     build_vit,
@@ -112,16 +113,20 @@ def test_wrong_or_missing_weights_name_the_config_key(tmp_path):
 
 
 def test_a_train_dino_file_still_loads(tmp_path):
-    """The ``{"config", "state_dict"}`` files the retired ``train-dino`` command wrote."""
+    """The ``{"config", "state_dict"}`` files the retired ``train-dino`` command wrote: they
+    load once their checksum is recorded, and until then are refused with that fix."""
     torch.manual_seed(1)
     model = build_vit("tiny")
     path = tmp_path / "vit.pt"
     torch.save({"config": asdict(model.config), "state_dict": model.state_dict()}, path)
+    with pytest.raises(ConfigError, match="sha256sum"):
+        load_checkpoint(path)
+    write_checkpoint({"config": asdict(model.config), "state_dict": model.state_dict()}, path)
     loaded = load_checkpoint(path)
     assert loaded.config == model.config
     images = torch.randn(1, 3, 64, 64)
     with torch.no_grad():
         assert torch.equal(loaded.eval()(images), model.eval()(images))
     with pytest.raises(ConfigError, match=r"not a ViT checkpoint.*experiment=photobot/dino"):
-        torch.save({"state_dict": {}}, path)
+        write_checkpoint({"state_dict": {}}, path)
         load_checkpoint(path)
