@@ -18,12 +18,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
-from timing import best_time  # noqa: E402
+from robossl.benchmarking import best_time
 
 #: The dataset key that sets the number of items, and two small values to build it at.
 SIZE_KEYS = {"ggik.ik_problems": ("num_train", 2000, 4000), "ssm.rollouts": ("num_episodes", 4, 8)}

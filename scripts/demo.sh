@@ -30,7 +30,7 @@ quiet "$BIN/robossl" experiment=ggik/shipped hydra.run.dir="$ggik"
 echo "   Errors of GGIK's own samples (no local solver), beside uniformly random configurations."
 echo "   The CPU-trained model lands hundreds of mm closer than random but not within 1 mm, so"
 echo "   success_rate (best sample within 1 mm and 1 deg) is 0 for both. Seeded by these samples"
-echo "   the local solver solves every goal of 1000, as it does from random seeds (docs/results/ggik.md)."
+echo "   the local solver solves every goal of 1000, as it does from random seeds (plugins/ggik/docs/results.md)."
 echo
 cat "$ggik/accuracy/accuracy.md"
 echo

@@ -1,4 +1,10 @@
-"""Wall-clock timing shared by the benchmark scripts (imported from beside them)."""
+"""The benchmark scripts' toolkit: wall-clock timings and a matmul baseline, in one run.
+
+A benchmark (the core's in ``benchmarks/``, a chapter's in ``plugins/<name>/benchmarks/``)
+prints each figure side by side with a baseline measured in the same run on the same machine,
+so the ratio holds when a shared machine inflates absolute times. Scripts import it as
+``from robossl.benchmarking import best_time, device_sync, matmul_peak``.
+"""
 
 from __future__ import annotations
 

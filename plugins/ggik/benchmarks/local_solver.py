@@ -5,8 +5,8 @@ Every method gets random seeds inside the limits (the GGIK row: the shipped mode
 first); a goal counts as solved when some returned configuration is within 1 mm and 1 degree,
 checked with our float64 FK for every method.
 
-    .venv/bin/python benchmarks/ggik_local_solver.py                 # 1000 goals, all methods
-    .venv/bin/python benchmarks/ggik_local_solver.py --goals 200 --methods ours,solve,pk
+    .venv/bin/python plugins/ggik/benchmarks/local_solver.py  # 1000 goals, all methods
+    .venv/bin/python plugins/ggik/benchmarks/local_solver.py --goals 200 --methods ours,solve,pk
 
 Peers (``pip install -e 'plugins/ggik[bench]'``): ikpy (scipy least squares, one goal at a time,
 restarting from a new random seed until success, at most --seeds tries) and pytorch-kinematics

@@ -7,7 +7,7 @@ weights (the authors' architecture by default: nodes 64, MLPs 128, 5 layers):
 - ``ours``: ``GGIK.sample_points`` (prior encoder + decoder), the sample graphs cut into
   chunks that fit the L2 cache (``cache_sized_chunk``);
 - ``fixed_16k``: the same with the earlier fixed chunk of 16,384 node pairs;
-- ``edge_list``: the authors' formulation (``ggik_reference.py``: edge lists, per-edge
+- ``edge_list``: the authors' formulation (``reference.py``: edge lists, per-edge
   concatenation, scatter-add) for both GNNs, every sample graph in one call as their
   release batches them; checked to give the same points.
 
@@ -17,10 +17,10 @@ decoder (``dense_dec`` one pass, ``chunked`` ours, ``loop_dec`` one call per sam
 joint-angle recovery, FK, best-M selection). GFLOP/s is decoder FLOPs (torch's counter)
 over the measured time, and its share of a 1024x1024 matmul measured in the same run.
 
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_sampling.py            # the issue's rows
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_sampling.py --tables   # and the sweeps
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_sampling.py --quick    # a smoke run
-    .venv/bin/python benchmarks/ggik_sampling.py --device cuda                  # the GPU rows
+  OMP_NUM_THREADS=1 .venv/bin/python plugins/ggik/benchmarks/sampling.py          # the issue's rows
+  OMP_NUM_THREADS=1 .venv/bin/python plugins/ggik/benchmarks/sampling.py --tables # and the sweeps
+  OMP_NUM_THREADS=1 .venv/bin/python plugins/ggik/benchmarks/sampling.py --quick  # a smoke run
+  .venv/bin/python plugins/ggik/benchmarks/sampling.py --device cuda              # the GPU rows
 
 On a GPU (``--device cuda``) the issue's rows gain Fig. 4.7's (1,000 samples for one goal;
 the dissertation: about 25 ms on an RTX 8000), every call is timed to its last kernel, the
@@ -34,10 +34,10 @@ import copy
 import os
 
 import torch
-from ggik_reference import ScatterEGNN, scatter_egnn
-from timing import best_time, device_sync, matmul_peak
 from torch.utils.flop_counter import FlopCounterMode
 
+from reference import ScatterEGNN, scatter_egnn
+from robossl.benchmarking import best_time, device_sync, matmul_peak
 from robossl.evaluation import markdown_table
 from robossl_ggik import graph as graphs
 from robossl_ggik.graph import graph_batch

@@ -6,7 +6,7 @@ architecture (nodes and messages 64 wide, MLPs 128, 5 layers, a 16-component pri
 
 - ``edge_list``: the authors' formulation. Every GNN passes messages on edge lists (gather,
   concatenate ``[h_i, h_j, d_ij]``, one linear map per edge, scatter-add; see
-  ``ggik_reference.py``) and the KL's mixture log-density forms every draw-minus-component
+  ``reference.py``) and the KL's mixture log-density forms every draw-minus-component
   difference, ``(128, B, N, 16, 64)`` values;
 - ``dense_direct_kl``: ours before the KL rewrite: dense complete-graph layers with the split
   first linear, the same direct mixture log-density;
@@ -22,7 +22,7 @@ problems/s, GFLOP per problem (torch's FLOP counter: matmuls), GFLOP/s and its s
 (a compile, where compiled; then its memory includes the compiler's) and the speed-up over
 ``edge_list``. The three give the same loss (checked in float64 before timing).
 
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ggik_training.py [--rounds 3] [--quick]
+    OMP_NUM_THREADS=1 .venv/bin/python plugins/ggik/benchmarks/training.py [--rounds 3] [--quick]
 """
 
 from __future__ import annotations
@@ -36,10 +36,10 @@ import sys
 import time
 
 import torch
-from ggik_reference import ScatterEGNN
-from timing import best_time, matmul_peak
 from torch.utils.flop_counter import FlopCounterMode
 
+from reference import ScatterEGNN
+from robossl.benchmarking import best_time, matmul_peak
 from robossl.evaluation import markdown_table
 from robossl_ggik.model import GGIK, MixturePrior
 

@@ -18,15 +18,15 @@ the samples for one goal are all alike. The default beta = 1e-3 (sigma_eps = 7 m
 them diverse but leaves the prior far from the posterior (prior samples decode 4x worse
 than the posterior mean). Measured at equal compute, a warm-up from 1e-3 to beta = 1
 samples best: 0.6x the error of beta = 1e-3 and 19x the distinct solutions of beta = 1 from
-the start; the paper experiments train that way (docs/results/ggik_training.md).
+the start; the paper experiments train that way (plugins/ggik/docs/training.md).
 
 The KL between a Gaussian and a mixture has no closed form, so it is a Monte Carlo estimate
 over ``kl_samples`` posterior draws (the authors' code uses 128). Only the distribution
 heads' log-densities are evaluated per draw, and the mixture's as one batched matmul per
 node (:meth:`MixturePrior.log_prob`), so 128 draws cost 6 % more time than 16 per training
-step (``benchmarks/ggik_training.py --kl-samples``). ``beta_start`` and ``beta_warmup_steps``
-ramp beta log-linearly from a small value up to ``beta`` (a KL warm-up), so a run can end at
-beta = 1, the true ELBO, without collapsing the posterior at the start.
+step (``plugins/ggik/benchmarks/training.py --kl-samples``). ``beta_start`` and
+``beta_warmup_steps`` ramp beta log-linearly from a small value up to ``beta`` (a KL warm-up),
+so a run can end at beta = 1, the true ELBO, without collapsing the posterior at the start.
 
 Validation reports what inference uses: ``val/prior_point_err`` is the mean point error of
 a decoded *prior* sample (Algorithm 1 samples the prior), ``val/posterior_point_err`` that
@@ -51,7 +51,7 @@ before it when absent, so old checkpoints and the shipped weights load unchanged
   able to place a node anywhere from the first step. Measured at equal compute it lowers
   the prior-sample error by using the latent less (half the KL, less than half the
   distinct solutions) and fits the loss no faster, so the paper experiments keep ``egnn``
-  (docs/results/ggik_training.md, "Decoder output at equal compute").
+  (plugins/ggik/docs/training.md, "Decoder output at equal compute").
 
 The training batch is a mapping of dense tensors named as the fields of
 ``robossl_ggik.graph.DistanceGraph`` (see :func:`robossl_ggik.graph.graph_batch`).
@@ -122,7 +122,7 @@ def cache_sized_chunk(width: int, dtype_bytes: int = 4, l2_bytes: int | None = N
     Each EGNN layer streams several edge tensors of the MLP width through LayerNorm and
     SiLU; once one outgrows the per-core L2 cache those passes run at memory speed. Half
     the cache leaves room for the next tensor and the weights. Measured at the authors'
-    widths (MLP 128) on a 2 MiB L2 (``benchmarks/ggik_sampling.py``): against the earlier
+    widths (MLP 128) on a 2 MiB L2 (``plugins/ggik/benchmarks/sampling.py``): against the earlier
     fixed 16,384 pairs, 1.1-1.9x the sol/s on a loaded machine and 1.23x for one goal on a
     quiet one, but 0.85-0.94x for 64 goals or 1,024 samples on a quiet one.
     ``l2_bytes`` defaults to this host's per-core L2 (:func:`_l2_cache_bytes`).

@@ -53,7 +53,7 @@ def solve(
     uniform random by default: on a CPU, 4 samples per goal from the shipped Panda model cost
     8.2 ms of CPU per goal against 0.12 ms for the whole random-seed refine, and they solve
     70 % of goals within 12 iterations against 66 % for 4 random seeds
-    (docs/benchmarks/ggik_local_solver.md), so sampling only slows the refine down;
+    (plugins/ggik/docs/benchmarks/local_solver.md), so sampling only slows the refine down;
     ``seeds="ggik"`` starts from the model's samples all the same.
 
     Args:

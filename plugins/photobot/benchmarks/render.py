@@ -3,13 +3,13 @@
 ``Studio.view`` renders three passes from the arm camera (RGB, depth, segmentation) and maps
 geoms to segment ids; the baseline is one plain ``mujoco.Renderer`` RGB render of the same
 compiled model and camera in the same run, so the overhead of the view over MuJoCo itself
-reads directly. Best of ``--repeats`` after a warm-up (see ``timing.best_time``); the
+reads directly. Best of ``--repeats`` after a warm-up (see ``robossl.benchmarking.best_time``); the
 ``move`` row is one ``move_camera`` (``robossl_robots.reach.reachable_configuration``:
 random-seed restarts of the batched local solver, then joint-limit and collision checks),
 timed after a first move has warmed it up.
 
-    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/photobot_render.py
-    MUJOCO_GL=egl .venv/bin/python benchmarks/photobot_render.py --sizes 128,480 --repeats 20
+  MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python plugins/photobot/benchmarks/render.py
+  MUJOCO_GL=egl .venv/bin/python plugins/photobot/benchmarks/render.py --sizes 128,480 --repeats 20
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
-from timing import best_time  # noqa: E402
 
+from robossl.benchmarking import best_time  # noqa: E402
 from robossl_photobot import camera as cam  # noqa: E402
 from robossl_photobot.studio import SCENE_CENTRE, make_studio  # noqa: E402
 

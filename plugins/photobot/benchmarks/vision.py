@@ -5,23 +5,18 @@ peak the ViT can hope for): descriptor extraction ms per 224 px image (tiny ViT 
 ViT-S/8, random weights, stride 4: a 55 x 55 grid) with its fraction of that peak,
 DINO and SIFT correspondence ms per pair, and PnP ms per solve for each estimator.
 
-    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/photobot_vision.py
+    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python plugins/photobot/benchmarks/vision.py
 """
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).parent))
-from timing import best_time  # noqa: E402
-
-from robossl_photobot.correspondences import DinoMatcher, SiftMatcher  # noqa: E402
-from robossl_photobot.pnp import solve_view  # noqa: E402
-from robossl_photobot.vit import build_vit  # noqa: E402
+from robossl.benchmarking import best_time
+from robossl_photobot.correspondences import DinoMatcher, SiftMatcher
+from robossl_photobot.pnp import solve_view
+from robossl_photobot.vit import build_vit
 
 
 def vit_flop(config, tokens: int) -> float:

@@ -130,7 +130,7 @@ def _jitter_colour(crops: Tensor, gen: torch.Generator, hue: float = 0.0, p: flo
     Hue turns (up to the full circle) because a studio scene's walls, table and object
     instances change colour wholesale from one scene to the next, and what stays is shape
     and layout. Off by default: within the CPU budget they leave the teacher near uniform
-    (docs/results/photobot.md, the training tries).
+    (plugins/photobot/docs/results.md, the training tries).
     """
     b = crops.shape[0]
     u = torch.rand(b, 6, generator=gen)

@@ -24,8 +24,8 @@ step does not depend on pixel values, and no demos need collecting first. ``self
 ``training_step`` returns at once without a Trainer; its cost inside one is small beside a
 step of seconds.
 
-    OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python benchmarks/pvp_bc.py [--batch 32]
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/pvp_bc.py --quick   # a smoke run, seconds
+    OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python plugins/pvp/benchmarks/bc.py [--batch 32]
+    OMP_NUM_THREADS=1 .venv/bin/python plugins/pvp/benchmarks/bc.py --quick   # a smoke run, seconds
 """
 
 from __future__ import annotations
@@ -38,11 +38,11 @@ import warnings
 
 import numpy as np
 import torch
-from timing import best_time, matmul_peak
 from torch import nn
 from torch.profiler import profile
 from torch.utils.flop_counter import FlopCounterMode
 
+from robossl.benchmarking import best_time, matmul_peak
 from robossl.evaluation import markdown_table
 from robossl_pvp.policy import ACTION_DIM, NUM_FRAMES, BCPolicy, FrameStack
 

@@ -5,7 +5,7 @@ controller at every physics step, ``env.step`` at 5 Hz with one wrist frame per 
 (b) raw ``mujoco.mj_step`` with zero torques plus ``mujoco.Renderer`` on the compiled model,
 and the ratio of their control-step throughputs (issue 10's goal: >= 0.5x raw).
 
-    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python benchmarks/pvp_sim.py [--steps 25]
+    MUJOCO_GL=egl OMP_NUM_THREADS=1 .venv/bin/python plugins/pvp/benchmarks/sim.py [--steps 25]
 """
 
 from __future__ import annotations

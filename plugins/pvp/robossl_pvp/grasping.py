@@ -15,7 +15,7 @@ must lie on the surface across its width (:meth:`AntipodalPlanner.pad_support`).
 pressed on an edge or a convex corner touches a line, which the tactile check reads as no
 area, and tactile regrasping can only move the grasp along the approach axis, so it cannot
 repair it (measured on the table setting's first, box-built bowl and cup walls: 69-85 % of
-their grasps put a pad across a seam of the wall, docs/results/pvp.md). Anything with
+their grasps put a pad across a seam of the wall, plugins/pvp/docs/results.md). Anything with
 :class:`GraspPlanner`'s ``plan`` can replace the sampler (a learned planner on the scene's
 RGB-D render, ``task.scene_rgbd``).
 

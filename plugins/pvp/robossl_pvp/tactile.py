@@ -81,7 +81,7 @@ class TactileSensor:
         changes from one step to the next (a pad on an edge or across two faces, where
         the box-box collider alternates between 8 and 12 points) that mismatch read 0 N
         on a pad that held a cup at 13 N with the fingers still to 0.01 mm, so a held
-        object counted as dropped and a grasp as empty (measured, docs/results/pvp.md).
+        object counted as dropped and a grasp as empty (measured, plugins/pvp/docs/results.md).
         ``mj_forward`` solves the constraints for the current contacts; the next step
         recomputes everything it writes, so reading changes no trajectory.
         """

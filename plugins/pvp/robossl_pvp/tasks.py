@@ -119,13 +119,13 @@ class PadContact:
     at 2.3-3.8 deg/s about the pads' axis (a retrieval turned it 9-15 deg, ending episodes
     misplaced); at 0.05 it turns 0.1-1.4 deg/s on the same seeds, while a shallow grasp
     still slips out, a stiff grasp still preloads the plate and the tactile areas are
-    unchanged (docs/results/pvp.md). It stands for the larger, softer patch of the
+    unchanged (plugins/pvp/docs/results.md). It stands for the larger, softer patch of the
     dissertation's gel pads; the box pads here are 16 x 8 mm. Damping of the friction rows
     (``solreffriction``) does nothing under the pyramidal cone, and stiffer ``solimp`` or
     ``solref`` help the turn less (measured). A held plate still slides ~5 mm along the pads over a
     retrieval; a stiffer ``solimp`` (0.95/0.99 or 0.99/0.999) cuts that to 2-3 mm but also
     removes the stiff-grasp preload of section 5.4.1 (0.5 mm instead of 6.7), so it is not
-    used (measured, docs/results/pvp.md).
+    used (measured, plugins/pvp/docs/results.md).
 
     Attributes:
         condim: contact dimensionality (3: no torsion, 4: torsional, 6: also rolling).

@@ -55,11 +55,11 @@ class LocalSolution(NamedTuple):
 ROT_WEIGHT = 0.2
 
 #: The default waves of :func:`solve_restarts`, ``(seeds per goal, iterations per seed)``.
-#: Random Panda seeds that converge at all mostly do so fast (benchmarks/ggik_local_solver.py,
-#: "all polished" row: median 9 iterations, 3 in 4 within 23), while fewer than half converge
-#: within 100: many short tries first, long ones only for the goals left, cost less than
-#: running 32 seeds side by side until the first converges (0.13 against 0.26 CPU ms per
-#: goal there), at the same success.
+#: Random Panda seeds that converge at all mostly do so fast
+#: (plugins/ggik/benchmarks/local_solver.py, "all polished" row: median 9 iterations, 3 in 4
+#: within 23), while fewer than half converge within 100: many short tries first, long ones
+#: only for the goals left, cost less than running 32 seeds side by side until the first
+#: converges (0.13 against 0.26 CPU ms per goal there), at the same success.
 WAVES: tuple[tuple[int, int], ...] = ((8, 12), (32, 12), (128, 100))
 
 

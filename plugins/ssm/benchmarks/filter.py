@@ -4,7 +4,7 @@
 per sequence (batch of one), which is how a per-sequence implementation spends its time. Both
 see the same time-varying systems; the script checks they agree before timing.
 
-    .venv/bin/python benchmarks/ssm_filter.py [--sequences 64] [--steps 32] [--threads 1]
+    .venv/bin/python plugins/ssm/benchmarks/filter.py [--sequences 64] [--steps 32] [--threads 1]
 
 On a shared 2-core machine two intra-op threads made these tiny batched matmuls ~20x slower
 (each op waits for a descheduled thread), hence one thread by default.
@@ -15,8 +15,8 @@ from __future__ import annotations
 import argparse
 
 import torch
-from timing import best_time
 
+from robossl.benchmarking import best_time
 from robossl_ssm.lgssm import filter_smooth
 
 

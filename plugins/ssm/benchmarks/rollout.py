@@ -7,7 +7,7 @@ same with worker processes (wall clock including the workers' start-up). Collect
 beat (1) per process, so (2)/(1) is the overhead and (3)/(1) the parallel gain (bounded by
 the free cores).
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/ssm_rollout.py [--episodes 8] [--length 16]
+    MUJOCO_GL=egl .venv/bin/python plugins/ssm/benchmarks/rollout.py [--episodes 8] [--length 16]
 """
 
 from __future__ import annotations

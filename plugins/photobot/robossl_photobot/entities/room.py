@@ -4,7 +4,7 @@ The room is closed on the sides the camera can face, so every pixel hits a surfa
 depth is defined everywhere a real RGB-D camera would see something. Floor and wall
 materials vary per scene like the objects'. No light casts shadows: under software EGL
 (this machine) a shadow map tripled the frame time (108 against 32 ms at 64 x 85 px,
-``benchmarks/photobot_render.py``).
+``plugins/photobot/benchmarks/render.py``).
 """
 
 from __future__ import annotations

@@ -173,7 +173,7 @@ def _ring(obj: PvpObject, radius, height, wall, mass, friction, segments) -> Non
     faces' centres lie at ``2 pi k / segments``), outer corners at ``radius``, inner ones at
     ``radius - wall``. Overlapping boxes (the earlier walls) stuck each box's corner 1.1-1.3
     mm out past its neighbour's face, where the outer pad of most wall grasps rested on a
-    line (docs/results/pvp.md)."""
+    line (plugins/pvp/docs/results.md)."""
     bottom = 0.004
     obj._add_disc(radius, bottom / 2, bottom / 2, mass * 0.3, friction)
     step = 2 * np.pi / segments

@@ -7,7 +7,7 @@ ransac:
   k: 30
   taus: [5.0, 10.0, 50.0, 200.0]   # px at the dissertation's 640 px width
   magsac_max_px: 50.0
-  scale_thresholds: true           # x width / 640 (docs/results/photobot.md: why)
+  scale_thresholds: true           # x width / 640 (plugins/photobot/docs/results.md: why)
   study:                           # the pairs and their matcher (PairStudy)
     num_pairs: 4
     matcher: oracle                # oracle | sift | dino

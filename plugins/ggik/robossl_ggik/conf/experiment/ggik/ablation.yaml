@@ -21,7 +21,7 @@ dataset:
 
 # The EGNN at the authors' architecture (their train.sh): nodes and messages 64 wide, MLPs
 # with hidden layers of 128, 5 layers, node types as section 4.3.3; each baseline is matched
-# to its parameter count (docs/results/ggik_training.md).
+# to its parameter count (plugins/ggik/docs/training.md).
 model:
   backbone: egnn
   match_parameters: true

@@ -2,7 +2,7 @@
 # Which decoder output trains faster (issue "Chapters 3-4 fidelity", item 3): one Panda model
 # per output step at equal compute, from scratch, with the settled objective (KL warm-up to
 # beta = 1, a many-draw KL, checkpoints chosen by the error of decoded prior samples) and
-# section 4.3.3's node types. Run it once per output step (docs/results/ggik_training.md,
+# section 4.3.3's node types. Run it once per output step (plugins/ggik/docs/training.md,
 # "Decoder output at equal compute"):
 #   robossl experiment=ggik/decoder_output model.output=egnn
 #   robossl experiment=ggik/decoder_output model.output=egnn model.coord_gain=1

@@ -17,7 +17,7 @@ dataset:
   batch_size: 128
 
 # The authors' architecture (their train.sh): nodes and messages 64 wide, MLPs with hidden
-# layers of 128, 5 layers; node types as section 4.3.3 (docs/results/ggik_training.md).
+# layers of 128, 5 layers; node types as section 4.3.3 (plugins/ggik/docs/training.md).
 model:
   hidden: 64
   mlp_hidden: 128

@@ -19,8 +19,8 @@ trainer:
   log_every_n_steps: 50
 
 # The authors' architecture (their train.sh): nodes and messages 64 wide, MLPs with hidden
-# layers of 128, 5 layers; node types as section 4.3.3 (docs/results/ggik_training.md).
-# The objective measured to sample best at equal compute (docs/results/ggik_training.md,
+# layers of 128, 5 layers; node types as section 4.3.3 (plugins/ggik/docs/training.md).
+# The objective measured to sample best at equal compute (plugins/ggik/docs/training.md,
 # "Objective at equal compute"): a KL warm-up to beta = 1 over the first 5 epochs, the
 # authors' 128-draw Monte Carlo KL, checkpoints chosen by the error of prior samples.
 model:
@@ -28,7 +28,7 @@ model:
   mlp_hidden: 128
   num_layers: 5
   node_types: dissertation
-  output: egnn               # the decoder-output ablation's choice (ggik_training.md)
+  output: egnn               # the decoder-output ablation's choice (plugins/ggik/docs/training.md)
   coord_gain: 1.0e-3
   beta: 1.0
   beta_start: 1.0e-3

@@ -4,7 +4,7 @@
 # checkpoints chosen by the prior-sample error) trained for two hours of one CPU thread,
 # started from the shipped Panda model of the same architecture. That model is past its KL
 # warm-up, so beta is 1 from the first step. Resumable: rerun with `ckpt=last` in the same
-# run dir and `max_time` keeps counting the total (docs/results/ggik_training.md).
+# run dir and `max_time` keeps counting the total (plugins/ggik/docs/training.md).
 #   OMP_NUM_THREADS=1 nice -n 10 robossl experiment=ggik/multi_robot_cpu hydra.run.dir=outputs/ggik_train/multi_robot_cpu
 defaults:
   - ggik/multi_robot

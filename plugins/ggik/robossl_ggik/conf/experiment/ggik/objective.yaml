@@ -2,7 +2,7 @@
 # Which training objective samples best (issue "Chapters 3-4 fidelity", item 1): one Panda
 # model per objective at equal compute (the same optimiser steps, from scratch), checkpoints
 # chosen by the error of decoded prior samples, the quantity Algorithm 1 uses. Run it once
-# per objective (docs/results/ggik_training.md, "Objective at equal compute"):
+# per objective (plugins/ggik/docs/training.md, "Objective at equal compute"):
 #   robossl experiment=ggik/objective model.beta=1e-3
 #   robossl experiment=ggik/objective model.beta=1 model.beta_start=1e-3 model.beta_warmup_steps=800
 #   robossl experiment=ggik/objective model.beta=1

@@ -3,7 +3,7 @@
 # experiment ggik/panda (the authors' widths, section 4.3.3's node types, the KL warm-up to
 # beta = 1 with checkpoints chosen by the prior-sample error) trained for two hours of one
 # CPU thread. Resumable: rerun with `ckpt=last` in the same run dir and `max_time` keeps
-# counting the total (docs/results/ggik_training.md, "The two-hour Panda model").
+# counting the total (plugins/ggik/docs/training.md, "The two-hour Panda model").
 #   OMP_NUM_THREADS=1 nice -n 10 robossl experiment=ggik/panda_cpu hydra.run.dir=outputs/ggik_train/panda_cpu
 defaults:
   - ggik/panda

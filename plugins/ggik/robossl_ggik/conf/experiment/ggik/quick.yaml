@@ -2,7 +2,7 @@
 # GGIK on the Panda in a few CPU minutes: a small EGNN CVAE on 20k problems. Still clearly
 # learning: sampled solutions land closer to the goal than random configurations, and the
 # refinement table compares local-solver runs seeded by them and at random (Table 4.4).
-# Measured figures and the beta trade-off: docs/results/ggik_training.md.
+# Measured figures and the beta trade-off: plugins/ggik/docs/training.md.
 #   robossl experiment=ggik/quick
 defaults:
   - override /dataset: ggik_ik_problems

@@ -19,7 +19,7 @@ dataset:
   num_train: 1000        # unused without training; the evaluators read the held-out split
   num_val: 1000
 
-model:                   # the shipped Panda network (docs/results/ggik_training.md): the authors' widths
+model:                   # the shipped Panda network (plugins/ggik/docs/training.md): the authors' widths
   pretrained: panda
   hidden: 64
   mlp_hidden: 128

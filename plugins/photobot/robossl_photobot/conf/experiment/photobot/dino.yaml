@@ -1,6 +1,6 @@
 # @package _global_
 # DINO-train the tiny ViT/8 on 600 studio renders at the evaluation resolution, 96 x 128 px:
-# the recipe of docs/results/photobot.md's try F (700 steps of 16, lr 2e-4, no hue jitter),
+# the recipe of plugins/photobot/docs/results.md's try F (700 steps of 16, lr 2e-4, no hue jitter),
 # about 3.5 CPU min of training after the renders (20 min wall once, then cached). The result
 # is checkpoints/last.ckpt, read by the correspondence evaluators' dino_weights=<path>.
 #   robossl experiment=photobot/dino [model.hue=1.0 model.teacher_temp=0.02 ...]

@@ -2,7 +2,7 @@
 # Chapter 5 in a few CPU minutes: the robot collects a handful of placing demonstrations by
 # PvP at 64x64, a small BC policy (ResNet18 at width 16) trains on them for a few epochs, then
 # places grasped plates from clearance poses and the collection cycle runs a small CCG x TR
-# ablation. Sized to finish, not to place well: docs/results/pvp.md has the measured numbers.
+# ablation. Sized to finish, not to place well: plugins/pvp/docs/results.md has the measured numbers.
 #   robossl experiment=pvp/quick
 defaults:
   - override /simulator: pvp_dish_rack

@@ -22,7 +22,7 @@ model:
   dim_z: 16
   # Both scales bring the windows to order one, as the authors' 1/100 did for their sensor
   # (tens to hundreds of N). Ours: tip position / velocity std 0.04-0.05 (m, m/s), contact
-  # forces std 0.6 N, 99th percentile 2 N (docs/results/ssm.md, section 4).
+  # forces std 0.6 N, 99th percentile 2 N (plugins/ssm/docs/results.md, section 4).
   proprio_scale: 10.0
   force_torque_scale: 0.3
 
