@@ -46,6 +46,7 @@ __all__ = [
     "checksum_path",
     "load_weights",
     "read_checkpoint",
+    "read_verified",
     "use_checksummed_io",
     "write_checkpoint",
 ]
@@ -208,7 +209,7 @@ class ChecksummedCheckpointIO(TorchCheckpointIO):
         resume, self._resume = self._resume, None
         if resume is not None and resume.path == Path(path):
             return resume.take()
-        return read_checkpoint(path)
+        return read_verified(path)
 
     def remove_checkpoint(self, path: Any) -> None:
         """Delete a checkpoint and its checksum file."""
@@ -281,6 +282,21 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
         ConfigError: the file is missing, has no (or an unreadable) checksum file, does not
             match its checksum, or is not a checkpoint; one paragraph saying what to do.
     """
+    checkpoint = read_verified(path)
+    if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:
+        raise ConfigError(_unreadable(Path(path), ValueError("it holds no 'state_dict'")))
+    return checkpoint
+
+
+def read_verified(path: str | Path) -> Any:
+    """Whatever ``torch.save`` wrote to ``path`` (tensors only), verified against its sidecar.
+
+    :func:`read_checkpoint` for files that are not whole checkpoints: the bare state dict
+    Lightning's spawn strategies pass from the training processes back to the main one.
+
+    Raises:
+        ConfigError: as :func:`read_checkpoint`, but any contents are accepted.
+    """
     import torch
 
     path = Path(path)
@@ -298,8 +314,6 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
         raise
     except Exception as exc:  # whatever the unpickler meets in a foreign file is one error
         raise ConfigError(_unreadable(path, exc)) from exc
-    if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:
-        raise ConfigError(_unreadable(path, ValueError("it holds no 'state_dict'")))
     return checkpoint
 
 

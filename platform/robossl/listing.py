@@ -98,6 +98,8 @@ def library_rows(check: bool = False) -> list[dict[str, str]]:
 
 def naming_problems(kind: str | None = None) -> list[str]:
     """One line per entry point not named ``<plugin>.<name>`` (metadata alone)."""
+    if kind == LIBRARY:  # a library has no entry points to name
+        return []
     problems = (registry.naming_problem(spec) for spec in registry.list_plugins(kind))
     return [line for line in problems if line]
 

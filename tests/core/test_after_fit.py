@@ -9,7 +9,7 @@ import torch
 from torch.utils.data import DataLoader, TensorDataset
 
 from robossl.after_fit import MeasuresAfterFit, measure_after_fit
-from robossl.checkpoints import BestCheckpoint, LatestCheckpoint, read_checkpoint
+from robossl.checkpoints import BestCheckpoint, LatestCheckpoint, checksum_path, read_checkpoint
 
 
 class Regressor(L.LightningModule):
@@ -96,6 +96,7 @@ def test_same_weights_are_measured_once_and_other_ranks_write_nothing(trained, t
     model, data, best, _ = trained
     copy = tmp_path / "copy.ckpt"
     copy.write_bytes(best.read_bytes())
+    checksum_path(copy).write_text(checksum_path(best).read_text().replace("best", "copy"))
     before = copy.read_bytes()
     measure_after_fit(model, data, [best, copy], best, write=False)
     assert model.measured == 1 and copy.read_bytes() == before

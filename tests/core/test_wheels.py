@@ -123,7 +123,9 @@ def assert_shipped_panda_model_beats_random(m: dict[str, float]) -> None:
 def test_installed_wheels_run_each_chapter_from_outside_the_repo(fresh_python, tmp_path):
     where = robossl(fresh_python, tmp_path, "plugins", "check").stdout
     assert "robossl-ggik" in where and "robossl-ssm" in where and "broken" not in where
-    assert any(ln.startswith("library") and "robossl-robots" in ln for ln in where.splitlines())
+    listed = robossl(fresh_python, tmp_path, "plugins", "list", "--json", "--kind", "library")
+    libraries = {(row["kind"], row["distribution"]) for row in json.loads(listed.stdout)}
+    assert ("library", "robossl-robots") in libraries  # the table may cut names to fit
     origin = run(
         str(fresh_python),
         "-c",
