@@ -9,7 +9,7 @@ import pytest
 from robossl.errors import ConfigError
 from robossl.validation import check_kwargs
 from robossl_pvp.collection import CAUSES, CollectionConfig
-from robossl_pvp.evaluators.collection import (
+from robossl_pvp.evaluators.collection_ablation import (
     SETTINGS,
     CollectionAblation,
     ablation_row,

@@ -18,7 +18,7 @@ from robossl.sim import SimulatorSpec
 from robossl.validation import check_kwargs
 from robossl_ssm.dataset import RolloutDataModule, batches
 from robossl_ssm.evaluators.latent_map import LatentMap, angle_indices, linear_r2, probe_targets
-from robossl_ssm.evaluators.mpc import MPCTracking, alternating_steps
+from robossl_ssm.evaluators.mpc_tracking import MPCTracking, alternating_steps
 from robossl_ssm.evaluators.prediction import Prediction
 from robossl_ssm.evaluators.regression import Regression, fit_predict
 from robossl_ssm.multimodal import MultimodalSSM
