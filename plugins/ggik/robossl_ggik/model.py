@@ -62,13 +62,11 @@ The training batch is a mapping of dense tensors named as the fields of
 
 from __future__ import annotations
 
-import functools
 import inspect
 import math
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Literal
 
 import lightning as L
@@ -84,6 +82,7 @@ from robossl.validation import (
 )
 from robossl_ggik.backbones import Backbone, build_backbone, matched_hidden
 from robossl_ggik.checkpoints import Shipped, read_shipped
+from robossl_ggik.chunking import cache_sized_chunk
 from robossl_ggik.egnn import mlp
 from robossl_ggik.graph import authors_node_type
 
@@ -114,36 +113,6 @@ def warmup_beta(step: int, beta: float, start: float | None, steps: int) -> floa
         return beta
     t = min(1.0, step / steps)
     return math.exp(math.log(start) + t * (math.log(beta) - math.log(start)))
-
-
-def cache_sized_chunk(width: int, dtype_bytes: int = 4, l2_bytes: int | None = None) -> int:
-    """Node pairs per decoder chunk on a CPU: one ``(pairs, width)`` tensor in half of L2.
-
-    Each EGNN layer streams several edge tensors of the MLP width through LayerNorm and
-    SiLU; once one outgrows the per-core L2 cache those passes run at memory speed. Half
-    the cache leaves room for the next tensor and the weights. Measured at the authors'
-    widths (MLP 128) on a 2 MiB L2 (``plugins/ggik/benchmarks/sampling.py``): against the earlier
-    fixed 16,384 pairs, 1.1-1.9x the sol/s on a loaded machine and 1.23x for one goal on a
-    quiet one, but 0.85-0.94x for 64 goals or 1,024 samples on a quiet one.
-    ``l2_bytes`` defaults to this host's per-core L2 (:func:`_l2_cache_bytes`).
-    """
-    l2 = _l2_cache_bytes() if l2_bytes is None else l2_bytes
-    return max(1, l2 // 2 // (width * dtype_bytes))
-
-
-@functools.cache
-def _l2_cache_bytes(sysfs: Path = Path("/sys/devices/system/cpu/cpu0/cache")) -> int:
-    """Per-core L2 size from Linux sysfs; 1 MiB where it cannot be read (other OSes)."""
-    units = {"K": 1 << 10, "M": 1 << 20}
-    for index in sorted(sysfs.glob("index*")):
-        try:
-            if (index / "level").read_text().strip() != "2":
-                continue
-            size = (index / "size").read_text().strip()  # e.g. "2048K"
-            return int(size.rstrip("KM")) * units.get(size[-1:], 1)
-        except (OSError, ValueError):
-            continue
-    return 1 << 20
 
 
 @contextmanager

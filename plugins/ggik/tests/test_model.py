@@ -12,15 +12,9 @@ from robossl.errors import ConfigError
 from robossl_ggik import graph as gr
 from robossl_ggik.backbones import BACKBONES, build_backbone, count_parameters, matched_hidden
 from robossl_ggik.checkpoints import load_model, read_shipped, save_shipped
+from robossl_ggik.chunking import cache_sized_chunk, l2_cache_bytes
 from robossl_ggik.dataset import IKProblems
-from robossl_ggik.model import (
-    GGIK,
-    MixturePrior,
-    _l2_cache_bytes,
-    cache_sized_chunk,
-    saved_architecture,
-    warmup_beta,
-)
+from robossl_ggik.model import GGIK, MixturePrior, saved_architecture, warmup_beta
 
 
 @pytest.fixture(scope="module")
@@ -239,16 +233,16 @@ def _write_sysfs_caches(root, *caches: tuple[str, str]):
 def test_l2_size_is_read_from_sysfs_and_defaults_to_1_mib(tmp_path):
     # Written trees, not this host's: its L2 may be 512 KiB, 2 MiB or unreadable.
     l1_l2 = _write_sysfs_caches(tmp_path / "a", ("1", "48K"), ("1", "64K"), ("2", "2048K"))
-    assert _l2_cache_bytes(l1_l2) == 2 << 20
+    assert l2_cache_bytes(l1_l2) == 2 << 20
     small = _write_sysfs_caches(tmp_path / "b", ("1", "32K"), ("2", "512K"), ("3", "32768K"))
-    assert _l2_cache_bytes(small) == 512 << 10
+    assert l2_cache_bytes(small) == 512 << 10
     in_mib = _write_sysfs_caches(tmp_path / "c", ("1", "32K"), ("2", "1M"))
-    assert _l2_cache_bytes(in_mib) == 1 << 20
+    assert l2_cache_bytes(in_mib) == 1 << 20
     garbled_then_good = _write_sysfs_caches(tmp_path / "d", ("2", "lots"), ("2", "256K"))
-    assert _l2_cache_bytes(garbled_then_good) == 256 << 10
+    assert l2_cache_bytes(garbled_then_good) == 256 << 10
     no_l2 = _write_sysfs_caches(tmp_path / "e", ("1", "32K"), ("3", "8192K"))
-    assert _l2_cache_bytes(no_l2) == 1 << 20
-    assert _l2_cache_bytes(tmp_path / "absent") == 1 << 20
+    assert l2_cache_bytes(no_l2) == 1 << 20
+    assert l2_cache_bytes(tmp_path / "absent") == 1 << 20
 
 
 def test_cache_sized_chunk_fills_half_of_l2_with_one_edge_tensor():
@@ -257,7 +251,7 @@ def test_cache_sized_chunk_fills_half_of_l2_with_one_edge_tensor():
     assert cache_sized_chunk(64, dtype_bytes=8, l2_bytes=512 << 10) == 512
     assert cache_sized_chunk(1 << 20, l2_bytes=512 << 10) == 1  # never zero pairs
     # Unset, it is the same rule on this host's L2, whatever size that is.
-    assert cache_sized_chunk(128) == cache_sized_chunk(128, l2_bytes=_l2_cache_bytes())
+    assert cache_sized_chunk(128) == cache_sized_chunk(128, l2_bytes=l2_cache_bytes())
 
 
 def test_mixture_log_prob_rejects_z_that_only_broadcasts():
