@@ -19,6 +19,8 @@ frame of the training set, by :meth:`StructuredSSM.after_fit`: the runner's afte
 the ``reference_error`` buffer in that checkpoint, so the weights a run evaluates carry their
 own value. We follow the dissertation (precision times alpha); the authors' released code instead
 multiplied the covariance by ``10 log(1 + L_t / Lbar)``.
+
+Stepping the filter one control at a time, for the MPC, is :mod:`robossl_ssm.stepping`.
 """
 
 from __future__ import annotations
@@ -47,23 +49,11 @@ from robossl_ssm.networks import (
     check_image_batch,
     sanitize_frames,
 )
+from robossl_ssm.stepping import Belief, BeliefStepping
 
-__all__ = ["Belief", "StructuredInference", "StructuredSSM"]
+__all__ = ["StructuredInference", "StructuredSSM"]
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class Belief:
-    """The filter's state after a frame: ``p(z_t | x_{<=t}, u_{<t})`` and the GRU state.
-
-    ``hidden`` has not yet read ``(z_t, u_t)``: the next control is still free (the MPC
-    chooses it), so :meth:`StructuredSSM.advance` feeds it in.
-    """
-
-    mean: Tensor
-    cov: Tensor
-    hidden: Tensor
 
 
 @dataclass(frozen=True)
@@ -93,7 +83,7 @@ class StructuredInference:
     belief: Belief
 
 
-class StructuredSSM(L.LightningModule, LatentSSM):
+class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
     """Structured SLV model: conv VAE around an RNN-weighted LGSSM with Kalman/RTS inference.
 
     Args:
@@ -336,46 +326,10 @@ class StructuredSSM(L.LightningModule, LatentSSM):
         return LatentRollout(self.reconstruct(a_pred), inf.result.filtered_mean, predicted)
 
     @torch.no_grad()
-    def start_belief(
-        self, images: Tensor, actions: Tensor, heteroscedastic: bool | None = None
-    ) -> Belief:
-        """Filter a window of ``T`` frames with the ``T-1`` controls between them."""
-        return self.infer(images, actions, heteroscedastic).belief
-
-    @torch.no_grad()
-    def advance(
-        self, belief: Belief, action: Tensor, image: Tensor, heteroscedastic: bool | None = None
-    ) -> Belief:
-        """Apply control ``u_t`` and the next frame ``x_{t+1}`` ``(N, C, 64, 64)``."""
-        step = self.dynamics(belief.mean, action, belief.hidden)
-        mean, cov = self._predict(step, belief.mean, belief.cov, action)
-        a, _, _, R, observed = self._measure(image[:, None], heteroscedastic)
-        mean, cov, _ = self._update(a[:, 0], step.C, R[:, 0], observed[:, 0], mean, cov)
-        return Belief(mean, cov, step.hidden)
-
-    @torch.no_grad()
     def frame_weights(self, images: Tensor) -> Tensor:
         """The eq. 3.20 weights ``alpha (N, T)`` of frames ``(N, T, C, 64, 64)``, whatever the
         configured weighting (for diagnostics: what the heteroscedastic filter would do)."""
         return self._measure(images, True)[2]
-
-    @torch.no_grad()
-    def linearize_plan(self, belief: Belief, plan: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-        """Roll the GRU along a plan ``(N, H, m)``: local ``A, B`` and the mean states.
-
-        Returns:
-            ``A (N, H, n, n)``, ``B (N, H, n, m)``, ``z (N, H+1, n)`` with ``z[:, 0]`` the belief.
-        """
-        z, hidden = belief.mean, belief.hidden
-        As, Bs, zs = [], [], [z]
-        for j in range(plan.shape[1]):
-            step = self.dynamics(z, plan[:, j], hidden)
-            z = matvec(step.A, z) + matvec(step.B, plan[:, j])
-            hidden = step.hidden
-            As.append(step.A)
-            Bs.append(step.B)
-            zs.append(z)
-        return torch.stack(As, 1), torch.stack(Bs, 1), torch.stack(zs, 1)
 
     # ----------------------------------------------------------------- training
     def elbo(self, images: Tensor, actions: Tensor) -> dict[str, Tensor]:

@@ -6,7 +6,8 @@ import torch
 
 from robossl.errors import ConfigError
 from robossl_ssm.mpc import LatentMPC
-from robossl_ssm.structured import Belief, StructuredSSM
+from robossl_ssm.stepping import Belief
+from robossl_ssm.structured import StructuredSSM
 
 
 class LinearSystem:
