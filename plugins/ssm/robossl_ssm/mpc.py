@@ -4,10 +4,16 @@
     s.t.   z_{t+1} = A_t z_t + B_t u_t,  z_1 = z_init,  |u_t| <= u_max
 
 The local matrices depend on the states through the GRU (eq. 3.12), so the problem is solved as
-a sequence of convex QPs: roll the GRU along the previous plan to get ``A_t, B_t``, solve the QP
+a sequence of convex QPs: roll the GRU along the current plan to get ``A_t, B_t``, solve the QP
 with CVXPY, and repeat until the plan stops changing. The first control is applied, and the
 shifted plan warm-starts the next step. The QP is built once with CVXPY parameters (it is DPP),
 so each iteration only re-solves.
+
+The QP's solution is optimal for the linearisation, not for the model: far from the current
+plan the local matrices change and the promised cost is not delivered. So each QP step is
+taken only as far as the full model confirms it (a backtracking line search on eq. 3.28's cost
+of the model's own rollout, ``line_search``); when no step along the QP's direction lowers that
+cost the planner stops there and reports the plan as stalled, not converged.
 """
 
 from __future__ import annotations
@@ -25,14 +31,20 @@ __all__ = ["LatentMPC", "PlanResult"]
 
 @dataclass(frozen=True)
 class PlanResult:
-    """A solved plan: ``controls (H, m)``, iterations used, whether it converged, cost, and
-    ``states (H+1, n)``, the latent path the last QP's linearisation predicts for it."""
+    """A solved plan: ``controls (H, m)``, iterations used, whether it converged, ``cost`` (the
+    last QP's optimum, what the linearisation promises), ``states (H+1, n)`` (the latent path
+    that linearisation predicts), ``model_cost``, eq. 3.28's cost of the plan on the model's
+    own rollout (what the model expects it to deliver; NaN where not measured), and
+    ``stalled``: the line search found no step along the last QP's direction that lowers
+    ``model_cost`` (the iteration stopped there without converging)."""
 
     controls: np.ndarray
     iterations: int
     converged: bool
     cost: float
     states: np.ndarray
+    model_cost: float = float("nan")
+    stalled: bool = False
 
 
 class LatentMPC:
@@ -47,6 +59,10 @@ class LatentMPC:
         control_weight: ``R_mpc = control_weight * I`` (I).
         max_iters: linearise-and-solve iterations per step.
         tol: convergence threshold on the largest change of any control.
+        line_search: take each QP step only as far as it lowers the model's rollout cost
+            (halving the step up to ``max_halvings`` times); False (the default, the
+            dissertation's iteration) applies the QP's plan whole.
+        max_halvings: backtracking steps of the line search.
     """
 
     def __init__(
@@ -59,6 +75,8 @@ class LatentMPC:
         control_weight: float = 1.0,
         max_iters: int = 10,
         tol: float = 1e-3,
+        line_search: bool = False,
+        max_halvings: int = 4,
     ):
         if horizon < 1 or max_iters < 1:
             raise ConfigError(f"mpc horizon and max_iters must be >= 1, got {horizon}, {max_iters}")
@@ -69,6 +87,8 @@ class LatentMPC:
             )
         self.horizon, self.dim_u, self.max_iters, self.tol = horizon, dim_u, max_iters, tol
         self.u_max = u_max
+        self.state_weight, self.control_weight = state_weight, control_weight
+        self.line_search, self.max_halvings = line_search, max_halvings
         self._A = [cp.Parameter((dim_z, dim_z)) for _ in range(horizon)]
         self._B = [cp.Parameter((dim_z, dim_u)) for _ in range(horizon)]
         self._z0, self._goal = cp.Parameter(dim_z), cp.Parameter(dim_z)
@@ -97,25 +117,59 @@ class LatentMPC:
         """
         plan = np.zeros((self.horizon, self.dim_u)) if initial is None else np.array(initial)
         states = np.full((self.horizon + 1, self._z.shape[1]), np.nan)
+        goal_np = goal.double().cpu().numpy().reshape(-1)
         self._z0.value = belief.mean[0].double().cpu().numpy()
-        self._goal.value = goal.double().cpu().numpy().reshape(-1)
-        converged, it = False, 0
+        self._goal.value = goal_np
+        A, B, path = self._linearize(model, belief, plan)
+        current = self._rollout_cost(path, plan, goal_np)
+        converged, stalled, it = False, False, 0
         for it in range(1, self.max_iters + 1):  # noqa: B007
-            tensor = torch.as_tensor(plan, dtype=belief.mean.dtype)[None]
-            A, B, _ = model.linearize_plan(belief, tensor)
             for t in range(self.horizon):
-                self._A[t].value = A[0, t].double().cpu().numpy()
-                self._B[t].value = B[0, t].double().cpu().numpy()
+                self._A[t].value = A[t]
+                self._B[t].value = B[t]
             self._problem.solve(warm_start=True)
             if self._u.value is None:  # solver failure: keep the last feasible plan
                 break
-            new, states = np.asarray(self._u.value), np.asarray(self._z.value)
-            change = float(np.abs(new - plan).max())
-            plan = new
-            if change < self.tol:
+            proposal, states = np.asarray(self._u.value), np.asarray(self._z.value)
+            if float(np.abs(proposal - plan).max()) < self.tol:  # the QP agrees with the plan
                 converged = True
                 break
-        return PlanResult(plan, it, converged, float(self._problem.value or np.nan), states)
+            step = self._accepted_step(model, belief, plan, proposal, goal_np, current)
+            if step is None:  # no step along the QP's direction lowers the model's cost
+                stalled = True
+                break
+            plan, (A, B, path), current = step
+        value = float(self._problem.value or np.nan)
+        return PlanResult(plan, it, converged, value, states, current, stalled)
+
+    def _accepted_step(self, model, belief, plan, proposal, goal, current):
+        """The plan after moving toward the QP's ``proposal``: the whole way without the line
+        search, else the longest of 1, 1/2, 1/4, ... that lowers the model's rollout cost
+        (None: none does). Returns the plan, its linearisation and its cost."""
+        scales = [1.0] if not self.line_search else [0.5**k for k in range(self.max_halvings + 1)]
+        for scale in scales:
+            candidate = plan + scale * (proposal - plan)
+            linearized = self._linearize(model, belief, candidate)
+            cost = self._rollout_cost(linearized[2], candidate, goal)
+            if not self.line_search or cost < current or np.isnan(current):
+                return candidate, linearized, cost
+        return None
+
+    @staticmethod
+    def _linearize(model, belief, plan: np.ndarray):
+        """``A (H, n, n)``, ``B (H, n, m)`` along ``plan`` and the model's path ``(H+1, n)``
+        (None where the model gives no path)."""
+        tensor = torch.as_tensor(plan, dtype=belief.mean.dtype)[None]
+        A, B, z = model.linearize_plan(belief, tensor)
+        path = None if z is None else z[0].double().cpu().numpy()
+        return A[0].double().cpu().numpy(), B[0].double().cpu().numpy(), path
+
+    def _rollout_cost(self, path: np.ndarray | None, plan: np.ndarray, goal: np.ndarray) -> float:
+        """Eq. 3.28's cost of ``plan`` on the model's own latent path (NaN without one)."""
+        if path is None:
+            return float("nan")
+        state = self.state_weight * float(((path[1:] - goal) ** 2).sum())
+        return state + self.control_weight * float((plan**2).sum())
 
     @staticmethod
     def shift(plan: np.ndarray) -> np.ndarray:

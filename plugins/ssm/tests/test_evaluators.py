@@ -273,6 +273,22 @@ def _reacher_mpc(tmp_path, simulator=None, **options):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("options", [{"line_search": True}, {"planner": "cem", "cem_samples": 16}])
+def test_mpc_planner_options_run_on_the_reacher(tmp_path, options):
+    """The line-searched QP iteration and the cross-entropy planner drive the same episodes and
+    record whether each step's plan settled."""
+    ctx, ev = _reacher_mpc(tmp_path, steps=3, horizon=3, settings=[[0, 0]], repeats=1, **options)
+    metrics = ev(ctx)
+    for w in ("heteroscedastic", "homoscedastic"):
+        assert 0.0 <= metrics[f"{w}/No0_D0/converged"] <= 1.0
+        assert 0.0 <= metrics[f"{w}/No0_D0/stalled"] <= 1.0
+        assert metrics[f"{w}/No0_D0/qp_goal_dist"] > 0.0
+        assert metrics[f"{w}/No0_D0/cost"] > 0.0
+    if "planner" in options:
+        assert metrics["homoscedastic/No0_D0/stalled"] == 0.0  # no line search to stall
+
+
+@pytest.mark.slow
 def test_mpc_on_the_reacher_goal_and_diagnostics(tmp_path):
     """Both joints reach the goal pose, the diagnostics are recorded, u = 0 is the bar."""
     ctx, ev = _reacher_mpc(tmp_path, steps=5, horizon=3, settings=[[0, 0], [1, 2]], repeats=1)

@@ -35,6 +35,8 @@ Beside the cost, every episode records why a weighting helps or not:
   when the linearise-and-solve iteration has not settled; ``converged`` is the share of steps
   where it did), ``drift_goal_dist`` the same under ``u = 0`` (where the model drifts on its
   own: the velocity reacher's true dynamics stand still).
+  ``stalled`` is the share of steps where the line search (``line_search``) found no QP step
+  that lowers the model's own rollout cost.
 - ``model_se`` / ``static_se``: the model's open-loop prediction error over the MPC horizon,
   in the image space the goal lives in. From each step's belief the model is rolled ``T``
   steps with the controls actually applied and decoded; ``model_se`` is the mean squared error
@@ -50,7 +52,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Annotated
+from typing import Annotated, Literal
 
 import matplotlib
 
@@ -76,6 +78,7 @@ from robossl.validation import (  # noqa: E402
     PositiveInt,
     Probability,
 )
+from robossl_ssm.cem import CrossEntropyMPC  # noqa: E402
 from robossl_ssm.corruptions import corrupt  # noqa: E402
 from robossl_ssm.latent import WEIGHTINGS, Weighting  # noqa: E402
 from robossl_ssm.lgssm import matvec  # noqa: E402
@@ -97,6 +100,7 @@ DIAGNOSTICS = (
     "qp_goal_dist",
     "drift_goal_dist",
     "converged",
+    "stalled",
     "saturation",
     "model_se",
     "static_se",
@@ -154,6 +158,11 @@ class MPCTracking:
         occlusion_level: area fraction of each occluding box.
         u_max: control bound (None: the simulator's action spec).
         max_iters, tol: MPC linearise-and-solve iterations and tolerance.
+        line_search: take each of eq. 3.28's QP steps only as far as it lowers the model's
+            rollout cost (:class:`~robossl_ssm.mpc.LatentMPC`); off: the plain iteration.
+        planner: ``qp``, eq. 3.28's iterated convex MPC, or ``cem``, the cross-entropy method
+            on the same model and cost (:mod:`robossl_ssm.cem`: no linearisation).
+        cem_samples: plans the cross-entropy method draws per refit.
         weightings: which weightings to compare (both by default).
     """
 
@@ -177,6 +186,9 @@ class MPCTracking:
         u_max: PositiveFloat | None = None,
         max_iters: PositiveInt = 10,
         tol: PositiveFloat = 1e-3,
+        line_search: bool = False,
+        planner: Literal["qp", "cem"] = "qp",
+        cem_samples: PositiveInt = 256,
         weightings: Annotated[Sequence[Weighting], MinLen(1)] = (
             "heteroscedastic",
             "homoscedastic",
@@ -207,6 +219,7 @@ class MPCTracking:
         self.goal_qpos, self.goal_seed = goal_qpos, goal_seed
         self.joints, self.wrap = list(joint_columns), wrap_angles
         self.level, self.u_max, self.max_iters, self.tol = occlusion_level, u_max, max_iters, tol
+        self.line_search, self.planner, self.cem_samples = line_search, planner, cem_samples
 
     # ----------------------------------------------------------------- the experiment
     def __call__(self, ctx) -> dict[str, float]:
@@ -228,15 +241,27 @@ class MPCTracking:
         )
         # A fresh controller per episode: the solver's warm start must not carry over from the
         # previous episode, or an episode (and the with/without pairing) depends on its order.
-        new_mpc = functools.partial(
-            LatentMPC,
-            model.dim_z,
-            model.action_dim,
-            self.horizon,
-            u_max,
-            max_iters=self.max_iters,
-            tol=self.tol,
-        )
+        if self.planner == "cem":
+            new_mpc = functools.partial(
+                CrossEntropyMPC,
+                model.action_dim,
+                self.horizon,
+                u_max,
+                samples=self.cem_samples,
+                elites=max(1, self.cem_samples // 8),
+                iterations=self.max_iters,
+            )
+        else:
+            new_mpc = functools.partial(
+                LatentMPC,
+                model.dim_z,
+                model.action_dim,
+                self.horizon,
+                u_max,
+                max_iters=self.max_iters,
+                tol=self.tol,
+                line_search=self.line_search,
+            )
         goal_image, q_goal = self._goal(env)
         rows, traces = [], {}
         for label, flag in self.weightings:
@@ -307,7 +332,7 @@ class MPCTracking:
         spec = env.action_spec()
         dist_start = float((belief.mean[0] - goal_z).norm())
         saturated, planned, beliefs, applied, seen = [], [], [], [], [frames[-1]]
-        drift, qp, converged = [], [], []
+        drift, qp, converged, stalled = [], [], [], []
         for k in range(self.steps):
             result = mpc.plan(model, belief, goal_z, plan)
             controls = torch.as_tensor(result.controls, dtype=belief.mean.dtype)[None]
@@ -318,6 +343,7 @@ class MPCTracking:
             qp_end = torch.as_tensor(result.states[-1], dtype=goal_z.dtype)
             qp.append(float((qp_end - goal_z).norm()))
             converged.append(float(result.converged))
+            stalled.append(float(result.stalled))
             beliefs.append(belief)
             u = np.clip(result.controls[0], spec.minimum, spec.maximum)
             applied.append(u)
@@ -354,6 +380,7 @@ class MPCTracking:
             "qp_goal_dist": _mean(qp),
             "drift_goal_dist": float(np.mean(drift)),
             "converged": float(np.mean(converged)),
+            "stalled": float(np.mean(stalled)),
             "saturation": float(np.mean(saturated)),
             **self._open_loop_errors(model, beliefs, np.stack(applied), torch.stack(seen)),
         }

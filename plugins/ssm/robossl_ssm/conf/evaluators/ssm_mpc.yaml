@@ -18,4 +18,7 @@ mpc:
   u_max: null            # null: the simulator's action bound
   max_iters: 10
   tol: 1.0e-3
+  line_search: false     # true: each QP step only as far as the model's rollout cost falls
+  planner: qp            # qp: eq. 3.28 (CVXPY) | cem: cross-entropy method, same model and cost
+  cem_samples: 256
   weightings: [heteroscedastic, homoscedastic]
