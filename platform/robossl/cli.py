@@ -19,6 +19,7 @@ SUBCOMMANDS: dict[str, str] = {
     "report": "robossl.report",
     "new-plugin": "robossl.scaffold",
     "resume": "robossl.resume",
+    "claims": "robossl.claims.cli",
 }
 
 USAGE = """\
@@ -29,6 +30,8 @@ usage: robossl [OVERRIDE ...] [-m] [--cfg job] [--info searchpath] ...   run (Hy
                                                                          sweep/run tables
        robossl new-plugin NAME [--dir D]                                 scaffold a plugin
        robossl resume RUN_DIR [OVERRIDE ...]                             continue a stopped run
+       robossl claims [--plugin P] [--markdown | --check | --write]      claims and verdicts
+       robossl claims record RUN_DIR [--claim ID]                        record a measurement
 
 Examples: robossl experiment=ggik/quick
           robossl -m experiment=ggik/quick seed=0,1,2 && robossl report outputs/multirun/<stamp>

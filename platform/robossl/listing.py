@@ -20,7 +20,7 @@ import sys
 import textwrap
 
 from robossl import configs, registry
-from robossl.errors import PluginError
+from robossl.errors import ConfigError, PluginError
 
 COLUMNS = ("kind", "name", "distribution", "version", "summary", "status")
 LIBRARY = "library"
@@ -131,6 +131,17 @@ def config_problems() -> list[str]:
     return lines
 
 
+def claims_problems() -> list[str]:
+    """One line per declared claim whose command does not compose (imports Hydra)."""
+    from robossl.claims.checks import command_problems
+    from robossl.claims.declared import installed_claims
+
+    try:
+        return command_problems(installed_claims())
+    except ConfigError as exc:
+        return [str(exc)]
+
+
 def format_table(items: list[dict[str, str]], width: int | None = None) -> str:
     """The plugins as a table at most ``width`` columns wide (default: the terminal's).
 
@@ -193,6 +204,8 @@ def main(argv: list[str]) -> int:
     check = args.command == "check" or args.check
     items = rows(getattr(args, "kind", None), check=check)
     problems = naming_problems(getattr(args, "kind", None)) + config_problems()
+    if check:
+        problems += claims_problems()
     if getattr(args, "json", False):
         print(json.dumps(items, indent=2))
         for line in problems:

@@ -32,6 +32,7 @@ GROUPS: dict[str, str] = {
     "evaluator": "robossl.evaluators",
     "config": "robossl.configs",
     "command": "robossl.commands",
+    "claims": "robossl.claims",
 }
 
 
@@ -254,6 +255,22 @@ def _contract_problem(kind: str, obj: object) -> str | None:
         return f"is {_describe(obj)}, not a package of config groups"
     elif kind == "command" and not callable(getattr(obj, "main", None)):
         return f"is {_describe(obj)}, not a module with a main(argv) function"
+    elif kind == "claims":
+        return _claims_problem(obj)
+    return None
+
+
+def _claims_problem(obj: object) -> str | None:
+    """Why ``obj`` is not a package holding a valid ``claims.yaml``, or None."""
+    if not hasattr(obj, "__path__"):
+        return f"is {_describe(obj)}, not a package holding claims.yaml"
+    from robossl.claims.declared import load_claims
+    from robossl.errors import ConfigError
+
+    try:
+        load_claims(Path(list(obj.__path__)[0]), obj.__name__)
+    except ConfigError as exc:
+        return f"holds claims that cannot be used: {exc}"
     return None
 
 

@@ -4,28 +4,47 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Mapping
-from typing import Any
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 from robossl.io import atomic_write
 from robossl.rundir import RunDir
 
+if TYPE_CHECKING:
+    from robossl.claims.rules import Outcome
 
-def write_results(rundir: RunDir, metrics: Mapping[str, float], failed: Iterable[str] = ()) -> None:
-    """``metrics.json`` (flat floats, NaN as null) and a Markdown summary of the run.
+
+def write_results(
+    rundir: RunDir,
+    metrics: Mapping[str, float],
+    failed: Iterable[str] = (),
+    claims: Sequence[tuple[str, Outcome]] = (),
+) -> None:
+    """``metrics.json`` (flat floats, NaN as null) and a Markdown summary of the run, with the
+    declared claims its metrics decide (``claims``: name and outcome).
 
     ``metrics.json`` is written last: its presence marks the run as finished.
     """
     clean = {k: (v if math.isfinite(v) else None) for k, v in sorted(metrics.items())}
-    atomic_write(rundir.results_file, _markdown(rundir, clean, list(failed)))
+    atomic_write(rundir.results_file, _markdown(rundir, clean, list(failed), claims))
     atomic_write(rundir.metrics_file, json.dumps(clean, indent=2) + "\n")
 
 
-def _markdown(rundir: RunDir, metrics: Mapping[str, Any], failed: list[str]) -> str:
+def _markdown(
+    rundir: RunDir,
+    metrics: Mapping[str, Any],
+    failed: list[str],
+    claims: Sequence[tuple[str, Outcome]],
+) -> str:
     lines = [f"# Results of {rundir.path}", ""]
     lines += ["Command:", "", "```", " ".join(["robossl", *rundir.overrides()]), "```", ""]
     if failed:
         lines += [f"Failed evaluators: {', '.join(failed)} (see `<evaluator>/error.txt`).", ""]
+    if claims:
+        lines += ["Claims this run decides on its own (`robossl claims` for all):", ""]
+        lines += ["| claim | verdict | ours |", "| --- | --- | --- |"]
+        lines += [f"| {name} | {o.verdict} | {o.ours} {o.detail} |" for name, o in claims]
+        lines += [""]
     lines += ["| metric | value |", "| --- | --- |"]
     lines += [f"| {k} | {_fmt(v)} |" for k, v in metrics.items()]
     return "\n".join(lines) + "\n"

@@ -6,6 +6,7 @@ A run dir, as the runner writes it::
     checkpoints/last.ckpt   the latest state (every epoch end, on SIGTERM/Ctrl-C, timed saves)
     checkpoints/best.ckpt   the best epoch by ``monitor``
     tensorboard/            event files
+    provenance.json         the command, commit, machine, load, wall and CPU time
     metrics.json            flat floats; written last, so its presence means "finished"
     results.md              the same metrics as a table, with the command
     <evaluator>/            each evaluator's tables and figures
@@ -95,6 +96,10 @@ class RunDir:
     @property
     def results_file(self) -> Path:
         return self.path / "results.md"
+
+    @property
+    def provenance_file(self) -> Path:
+        return self.path / "provenance.json"
 
     @property
     def tensorboard(self) -> Path:

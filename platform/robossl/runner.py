@@ -26,6 +26,7 @@ from robossl.errors import ConfigError, EvaluatorError
 from robossl.evaluation import check_metrics, derived_seed, markdown_table, restore_model
 from robossl.needs import RunParts, check_evaluators
 from robossl.options import RunOptions, check_added_keys, read_options
+from robossl.provenance import Provenance
 from robossl.results import flat_hparams, log_hparams, write_results
 from robossl.rundir import RunDir
 from robossl.threads import apply_threads, parallel_jobs, resolve_threads, simulation_cores
@@ -43,6 +44,7 @@ def run(cfg: Any) -> float | None:
     import torch
 
     rundir = RunDir(Path(cfg.paths.output_dir))
+    provenance = Provenance.start()
     options = read_options(cfg)
     _check_command_line(cfg)
     jobs = parallel_jobs()
@@ -94,7 +96,9 @@ def run(cfg: Any) -> float | None:
         writer = trainer.logger.experiment
         eval_metrics, failures = run_evaluators(evaluators, ctx_args, writer, rundir.path, options)
         metrics.update(eval_metrics)
-        write_results(rundir, metrics, [key for key, _ in failures])
+        provenance.write(rundir.provenance_file)
+        claims = _claims_decided(metrics)
+        write_results(rundir, metrics, [key for key, _ in failures], claims)
         log_hparams(
             writer, flat_hparams(cfg), metrics, options.optimized_metric, trainer.global_step
         )
@@ -110,6 +114,21 @@ def run(cfg: Any) -> float | None:
     log.info("Results in %s (metrics.json, results.md)", rundir.path)
     log.info("TensorBoard: tensorboard --logdir %s", rundir.tensorboard)
     return _optimized(options, metrics)
+
+
+def _claims_decided(metrics: dict[str, float]) -> list:
+    """The declared claims this run's metrics decide, logged; none when a claims file is
+    broken (``robossl plugins check`` names it), so a run never fails over the registry."""
+    from robossl.claims.table import decided_by_run
+
+    try:
+        decided = decided_by_run(metrics)
+    except ConfigError as exc:
+        log.warning("claims not decided: %s", exc)
+        return []
+    for name, outcome in decided:
+        log.info("claim %s: %s (%s)", name, outcome.verdict, outcome.ours)
+    return decided
 
 
 def _check_command_line(cfg: Any) -> None:
