@@ -28,6 +28,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from robossl.stats import binomial_interval, paired_p, rate_difference_interval
+
 __all__ = [
     "VERDICTS",
     "Outcome",
@@ -141,7 +143,7 @@ class Rate(_Rule):
         if total is None or total[1] == 0:
             return Outcome("not measured", "-")
         k, n = total
-        lo, hi = clopper_pearson(k, n)
+        lo, hi = binomial_interval(k, n)
         ours = f"{k}/{n} = {k / n:.0%} [{lo:.0%}, {hi:.0%}]"
         detail = f"95% Clopper-Pearson interval against {self.at_least:.0%}"
         return Outcome(_against(lo, hi, self.at_least), ours, detail)
@@ -162,7 +164,7 @@ class RateDifference(_Rule):
         a, b = self.a.total(runs), self.b.total(runs)
         if a is None or b is None or a[1] == 0 or b[1] == 0:
             return Outcome("not measured", "-")
-        lo, hi = newcombe_difference(*a, *b)
+        lo, hi = rate_difference_interval(*a, *b)
         diff = a[0] / a[1] - b[0] / b[1]
         ours = f"{a[0]}/{a[1]} vs {b[0]}/{b[1]}: {diff:+.0%} [{lo:+.0%}, {hi:+.0%}]"
         detail = f"95% Newcombe interval of the difference against {self.at_least:+.0%}"
@@ -200,8 +202,9 @@ class Paired(_Rule):
             return Outcome("not measured", "-")
         wins = sum(a < b if self.expect == "less" else a > b for a, b in pairs)
         ties = sum(a == b for a, b in pairs)
-        p_expected = one_sided_p(pairs, self.expect, self.method)
-        p_opposite = one_sided_p(pairs, "greater" if self.expect == "less" else "less", self.method)
+        a, b = [x for x, _ in pairs], [y for _, y in pairs]
+        p_expected = paired_p(a, b, self.expect, self.method)
+        p_opposite = paired_p(a, b, "greater" if self.expect == "less" else "less", self.method)
         if p_expected < self.alpha:
             verdict = "holds"
         elif p_opposite < self.alpha:
@@ -225,44 +228,6 @@ class Untested(_Rule):
 
 
 Rule = Annotated[Value | Rate | RateDifference | Paired | Untested, Field(discriminator="test")]
-
-
-def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """The exact binomial interval of ``k`` successes in ``n`` trials."""
-    from scipy.stats import binomtest
-
-    ci = binomtest(k, n).proportion_ci(confidence, method="exact")
-    return float(ci.low), float(ci.high)
-
-
-def wilson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson's score interval of ``k`` successes in ``n`` trials."""
-    from scipy.stats import binomtest
-
-    ci = binomtest(k, n).proportion_ci(confidence, method="wilson")
-    return float(ci.low), float(ci.high)
-
-
-def newcombe_difference(k1: int, n1: int, k2: int, n2: int) -> tuple[float, float]:
-    """Newcombe's hybrid score interval (his method 10) of ``k1/n1 - k2/n2``."""
-    p1, p2 = k1 / n1, k2 / n2
-    l1, u1 = wilson(k1, n1)
-    l2, u2 = wilson(k2, n2)
-    d = p1 - p2
-    return d - math.hypot(p1 - l1, u2 - p2), d + math.hypot(u1 - p1, p2 - l2)
-
-
-def one_sided_p(pairs: Sequence[tuple[float, float]], expect: str, method: str) -> float:
-    """p of "a is ``expect`` than b" over the pairs (ties dropped, as both tests do)."""
-    from scipy.stats import binomtest, wilcoxon
-
-    diffs = [a - b for a, b in pairs if a != b]
-    if not diffs:
-        return 1.0
-    if method == "sign":
-        wins = sum(d < 0 if expect == "less" else d > 0 for d in diffs)
-        return float(binomtest(wins, len(diffs), 0.5, alternative="greater").pvalue)
-    return float(wilcoxon(diffs, alternative=expect).pvalue)
 
 
 def _against(lo: float, hi: float, threshold: float) -> str:
