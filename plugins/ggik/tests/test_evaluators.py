@@ -191,6 +191,18 @@ def test_accuracy_writes_tables_and_uses_held_out_problems(make_ctx):
     assert "| ur10 | 3 | 2 of 4 | val |" in md  # the 6 held-out problems split over 2 robots
     assert "| all |" in md and "panda (random q)" in md
     assert "eval/accuracy/accuracy_box" in figure_tags(ctx)
+    # the sign test's counts, per robot and summed: every held-out problem is decided or tied
+    for prefix in ("", "panda/", "ur10/"):
+        ahead, behind = (
+            metrics[f"{prefix}vs_random/problems_ahead"],
+            metrics[f"{prefix}vs_random/problems_behind"],
+        )
+        assert metrics[f"{prefix}vs_random/problems_decided"] == ahead + behind
+    assert metrics["vs_random/problems_decided"] <= 6
+    assert (
+        metrics["vs_random/problems_ahead"]
+        == metrics["panda/vs_random/problems_ahead"] + metrics["ur10/vs_random/problems_ahead"]
+    )
 
 
 def test_generalization_flags_seen_robots_and_draws_random_ones(make_ctx):
@@ -283,6 +295,17 @@ def test_refinement_local_solver_improves_ggik(make_ctx):
     assert metrics["local_ggik/pos_err_mm_mean"] < metrics["ggik/pos_err_mm_mean"]
     md = (ctx.output_dir / "refinement.md").read_text()
     assert all(f"| {m} |" in md for m in ("ggik", "local+ggik", "local+random"))
+    pair = "local_ggik_vs_random/problems_"
+    assert metrics[pair + "decided"] == metrics[pair + "ahead"] + metrics[pair + "behind"] <= 3
+
+
+def test_paired_counts_rank_lower_scores_first():
+    from robossl_ggik.evaluators.table_statistics import paired_counts
+
+    counts = paired_counts(
+        torch.tensor([1.0, 2.0, 3.0, 4.0]), torch.tensor([2.0, 2.0, 1.0, 5.0]), "x/"
+    )
+    assert counts == {"x/problems_ahead": 2.0, "x/problems_behind": 1.0, "x/problems_decided": 3.0}
 
 
 # ----------------------------------------------------------------------------- bad input

@@ -20,7 +20,7 @@ from robossl.evaluation import Needs, generator, save_figure, write_table
 from robossl.validation import NonNegativeFloat, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
-from robossl_ggik.evaluators.table_statistics import accuracy_stats, table_row
+from robossl_ggik.evaluators.table_statistics import accuracy_stats, paired_counts, table_row
 from robossl_ggik.model import GGIK
 from robossl_ggik.sampling import check_keep
 from robossl_ggik.solver import solve
@@ -57,8 +57,9 @@ def evaluate_robots(
 
     Returns:
         Table rows, flat metrics (pooled stats unprefixed, per robot ``<robot>/...`` when there
-        are several, the random baseline under ``random/``) and per-robot per-problem mean
-        position errors in mm (for box plots).
+        are several, the random baseline under ``random/``, and under ``vs_random/`` how many
+        problems GGIK's mean position error beats the baseline's on, loses or ties: the sign
+        test over problems) and per-robot per-problem mean position errors in mm (box plots).
     """
     rows, metrics, boxes = [], {}, {}
     pooled: dict[str, list[list[torch.Tensor]]] = {"ggik": [[], []], "random": [[], []]}
@@ -82,6 +83,11 @@ def evaluate_robots(
         if baseline_random:
             base = random_baseline(robot, goals, num_samples, keep, gen)
             stats = accuracy_stats(base.pos_err, base.rot_err, pos_tol_mm, rot_tol_deg)
+            closer = paired_counts(sol.pos_err.mean(1), base.pos_err.mean(1), "vs_random/")
+            for key, count in closer.items():
+                metrics[key] = metrics.get(key, 0.0) + count
+                if len(robots) > 1:
+                    metrics[f"{robot.name}/{key}"] = count
             rows.append(table_row(f"{robot.name} (random q)", stats, info))
             boxes[f"{robot.name}\n(random q)"] = base.pos_err.mean(1) * 1000
             pooled["random"][0].append(base.pos_err)

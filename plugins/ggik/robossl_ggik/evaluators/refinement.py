@@ -22,7 +22,12 @@ from robossl.evaluation import Needs, generator, write_table
 from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
-from robossl_ggik.evaluators.table_statistics import accuracy_stats, table_row
+from robossl_ggik.evaluators.table_statistics import (
+    accuracy_stats,
+    paired_counts,
+    table_row,
+    within_tolerance,
+)
 from robossl_ggik.model import GGIK
 from robossl_ggik.sampling import check_keep, sample_solutions
 from robossl_robots.local_solver import solve_local
@@ -120,13 +125,27 @@ class Refinement:
         )
         shown = [{k: v for k, v in r.items() if k != "_stats"} for r in rows]
         write_table(shown, ctx.output_dir, "refinement", title=title, float_format=".3f")
-        metrics = {}
+        metrics = self._paired_goals(pooled)
         for r, m in zip(total, METHODS, strict=True):
             name = m.replace("+", "_")
             metrics.update({f"{name}/{k}": v for k, v in r["_stats"].items()})
             metrics[f"{name}/ms_per_solution_mean"] = r["ms_per_solution_mean"]
             metrics[f"{name}/ms_per_solution_std"] = r["ms_per_solution_std"]
         return metrics
+
+    def _paired_goals(self, pooled: dict) -> dict[str, float]:
+        """Per goal, whether the solver from GGIK's seeds converged more of its solutions than
+        from random seeds: the counts of a sign test over goals (``local_ggik_vs_random/``)."""
+        converged = {
+            m: within_tolerance(torch.cat(pooled[m][0]), torch.cat(pooled[m][1]), *self.tol)
+            .sum(1)
+            .double()
+            for m in ("local+ggik", "local+random")
+        }
+        # paired_counts ranks lower first: more converged solutions is better
+        return paired_counts(
+            -converged["local+ggik"], -converged["local+random"], "local_ggik_vs_random/"
+        )
 
     def _row(self, label: str, pos: list, rot: list, ms: list) -> dict:
         stats = accuracy_stats(torch.cat(pos), torch.cat(rot), *self.tol)

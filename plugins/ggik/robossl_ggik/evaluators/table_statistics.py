@@ -119,10 +119,17 @@ def accuracy_stats(
     for unit, err in (("pos_err_mm", pos_mm), ("rot_err_deg", rot_deg)):
         row.update({f"{unit}_authors_{k}": v for k, v in authors_error_stats(err, keep).items()})
     row["authors_kept"] = float(keep.double().mean())
-    ok = (pos_mm <= pos_tol_mm) & (rot_deg <= rot_tol_deg)
+    ok = within_tolerance(pos_err, rot_err, pos_tol_mm, rot_tol_deg)
     row["success_rate"] = float(ok.any(1).double().mean())
     row["sample_success_rate"] = float(ok.double().mean())
     return row
+
+
+def within_tolerance(
+    pos_err: torch.Tensor, rot_err: torch.Tensor, pos_tol_mm: float, rot_tol_deg: float
+) -> torch.Tensor:
+    """Which samples succeed: both errors (metres, radians) within the tolerances."""
+    return (pos_err * 1000.0 <= pos_tol_mm) & (torch.rad2deg(rot_err) <= rot_tol_deg)
 
 
 def table_row(label: str, stats: Mapping[str, float], extra: Mapping[str, Any] = ()) -> dict:
@@ -142,3 +149,16 @@ def table_row(label: str, stats: Mapping[str, float], extra: Mapping[str, Any] =
         if k in stats:
             row[k] = stats[k]
     return row
+
+
+def paired_counts(ours: torch.Tensor, theirs: torch.Tensor, prefix: str) -> dict[str, float]:
+    """Per problem, whether ``ours`` or ``theirs`` (one score per problem, lower is better) wins:
+    the counts a sign test over problems reads (ties, equal scores, in neither), so a claim
+    that one method beats another is tested paired by goal, not on two means."""
+    ahead = int((ours < theirs).sum())
+    behind = int((ours > theirs).sum())
+    return {
+        f"{prefix}problems_ahead": float(ahead),
+        f"{prefix}problems_behind": float(behind),
+        f"{prefix}problems_decided": float(ahead + behind),
+    }

@@ -26,29 +26,30 @@ claims:
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
       evaluators.accuracy.num_problems=1000 evaluators.refinement.num_problems=1000
       evaluators.joint_limits.num_problems=300 evaluators.multimodality.num_problems=200
-    rule:
-      test: paired
-      a: eval/accuracy/pos_err_mm_*
-      b: eval/accuracy/random/pos_err_mm_*
-      expect: less
-      method: sign
+    rule:  # a sign test over goals: GGIK's mean error below the baseline's on most of them
+      test: rate
+      counts:
+        successes: eval/accuracy/vs_random/problems_ahead
+        trials: eval/accuracy/vs_random/problems_decided
+      at_least: 0.5
 
   - id: table4_4_ggik_seeds_refine
     figure: Table 4.4
     statement: >-
-      A local solver seeded with GGIK's samples solves at least as many goals (best of 32
-      within 1 mm / 1 deg) as the same solver from random seeds (1,000 Panda goals).
+      A local solver seeded with GGIK's samples converges more of its 32 solutions (within
+      1 mm / 1 deg) than the same solver from random seeds, on most goals (1,000 Panda goals).
     dissertation: "TRAC-IK + GGIK more accurate than TRAC-IK + rand (10,000 goals, 5 robots)"
     command: >-
       robossl experiment=ggik/shipped
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
       evaluators.accuracy.num_problems=1000 evaluators.refinement.num_problems=1000
       evaluators.joint_limits.num_problems=300 evaluators.multimodality.num_problems=200
-    rule:
-      test: rate_difference
-      a: {rate: eval/refinement/local_ggik/success_rate, trials: 1000}
-      b: {rate: eval/refinement/local_random/success_rate, trials: 1000}
-      at_least: 0.0
+    rule:  # a sign test over goals
+      test: rate
+      counts:
+        successes: eval/refinement/local_ggik_vs_random/problems_ahead
+        trials: eval/refinement/local_ggik_vs_random/problems_decided
+      at_least: 0.5
 
   - id: fig4_8_joint_limits
     figure: Fig 4.8
