@@ -9,7 +9,8 @@ feature quality:
   both confident and spread over the scene;
 - :class:`SiftMatcher`, local appearance (SIFT + Lowe's ratio test), the baseline the
   dissertation says fails across scenes;
-- :class:`OracleMatcher`, true matches from ground truth with a chosen share of outliers.
+- :class:`OracleMatcher`, an oracle: true matches from ground truth with chosen
+  localisation noise and a chosen share of (structured) outliers.
 
 :func:`correct_share` scores matches against the true locations.
 """
@@ -302,13 +303,21 @@ class SiftMatcher:
 
 
 class OracleMatcher:
-    """True matches from ground truth, a chosen share of them replaced by outliers.
+    """An oracle, not a feature: true matches from ground truth, made noisy and partly wrong.
+
+    It stands in for a semantic matcher whose error we choose, so PnP and outlier rejection
+    can be studied apart from feature quality; it never makes a headline number.
 
     Args:
         truth: gives every known true match of two images as ``(points_a, points_b)``
-            (e.g. from depth and camera poses); the matcher draws ``k`` of them.
-        outlier_rate: share of the drawn matches whose ``points_b`` is moved to a uniformly
-            random pixel at least ``min_outlier_px`` away from the true one.
+            (the evaluators' semantic truth: objects and people only); ``k`` are drawn.
+        outlier_rate: share of the drawn matches made wrong.
+        noise_px: standard deviation of the Gaussian localisation noise added to every
+            ``points_b`` (pixels), as a matcher's patch grid and blur would.
+        decoys: ``points_a (n, 2) -> (n, 2)``, where a matcher would wrongly put each point
+            (another instance of its class, the other hand; NaN where there is none): the
+            structured outliers. Without it, or where it gives NaN, an outlier goes to a
+            uniformly random pixel at least ``min_outlier_px`` from the true one.
         random_state: seed of the draws (a new generator per matcher; calls continue it).
     """
 
@@ -318,16 +327,23 @@ class OracleMatcher:
         outlier_rate: float = 0.0,
         random_state: int | None = 0,
         min_outlier_px: float = 20.0,
+        noise_px: float = 0.0,
+        decoys: Callable[[np.ndarray], np.ndarray] | None = None,
     ):
         if not 0 <= outlier_rate <= 1:
             raise ConfigError(f"outlier_rate {outlier_rate} must be in [0, 1]")
+        if not noise_px >= 0:
+            raise ConfigError(f"noise_px {noise_px} must be >= 0 (a standard deviation in px)")
         self.truth = truth
         self.outlier_rate = outlier_rate
         self.min_outlier_px = min_outlier_px
+        self.noise_px = noise_px
+        self.decoys = decoys
         self.rng = np.random.default_rng(random_state)
 
     def match(self, image_a: np.ndarray, image_b: np.ndarray, k: int) -> Matches:
-        """``k`` true matches (fewer if fewer are known), ``round(rate * k)`` made wrong."""
+        """``k`` true matches (fewer if fewer are known), ``round(rate * k)`` made wrong,
+        every one moved by the localisation noise."""
         points_a, points_b = (np.asarray(p, dtype=np.float64) for p in self.truth(image_a, image_b))
         if len(points_a) == 0:
             return Matches.empty()
@@ -336,10 +352,19 @@ class OracleMatcher:
         wrong = self.rng.choice(
             len(chosen), size=round(self.outlier_rate * len(chosen)), replace=False
         )
+        placed = np.full((len(wrong), 2), np.nan)
+        if self.decoys is not None and len(wrong):
+            placed = np.asarray(self.decoys(points_a[wrong]), dtype=np.float64).reshape(-1, 2)
         height, width = image_b.shape[:2]
-        for i in wrong:  # the first of 64 draws far enough away, else the farthest
+        for j, i in enumerate(wrong):
+            if np.isfinite(placed[j]).all():
+                points_b[i] = placed[j]
+                continue
+            # the first of 64 uniform draws far enough away, else the farthest
             candidates = self.rng.uniform([0, 0], [width - 1, height - 1], size=(64, 2))
             distance = np.linalg.norm(candidates - points_b[i], axis=1)
             far = np.flatnonzero(distance >= self.min_outlier_px)
             points_b[i] = candidates[far[0] if len(far) else distance.argmax()]
+        if self.noise_px > 0:
+            points_b = points_b + self.rng.normal(0.0, self.noise_px, points_b.shape)
         return Matches(points_a, points_b, np.ones(len(chosen)))

@@ -120,8 +120,14 @@ def solve_view(
         estimator: ``"none"``, ``("ransac", tau_px)`` or ``("magsac", max_threshold_px)``.
         random_state: seed of the robust estimators' sampling.
 
-    RANSAC's estimate is polished by Levenberg-Marquardt on its inliers; MAGSAC++'s
-    inliers are those within its maximum threshold.
+    RANSAC's estimate is polished by Levenberg-Marquardt on its inliers. MAGSAC++'s pose
+    is used as OpenCV returns it, and its inliers are those within its maximum threshold
+    (``UsacParams.threshold``), both measured by ``plugins/photobot/benchmarks/
+    magsac_settings.py``: the returned mask keeps residuals up to the threshold and no
+    further; ``final_polisher`` (any of its four values) leaves the pose unchanged; and
+    Levenberg-Marquardt on that mask moves the pose away from the one returned, further
+    from the truth (19.7 against 18.9 mm at a 10 px maximum, 207 against 103 mm at 50 px),
+    so the pose is not the least-squares fit of its mask and is not refined here.
     """
     kind, threshold = parse_estimator(estimator)
     points_ref = np.asarray(points_ref, dtype=np.float64).reshape(-1, 2)
@@ -150,7 +156,7 @@ def solve_view(
     if not found or kept is None or len(kept) < 4:
         return _failure(T_world_camera_cur, n, f"{kind} PnP found no solution, camera not moved")
     kept = np.asarray(kept).ravel()
-    if kind == "ransac":  # MAGSAC++ polishes itself, weighting by its inlier likelihoods
+    if kind == "ransac":  # MAGSAC++'s own pose beats LM on its mask (see the docstring)
         rvec, tvec = cv2.solvePnPRefineLM(world[kept], image[kept], K, None, rvec, tvec)
     R, _ = cv2.Rodrigues(rvec)
     T_camera_world = np.eye(4)

@@ -12,9 +12,15 @@ pose becomes a flange goal of the DH Panda through the calibrated constant trans
 one nearest the current joints that reaches the pose, respects the limits and keeps the arm
 and camera out of the scene. Motion is
 kinematic (joints set, kinematics recomputed, no dynamics): a camera needs its pose, not a
-trajectory. When no solution reaches the pose the closest reachable one is taken and the
-:class:`Move` says so. As a ``dm_env`` the action is likewise a joint configuration, set
-directly.
+trajectory. When no solution reaches the pose the camera stays where it is (as the robot
+of section 6.4.2 did for poses outside its workspace) and the :class:`Move` says so; the
+closest reachable pose is taken only when asked (``closest_if_unreached``). As a
+``dm_env`` the action is likewise a joint configuration, set directly.
+
+With ``vary`` each seed also draws its room (size, lighting), table (size, height, place)
+and extra clutter (:class:`~robossl_photobot.entities.scene.SceneVariation`), so two seeds of
+a preset share only what the preset names: the pairs of the evaluators cannot be matched
+on walls or table.
 """
 
 from __future__ import annotations
@@ -41,14 +47,16 @@ from robossl_photobot.entities import (
     Stool,
     Table,
     sample_scene,
+    sample_variation,
 )
 from robossl_photobot.entities.mannequin import pose_angles
-from robossl_photobot.entities.scene import place_objects
+from robossl_photobot.entities.scene import SceneVariation, place_objects
 from robossl_robots import robots
 from robossl_robots.reach import reachable_configuration
 
 __all__ = [
     "Move",
+    "Part",
     "SceneInfo",
     "Studio",
     "StudioEnvironment",
@@ -132,6 +140,27 @@ class SceneInfo:
     colours: dict[str, str] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class Part:
+    """A rigid piece of a scene's subject: one catalogue object, or one body of the person.
+
+    Attributes:
+        key: what it is called in every scene of a preset (``mug_0``, ``person/torso``), so
+            the same part can be found in another seed's scene.
+        category: its class (``mug``, ``person``); instance names of clutter start with
+            ``clutter_``.
+        body: MuJoCo body id of its frame.
+        size: ``(3,)`` metres per unit of its frame's axes (an object's footprint radius
+            twice and its centre height; ones for the person), so a point in one mug's
+            frame divided by its size and times another mug's lands on the same part of it.
+    """
+
+    key: str
+    category: str
+    body: int
+    size: np.ndarray
+
+
 class Studio(composer.Task):
     """The studio scene and the camera arm (see the module docstring).
 
@@ -145,6 +174,7 @@ class Studio(composer.Task):
         ik_samples: bounds the IK candidates per camera move, ``min(16, ik_samples)``
             (``keep`` of :func:`~robossl_robots.reach.reachable_configuration`: random-seed
             restarts of the local IK solver).
+        vary: draw the room, table, lighting and clutter too (see the module docstring).
     """
 
     def __init__(
@@ -156,6 +186,7 @@ class Studio(composer.Task):
         scene: str | None = None,
         emotion: str | None = None,
         ik_samples: int = 32,
+        vary: bool = False,
     ):
         rs = (
             random_state
@@ -165,28 +196,41 @@ class Studio(composer.Task):
         self.height, self.width = int(image_size), int(width or image_size)
         self.ik_samples = ik_samples
         self.spec = sample_scene(rs, scene, emotion)
-        self.room = Room(rs, offscreen=max(1024, self.height, self.width))
-        self.table = Table(rs)
+        self.variation = sample_variation(rs) if vary else SceneVariation()
+        var = self.variation
+        self.room = Room(
+            rs,
+            half_extent=var.half_extent,
+            height=var.height,
+            offscreen=max(1024, self.height, self.width),
+            light_gain=var.light_gain,
+            light_shift=var.light_shift,
+        )
+        self.table = Table(rs, half_size=var.table_half_size, top_z=var.table_top_z)
         self.arm = PandaCamera(fovy=fovy)
-        self._attach(self.table, [*_TABLE_XY, 0.0], 0.0)
+        table_xy = _TABLE_XY + np.asarray(var.table_offset)
+        self._attach(self.table, [*table_xy, 0.0], 0.0)
         self._attach(self.arm, [0.0, 0.0, 0.6], 0.0)
         self.mannequin = self.stool = None
         if self.spec.person:
+            person_x = _PERSON_X + var.person_offset
             self.stool, self.mannequin = Stool(rs), Mannequin(rs, emotion=self.spec.emotion)
-            self._attach(self.stool, [_PERSON_X + 0.02, 0.0, 0.0], 0.0)
-            self._attach(self.mannequin, [_PERSON_X, 0.0, 0.0], np.pi)
+            self._attach(self.stool, [person_x + 0.02, 0.0, 0.0], 0.0)
+            self._attach(self.mannequin, [person_x, 0.0, 0.0], np.pi)
         self.objects: list[CatalogueObject] = []
         counts: collections.Counter = collections.Counter()
         built = []
         for category in self.spec.objects:
             built.append(CatalogueObject(category, rs, f"{category}_{counts[category]}"))
             counts[category] += 1
-        spots = place_objects(rs, [o.radius for o in built], self.spec.layout, self.table.half_size)
+        built += [CatalogueObject(c, rs, f"clutter_{i}") for i, c in enumerate(var.clutter)]
+        layout = [*self.spec.layout, *[None] * len(var.clutter)]
+        spots = place_objects(rs, [o.radius for o in built], layout, self.table.half_size)
         for obj, spot in zip(built, spots, strict=True):
             if spot is None:  # the table is full
                 continue
             x, y, yaw = spot
-            self._attach(obj, [_TABLE_XY[0] + x, _TABLE_XY[1] + y, self.table.top_z], yaw)
+            self._attach(obj, [table_xy[0] + x, table_xy[1] + y, self.table.top_z], yaw)
             self.objects.append(obj)
         self._segments = self._segment_entities()
         self._renderer: mujoco.Renderer | None = None
@@ -242,9 +286,33 @@ class Studio(composer.Task):
         sites.update({obj.name: obj.centre for obj in self.objects})
         self._keypoint_names = list(sites)
         self._keypoint_ids = np.array([physics.bind(s).element_id for s in sites.values()], int)
+        self._parts = self._subject_parts(physics)
         self.robot = robots.get("panda")
         self.calibration = self.arm.measure_calibration(physics, self.robot)
         self._pose_scene(physics)
+
+    def _subject_parts(self, physics) -> dict[int, Part]:
+        """geom id -> the :class:`Part` it belongs to, for the objects and the person."""
+        parts: dict[int, Part] = {}
+        for obj in self.objects:
+            ids = np.atleast_1d(physics.bind(obj.geoms).element_id)
+            body = int(physics.model.geom_bodyid[ids[0]])
+            centre_z = float(obj.centre.pos[2])
+            size = np.array([obj.radius, obj.radius, max(centre_z, 1e-3)])
+            part = Part(obj.name, obj.category, body, size)
+            parts.update({int(g): part for g in ids})
+        if self.mannequin is not None:
+            prefix = self.mannequin.mjcf_model.model + "/"
+            for g in np.atleast_1d(physics.bind(self.mannequin.geoms).element_id):
+                body = int(physics.model.geom_bodyid[g])
+                name = physics.model.id2name(body, "body").removeprefix(prefix) or "root"
+                parts[int(g)] = Part(f"person/{name}", "person", body, np.ones(3))
+        return parts
+
+    def subject_parts(self) -> dict[int, Part]:
+        """geom id -> :class:`Part` of every geom of the objects and the person (the room,
+        table, stool and arm have none): what a semantic match may land on."""
+        return dict(self._parts)
 
     def _pose_scene(self, physics) -> None:
         if self.mannequin is not None:
@@ -300,6 +368,17 @@ class Studio(composer.Task):
         segmentation = self._segment_of_geom[geom].astype(np.int32)
         return View(rgb, depth, segmentation, dict(self._names), self.camera_pose(physics))
 
+    def geom_ids(self, physics) -> np.ndarray:
+        """``(H, W)`` int32 MuJoCo geom id seen at each pixel of the arm camera, -1 for none
+        (ground truth for semantic correspondences, :meth:`subject_parts`)."""
+        renderer = self._renderer_for(physics)
+        renderer.update_scene(physics.data.ptr, camera=self.arm.camera_id)
+        renderer.enable_segmentation_rendering()
+        ids = renderer.render()
+        renderer.disable_segmentation_rendering()
+        is_geom = ids[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
+        return np.where(is_geom, ids[..., 0], -1).astype(np.int32)
+
     def _renderer_for(self, physics) -> mujoco.Renderer:
         if self._renderer is None:
             self._renderer = mujoco.Renderer(physics.model.ptr, self.height, self.width)
@@ -325,17 +404,24 @@ class Studio(composer.Task):
         )
 
     def move_camera(
-        self, physics, T_world_camera: np.ndarray, tol_m: float = 1e-3, tol_deg: float = 0.5
+        self,
+        physics,
+        T_world_camera: np.ndarray,
+        tol_m: float = 1e-3,
+        tol_deg: float = 0.5,
+        closest_if_unreached: bool = False,
     ) -> Move:
         """Move the camera to ``T_world_camera`` by IK (see the module docstring).
 
         Args:
             T_world_camera: ``(4, 4)`` target pose, OpenCV convention.
             tol_m, tol_deg: how close counts as reached.
+            closest_if_unreached: on an unreachable target, move to the closest reachable
+                solution found instead of staying put.
 
         Returns:
-            A :class:`Move`; an unreachable target leaves the camera at the closest
-            reachable solution found, or where it was if every solution collides.
+            A :class:`Move`; an unreachable target leaves the camera where it was (or, with
+            ``closest_if_unreached``, at the closest collision-free solution found).
         """
         target = np.asarray(T_world_camera, float)
         current = self.arm.qpos(physics)
@@ -348,7 +434,7 @@ class Studio(composer.Task):
             keep=min(16, self.ik_samples),
             pos_tol=tol_m,
             rot_tol=np.radians(tol_deg),
-            closest_if_unreached=True,
+            closest_if_unreached=closest_if_unreached,
         )
         self._target = current if reach.q is None else reach.q
         self.arm.set_qpos(physics, self._target)
@@ -359,8 +445,8 @@ class Studio(composer.Task):
             message = f"reached the camera pose ({error_m * 1e3:.2f} mm, {error_deg:.3f} deg)"
         elif reach.q is None:
             message = (
-                "no IK solution for the camera pose is collision-free and within the "
-                "joint limits; the camera did not move "
+                "no IK solution reaches the camera pose collision-free within the joint "
+                "limits (outside the workspace); the camera did not move "
                 f"({error_m * 1e3:.0f} mm, {error_deg:.1f} deg from the target)"
             )
         else:
@@ -392,6 +478,7 @@ def make_studio(
     width: PositiveInt | None = None,
     fovy: Annotated[float, Gt(10), Lt(170)] = 58.0,
     ik_samples: Annotated[int, Gt(1)] = 32,
+    vary: bool = False,
 ) -> StudioEnvironment:
     """Build a fresh studio (the ``photobot.studio`` simulator).
 
@@ -405,6 +492,8 @@ def make_studio(
         ik_samples: bounds the IK candidates per camera move, ``min(16, ik_samples)``
             (``keep`` of :func:`~robossl_robots.reach.reachable_configuration`: random-seed
             restarts of the local IK solver).
+        vary: each seed also draws its room, table, lighting and clutter
+            (:class:`~robossl_photobot.entities.scene.SceneVariation`).
 
     Returns:
         A :class:`StudioEnvironment`; its ``task`` is the :class:`Studio` with the camera API.
@@ -422,5 +511,6 @@ def make_studio(
         scene=scene,
         emotion=emotion,
         ik_samples=ik_samples,
+        vary=vary,
     )
     return StudioEnvironment(task, random_state=seed)

@@ -158,3 +158,29 @@ def test_oracle_has_the_outlier_rate_it_is_given():
     assert len(clean) == 200
     with pytest.raises(ConfigError):
         OracleMatcher(truth, outlier_rate=1.5)
+
+
+def test_oracle_noise_has_the_sigma_it_is_given_and_decoys_place_the_outliers():
+    rng = np.random.default_rng(0)
+    truth_a = rng.uniform(0, 100, (400, 2))
+
+    def truth(image_a, image_b):
+        return truth_a, truth_a + 3.0
+
+    image = np.zeros((100, 100, 3), np.uint8)
+    noisy = OracleMatcher(truth, noise_px=2.0, random_state=2).match(image, image, 400)
+    offsets = noisy.points_b - (noisy.points_a + 3.0)
+    assert offsets.std() == pytest.approx(2.0, rel=0.1) and abs(offsets.mean()) < 0.2
+
+    def decoys(points):  # a same-class copy 40 px to the right, none for the left half
+        return np.where(points[:, :1] > 50, points + [40.0, 0.0], np.nan)
+
+    matcher = OracleMatcher(truth, outlier_rate=0.5, decoys=decoys, random_state=3)
+    matches = matcher.match(image, image, 100)
+    shift = matches.points_b - matches.points_a
+    on_copy = np.isclose(shift, [40.0, 0.0]).all(1)
+    true = np.isclose(shift, [3.0, 3.0]).all(1)
+    assert on_copy.sum() > 10 and (matches.points_a[on_copy, 0] > 50).all()
+    assert true.sum() == 50 and (on_copy | true).sum() < 100  # the rest: random pixels
+    with pytest.raises(ConfigError, match="noise_px"):
+        OracleMatcher(truth, noise_px=-1.0)

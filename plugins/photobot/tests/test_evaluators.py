@@ -8,21 +8,37 @@ from torch.utils.tensorboard import SummaryWriter
 
 from robossl.errors import ConfigError
 from robossl.evaluation import EvalContext
+from robossl.sim import SimulatorSpec
 from robossl.validation import check_kwargs
 from robossl_photobot.evaluators.correspondences import CorrespondenceQuality
 from robossl_photobot.evaluators.keypoints import KeypointCount
 from robossl_photobot.evaluators.pairs import PairStudy, feature_matcher, make_pairs
 from robossl_photobot.evaluators.ransac import RobustEstimators
 from robossl_photobot.evaluators.view_match import ViewMatch, layout_iou
+from robossl_photobot.studio import make_studio
 
-SMALL = PairStudy(num_pairs=1, cross_scene=False, image_size=64, width=80, reference_width=64)
+#: a same-scene pair seen by the robot's own camera: a perfect adjustment scores 0 px
+SMALL = PairStudy(
+    num_pairs=1,
+    presets=("mug_and_book",),
+    cross_scene=False,
+    image_size=64,
+    width=80,
+    reference_size=64,
+    reference_width=64,
+    reference_fovy=58.0,
+    reference_offset_m=0.12,
+    reference_angle_deg=8.0,
+    oracle_noise_px=0.0,
+)
+STUDIO = SimulatorSpec.of(make_studio, ik_samples=16)
 
 
-def context(tmp_path, key):
+def context(tmp_path, key, simulator=STUDIO):
     out = tmp_path / key
     out.mkdir()
     return EvalContext(
-        None, None, None, None, None, out, SummaryWriter(str(tmp_path / "tb")), 3, key
+        None, None, None, simulator, None, out, SummaryWriter(str(tmp_path / "tb")), 3, key
     )
 
 
@@ -33,9 +49,14 @@ def test_ransac_magsac_converge_where_plain_epnp_is_thrown_off(tmp_path):
     assert metrics["initial_px"] > 5
     # same-scene oracle matches, 30 % outliers: robust PnP lands on the reference's pose
     assert metrics["final_px/magsac_50"] < 0.5 and metrics["final_px/ransac_10"] < 0.5
-    assert metrics["final_px/none"] > metrics["initial_px"]
+    # plain EPnP is thrown off by the outliers: its poses leave the workspace, where the
+    # robot does not move (section 6.4.2), or move it the wrong way
+    assert metrics["final_px/none"] >= metrics["initial_px"] - 1e-9
     rows = list(csv.DictReader((tmp_path / "ransac" / "ransac.csv").open()))
-    assert [r["estimator"] for r in rows[::4]] == ["none", "ransac_10", "magsac_50"]
+    overall = [r for r in rows if r["scene"] == "all"]
+    assert [r["estimator"] for r in overall[::4]] == ["none", "ransac_10", "magsac_50"]
+    assert {r["scene"] for r in rows} == {"all", "mug_and_book"}
+    assert metrics["final_px/mug_and_book/magsac_50"] == metrics["final_px/magsac_50"]
     assert {"ransac.png", "example.png", "ransac.md"} <= {
         p.name for p in (tmp_path / "ransac").iterdir()
     }
@@ -55,7 +76,8 @@ def test_thresholds_are_restated_for_the_render_width():
 @pytest.mark.slow
 def test_keypoints_table_has_every_k_and_step(tmp_path):
     metrics = KeypointCount(ks=[6, 20], repeats=1, steps=2, study=SMALL)(context(tmp_path, "kp"))
-    rows = list(csv.DictReader((tmp_path / "kp" / "keypoints.csv").open()))
+    rows = [r for r in csv.DictReader((tmp_path / "kp" / "keypoints.csv").open())]
+    rows = [r for r in rows if r["scene"] == "all"]
     assert [(r["k"], r["step"]) for r in rows] == [
         (f"k={k}", str(s)) for k in (6, 20) for s in range(3)
     ]
@@ -64,14 +86,36 @@ def test_keypoints_table_has_every_k_and_step(tmp_path):
 
 @pytest.mark.slow
 def test_view_match_final_photo_beats_the_suggestion_only_view(tmp_path):
-    metrics = ViewMatch(steps=3, study=SMALL)(context(tmp_path, "vm"))
-    assert metrics["final/pose_error_m"] < 0.01 < metrics["initial/pose_error_m"]
-    assert metrics["final/layout_iou"] > 0.9 > metrics["initial/layout_iou"]
-    assert (tmp_path / "vm" / "example.png").is_file()
+    metrics = ViewMatch(matchers=["oracle", "sift"], steps=3, study=SMALL)(context(tmp_path, "vm"))
+    assert metrics["final/oracle/pose_error_m"] < 0.01 < metrics["initial/pose_error_m"]
+    assert metrics["final/oracle/layout_iou"] > 0.9 > metrics["initial/layout_iou"]
+    assert "final/sift/keypoint_error_px" in metrics and "sign_p/sift/keypoint_error_px" in metrics
+    assert (tmp_path / "vm" / "oracle.png").is_file() and (tmp_path / "vm" / "sift.png").is_file()
+    tests = list(csv.DictReader((tmp_path / "vm" / "view_match_tests.csv").open()))
+    assert {r["matcher"] for r in tests} == {"oracle", "sift"}
+    assert {r["verdict"] for r in tests} <= {"better", "worse", "unresolved"}
+
+
+def test_the_evaluators_refuse_a_run_without_a_simulator(tmp_path):
+    with pytest.raises(ConfigError, match="simulator=photobot_studio"):
+        ViewMatch(study=SMALL)(context(tmp_path, "vm", simulator=None))
 
 
 def test_layout_iou_is_one_for_the_reference_itself_and_drops_when_shifted():
-    pair = make_pairs(1, 0, cross_scene=False, image_size=48, width=48, reference_width=48)[0]
+    pair = make_pairs(
+        make_studio,
+        1,
+        0,
+        cross_scene=False,
+        image_size=48,
+        width=48,
+        reference_size=48,
+        reference_width=48,
+        reference_fovy=None,
+        offset_m=0.1,
+        angle_deg=5.0,
+        presets=["mug_and_book"],
+    )[0]
     reference = pair.reference
     assert layout_iou(reference, reference, (0, 0, 48, 48)) == pytest.approx(1.0)
     shifted = type(reference)(
@@ -97,9 +141,9 @@ def test_bad_arguments_are_refused_before_running(tmp_path):
 
 @pytest.mark.slow
 def test_correspondence_quality_scores_the_oracle_as_perfect(tmp_path):
-    metrics = CorrespondenceQuality(
-        matchers=["oracle", "sift"], num_pairs=1, image_size=64, width=80, reference_width=64
-    )(context(tmp_path, "cq"))
+    metrics = CorrespondenceQuality(matchers=["oracle", "sift"], num_pairs=1, study=SMALL)(
+        context(tmp_path, "cq")
+    )
     assert metrics["same/oracle"] == metrics["cross/oracle"] == 1.0
     assert 0 < metrics["same/sift"] <= 1
     rows = list(csv.DictReader((tmp_path / "cq" / "correspondences.csv").open()))

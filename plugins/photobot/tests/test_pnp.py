@@ -122,3 +122,42 @@ def test_padding_keeps_the_aspect_ratio_and_the_crop_inverts_it():
     assert np.allclose(centre, [(x0 + x1) / 2 - 0.5, H / 2 - 0.5])
     gray = pad_reference(np.zeros((30, 40), np.uint8), H, W)
     assert gray.image.shape == (H, W, 3) and gray.box == (0, 0, W, H)
+
+
+def _structured(seed: int, shift_px: float, share: float = 0.3):
+    """A problem with 1 px noise whose wrong share is shifted by one common vector (a
+    consistent wrong layout, as semantic confusions give), not scattered at random."""
+    pixels, reference, depth, T_cur, T_target = _problem(n=60, seed=seed)
+    rng = np.random.default_rng(seed + 1)
+    noisy = reference + rng.normal(0, 1.0, reference.shape)
+    wrong = rng.choice(len(noisy), round(share * len(noisy)), replace=False)
+    noisy[wrong] += [shift_px, 0.0]
+    return pixels, noisy, depth, T_cur, T_target
+
+
+def test_structured_outliers_inside_magsacs_maximum_pull_the_pose_off():
+    """Outliers shifted 25 px lie inside a 50 px maximum and outside a 10 px one: only the
+    tight maximum rejects them (issue 21's probe), so a loose maximum is no free lunch."""
+    errors = {10: [], 50: []}
+    for seed in range(5):
+        pixels, noisy, depth, T_cur, T_target = _structured(seed, 25.0)
+        for maximum in errors:
+            solution = solve_view(noisy, pixels, depth, K, T_cur, ("magsac", maximum))
+            assert solution.ok, solution.message
+            error = np.linalg.norm(solution.T_world_camera_target[:3, 3] - T_target[:3, 3])
+            errors[maximum].append(error)
+            if maximum == 10:  # the shifted points are rejected
+                assert solution.inliers.sum() <= 0.75 * len(noisy)
+    tight, loose = np.median(errors[10]), np.median(errors[50])
+    assert tight < 0.05 and loose > 3 * tight, (tight, loose)
+
+
+def test_magsacs_inlier_mask_stops_at_its_maximum_threshold():
+    """The mask OpenCV returns keeps residuals up to ``max_threshold_px`` and none beyond,
+    whatever MAGSAC++ weighs inside (checked with one probe point per solve)."""
+    pixels, reference, depth, T_cur, _ = _problem(n=40, seed=3)
+    for ratio, kept in ((0.9, True), (1.1, False), (2.0, False)):
+        probe = reference.copy()
+        probe[0] += [ratio * 10.0, 0.0]
+        solution = solve_view(probe, pixels, depth, K, T_cur, ("magsac", 10.0))
+        assert solution.ok and solution.inliers[0] == kept, (ratio, solution.message)

@@ -65,14 +65,41 @@ def test_move_camera_reaches_a_reachable_pose_to_a_millimetre(studio):
     assert error_m < 1e-3 and error_deg < 0.5
 
 
-def test_an_unreachable_pose_gets_the_closest_reachable_one_and_says_so(studio):
+def test_an_unreachable_pose_leaves_the_camera_where_it_was_and_says_so(studio):
+    """Section 6.4.2: a pose outside the workspace, and the robot does not move."""
     task, physics = studio
+    task.initialize_episode(physics, None)
+    before = task.camera_pose(physics)
     move = task.move_camera(physics, cam.look_at([2.0, 0.0, 1.3], SCENE_CENTRE))
+    assert not move.reached
+    assert "the camera did not move" in move.message
+    assert np.allclose(move.T_world_camera, before) and move.error_m > 0.5
+    assert np.allclose(task.camera_pose(physics), before)
+
+
+def test_asked_for_it_an_unreachable_pose_gets_the_closest_reachable_one(studio):
+    task, physics = studio
+    target = cam.look_at([2.0, 0.0, 1.3], SCENE_CENTRE)
+    move = task.move_camera(physics, target, closest_if_unreached=True)
     assert not move.reached
     assert "out of the arm's reach" in move.message
     assert move.error_m > 0.5
     assert np.allclose(move.T_world_camera, task.camera_pose(physics))
     assert np.linalg.norm(move.T_world_camera[:3, 3] - [0, 0, 0.6]) < 1.3  # within the arm's span
+
+
+def test_varied_seeds_differ_in_room_table_and_lighting_not_in_their_subject():
+    """With ``vary`` two seeds of a preset share its objects, not the room's geometry."""
+    a, b = (
+        make_studio(image_size=32, random_state=s, scene="mug_and_book", vary=True) for s in (1, 2)
+    )
+    va, vb = a.task.variation, b.task.variation
+    assert va.half_extent != vb.half_extent and va.table_offset != vb.table_offset
+    assert va.light_gain != vb.light_gain
+    keys = lambda env: sorted(p.key for p in env.task.subject_parts().values())  # noqa: E731
+    assert {"book_0", "mug_0"} <= set(keys(a)) and {"book_0", "mug_0"} <= set(keys(b))
+    fixed = make_studio(image_size=32, random_state=1, scene="mug_and_book").task.variation
+    assert fixed.half_extent == (2.2, 1.8) and fixed.clutter == ()
 
 
 @pytest.mark.slow

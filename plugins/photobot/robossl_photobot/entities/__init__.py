@@ -4,7 +4,13 @@ from robossl_photobot.entities.mannequin import ARCHETYPES, EMOTIONS, PARAMETERS
 from robossl_photobot.entities.objects import CATEGORIES, DISTRACTORS, CatalogueObject
 from robossl_photobot.entities.panda import HOME_QPOS, PandaCamera
 from robossl_photobot.entities.room import Room, Table
-from robossl_photobot.entities.scene import PRESETS, SceneSpec, sample_scene
+from robossl_photobot.entities.scene import (
+    PRESETS,
+    SceneSpec,
+    SceneVariation,
+    sample_scene,
+    sample_variation,
+)
 
 __all__ = [
     "ARCHETYPES",
@@ -19,7 +25,9 @@ __all__ = [
     "PandaCamera",
     "Room",
     "SceneSpec",
+    "SceneVariation",
     "Stool",
     "Table",
     "sample_scene",
+    "sample_variation",
 ]

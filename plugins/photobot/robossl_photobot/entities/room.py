@@ -28,16 +28,29 @@ class Room(composer.Arena):
             ``y = +-half_extent[1]`` (and behind the arm at ``x = -half_extent[0]``).
         height: wall height, metres.
         offscreen: the largest image side to render (MuJoCo's offscreen buffer size).
+        light_gain: scales the two lights' and the headlight's intensity.
+        light_shift: ``(x, y)`` metres added to both lights' positions.
     """
 
-    def _build(self, random_state, half_extent=(2.2, 1.8), height=2.6, offscreen=1024):
+    def _build(
+        self,
+        random_state,
+        half_extent=(2.2, 1.8),
+        height=2.6,
+        offscreen=1024,
+        light_gain=1.0,
+        light_shift=(0.0, 0.0),
+    ):
         self._mjcf_root = mjcf.RootElement(model="studio")
         self._mjcf_root.visual.__getattr__("global").offwidth = offscreen
         self._mjcf_root.visual.__getattr__("global").offheight = offscreen
         self._mjcf_root.visual.map.znear = 0.01
         self._mjcf_root.option.gravity = [0, 0, 0]  # the scene is static, the arm kinematic
         headlight = self._mjcf_root.visual.headlight
-        headlight.ambient, headlight.diffuse, headlight.specular = [0.35] * 3, [0.3] * 3, [0] * 3
+        gain = float(light_gain)
+        headlight.ambient, headlight.diffuse = [0.35 * gain] * 3, [0.3 * gain] * 3
+        headlight.specular = [0] * 3
+        sx, sy = light_shift
         hx, hy = half_extent
         world = self._mjcf_root.worldbody
         _, floor_rgb = colour(random_state, ["grey", "brown", "white", "blue"])
@@ -54,17 +67,17 @@ class Room(composer.Arena):
             add_scene_geom(world, name=name, type="box", pos=pos, size=size, material=wall)
         world.add(
             "light",
-            pos=[0.5, 0.0, height],
+            pos=[0.5 + sx, sy, height],
             dir=[0.3, 0, -1],
-            diffuse=[0.5] * 3,
+            diffuse=[0.5 * gain] * 3,
             specular=[0.1] * 3,
             castshadow=False,
         )
         world.add(
             "light",
-            pos=[-0.5, 1.0, height],
+            pos=[-0.5 + sx, 1.0 + sy, height],
             dir=[0.6, -0.4, -1],
-            diffuse=[0.25] * 3,
+            diffuse=[0.25 * gain] * 3,
             specular=[0] * 3,
             castshadow=False,
         )

@@ -19,7 +19,14 @@ import numpy as np
 from robossl_photobot.entities.mannequin import ARCHETYPES, EMOTIONS, PARAMETERS
 from robossl_photobot.entities.objects import CATEGORIES, DISTRACTORS
 
-__all__ = ["PRESETS", "SceneSpec", "place_objects", "sample_scene"]
+__all__ = [
+    "PRESETS",
+    "SceneSpec",
+    "SceneVariation",
+    "place_objects",
+    "sample_scene",
+    "sample_variation",
+]
 
 # preset -> (objects with nominal (x, y, yaw deg) on the table, a person?, a forced emotion)
 _Layout = list[tuple[str, tuple[float, float, float]]]
@@ -115,6 +122,52 @@ def sample_scene(
     archetype = names[rs.randint(len(names))]
     parameters = {k: float(rs.uniform(lo, hi)) for k, (lo, hi) in PARAMETERS.items()}
     return SceneSpec(scene, objects, nominal, True, emotion, archetype, parameters)
+
+
+@dataclass(frozen=True)
+class SceneVariation:
+    """How one seed's room differs from another's, beyond colours and textures.
+
+    Without it every scene shares the room's and table's geometry and lighting, so matches
+    on walls and table give away the reference camera's pose across seeds (issue 21). The
+    ranges keep the table in the home view and the presets' layouts on the table top.
+
+    Attributes:
+        half_extent, height: the room's floor half sizes and wall height, metres.
+        light_gain, light_shift: the lights' intensity factor and ``(x, y)`` offset.
+        table_half_size, table_top_z: the table top's half sizes and height, metres.
+        table_offset: ``(x, y)`` metres the table (and all on it) moves from its nominal spot.
+        person_offset: metres the mannequin and stool move along x.
+        clutter: extra distractor categories placed at random free spots.
+    """
+
+    half_extent: tuple[float, float] = (2.2, 1.8)
+    height: float = 2.6
+    light_gain: float = 1.0
+    light_shift: tuple[float, float] = (0.0, 0.0)
+    table_half_size: tuple[float, float] = (0.28, 0.45)
+    table_top_z: float = 0.74
+    table_offset: tuple[float, float] = (0.0, 0.0)
+    person_offset: float = 0.0
+    clutter: tuple[str, ...] = ()
+
+
+def sample_variation(random_state: np.random.RandomState) -> SceneVariation:
+    """A room, table, lighting and clutter drawn from ``random_state`` (see
+    :class:`SceneVariation`); the fixed room is ``SceneVariation()``."""
+    rs = random_state
+    clutter = tuple(DISTRACTORS[i] for i in rs.randint(len(DISTRACTORS), size=rs.randint(0, 3)))
+    return SceneVariation(
+        half_extent=(float(rs.uniform(1.7, 2.8)), float(rs.uniform(1.3, 2.3))),
+        height=float(rs.uniform(2.3, 3.1)),
+        light_gain=float(rs.uniform(0.6, 1.4)),
+        light_shift=(float(rs.uniform(-0.6, 0.6)), float(rs.uniform(-0.8, 0.8))),
+        table_half_size=(float(rs.uniform(0.25, 0.34)), float(rs.uniform(0.43, 0.55))),
+        table_top_z=float(rs.uniform(0.68, 0.8)),
+        table_offset=(float(rs.uniform(-0.06, 0.08)), float(rs.uniform(-0.08, 0.08))),
+        person_offset=float(rs.uniform(-0.05, 0.12)),
+        clutter=clutter,
+    )
 
 
 def place_objects(

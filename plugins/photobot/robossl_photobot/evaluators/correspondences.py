@@ -2,9 +2,10 @@
 
 Section 6.3.3's claim is that local features (SIFT) fail across scenes while DINO features
 do not. Each backend matches the padded reference to the initial view of every pair; a
-match is correct within ``tolerance_px`` of the reference point's true place
-(:func:`~robossl_photobot.evaluators.pairs.true_matches`; matches whose truth is unknown
-are left out and counted). The oracle row (no outliers) is the ceiling of the scoring.
+match is correct within ``tolerance_px`` of the reference point's true place, the same part
+of the same kind of object or person (:func:`~robossl_photobot.evaluators.pairs.true_matches`;
+matches on the room or the table, or whose truth is unknown, are left out and counted). The
+oracle row (the semantic oracle without noise or outliers) is the ceiling of the scoring.
 Beside the mean of the pairs' shares, the table gives the share pooled over all scored
 matches and its binomial standard error, ``sqrt(p (1 - p) / n)``: with a few dozen scored
 matches two backends are only told apart when they differ by more than that.
@@ -12,8 +13,9 @@ matches two backends are only told apart when they differ by more than that.
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from typing import Annotated, Literal
+from typing import Annotated
 
 import numpy as np
 from annotated_types import Gt
@@ -22,8 +24,9 @@ from robossl.evaluation import EvalContext, Needs, rng, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.correspondences import correct_share
 from robossl_photobot.evaluators.pairs import (
+    MatcherName,
+    PairStudy,
     feature_matcher,
-    make_pairs,
     oracle_matcher,
     true_matches,
 )
@@ -40,41 +43,35 @@ class CorrespondenceQuality:
         k: matches asked of each backend per pair.
         tolerance_px: a match is correct this close to the truth (the dissertation: 10 px).
         num_pairs: pairs of each kind (same-scene, cross-scene).
-        dino_weights, image_size, width, reference_width, ik_samples: as ``photobot.ransac``.
+        dino_weights: as ``photobot.ransac``'s ``study.dino_weights``.
+        study: the pairs' cameras and scenes (as ``photobot.ransac``; its ``num_pairs``,
+            ``matcher``, ``dino_weights`` and ``cross_scene`` are set here).
     """
 
-    needs = Needs()
+    needs = Needs(simulator=True)
 
     def __init__(
         self,
-        matchers: list[Literal["oracle", "sift", "dino"]] = ["oracle", "sift", "dino"],  # noqa: B006
+        matchers: list[MatcherName] = ["oracle", "sift", "dino"],  # noqa: B006
         k: Annotated[int, Gt(3)] = 30,
         tolerance_px: PositiveFloat = 10.0,
         num_pairs: PositiveInt = 4,
         dino_weights: str = "random",
-        image_size: PositiveInt = 96,
-        width: PositiveInt = 128,
-        reference_width: PositiveInt = 96,
-        ik_samples: Annotated[int, Gt(1)] = 16,
+        study: PairStudy = PairStudy(),  # noqa: B008 (frozen)
     ):
         self.matchers, self.k, self.tolerance_px = list(matchers), k, tolerance_px
         self.num_pairs, self.dino_weights = num_pairs, dino_weights
-        self.image_size, self.width, self.reference_width = image_size, width, reference_width
-        self.ik_samples = ik_samples
+        self.study = study
+        self.image_size = study.image_size
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         seed = int(rng(ctx, "pairs").integers(2**31))
         rows, metrics = [], {}
         for kind in ("same", "cross"):
-            pairs = make_pairs(
-                self.num_pairs,
-                seed,
-                cross_scene=kind == "cross",
-                image_size=self.image_size,
-                width=self.width,
-                reference_width=self.reference_width,
-                ik_samples=self.ik_samples,
+            study = dataclasses.replace(
+                self.study, num_pairs=self.num_pairs, cross_scene=kind == "cross"
             )
+            pairs = study.make(ctx.simulator, seed)
             for name in self.matchers:
                 shares, scored, correct, seconds = [], 0, 0, []
                 matcher = feature_matcher(name, self.dino_weights, self.image_size, seed)
@@ -116,8 +113,8 @@ class CorrespondenceQuality:
             "correspondences",
             title=(
                 f"Share of correct correspondences (within {self.tolerance_px:g} px), k = "
-                f"{self.k}, {self.num_pairs} pairs of each kind, {self.image_size} x "
-                f"{self.width} px, DINO weights: {self.dino_weights}"
+                f"{self.k}, {self.num_pairs} pairs of each kind, robot {self.image_size} x "
+                f"{self.study.width} px, DINO weights: {self.dino_weights}"
             ),
         )
         return metrics

@@ -47,19 +47,35 @@ def adjustment_figure(adjustment: Adjustment, title: str):
     return fig
 
 
-def curves_figure(curves: Mapping[str, np.ndarray], title: str):
-    """Mean +- std keypoint error per step, one line per setting (``(repeats, steps + 1)``)."""
+def curves_figure(curves: Mapping[str, np.ndarray], title: str, scenes=None):
+    """Mean +- std keypoint error per step, one line per setting (``(runs, steps + 1)``).
+
+    With ``scenes`` (the preset of each run) one panel per scene, as Figs 6.8 and 6.9 plot
+    them, the band one standard deviation over that scene's runs (its repeats).
+    """
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    for label, errors in curves.items():
-        mean, std = np.nanmean(errors, axis=0), np.nanstd(errors, axis=0)
-        steps = np.arange(len(mean))
-        ax.plot(steps, mean, marker="o", ms=3, label=label)
-        ax.fill_between(steps, mean - std, mean + std, alpha=0.15)
-    ax.set_xlabel("adjustment step")
-    ax.set_ylabel("mean keypoint error (px)")
-    ax.set_yscale("log")
-    ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=8)
+    groups = [(None, slice(None))]
+    if scenes is not None:
+        groups = [(s, np.asarray(scenes) == s) for s in dict.fromkeys(scenes)]
+    cols = min(3, len(groups))
+    rows = -(-len(groups) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    for ax, (scene, chosen) in zip(axes.flat, groups, strict=False):
+        for label, errors in curves.items():
+            part = errors[chosen]
+            mean, std = np.nanmean(part, axis=0), np.nanstd(part, axis=0)
+            steps = np.arange(len(mean))
+            ax.plot(steps, mean, marker="o", ms=3, label=label)
+            ax.fill_between(steps, mean - std, mean + std, alpha=0.15)
+        ax.set_xlabel("adjustment step")
+        ax.set_ylabel("mean keypoint error (px)")
+        ax.set_yscale("log")
+        if scene is not None:
+            ax.set_title(scene.replace("_", " "), fontsize=9)
+    for ax in list(axes.flat)[len(groups) :]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
     return fig

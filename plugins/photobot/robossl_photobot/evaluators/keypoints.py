@@ -5,14 +5,13 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-import numpy as np
 from annotated_types import Gt
 
 from robossl.evaluation import EvalContext, Needs, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
 from robossl_photobot.evaluators.pairs import PairStudy, scale_threshold
-from robossl_photobot.evaluators.steps import Setting, curve_rows
+from robossl_photobot.evaluators.steps import Setting, curve_metrics, curve_rows, scene_of_rows
 
 __all__ = ["KeypointCount"]
 
@@ -28,7 +27,7 @@ class KeypointCount:
         study: the pairs and their matcher (as in ``photobot.ransac``).
     """
 
-    needs = Needs()
+    needs = Needs(simulator=True)
 
     def __init__(
         self,
@@ -53,17 +52,14 @@ class KeypointCount:
         pairs, curves, examples = self.study.error_curves(ctx, settings, self.repeats, self.steps)
         scaled = f", threshold x {self.width}/640" if self.scale_thresholds else ""
         what = f"{self.label}{scaled}, {self.study.describe(len(pairs), self.repeats)}"
+        scenes = scene_of_rows(pairs, self.repeats)
         write_table(
-            curve_rows(curves, "k"),
+            curve_rows(curves, "k", scenes),
             ctx.output_dir,
             "keypoints",
             title=f"Fig 6.9: mean keypoint error per step by number of correspondences; {what}",
         )
-        save_figure(ctx, curves_figure(curves, f"Fig 6.9 ({what})"), "keypoints")
+        save_figure(ctx, curves_figure(curves, f"Fig 6.9 ({what})", scenes), "keypoints")
         last = settings[-1].label
         save_figure(ctx, adjustment_figure(examples[last], f"{pairs[0].name}, {last}"), "example")
-        metrics = {"initial_px": float(np.nanmean(next(iter(curves.values()))[:, 0]))}
-        for k, errors in zip(self.ks, curves.values(), strict=True):
-            metrics[f"final_px/k{k}"] = float(np.nanmean(errors[:, -1]))
-            metrics[f"best_step_px/k{k}"] = float(np.nanmin(np.nanmean(errors, axis=0)))
-        return metrics
+        return curve_metrics(curves, scenes, lambda label: label.replace("=", ""))

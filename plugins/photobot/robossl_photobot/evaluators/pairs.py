@@ -1,23 +1,24 @@
 """Reference/scene pairs of section 6.4.2 and their ground truth, shared by the evaluators.
 
 A pair is the studio scene the robot is in (its camera starts at the arm's home pose: the
-"reference suggestion only" view) and a reference photo: a render of the same preset, from
-another seed for a cross-scene pair (other instances, colours, a jittered layout) or the
-same seed for a same-scene one, taken from a reachable camera pose a few centimetres and
-degrees from home. The reference is rendered square while the robot's camera is wider
-(4:3 by default), so :func:`~robossl_photobot.pnp.pad_reference` always pads; with equal
-heights and field of view the padded reference is exactly what the robot's camera would see
-from the reference pose, so a perfect adjustment scores 0 px on a same-scene pair.
+"reference suggestion only" view) and a reference photo: a render of the same preset from
+another seed for a cross-scene pair (other instances, colours and layout jitter; with the
+simulator's ``vary``, another room, table, lighting and clutter too) or the same seed for a
+same-scene one. The reference comes from a camera of its own, whose intrinsics, aspect
+ratio and resolution differ from the robot's (the dissertation's reference intrinsics are
+unknown), at a reachable pose tens of centimetres and degrees from home. Both studios are
+made by the run's simulator (:class:`~robossl.sim.SimulatorSpec`), the sizes set here.
 
 Ground truth (evaluation only, the adjustment loop never reads it):
 
 - the **keypoint error** of a view: the mean pixel distance between the labelled keypoints
   (object centres, the person's head and hands) in the padded reference and the same-named
-  keypoints of the robot's scene in the view, over those inside the reference;
-- the **true match** of a reference pixel: its surface point (reference depth and pose)
-  seen from the current camera, kept only where the current scene has a surface there
-  within ``surface_tol_m`` (same-scene: not occluded; cross-scene: the layouts agree there).
-  It feeds the oracle matcher and scores the other matchers (:func:`correct_share`).
+  keypoints of the robot's scene in the view, over those inside the reference (clutter,
+  which differs between seeds, is left out);
+- the **true match** of a reference pixel: the same part of the same kind of thing in the
+  robot's view (:mod:`~robossl_photobot.evaluators.semantic_truth`), on objects and the
+  person only; it feeds the semantic oracle and scores the other matchers
+  (:func:`~robossl_photobot.correspondences.correct_share`).
 """
 
 from __future__ import annotations
@@ -30,19 +31,27 @@ from typing import Annotated, Literal
 import cv2
 import numpy as np
 import torch
-from annotated_types import Gt
+from annotated_types import Ge, Gt, Lt
 
 from robossl.checkpoints import checksum_path
 from robossl.errors import ConfigError
-from robossl.validation import PositiveInt, Probability
+from robossl.validation import NonNegativeFloat, PositiveInt, Probability
 from robossl_photobot.adjust import Adjustment, adjust_view
-from robossl_photobot.camera import back_project, project, sample_depth
+from robossl_photobot.camera import project
 from robossl_photobot.correspondences import DinoMatcher, Matcher, OracleMatcher, SiftMatcher
+from robossl_photobot.evaluators.semantic_truth import (
+    ReferenceParts,
+    decoy_matches,
+    semantic_matches,
+)
 from robossl_photobot.pnp import PaddedReference, pad_reference
-from robossl_photobot.studio import View, make_studio
+from robossl_photobot.studio import SceneName, View
+from robossl_photobot.styles import Style, stylise
 from robossl_photobot.vit import build_vit, load_checkpoint
 
 __all__ = [
+    "OBJECT_PRESETS",
+    "PERSON_PRESETS",
     "Pair",
     "PairStudy",
     "feature_matcher",
@@ -53,12 +62,17 @@ __all__ = [
     "true_matches",
 ]
 
-PRESETS = (
+#: the four object scenes of Fig 6.7 and the two with a person (section 6.4.2)
+OBJECT_PRESETS = (
     "mug_and_book",
     "plate_and_utensils",
     "mug_and_book_distractors",
     "plate_and_utensils_distractors",
 )
+PERSON_PRESETS = ("human_and_cellphone", "confident_human")
+
+#: what ``study.matcher`` names: the semantic oracle, SIFT, the DINO ViT path
+MatcherName = Literal["oracle", "sift", "dino"]
 
 
 @dataclass
@@ -66,9 +80,11 @@ class Pair:
     """One reference and the scene to photograph (see the module docstring)."""
 
     name: str
+    preset: str
     env: object
     reference: View
     reference_K: np.ndarray
+    reference_parts: ReferenceParts
     reference_keypoints_px: dict[str, np.ndarray]
     keypoints: dict[str, np.ndarray]
     home: np.ndarray
@@ -97,7 +113,13 @@ class Pair:
         a keypoint behind the camera counts as the image diagonal, so a PnP that throws the
         camera off the scene scores badly instead of dropping out of the mean."""
         K = self.task.intrinsics()
-        names = [n for n in self.reference_keypoints_px if n in self.keypoints]
+        names = [
+            n
+            for n in self.reference_keypoints_px
+            if n in self.keypoints and not n.startswith("clutter_")
+        ]
+        if not names:
+            return float("nan")
         target = padded.to_padded(np.array([self.reference_keypoints_px[n] for n in names]))
         now, _ = project(np.array([self.keypoints[n] for n in names]), K, view.T_world_camera)
         distance = np.linalg.norm(target - now, axis=1)
@@ -112,42 +134,70 @@ class PairStudy:
 
     Each of ``photobot.ransac``, ``photobot.keypoints`` and ``photobot.view_match`` takes it
     as one config node, ``study``; the core checks its keys against these annotations.
+    The studios come from the run's simulator (``simulator=photobot_studio``, whose
+    ``fovy``, ``ik_samples`` and ``vary`` they keep); the sizes below replace its own.
 
     Attributes:
-        num_pairs: reference/scene pairs (cycling through the four object presets).
-        matcher: ``oracle`` (true matches with ``outlier_rate`` outliers), ``sift`` or
-            ``dino``.
-        outlier_rate: the oracle's share of wrong matches.
+        num_pairs: reference/scene pairs, cycling through ``presets``.
+        presets: the scenes (Fig 6.7's four object scenes and the two with a person).
+        matcher: ``oracle`` (the semantic oracle: true object/person matches with
+            ``oracle_noise_px`` noise and ``outlier_rate`` structured outliers), ``sift``
+            or ``dino``.
+        outlier_rate, oracle_noise_px: the oracle's share of wrong matches and its
+            localisation noise (standard deviation, px).
         dino_weights: ``random``, a checkpoint of ours, or the official ViT-S/8 file.
         cross_scene: reference from another seed of the preset (else the same scene).
-        image_size, width: the robot camera's image; reference_width: the reference's
-            (same height; narrower, so it is padded).
-        ik_samples: GGIK samples per camera move.
+        image_size, width: the robot camera's image.
+        reference_size, reference_width, reference_fovy: the reference camera's image
+            height, width and vertical field of view (degrees).
+        reference_offset_m, reference_angle_deg: how far the reference pose is from home.
+        reference_style: the reference's medium (:mod:`~robossl_photobot.styles`).
     """
 
-    num_pairs: PositiveInt = 4
-    matcher: Literal["oracle", "sift", "dino"] = "oracle"
+    num_pairs: PositiveInt = 6
+    presets: tuple[SceneName, ...] = (*OBJECT_PRESETS, *PERSON_PRESETS)
+    matcher: MatcherName = "oracle"
     outlier_rate: Probability = 0.3
+    oracle_noise_px: NonNegativeFloat = 1.0
     dino_weights: str = "random"
     cross_scene: bool = True
     image_size: PositiveInt = 96
     width: PositiveInt = 128
-    reference_width: PositiveInt = 96
-    ik_samples: Annotated[int, Gt(1)] = 16
+    reference_size: PositiveInt = 120
+    reference_width: PositiveInt = 90
+    reference_fovy: Annotated[float, Gt(10), Lt(170)] = 48.0
+    reference_offset_m: Annotated[float, Ge(0)] = 0.2
+    reference_angle_deg: Annotated[float, Ge(0)] = 15.0
+    reference_style: Style = "none"
 
     def pairs(self, ctx) -> list[Pair]:
-        """This study's pairs, drawn from the evaluator's ``pairs`` stream."""
+        """This study's pairs from the run's simulator, drawn from the ``pairs`` stream."""
         from robossl.evaluation import rng
 
+        if ctx.simulator is None:
+            raise ConfigError(
+                "the PhotoBot view-adjustment evaluators build their studios from the run's "
+                "simulator; add `simulator=photobot_studio` (the photobot experiments do)."
+            )
         seed = int(rng(ctx, "pairs").integers(2**31))
+        return self.make(ctx.simulator, seed)
+
+    def make(self, studio: Callable, seed: int) -> list[Pair]:
+        """The pairs from ``studio`` (a simulator spec or ``make_studio``) and ``seed``."""
         return make_pairs(
+            studio,
             self.num_pairs,
             seed,
             cross_scene=self.cross_scene,
             image_size=self.image_size,
             width=self.width,
+            reference_size=self.reference_size,
             reference_width=self.reference_width,
-            ik_samples=self.ik_samples,
+            reference_fovy=self.reference_fovy,
+            offset_m=self.reference_offset_m,
+            angle_deg=self.reference_angle_deg,
+            presets=list(self.presets),
+            style=self.reference_style,
         )
 
     def error_curves(self, ctx, settings: list, repeats: int, steps: int) -> tuple:
@@ -168,41 +218,57 @@ class PairStudy:
             repeats=repeats,
             steps=steps,
             outlier_rate=self.outlier_rate,
+            noise_px=self.oracle_noise_px,
             seeds=seeds,
         )
         return pairs, curves, examples
 
-    def feature_matcher(self, seed: int) -> Matcher | None:
-        """The configured matcher (None for the oracle, which is built per pair)."""
-        return feature_matcher(self.matcher, self.dino_weights, self.image_size, seed)
+    def feature_matcher(self, seed: int, kind: str | None = None) -> Matcher | None:
+        """The configured matcher, or ``kind``'s (None for the oracle, built per pair)."""
+        return feature_matcher(kind or self.matcher, self.dino_weights, self.image_size, seed)
 
-    def describe(self, count: int, repeats: int | None = None) -> str:
-        """``oracle matches (30% outliers), 4 cross-scene pairs x 3 repeats, 96 x 128 px``."""
-        matches = f"{self.matcher} matches" + (
-            f" ({self.outlier_rate:.0%} outliers)" if self.matcher == "oracle" else ""
+    def describe(self, count: int, repeats: int | None = None, matcher: str | None = None) -> str:
+        """``semantic oracle matches (30% structured outliers, 1 px noise), 6 cross-scene ...``."""
+        kind = matcher or self.matcher
+        matches = (
+            f"semantic oracle matches ({self.outlier_rate:.0%} structured outliers, "
+            f"{self.oracle_noise_px:g} px noise)"
+            if kind == "oracle"
+            else f"{kind} matches"
         )
         runs = f" x {repeats} repeats" if repeats is not None else ""
-        kind = "cross" if self.cross_scene else "same"
-        return f"{matches}, {count} {kind}-scene pairs{runs}, {self.image_size} x {self.width} px"
+        scene = "cross" if self.cross_scene else "same"
+        style = f", {self.reference_style} references" if self.reference_style != "none" else ""
+        return (
+            f"{matches}, {count} {scene}-scene pairs{runs}, robot {self.image_size} x "
+            f"{self.width} px, reference {self.reference_size} x {self.reference_width} px at "
+            f"{self.reference_fovy:g} deg{style}"
+        )
 
 
 def make_pairs(
+    studio: Callable,
     num_pairs: int,
     seed: int,
     *,
     cross_scene: bool = True,
     image_size: int = 96,
     width: int = 128,
-    reference_width: int = 96,
-    ik_samples: int = 16,
-    offset_m: float = 0.12,
-    angle_deg: float = 8.0,
-    presets: Sequence[str] = PRESETS,
+    reference_size: int = 120,
+    reference_width: int = 90,
+    reference_fovy: float | None = 48.0,
+    offset_m: float = 0.2,
+    angle_deg: float = 15.0,
+    presets: Sequence[str] = (*OBJECT_PRESETS, *PERSON_PRESETS),
+    style: Style = "none",
 ) -> list[Pair]:
     """``num_pairs`` pairs cycling through ``presets``; pair ``i`` uses seeds from ``seed``.
 
-    The reference pose is home moved by ``offset_m`` in a random direction and turned by
-    ``angle_deg`` about a random axis; a draw the reference arm cannot reach is redrawn.
+    ``studio(**kwargs)`` builds a studio (the run's simulator spec, or ``make_studio``);
+    ``reference_fovy`` None gives the reference camera the robot's field of view. The
+    reference pose is home moved by ``offset_m`` in a random direction and turned by
+    ``angle_deg`` about a random axis; a draw the reference arm cannot reach, or from which
+    fewer than two labelled keypoints are in the picture, is redrawn.
     """
     gen = np.random.default_rng(seed)
     pairs = []
@@ -210,27 +276,37 @@ def make_pairs(
         preset = presets[i % len(presets)]
         scene_seed = int(gen.integers(2**31))
         ref_seed = int(gen.integers(2**31)) if cross_scene else scene_seed
-        env = make_studio(image_size, scene_seed, scene=preset, width=width, ik_samples=ik_samples)
+        env = studio(image_size=image_size, width=width, random_state=scene_seed, scene=preset)
         env.reset()
-        ref_env = make_studio(
-            image_size, ref_seed, scene=preset, width=reference_width, ik_samples=ik_samples
+        fovy = {} if reference_fovy is None else {"fovy": reference_fovy}
+        ref_env = studio(
+            image_size=reference_size,
+            width=reference_width,
+            random_state=ref_seed,
+            scene=preset,
+            **fovy,
         )
         ref_env.reset()
         home = env.task.camera_pose(env.physics)
-        reference = _reference_view(ref_env, home, gen, offset_m, angle_deg)
-        K_ref = ref_env.task.intrinsics()
-        ref_points = ref_env.task.keypoints(ref_env.physics)
-        names = list(ref_points)
-        uv, z = project(np.array([ref_points[n] for n in names]), K_ref, reference.T_world_camera)
-        h, w = reference.rgb.shape[:2]
-        inside = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+        reference, ref_px = _reference_view(ref_env, home, gen, offset_m, angle_deg)
+        parts = ReferenceParts.of(ref_env.task, ref_env.physics)
+        if style != "none":
+            reference = View(
+                stylise(reference.rgb, style),
+                reference.depth,
+                reference.segmentation,
+                reference.names,
+                reference.T_world_camera,
+            )
         pairs.append(
             Pair(
                 f"{preset}/{scene_seed}{'x' + str(ref_seed) if cross_scene else ''}",
+                preset,
                 env,
                 reference,
-                K_ref,
-                {n: uv[j] for j, n in enumerate(names) if inside[j]},
+                ref_env.task.intrinsics(),
+                parts,
+                ref_px,
                 env.task.keypoints(env.physics),
                 home,
             )
@@ -238,39 +314,57 @@ def make_pairs(
     return pairs
 
 
-def _reference_view(ref_env, home, gen, offset_m: float, angle_deg: float) -> View:
+def _reference_view(ref_env, home, gen, offset_m: float, angle_deg: float, draws: int = 32):
+    """A reachable reference pose near ``home`` with two or more keypoints in view."""
     task, physics = ref_env.task, ref_env.physics
-    for _ in range(8):
+    K = task.intrinsics()
+    for _ in range(draws):
         direction = gen.normal(size=3)
         axis = gen.normal(size=3)
         pose = home.copy()
         pose[:3, 3] += offset_m * direction / np.linalg.norm(direction)
         rotation = cv2.Rodrigues(np.deg2rad(angle_deg) * axis / np.linalg.norm(axis))[0]
         pose[:3, :3] = home[:3, :3] @ rotation
-        if task.move_camera(physics, pose).reached:
-            return task.view(physics)
+        if not task.move_camera(physics, pose).reached:
+            continue
+        view = task.view(physics)
+        points = {n: p for n, p in task.keypoints(physics).items() if not n.startswith("clutter_")}
+        names = list(points)
+        uv, z = project(np.array([points[n] for n in names]), K, view.T_world_camera)
+        h, w = view.rgb.shape[:2]
+        inside = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+        if inside.sum() >= 2:
+            return view, {n: uv[j] for j, n in enumerate(names) if inside[j]}
     raise ConfigError(
-        f"no reachable reference pose within {offset_m} m / {angle_deg} deg of home in 8 draws"
+        f"no reachable reference pose within {offset_m} m / {angle_deg} deg of home that sees "
+        f"two labelled keypoints in {draws} draws; lower study.reference_offset_m or "
+        "study.reference_angle_deg"
     )
 
 
-def true_matches(
-    pair: Pair, padded: PaddedReference, points: np.ndarray, surface_tol_m: float = 0.03
-) -> np.ndarray:
+def _reference_pixels(padded: PaddedReference, points: np.ndarray) -> np.ndarray:
+    """Padded-reference pixels ``(n, 2)`` -> pixels of the reference image itself."""
+    x0, y0, _, _ = padded.box
+    return (np.asarray(points, float) - [x0, y0] + 0.5) / padded.scale - 0.5
+
+
+def true_matches(pair: Pair, padded: PaddedReference, points: np.ndarray) -> np.ndarray:
     """Where padded-reference pixels ``(n, 2)`` truly are in the robot's current view.
 
-    NaN where unknown: off the reference, no reference depth, outside the view, or no
-    surface of the robot's scene within ``surface_tol_m`` of the point there.
+    NaN where unknown: off the reference, off an object or the person, or that part not
+    seen by the robot's camera
+    (:func:`~robossl_photobot.evaluators.semantic_truth.semantic_matches`).
     """
-    x0, y0, _, _ = padded.box
-    ref_px = (np.asarray(points, float) - [x0, y0] + 0.5) / padded.scale - 0.5
-    z = sample_depth(pair.reference.depth, ref_px)
-    world = back_project(ref_px, z, pair.reference_K, pair.reference.T_world_camera)
-    view = pair.task.view(pair.physics)
-    uv, z_now = project(world, pair.task.intrinsics(), view.T_world_camera)
-    seen = sample_depth(view.depth, np.nan_to_num(uv, nan=-1.0))
-    known = np.isfinite(uv).all(1) & (seen > 0) & (np.abs(seen - z_now) < surface_tol_m)
-    return np.where(known[:, None], uv, np.nan)
+    return semantic_matches(
+        pair.reference,
+        pair.reference_K,
+        pair.reference_parts,
+        _reference_pixels(padded, points),
+        pair.task,
+        pair.physics,
+        pair.task.view(pair.physics),
+        pair.task.geom_ids(pair.physics),
+    )
 
 
 def _grid(box: tuple[int, int, int, int], step: int = 3) -> np.ndarray:
@@ -281,7 +375,7 @@ def _grid(box: tuple[int, int, int, int], step: int = 3) -> np.ndarray:
 
 def oracle_truth(pair: Pair, padded: PaddedReference) -> Callable:
     """``truth(image_a, image_b)`` for :class:`OracleMatcher`: every known true match of a
-    grid over the padded reference's content in the current view."""
+    grid over the padded reference's content in the current view (objects and person only)."""
     grid = _grid(padded.box)
 
     def truth(image_a: np.ndarray, image_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -290,6 +384,42 @@ def oracle_truth(pair: Pair, padded: PaddedReference) -> Callable:
         return grid[known], where[known]
 
     return truth
+
+
+def oracle_decoys(pair: Pair, padded: PaddedReference, seed: int) -> Callable:
+    """``decoys(points_a)`` for :class:`OracleMatcher`: the structured outliers of
+    :func:`~robossl_photobot.evaluators.semantic_truth.decoy_matches` in the current view."""
+    gen = np.random.default_rng(seed)
+
+    def decoys(points: np.ndarray) -> np.ndarray:
+        return decoy_matches(
+            pair.reference,
+            pair.reference_K,
+            pair.reference_parts,
+            _reference_pixels(padded, points),
+            pair.task,
+            pair.physics,
+            pair.task.view(pair.physics),
+            pair.task.geom_ids(pair.physics),
+            gen,
+        )
+
+    return decoys
+
+
+def oracle_matcher(
+    pair: Pair, padded: PaddedReference, outlier_rate: float, seed: int, noise_px: float = 0.0
+) -> Matcher:
+    """The semantic oracle of ``pair``: true object/person matches with ``noise_px``
+    localisation noise, ``outlier_rate`` of them moved onto the wrong part (a same-class
+    copy, the other limb, another object) or, where none is in view, a random pixel."""
+    return OracleMatcher(
+        oracle_truth(pair, padded),
+        outlier_rate,
+        random_state=seed,
+        noise_px=noise_px,
+        decoys=oracle_decoys(pair, padded, seed),
+    )
 
 
 def feature_matcher(kind: str, dino_weights: str, image_size: int, seed: int) -> Matcher | None:
@@ -312,11 +442,6 @@ def feature_matcher(kind: str, dino_weights: str, image_size: int, seed: int) ->
     if _is_our_checkpoint(dino_weights):
         return DinoMatcher(load_checkpoint(dino_weights), load_size=image_size, random_state=seed)
     return DinoMatcher.from_dino_weights(dino_weights, random_state=seed)
-
-
-def oracle_matcher(pair: Pair, padded: PaddedReference, outlier_rate: float, seed: int) -> Matcher:
-    """True matches of ``pair`` with ``outlier_rate`` of them moved to random pixels."""
-    return OracleMatcher(oracle_truth(pair, padded), outlier_rate, random_state=seed)
 
 
 def _is_our_checkpoint(path: str) -> bool:
@@ -344,14 +469,16 @@ def run_adjustment(
     outlier_rate: float,
     seed: int,
     patience: int | None = None,
+    noise_px: float = 0.0,
 ) -> Adjustment:
     """An adjustment from the initial view, scored by the keypoint error; ``matcher`` None is
-    the pair's oracle. ``patience`` None runs all ``steps`` (the curves of Figs 6.8/6.9)."""
+    the pair's semantic oracle (``outlier_rate``, ``noise_px``). ``patience`` None runs all
+    ``steps`` (the curves of Figs 6.8/6.9)."""
     pair.restart()
     height, width = pair.home_view_shape
     padded = pad_reference(pair.reference.rgb, height, width)
     if matcher is None:
-        matcher = oracle_matcher(pair, padded, outlier_rate, seed)
+        matcher = oracle_matcher(pair, padded, outlier_rate, seed, noise_px)
     return adjust_view(
         pair.task,
         pair.physics,

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 from typing import Annotated
 
-import numpy as np
 from annotated_types import Gt
 
 from robossl.evaluation import EvalContext, Needs, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.evaluators.figures import adjustment_figure, curves_figure
 from robossl_photobot.evaluators.pairs import PairStudy, scale_threshold
-from robossl_photobot.evaluators.steps import Setting, curve_rows
+from robossl_photobot.evaluators.steps import Setting, curve_metrics, curve_rows, scene_of_rows
 
 __all__ = ["RobustEstimators"]
 
@@ -37,7 +36,7 @@ class RobustEstimators:
             PairStudy`; the config node ``study``).
     """
 
-    needs = Needs()
+    needs = Needs(simulator=True)
 
     def __init__(
         self,
@@ -72,19 +71,16 @@ class RobustEstimators:
         pairs, curves, examples = self.study.error_curves(ctx, settings, self.repeats, self.steps)
         scaled = f", thresholds x {self.width}/640" if self.scale_thresholds else ""
         what = f"k = {self.k}, {self.study.describe(len(pairs), self.repeats)}{scaled}"
+        scenes = scene_of_rows(pairs, self.repeats)
         write_table(
-            curve_rows(curves, "estimator"),
+            curve_rows(curves, "estimator", scenes),
             ctx.output_dir,
             "ransac",
             title=f"Fig 6.8: mean keypoint error per step by robust estimator; {what}",
         )
-        save_figure(ctx, curves_figure(curves, f"Fig 6.8 ({what})"), "ransac")
+        save_figure(ctx, curves_figure(curves, f"Fig 6.8 ({what})", scenes), "ransac")
         magsac = settings[-1].label
         save_figure(
             ctx, adjustment_figure(examples[magsac], f"{pairs[0].name}, {magsac}"), "example"
         )
-        metrics = {"initial_px": float(np.nanmean(next(iter(curves.values()))[:, 0]))}
-        for label, errors in curves.items():
-            metrics[f"final_px/{label}"] = float(np.nanmean(errors[:, -1]))
-            metrics[f"best_step_px/{label}"] = float(np.nanmin(np.nanmean(errors, axis=0)))
-        return metrics
+        return curve_metrics(curves, scenes, lambda label: label)

@@ -2,14 +2,20 @@
 "reference suggestion only" baseline (the initial view), our stand-in for Fig 6.6b's study.
 
 The dissertation asked people which photo matched the reference better. With ground truth we
-measure it: the camera pose error to the reference's camera (metres, degrees) and the layout
-agreement, the mean IoU over the reference's object classes (and the person) of their masks
-in the reference and in the photo cropped to the reference's box. The adjustment runs as the
-robot would, stopping after ``patience`` steps without a smaller keypoint distance.
+measure it, for every matcher on the same pairs (object and person presets): the camera pose
+error to the reference's camera (metres, degrees; the reference camera has other intrinsics,
+so even a perfect layout match leaves some), the layout agreement (the mean IoU, over the
+subject classes both scenes hold, of their masks in the reference and in the photo cropped to
+the reference's box) and the keypoint error. Each matcher's final photos are compared with
+the initial views by paired tests over the pairs (:mod:`~robossl_photobot.evaluators.paired`).
+The adjustment runs as the robot would, stopping after ``patience`` steps without a smaller
+keypoint distance.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 from typing import Annotated, Literal
 
 import cv2
@@ -20,24 +26,38 @@ from robossl.evaluation import EvalContext, Needs, rng, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.camera import pose_error
 from robossl_photobot.evaluators.figures import adjustment_figure
-from robossl_photobot.evaluators.pairs import PairStudy, run_adjustment, scale_threshold
+from robossl_photobot.evaluators.paired import paired_test
+from robossl_photobot.evaluators.pairs import (
+    MatcherName,
+    Pair,
+    PairStudy,
+    run_adjustment,
+    scale_threshold,
+)
 from robossl_photobot.studio import View
+from robossl_photobot.styles import STYLES, Style, stylise
 
-__all__ = ["ViewMatch", "layout_iou"]
+__all__ = ["ReferenceStyles", "ViewMatch", "layout_iou", "view_match_rows"]
 
-#: segments that are not layout: the room, and the arm (never in the reference's scene)
-_NOT_LAYOUT = ("background", "robot")
+#: segments that are not layout: the room, the arm (never in the reference's scene), and
+#: the table and stool, whose size and place vary between seeds
+_NOT_LAYOUT = ("background", "robot", "table", "chair")
+
+#: the view_match columns that are scores (smaller is better except the IoU)
+SCORES = ("pose_error_m", "pose_error_deg", "layout_iou", "keypoint_error_px")
 
 
-def layout_iou(reference: View, view: View, box: tuple[int, int, int, int]) -> float:
-    """Mean IoU of class masks: the reference's classes against ``view`` cropped to ``box``
-    (the reference's place in the padded image) and scaled to the reference's size."""
+def layout_iou(reference: View, view: View, box: tuple[int, int, int, int], classes=None) -> float:
+    """Mean IoU of class masks: the reference's classes (those in ``classes`` when given)
+    against ``view`` cropped to ``box`` (the reference's place in the padded image) and
+    scaled to the reference's size."""
     x0, y0, x1, y1 = box
     h, w = reference.segmentation.shape
     crop = view.segmentation[y0:y1, x0:x1].astype(np.int32)
     crop = cv2.resize(crop, (w, h), interpolation=cv2.INTER_NEAREST)
     scores = []
-    for name in sorted(set(reference.names.values()) - set(_NOT_LAYOUT)):
+    names = set(reference.names.values()) - set(_NOT_LAYOUT)
+    for name in sorted(names if classes is None else names & set(classes)):
         ref_mask = np.isin(
             reference.segmentation, [i for i, n in reference.names.items() if n == name]
         )
@@ -48,21 +68,101 @@ def layout_iou(reference: View, view: View, box: tuple[int, int, int, int]) -> f
     return float(np.mean(scores)) if scores else float("nan")
 
 
+def view_match_rows(
+    pairs: Sequence[Pair], matcher, label: str, study: PairStudy, settings: dict, seed: int
+) -> list[dict]:
+    """The initial view and the final photo of every pair with one matcher, scored.
+
+    ``matcher`` None is each pair's semantic oracle; ``settings`` holds ``estimator``,
+    ``k``, ``steps`` and ``patience``. Returns two rows per pair (``photo`` ``initial`` /
+    ``final``), with the pair's scene and the matcher's ``label``.
+    """
+    rows = []
+    for pair in pairs:
+        adjustment = run_adjustment(
+            pair,
+            matcher,
+            settings["estimator"],
+            k=settings["k"],
+            steps=settings["steps"],
+            outlier_rate=study.outlier_rate,
+            noise_px=study.oracle_noise_px,
+            seed=seed,
+            patience=settings["patience"],
+        )
+        box = adjustment.reference.box
+        classes = {p.category for p in pair.task.subject_parts().values()}
+        for photo, view in (
+            ("initial", adjustment.steps[0].view),
+            ("final", adjustment.steps[adjustment.best].view),
+        ):
+            metres, degrees = pose_error(view.T_world_camera, pair.reference.T_world_camera)
+            rows.append(
+                {
+                    "matcher": label,
+                    "scene": pair.preset,
+                    "pair": pair.name,
+                    "photo": photo,
+                    "pose_error_m": metres,
+                    "pose_error_deg": degrees,
+                    "layout_iou": layout_iou(pair.reference, view, box, classes),
+                    "keypoint_error_px": pair.keypoint_error(view, adjustment.reference),
+                    "steps": len(adjustment.steps) - 1 if photo == "final" else 0,
+                    "moved": bool(photo == "final" and adjustment.best > 0),
+                }
+            )
+        rows[-1]["_adjustment"] = adjustment
+    return rows
+
+
+def summarise(rows: list[dict], label: str) -> tuple[dict, dict]:
+    """``(metrics, test rows)`` of one matcher's rows: mean scores of the final photos and
+    the paired tests of each score against the initial views (IoU: larger is better)."""
+    initial = [r for r in rows if r["photo"] == "initial"]
+    final = [r for r in rows if r["photo"] == "final"]
+    metrics = {f"final/{label}/{c}": float(np.nanmean([r[c] for r in final])) for c in SCORES}
+    metrics[f"moved/{label}"] = float(np.mean([r["moved"] for r in final]))
+    tests = {}
+    for column in SCORES:
+        sign = -1.0 if column == "layout_iou" else 1.0
+        test = paired_test([sign * r[column] for r in initial], [sign * r[column] for r in final])
+        tests[column] = test
+        metrics[f"better_pairs/{label}/{column}"] = float(test["better"])
+        metrics[f"sign_p/{label}/{column}"] = test["sign_p"]
+    return metrics, tests
+
+
+def _settings(estimator, threshold_px, scale_thresholds, width, k, steps, patience) -> dict:
+    tau = scale_threshold(threshold_px, width, scale_thresholds)
+    chosen = "none" if estimator == "none" else (estimator, tau)
+    return {"estimator": chosen, "k": k, "steps": steps, "patience": patience}
+
+
+def _test_rows(tests: dict, **labels) -> list[dict]:
+    return [
+        {**labels, "score": column, **{k: v for k, v in t.items()}} for column, t in tests.items()
+    ]
+
+
 class ViewMatch:
-    """Camera-pose error and layout IoU of the final photo vs the initial view.
+    """Camera-pose error, layout IoU and keypoint error of the final photo against the
+    initial view, for each matcher, with paired tests.
 
     Args:
+        matchers: the matchers to run on the same pairs (``sift``, ``dino``; ``oracle`` is
+            the semantic oracle, shown beside them and never as a headline).
         estimator, threshold_px, scale_thresholds: PnP's robust estimator (as in
             ``photobot.keypoints``).
         k, steps, patience: correspondences per step, camera moves at most, and the early
             stop (2 in the dissertation).
-        study: the pairs and their matcher (as in ``photobot.ransac``).
+        study: the pairs (as in ``photobot.ransac``; its ``matcher`` is not used here).
     """
 
-    needs = Needs()
+    needs = Needs(simulator=True)
 
     def __init__(
         self,
+        matchers: list[MatcherName] = ["sift", "dino", "oracle"],  # noqa: B006 (validated copy)
         estimator: Literal["none", "ransac", "magsac"] = "magsac",
         threshold_px: PositiveFloat = 50.0,
         scale_thresholds: bool = True,
@@ -71,58 +171,114 @@ class ViewMatch:
         patience: PositiveInt = 2,
         study: PairStudy = PairStudy(),  # noqa: B008 (frozen)
     ):
-        tau = scale_threshold(threshold_px, study.width, scale_thresholds)
-        self.estimator = "none" if estimator == "none" else (estimator, tau)
-        self.k, self.steps, self.patience = k, steps, patience
+        self.matchers = list(dict.fromkeys(matchers))
+        self.settings = _settings(
+            estimator, threshold_px, scale_thresholds, study.width, k, steps, patience
+        )
         self.study = study
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         pairs = self.study.pairs(ctx)
         seed = int(rng(ctx, "runs").integers(2**20))  # x 1000 + step < 2^31
-        matcher = self.study.feature_matcher(seed)
-        rows = []
-        for i, pair in enumerate(pairs):
-            adjustment = run_adjustment(
-                pair,
-                matcher,
-                self.estimator,
-                k=self.k,
-                steps=self.steps,
-                outlier_rate=self.study.outlier_rate,
-                seed=seed,
-                patience=self.patience,
+        rows, tests, metrics = [], [], {}
+        for name in self.matchers:
+            found = view_match_rows(
+                pairs, self.study.feature_matcher(seed, name), name, self.study, self.settings, seed
             )
-            if i == 0:
-                save_figure(ctx, adjustment_figure(adjustment, pair.name), "example")
-            box = adjustment.reference.box
-            for photo, view in (
-                ("initial view (suggestion only)", adjustment.steps[0].view),
-                ("final photo (adjusted)", adjustment.steps[adjustment.best].view),
-            ):
-                metres, degrees = pose_error(view.T_world_camera, pair.reference.T_world_camera)
-                rows.append(
-                    {
-                        "pair": pair.name,
-                        "photo": photo,
-                        "pose_error_m": metres,
-                        "pose_error_deg": degrees,
-                        "layout_iou": layout_iou(pair.reference, view, box),
-                        "keypoint_error_px": pair.keypoint_error(view, adjustment.reference),
-                        "steps": len(adjustment.steps) - 1 if photo.startswith("final") else 0,
-                    }
+            example = found[-1].pop("_adjustment")
+            save_figure(ctx, adjustment_figure(example, f"{pairs[-1].name}, {name}"), name)
+            if not rows:  # the initial view does not depend on the matcher
+                initial = [r for r in found if r["photo"] == "initial"]
+                metrics.update(
+                    {f"initial/{c}": float(np.nanmean([r[c] for r in initial])) for c in SCORES}
                 )
+            scores, checks = summarise(found, name)
+            metrics.update(scores)
+            tests += _test_rows(checks, matcher=name)
+            rows += found
+        what = self.study.describe(len(pairs), matcher="each")
         write_table(
-            rows,
-            ctx.output_dir,
-            "view_match",
-            title=(
-                "Final photo vs the suggestion-only initial view, "
-                f"{self.study.describe(len(pairs))}"
-            ),
+            rows, ctx.output_dir, "view_match", title=f"Initial view vs final photo, {what}"
         )
-        metrics = {}
-        for prefix, photo in (("initial", "initial"), ("final", "final")):
-            chosen = [r for r in rows if r["photo"].startswith(photo)]
-            for column in ("pose_error_m", "pose_error_deg", "layout_iou", "keypoint_error_px"):
-                metrics[f"{prefix}/{column}"] = float(np.nanmean([r[column] for r in chosen]))
+        write_table(
+            tests,
+            ctx.output_dir,
+            "view_match_tests",
+            title=f"Final photo vs initial view, paired over {len(pairs)} pairs (sign test, "
+            "Wilcoxon signed-rank); IoU compared as larger-is-better",
+        )
         return metrics
+
+
+class ReferenceStyles:
+    """Section 6.4.4's paintings as an evaluation: view match with restyled references.
+
+    The same pairs, their references turned into another medium
+    (:mod:`~robossl_photobot.styles`), matched by each matcher; every style's final photos
+    are scored as in ``photobot.view_match`` and tested against the initial views.
+
+    Args:
+        styles: the references' media (``none`` is the unstyled baseline).
+        matchers, estimator, threshold_px, scale_thresholds, k, steps, patience, study:
+            as ``photobot.view_match``.
+    """
+
+    needs = Needs(simulator=True)
+
+    def __init__(
+        self,
+        styles: list[Style] = list(STYLES),  # noqa: B006, B008 (validated copy)
+        matchers: list[MatcherName] = ["sift", "dino", "oracle"],  # noqa: B006 (validated copy)
+        estimator: Literal["none", "ransac", "magsac"] = "magsac",
+        threshold_px: PositiveFloat = 50.0,
+        scale_thresholds: bool = True,
+        k: Annotated[int, Gt(3)] = 30,
+        steps: PositiveInt = 8,
+        patience: PositiveInt = 2,
+        study: PairStudy = PairStudy(),  # noqa: B008 (frozen)
+    ):
+        self.styles, self.matchers = list(dict.fromkeys(styles)), list(dict.fromkeys(matchers))
+        self.settings = _settings(
+            estimator, threshold_px, scale_thresholds, study.width, k, steps, patience
+        )
+        self.study = study
+
+    def __call__(self, ctx: EvalContext) -> dict[str, float]:
+        pairs = self.study.pairs(ctx)
+        seed = int(rng(ctx, "runs").integers(2**20))
+        rows, tests, metrics = [], [], {}
+        for style in self.styles:
+            styled = [_restyled(p, style) for p in pairs]
+            for name in self.matchers:
+                matcher = self.study.feature_matcher(seed, name)
+                found = view_match_rows(styled, matcher, name, self.study, self.settings, seed)
+                example = found[-1].pop("_adjustment")
+                save_figure(
+                    ctx,
+                    adjustment_figure(example, f"{style}: {styled[-1].name}, {name}"),
+                    f"{style}_{name}",
+                )
+                for row in found:
+                    row["style"] = style
+                scores, checks = summarise(found, f"{style}/{name}")
+                metrics.update(scores)
+                tests += _test_rows(checks, style=style, matcher=name)
+                rows += found
+        what = self.study.describe(len(pairs), matcher="each")
+        write_table(rows, ctx.output_dir, "reference_styles", title=f"Restyled references, {what}")
+        write_table(
+            tests,
+            ctx.output_dir,
+            "reference_styles_tests",
+            title=f"Final photo vs initial view per style, paired over {len(pairs)} pairs",
+        )
+        return metrics
+
+
+def _restyled(pair: Pair, style: Style) -> Pair:
+    """``pair`` with its reference photo in ``style`` (its ground truth unchanged)."""
+    ref = pair.reference
+    image = View(
+        stylise(ref.rgb, style), ref.depth, ref.segmentation, ref.names, ref.T_world_camera
+    )
+    return dataclasses.replace(pair, reference=image)

@@ -1,5 +1,5 @@
 # Section 6.3.3: share of correct correspondences (within 10 px) by backend, on same-scene
-# and cross-scene pairs.
+# and cross-scene pairs; needs simulator=photobot_studio (simulator.vary=true: rooms differ).
 correspondences:
   name: photobot.correspondences
   matchers: [oracle, sift, dino]
@@ -7,7 +7,12 @@ correspondences:
   tolerance_px: 10.0
   num_pairs: 4
   dino_weights: random
-  image_size: 96
-  width: 128
-  reference_width: 96
-  ik_samples: 16
+  study:                  # the pairs' cameras and scenes (PairStudy); studios from the simulator
+    presets: [mug_and_book, plate_and_utensils, mug_and_book_distractors, plate_and_utensils_distractors, human_and_cellphone, confident_human]
+    image_size: 96
+    width: 128
+    reference_size: 120
+    reference_width: 90
+    reference_fovy: 48.0
+    reference_offset_m: 0.2
+    reference_angle_deg: 15.0
