@@ -208,14 +208,15 @@ def generate_gallery(
                     image_size, scene_seed, emotion=EMOTIONS[scene_index % 3], width=width
                 )
             for _ in range(min(views_per_scene, num_images - index)):
-                _photograph(env, rs, work, f"{index:04d}")
+                _photograph(env, rs, work, f"{index:04d}", scene_index)
                 index += 1
             scene_index += 1
     return Gallery(folder)
 
 
-def _photograph(env, rs: np.random.RandomState, folder: Path, stem: str) -> None:
-    """Aim the camera at the scene's subject from a random reachable pose and save a photo."""
+def _photograph(env, rs: np.random.RandomState, folder: Path, stem: str, scene_id: int) -> None:
+    """Aim the camera at the scene's subject from a random reachable pose and save a photo;
+    ``scene_id`` (ground truth) says which photos show the same scene."""
     task, physics = env.task, env.physics
     info = task.scene_info()
     subject = np.array([1.25, 0.0, 1.0]) if info.people else np.array([0.85, 0.0, 0.74])
@@ -256,6 +257,7 @@ def _photograph(env, rs: np.random.RandomState, folder: Path, stem: str) -> None
             "colours": info.colours,
         },
         "ground_truth": {
+            "scene_id": int(scene_id),
             "T_world_camera": view.T_world_camera.tolist(),
             "K": K.tolist(),
             "keypoints": {n: keypoints[n].tolist() for n in names},

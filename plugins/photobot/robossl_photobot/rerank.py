@@ -22,7 +22,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
-from robossl.validation import NonNegativeFloat, PositiveFloat
+from robossl.validation import NonNegativeFloat, PositiveFloat, PositiveInt
 from robossl_photobot.captions import normalise_name
 
 __all__ = ["Candidate", "ChatReranker", "OfflineReranker", "Pick", "Query", "Ranking", "Reranker"]
@@ -142,7 +142,10 @@ class ChatReranker:
     The key is read from the environment variable *named* ``api_key_env`` at each request
     (None: the endpoint needs none); it is sent only in the Authorization header and never
     stored, logged or put in a message. One request per ranking with a total deadline of
-    ``timeout_s``; any failure falls back to ``fallback`` (the offline re-ranker).
+    ``timeout_s``; any failure falls back to ``fallback`` (the offline re-ranker), and the
+    :class:`Ranking` names who ranked. After ``max_timeouts`` consecutive timeouts the
+    endpoint is taken to be down and not asked again (each ask would wait ``timeout_s``):
+    every later ranking is the fallback's, saying so.
     """
 
     def __init__(
@@ -152,8 +155,11 @@ class ChatReranker:
         api_key_env: str | None = "OPENAI_API_KEY",
         timeout_s: PositiveFloat = 20.0,
         fallback: Reranker | None = None,
+        max_timeouts: PositiveInt = 3,
     ):
         self.base_url = base_url.rstrip("/")
+        self.max_timeouts = max_timeouts
+        self.timeouts_in_a_row = 0
         self.model = model
         self.api_key_env = api_key_env
         self.timeout_s = timeout_s
@@ -165,12 +171,17 @@ class ChatReranker:
         key = os.environ.get(self.api_key_env, "") if self.api_key_env else ""
         if self.api_key_env and not key:
             return self._fall_back(query, candidates, m_star, f"${self.api_key_env} is not set")
+        if self.timeouts_in_a_row >= self.max_timeouts:
+            reason = f"not asked: its last {self.timeouts_in_a_row} requests timed out"
+            return self._fall_back(query, candidates, m_star, reason)
         try:
             content = self._ask(_prompt(query, candidates, want), key)
             picks = _parse_picks(content, candidates, want)
         except (OSError, http.client.HTTPException, ValueError) as exc:
+            self.timeouts_in_a_row = self.timeouts_in_a_row + 1 if _timed_out(exc) else 0
             reason = _redact(f"{type(exc).__name__}: {exc}", key)
             return self._fall_back(query, candidates, m_star, reason)
+        self.timeouts_in_a_row = 0
         return Ranking(picks, self.name)
 
     def _ask(self, messages: list[dict[str, str]], key: str) -> str:
@@ -242,6 +253,12 @@ def _parse_picks(content: str, candidates: Sequence[Candidate], want: int) -> li
     if len(chosen) < want:
         raise ValueError(f"{len(chosen)} distinct picks, {want} asked for")
     return chosen
+
+
+def _timed_out(exc: BaseException) -> bool:
+    """Whether a request failed by running out of time (urllib wraps a connect timeout)."""
+    reason = getattr(exc, "reason", None)
+    return isinstance(exc, TimeoutError) or isinstance(reason, TimeoutError)
 
 
 def _read_until(response: Any, deadline: float, timeout_s: float) -> bytes:

@@ -22,14 +22,16 @@ def test_quick_experiment_is_cpu_small_and_trains_nothing():
     assert cfg.evaluators.ransac.name == "photobot.ransac" and cfg.evaluators.ransac.steps == 4
     study = cfg.evaluators.ransac.study
     assert study.matcher == "oracle" and study.num_pairs == 2
-    assert cfg.optimized_metric == "eval/view_match/final/keypoint_error_px"
+    assert cfg.optimized_metric == "eval/view_match/final/sift/keypoint_error_px"
+    assert cfg.simulator.name == "photobot.studio" and cfg.simulator.vary is True
 
 
 def test_paper_experiment_has_the_dissertations_sizes():
     cfg = compose_config("experiment=photobot/paper")
     assert cfg.evaluators.suggestion.num_images == 75
     ransac = cfg.evaluators.ransac
-    assert (ransac.steps, ransac.study.num_pairs, ransac.repeats) == (8, 4, 3)
+    assert (ransac.steps, ransac.study.num_pairs, ransac.repeats) == (8, 6, 3)
+    assert "confident_human" in ransac.study.presets and cfg.simulator.vary is True
     assert list(ransac.taus) == [5.0, 10.0, 50.0, 200.0] and ransac.magsac_max_px == 50.0
     assert list(cfg.evaluators.keypoints.ks) == [10, 20, 30, 40, 50]
 
@@ -73,14 +75,19 @@ def test_tiny_quick_run_through_the_cli(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert metrics["eval/ransac/final_px/magsac_50"] < metrics["eval/ransac/final_px/none"]
-    assert 0 <= metrics["eval/suggestion/recall_at_3/embedding"] <= 1
+    recall = metrics["eval/suggestion/recall_at_3/embedding"]  # NaN (None) if none answerable
+    assert recall is None or 0 <= recall <= 1
+    assert metrics["eval/suggestion/queries"] + metrics["eval/suggestion/unanswerable"] > 0
     assert "eval/keypoints/final_px/k10" in metrics
-    assert (
-        metrics["eval/view_match/final/layout_iou"] > metrics["eval/view_match/initial/layout_iou"]
-    )
+    assert "eval/view_match/final/sift/keypoint_error_px" in metrics
+    assert "eval/view_match/final/oracle/keypoint_error_px" in metrics
+    assert "eval/view_match/sign_p/sift/keypoint_error_px" in metrics
     for key in ("ransac", "keypoints"):
         assert (run_dir / key / f"{key}.png").is_file() and (
             run_dir / key / "example.png"
         ).is_file()
-    assert (run_dir / "view_match" / "example.png").is_file()
+    assert (run_dir / "view_match" / "sift.png").is_file()
+    assert (run_dir / "view_match" / "view_match_tests.md").is_file()
+    rows = (run_dir / "ransac" / "ransac.csv").read_text()
+    assert "mug_and_book" in rows  # the per-scene rows of Fig 6.8
     assert len(list((tmp_path / "cache").glob("photobot-gallery-*/*.png"))) == 6

@@ -75,6 +75,8 @@ class Endpoint(BaseHTTPRequestHandler):
         mode = self.path.split("/")[1]
         if mode == "slow":
             self.server.release.wait(timeout=60)  # set by the test once the client gave up
+        if mode == "stall":
+            self.server.never.wait(timeout=5)  # never set: past every client's deadline
         if mode == "error":
             self.send_response(500)
             self.end_headers()
@@ -90,6 +92,7 @@ class Endpoint(BaseHTTPRequestHandler):
             "shape": json.dumps({"result": "ok"}),
             "html": "<html>busy</html>",
             "slow": _chat('{"picks": [{"id": 0}, {"id": 1}, {"id": 2}]}'),
+            "stall": _chat('{"picks": [{"id": 0}, {"id": 1}, {"id": 2}]}'),
         }[mode]
         try:
             self.send_response(200)
@@ -97,7 +100,7 @@ class Endpoint(BaseHTTPRequestHandler):
             self.end_headers()
             self.wfile.write(payload.encode())
         except (BrokenPipeError, ConnectionResetError):
-            if mode != "slow":  # the slow endpoint's client has given up: that is the point
+            if mode not in ("slow", "stall"):  # their clients have given up: that is the point
                 raise
 
     def log_message(self, *args):
@@ -114,6 +117,7 @@ def server():
     httpd.daemon_threads = True
     httpd.requests = []
     httpd.release = threading.Event()
+    httpd.never = threading.Event()
     thread = threading.Thread(target=httpd.serve_forever, daemon=True)
     thread.start()
     yield httpd
@@ -180,6 +184,16 @@ def test_slow_endpoint_falls_back_within_the_timeout(server, monkeypatch, caplog
     finally:
         server.release.set()
     assert_fallback(ranking, caplog, "timed out")
+
+
+def test_after_consecutive_timeouts_the_endpoint_is_not_asked_again(server, caplog):
+    reranker = ChatReranker(url(server, "stall"), "m", None, 0.3, max_timeouts=2)
+    before = len(server.requests)
+    notes = [reranker.rerank(QUERY, CANDIDATES, 3).note for _ in range(4)]
+    assert len(server.requests) - before == 2  # two timeouts, then no more asking
+    assert all("timed out" in n for n in notes[:2])
+    assert all("not asked: its last 2 requests timed out" in n for n in notes[2:])
+    assert all(r.reranker == "offline" for r in [reranker.rerank(QUERY, CANDIDATES, 3)])
 
 
 def test_endpoint_that_is_down_falls_back(monkeypatch, caplog):

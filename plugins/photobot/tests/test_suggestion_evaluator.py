@@ -101,7 +101,11 @@ def test_recall_counts_only_other_photos_and_chance_is_hypergeometric():
 
 
 def test_evaluator_writes_the_table_and_returns_recall(gallery, tmp_path):
-    kwargs = check_kwargs(SuggestionRecall, {"gallery": str(gallery), "num_queries": 30}, "e")
+    kwargs = check_kwargs(
+        SuggestionRecall,
+        {"gallery": str(gallery), "num_queries": 30, "query_wording": "labels"},
+        "e",
+    )
     metrics = SuggestionRecall(**kwargs)(context(tmp_path))
     assert set(metrics) == {
         "recall_at_3/embedding",
@@ -123,10 +127,13 @@ def test_evaluator_writes_the_table_and_returns_recall(gallery, tmp_path):
         "chance (random photos)",
     ]
     assert math.isclose(float(rows[2]["recall"]), metrics["recall_at_3/offline_rerank"])
-    assert "recall@3 on" in (tmp_path / "suggestion" / "suggestion.md").read_text()
+    table = (tmp_path / "suggestion" / "suggestion.md").read_text()
+    assert "recall@3 (exact 95 % interval) on" in table
 
 
 def test_chat_row_falls_back_when_the_endpoint_is_down(gallery, tmp_path, caplog):
+    """An endpoint that never answers gives no chat row: its queries are the fallback's row,
+    under its own metric key, and equal the offline re-ranker's."""
     evaluator = SuggestionRecall(
         str(gallery),
         num_queries=3,
@@ -135,9 +142,36 @@ def test_chat_row_falls_back_when_the_endpoint_is_down(gallery, tmp_path, caplog
         timeout_s=1.0,
     )
     metrics = evaluator(context(tmp_path))
-    assert metrics["recall_at_3/chat_rerank"] == metrics["recall_at_3/offline_rerank"]
+    assert "recall_at_3/chat_rerank" not in metrics
+    assert metrics["recall_at_3/chat_fallback_rerank"] == metrics["recall_at_3/offline_rerank"]
+    rows = list(csv.DictReader((tmp_path / "suggestion" / "suggestion.csv").open()))
+    assert "embedding + chat re-rank, fallback: offline" in [r["method"] for r in rows]
     warned = [r for r in caplog.records if r.levelno == logging.WARNING]
     assert sum("not used" in r.getMessage() for r in warned) == metrics["queries"] > 0
+
+
+def test_whole_scenes_are_held_out_and_queries_paraphrase():
+    infos = [
+        {"objects": ["mug", "book"], "people": 1, "emotion": "happy"},
+        {"objects": ["mug", "book"], "people": 1, "emotion": "happy"},
+        {"objects": ["mug"], "people": 1, "emotion": "happy"},
+        {"objects": ["plant"], "people": 1, "emotion": "confident"},
+    ]
+    scenes = ["a", "a", "b", "c"]
+    queries = labelled_queries(infos, 4, 2, np.random.default_rng(0), scenes, "paraphrase")
+    assert len(queries) == 3  # one query per scene
+    for q in queries:
+        assert q.scene == frozenset(i for i, s in enumerate(scenes) if s == scenes[q.held_out])
+        assert q.emotion not in q.query.text  # the mood in other words
+        assert not set(q.query.objects) & {"mug", "book", "plant"}  # a detector's words
+        assert set(q.objects) <= set(infos[q.held_out]["objects"])  # judged on the labels
+    index = ReferenceIndex.from_caption_inputs([f"{i}.png" for i in range(4)], infos)
+    rows, unanswerable = recall_table(index, queries, {"offline": OfflineReranker()}, 3, 1)
+    # scene a's sibling is out of the index: its mug-and-book query has no right photo left
+    assert any(q.held_out in (0, 1) and "book" in q.objects for q in unanswerable) or all(
+        "book" not in q.objects for q in queries if q.held_out in (0, 1)
+    )
+    assert all(0 <= r["recall"] <= 1 for r in rows if r["queries"])
 
 
 def test_bad_arguments_are_refused_before_running():

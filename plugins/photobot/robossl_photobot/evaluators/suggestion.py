@@ -1,14 +1,26 @@
-"""``photobot.suggestion``: recall@m* of reference suggestion on labelled queries (6.3.2).
+"""``photobot.suggestion``: recall@m* of reference suggestion on held-out scenes (6.3.2).
 
-The paper judged suggestions by a user study; with a generated gallery the labels are free.
-Each query is a gallery photo held out of the index (leave-one-out): its emotion worded as a
-request ("I want to look happy") and ``query_objects`` of its objects as the scene in view,
-with its people count. A suggestion is right when it has the query's emotion and every one
-of the query's objects. recall@m* is the share of queries with a right suggestion among the
-m* returned, for the embedding alone (the top m* by cosine), embedding + the offline
-re-ranker (top m re-ranked), embedding + the chat re-ranker when ``base_url`` is set, and
-the chance level of m* random photos (exact, hypergeometric). recall@m of the embedding is
-the ceiling any re-ranker of those m can reach.
+The paper judged suggestions by a user study; with a generated gallery the labels are free,
+so the test is built to be able to fail:
+
+- **Whole scenes are held out.** A query is made from a photo of one scene, and every photo
+  of that scene (its sibling views, ``ground_truth.scene_id``) is out of the index, so no
+  near copy of the query's own photo can answer it. A gallery without scene ids holds out
+  single photos, and the table says so.
+- **Queries paraphrase.** With ``query_wording: paraphrase`` the request names the mood in
+  other words ("cheerful", "like I own the room") and the scene's objects come in another
+  vocabulary ("coffee cup" for a mug), as a user and a detector other than the captioner's
+  would; ``labels`` repeats the label words (the easy test).
+- **Right** is judged on the labels: a suggestion has the held-out photo's emotion and every
+  object of the query's scene.
+
+recall@m* (with its exact binomial 95 % interval) is the share of queries with a right
+suggestion among the m* returned: the embedding alone (top m* by cosine), + the offline
+re-ranker (top m re-ranked), + the chat re-ranker when ``base_url`` is set, and the chance
+level of m* random photos (exact, hypergeometric). The chat row counts only the queries the
+endpoint answered; the queries it did not answer, ranked by the offline fallback, are their
+own row, labelled as the fallback (metric key ``chat_fallback_rerank``). recall@m of the
+embedding is the ceiling any re-ranker of those m can reach.
 """
 
 from __future__ import annotations
@@ -26,11 +38,18 @@ from robossl.errors import ConfigError
 from robossl.evaluation import EvalContext, Needs, rng, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.captions import normalise_name
+from robossl_photobot.evaluators.paired import binomial_interval
 from robossl_photobot.gallery import Gallery, generate_gallery
 from robossl_photobot.rerank import ChatReranker, OfflineReranker, Query, Reranker
 from robossl_photobot.retrieval import ReferenceIndex
 
-__all__ = ["LabelledQuery", "SuggestionRecall", "labelled_queries", "recall_table"]
+__all__ = [
+    "LabelledQuery",
+    "SuggestionRecall",
+    "labelled_queries",
+    "paraphrase",
+    "recall_table",
+]
 
 #: how a user might ask for a mood; one is drawn per query
 TEMPLATES = (
@@ -40,14 +59,51 @@ TEMPLATES = (
     "a picture where I seem {}",
 )
 
+#: the mood in other words (synonyms and descriptions), never the label word itself
+EMOTION_WORDS = {
+    "happy": ("cheerful", "full of joy", "beaming with a big grin", "delighted"),
+    "confident": ("self-assured", "like I own the room", "bold and in charge", "poised"),
+    "surprised": ("astonished", "caught off guard", "amazed, jaw dropped", "startled"),
+}
+#: a detector's vocabulary beside the captioner's catalogue names
+OBJECT_WORDS = {
+    "mug": "coffee cup",
+    "book": "hardcover novel",
+    "plate": "dinner dish",
+    "fork": "table fork",
+    "knife": "butter knife",
+    "spoon": "teaspoon",
+    "plant": "potted fern",
+    "cellphone": "smartphone",
+    "bottle": "water flask",
+    "ball": "sports ball",
+    "box": "cardboard carton",
+    "vase": "flower pot",
+}
+
 
 @dataclass(frozen=True)
 class LabelledQuery:
-    """A held-out photo's labels as a query: the request, the scene, and what is right."""
+    """A held-out photo's labels as a query: the request, the scene, and what is right.
+
+    ``held_out`` is the photo the query was made from, ``scene`` the gallery indices held
+    out with it (its scene's photos), ``objects`` the scene's objects as labels (what
+    "right" is judged on) whatever words the query uses for them.
+    """
 
     held_out: int
     emotion: str
     query: Query
+    scene: frozenset[int] = frozenset()
+    objects: tuple[str, ...] = ()
+
+
+def paraphrase(emotion: str, objects: Sequence[str], gen: np.random.Generator):
+    """``(mood words, object words)``: the emotion and objects in other words (see
+    :data:`EMOTION_WORDS`, :data:`OBJECT_WORDS`; unknown names are kept)."""
+    options = EMOTION_WORDS.get(emotion, (emotion,))
+    mood = options[gen.integers(len(options))]
+    return mood, tuple(OBJECT_WORDS.get(o, o) for o in objects)
 
 
 def labelled_queries(
@@ -55,30 +111,56 @@ def labelled_queries(
     num_queries: int,
     query_objects: int,
     gen: np.random.Generator,
+    scene_ids: Sequence[Any] | None = None,
+    wording: Literal["labels", "paraphrase"] = "labels",
 ) -> list[LabelledQuery]:
-    """Up to ``num_queries`` queries from photos with an emotion, people and objects."""
+    """Up to ``num_queries`` queries from photos with an emotion, people and objects.
+
+    ``scene_ids[i]`` names photo ``i``'s scene (None: each photo its own), whose photos are
+    all held out with it; at most one query per scene, so queries are independent.
+    """
+    ids = list(range(len(infos))) if scene_ids is None else list(scene_ids)
     usable = [
         i
         for i, info in enumerate(infos)
         if info.get("emotion") and info.get("people") and info.get("objects")
     ]
-    chosen = sorted(gen.permutation(usable)[:num_queries].tolist())
+    chosen, seen = [], set()
+    for i in gen.permutation(usable).tolist():
+        if ids[i] not in seen and len(chosen) < num_queries:
+            chosen.append(i)
+            seen.add(ids[i])
     queries = []
-    for i in chosen:
+    for i in sorted(chosen):
         info = infos[i]
         objects = sorted({normalise_name(o) for o in info["objects"]})
         scene = sorted(gen.permutation(objects)[: min(query_objects, len(objects))].tolist())
-        text = TEMPLATES[gen.integers(len(TEMPLATES))].format(info["emotion"])
+        mood, words = str(info["emotion"]), tuple(scene)
+        if wording == "paraphrase":
+            mood, words = paraphrase(mood, scene, gen)
+        text = TEMPLATES[gen.integers(len(TEMPLATES))].format(mood)
+        siblings = frozenset(j for j, sid in enumerate(ids) if sid == ids[i])
         queries.append(
-            LabelledQuery(i, str(info["emotion"]), Query(text, tuple(scene), int(info["people"])))
+            LabelledQuery(
+                i,
+                str(info["emotion"]),
+                Query(text, words, int(info["people"])),
+                siblings,
+                tuple(scene),
+            )
         )
     return queries
+
+
+def _held_out(q: LabelledQuery) -> frozenset[int]:
+    return q.scene or frozenset({q.held_out})
 
 
 def is_right(info: Mapping[str, Any], q: LabelledQuery) -> tuple[bool, bool]:
     """(right emotion, all the query's objects present) of one suggested photo."""
     have = {normalise_name(o) for o in info.get("objects", ())}
-    return info.get("emotion") == q.emotion, set(q.query.objects) <= have
+    wanted = set(q.objects or q.query.objects)
+    return info.get("emotion") == q.emotion, wanted <= have
 
 
 def recall_table(
@@ -90,34 +172,48 @@ def recall_table(
 ) -> tuple[list[dict[str, Any]], list[LabelledQuery]]:
     """One row per method (recall, emotion and object hit rates at m*); unanswerable queries.
 
-    A query is unanswerable when no other photo of the gallery is right for it; it is left
-    out of every row (recall is undefined there) and returned.
+    A query is unanswerable when no photo outside its held-out scene is right for it; it is
+    left out of every row (recall is undefined there) and returned. A re-ranker that fell
+    back (its ranking names another re-ranker) counts in a row of its own,
+    ``embedding + <name> re-rank, fallback: <who ranked>``, not in its own row.
     """
-    answerable, relevant = [], []
+    answerable, relevant, pools = [], [], []
     for q in queries:
-        count = sum(all(is_right(info, q)) for i, info in enumerate(index.infos) if i != q.held_out)
+        out = _held_out(q)
+        count = sum(all(is_right(info, q)) for i, info in enumerate(index.infos) if i not in out)
         if count:
             answerable.append(q)
             relevant.append(count)
+            pools.append(len(index.names) - len(out))
     hits: dict[str, list[tuple[bool, bool, bool]]] = {"embedding": [], f"embedding@{m}": []}
     hits.update({f"embedding + {name} re-rank": [] for name in rerankers})
     for q in answerable:
-        found = [c for c in index.candidates(q.query, m + 1) if c.index != q.held_out][:m]
+        out = _held_out(q)
+        found = [c for c in index.candidates(q.query, m + len(out)) if c.index not in out][:m]
         hits["embedding"].append(_hit([c.info for c in found[:m_star]], q))
         hits[f"embedding@{m}"].append(_hit([c.info for c in found], q))
         for name, reranker in rerankers.items():
-            picks = reranker.rerank(q.query, found, m_star).picks
-            hits[f"embedding + {name} re-rank"].append(_hit([p.candidate.info for p in picks], q))
-    pool = len(index.names) - 1
-    chance = [1 - math.comb(pool - r, m_star) / math.comb(pool, m_star) for r in relevant]
+            ranking = reranker.rerank(q.query, found, m_star)
+            method = f"embedding + {name} re-rank"
+            if ranking.reranker != getattr(reranker, "name", ranking.reranker):
+                method += f", fallback: {ranking.reranker}"
+            hits.setdefault(method, []).append(_hit([p.candidate.info for p in ranking.picks], q))
+    chance = [
+        1 - math.comb(pool - r, m_star) / math.comb(pool, m_star)
+        for r, pool in zip(relevant, pools, strict=True)
+    ]
     rows = [
-        _row(method, m if method.endswith(f"@{m}") else m_star, h) for method, h in hits.items()
+        _row(method, m if method.endswith(f"@{m}") else m_star, h)
+        for method, h in hits.items()
+        if h or method in ("embedding", f"embedding@{m}")
     ]
     rows.append(
         {
             "method": "chance (random photos)",
             "k": m_star,
             "recall": _mean(chance),
+            "recall_low": math.nan,
+            "recall_high": math.nan,
             "right_emotion": math.nan,
             "objects_present": math.nan,
             "queries": len(answerable),
@@ -134,10 +230,13 @@ def _hit(infos: Sequence[Mapping[str, Any]], q: LabelledQuery) -> tuple[bool, bo
 def _row(method: str, k: int, hits: list[tuple[bool, bool, bool]]) -> dict[str, Any]:
     columns = np.asarray(hits, dtype=float).reshape(-1, 3)
     recall, emotion, objects = (_mean(columns[:, j]) for j in range(3))
+    low, high = binomial_interval(int(columns[:, 0].sum()), len(hits))
     return {
         "method": method,
         "k": k,
         "recall": recall,
+        "recall_low": low,
+        "recall_high": high,
         "right_emotion": emotion,
         "objects_present": objects,
         "queries": len(hits),
@@ -149,19 +248,22 @@ def _mean(values: Sequence[float]) -> float:
 
 
 class SuggestionRecall:
-    """Recall@m* of reference suggestion on leave-one-out labelled queries (section 6.3.2).
+    """Recall@m* of reference suggestion on queries from held-out scenes (section 6.3.2).
 
     Args:
         gallery: the gallery folder (images and their JSON sidecars); None generates one of
             ``num_images`` studio photos of ``image_size`` px into the run's cache (built
             once per size and run seed, shared by later runs).
         num_images, image_size: the generated gallery's size (the paper's: 75 images).
-        num_queries: held-out photos used as queries (fewer when fewer are labelled).
+        num_queries: held-out scenes queried, one photo each (fewer when fewer are labelled).
         query_objects: how many of a held-out photo's objects the query's scene shows.
+        query_wording: ``paraphrase`` (other words for the mood and the objects) or
+            ``labels`` (the label words themselves).
         m, m_star: the coarse top m by cosine and the suggestions kept (paper: 16, 3).
         base_url: an OpenAI-compatible endpoint; adds a chat re-rank row when set.
         chat_model, api_key_env, timeout_s: the chat re-ranker's model, the NAME of the
             environment variable holding its key (None: no key), and its deadline.
+        max_timeouts: consecutive endpoint timeouts after which it is not asked again.
         backend: the vector index, ``numpy`` or ``faiss`` (needs faiss-cpu).
     """
 
@@ -174,12 +276,14 @@ class SuggestionRecall:
         image_size: PositiveInt = 96,
         num_queries: PositiveInt = 30,
         query_objects: PositiveInt = 2,
+        query_wording: Literal["labels", "paraphrase"] = "paraphrase",
         m: PositiveInt = 16,
         m_star: PositiveInt = 3,
         base_url: str | None = None,
         chat_model: str = "gpt-4",
         api_key_env: str | None = "OPENAI_API_KEY",
         timeout_s: PositiveFloat = 20.0,
+        max_timeouts: PositiveInt = 3,
         backend: Literal["numpy", "faiss"] = "numpy",
         cache_dir: str | None = None,
         seed: int = 0,
@@ -189,10 +293,13 @@ class SuggestionRecall:
         self.gallery, self.num_images, self.image_size = gallery, num_images, image_size
         self.cache_dir, self.seed = cache_dir, seed
         self.num_queries, self.query_objects = num_queries, query_objects
+        self.query_wording = query_wording
         self.m, self.m_star, self.backend = m, m_star, backend
         self.rerankers: dict[str, Reranker] = {"offline": OfflineReranker()}
         if base_url:
-            self.rerankers["chat"] = ChatReranker(base_url, chat_model, api_key_env, timeout_s)
+            self.rerankers["chat"] = ChatReranker(
+                base_url, chat_model, api_key_env, timeout_s, max_timeouts=max_timeouts
+            )
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         gallery = Gallery(self.folder())
@@ -200,17 +307,28 @@ class SuggestionRecall:
         infos = [image.caption_inputs for image in gallery]
         images = [image.rgb() for image in gallery]
         index = ReferenceIndex.from_caption_inputs(names, infos, images, backend=self.backend)
-        queries = labelled_queries(infos, self.num_queries, self.query_objects, rng(ctx))
+        scene_ids = [(image.ground_truth or {}).get("scene_id") for image in gallery]
+        by_scene = all(sid is not None for sid in scene_ids)
+        queries = labelled_queries(
+            infos,
+            self.num_queries,
+            self.query_objects,
+            rng(ctx),
+            scene_ids if by_scene else None,
+            self.query_wording,
+        )
         if not queries:
             raise ConfigError(
                 f"The gallery {gallery.folder} has no photo with an emotion, people and objects "
                 "in its caption inputs, so no labelled query can be made from it."
             )
         rows, unanswerable = recall_table(index, queries, self.rerankers, self.m, self.m_star)
+        held = "whole scenes held out" if by_scene else "single photos held out (no scene ids)"
         title = (
-            f"Reference suggestion, recall@{self.m_star} on {rows[0]['queries']} leave-one-out "
-            f"queries of a {len(names)}-photo gallery ({len(unanswerable)} with no right photo "
-            "left out); right = same emotion and every queried object present"
+            f"Reference suggestion, recall@{self.m_star} (exact 95 % interval) on "
+            f"{rows[0]['queries']} queries of a {len(names)}-photo gallery, {held}, "
+            f"{self.query_wording} wording ({len(unanswerable)} with no right photo left out); "
+            "right = same emotion and every queried object present"
         )
         write_table(rows, ctx.output_dir, "suggestion", title=title)
         metrics = {f"recall_at_{r['k']}/{_key(r['method'])}": r["recall"] for r in rows}
@@ -235,13 +353,16 @@ class SuggestionRecall:
 
 
 #: bump when generate_gallery's output changes, so cached galleries are rebuilt
-_GALLERY_VERSION = "1"
+_GALLERY_VERSION = "2"  # 2: ground_truth.scene_id
 
 
 def _key(method: str) -> str:
-    """A metric name for a method: ``embedding + offline re-rank`` -> ``offline_rerank``."""
+    """A metric name for a method: ``embedding + offline re-rank`` -> ``offline_rerank``,
+    ``embedding + chat re-rank, fallback: offline`` -> ``chat_fallback_rerank``."""
     if method.startswith("chance"):
         return "chance"
     if method.startswith("embedding + "):
-        return method.removeprefix("embedding + ").replace(" re-rank", "_rerank")
+        name, _, fallback = method.removeprefix("embedding + ").partition(", fallback: ")
+        name = name.replace(" re-rank", "")
+        return f"{name}_fallback_rerank" if fallback else f"{name}_rerank"
     return "embedding"
