@@ -1,6 +1,7 @@
 """The view-adjustment evaluators on one small real pair: what they measure, and refusals."""
 
 import csv
+import dataclasses
 
 import numpy as np
 import pytest
@@ -86,7 +87,8 @@ def test_keypoints_table_has_every_k_and_step(tmp_path):
 
 @pytest.mark.slow
 def test_view_match_final_photo_beats_the_suggestion_only_view(tmp_path):
-    metrics = ViewMatch(matchers=["oracle", "sift"], steps=3, study=SMALL)(context(tmp_path, "vm"))
+    two = dataclasses.replace(SMALL, num_pairs=2)
+    metrics = ViewMatch(matchers=["oracle", "sift"], steps=3, study=two)(context(tmp_path, "vm"))
     assert metrics["final/oracle/pose_error_m"] < 0.01 < metrics["initial/pose_error_m"]
     assert metrics["final/oracle/layout_iou"] > 0.9 > metrics["initial/layout_iou"]
     assert "final/sift/keypoint_error_px" in metrics and "sign_p/sift/keypoint_error_px" in metrics

@@ -70,14 +70,15 @@ def layout_iou(reference: View, view: View, box: tuple[int, int, int, int], clas
 
 def view_match_rows(
     pairs: Sequence[Pair], matcher, label: str, study: PairStudy, settings: dict, seed: int
-) -> list[dict]:
+) -> tuple[list[dict], object]:
     """The initial view and the final photo of every pair with one matcher, scored.
 
     ``matcher`` None is each pair's semantic oracle; ``settings`` holds ``estimator``,
     ``k``, ``steps`` and ``patience``. Returns two rows per pair (``photo`` ``initial`` /
-    ``final``), with the pair's scene and the matcher's ``label``.
+    ``final``), with the pair's scene and the matcher's ``label``, and the last pair's
+    :class:`~robossl_photobot.adjust.Adjustment` (for the example figure).
     """
-    rows = []
+    rows, adjustment = [], None
     for pair in pairs:
         adjustment = run_adjustment(
             pair,
@@ -111,8 +112,7 @@ def view_match_rows(
                     "moved": bool(photo == "final" and adjustment.best > 0),
                 }
             )
-        rows[-1]["_adjustment"] = adjustment
-    return rows
+    return rows, adjustment
 
 
 def summarise(rows: list[dict], label: str) -> tuple[dict, dict]:
@@ -182,10 +182,9 @@ class ViewMatch:
         seed = int(rng(ctx, "runs").integers(2**20))  # x 1000 + step < 2^31
         rows, tests, metrics = [], [], {}
         for name in self.matchers:
-            found = view_match_rows(
+            found, example = view_match_rows(
                 pairs, self.study.feature_matcher(seed, name), name, self.study, self.settings, seed
             )
-            example = found[-1].pop("_adjustment")
             save_figure(ctx, adjustment_figure(example, f"{pairs[-1].name}, {name}"), name)
             if not rows:  # the initial view does not depend on the matcher
                 initial = [r for r in found if r["photo"] == "initial"]
@@ -251,8 +250,9 @@ class ReferenceStyles:
             styled = [_restyled(p, style) for p in pairs]
             for name in self.matchers:
                 matcher = self.study.feature_matcher(seed, name)
-                found = view_match_rows(styled, matcher, name, self.study, self.settings, seed)
-                example = found[-1].pop("_adjustment")
+                found, example = view_match_rows(
+                    styled, matcher, name, self.study, self.settings, seed
+                )
                 save_figure(
                     ctx,
                     adjustment_figure(example, f"{style}: {styled[-1].name}, {name}"),
