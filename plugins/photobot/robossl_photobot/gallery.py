@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -162,6 +162,7 @@ def generate_gallery(
     seed: int = 0,
     views_per_scene: PositiveInt = 3,
     width: PositiveInt | None = None,
+    studio: Callable | None = None,
 ) -> Gallery:
     """Render a gallery of studio photos with caption inputs and ground truth.
 
@@ -176,12 +177,16 @@ def generate_gallery(
         seed: the whole gallery is a function of it.
         views_per_scene: camera poses per scene.
         width: image width, pixels.
+        studio: makes each scene's studio (a simulator spec; None: ``make_studio``), called
+            with ``image_size``, ``width``, ``random_state`` and ``scene`` or ``emotion``.
 
     Raises:
         ConfigError: ``folder`` exists and is not empty.
     """
     from robossl_photobot.entities import EMOTIONS
     from robossl_photobot.studio import make_studio
+
+    studio = studio or make_studio
 
     folder = Path(folder)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
@@ -199,14 +204,11 @@ def generate_gallery(
         index, scene_index = 0, 0
         while index < num_images:
             scene_seed = int(rs.randint(2**31))
+            size = {"image_size": image_size, "width": width, "random_state": scene_seed}
             if scene_index % 4 == 3:
-                env = make_studio(
-                    image_size, scene_seed, scene=presets[(scene_index // 4) % 4], width=width
-                )
+                env = studio(**size, scene=presets[(scene_index // 4) % 4])
             else:
-                env = make_studio(
-                    image_size, scene_seed, emotion=EMOTIONS[scene_index % 3], width=width
-                )
+                env = studio(**size, emotion=EMOTIONS[scene_index % 3])
             for _ in range(min(views_per_scene, num_images - index)):
                 _photograph(env, rs, work, f"{index:04d}", scene_index)
                 index += 1

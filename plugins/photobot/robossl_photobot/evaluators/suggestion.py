@@ -253,7 +253,8 @@ class SuggestionRecall:
     Args:
         gallery: the gallery folder (images and their JSON sidecars); None generates one of
             ``num_images`` studio photos of ``image_size`` px into the run's cache (built
-            once per size and run seed, shared by later runs).
+            once per size, run seed and simulator, shared by later runs), its studios made
+            by the run's simulator when it has one.
         num_images, image_size: the generated gallery's size (the paper's: 75 images).
         num_queries: held-out scenes queried, one photo each (fewer when fewer are labelled).
         query_objects: how many of a held-out photo's objects the query's scene shows.
@@ -302,7 +303,7 @@ class SuggestionRecall:
             )
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
-        gallery = Gallery(self.folder())
+        gallery = Gallery(self.folder(ctx.simulator))
         names = [image.name for image in gallery]
         infos = [image.caption_inputs for image in gallery]
         images = [image.rgb() for image in gallery]
@@ -335,8 +336,9 @@ class SuggestionRecall:
         metrics.update(queries=float(rows[0]["queries"]), unanswerable=float(len(unanswerable)))
         return metrics
 
-    def folder(self) -> Path:
-        """The configured gallery, or the generated one in the cache (built on first use)."""
+    def folder(self, studio=None) -> Path:
+        """The configured gallery, or the generated one in the cache (built on first use),
+        its scenes made by ``studio`` (the run's simulator spec; None: ``make_studio``)."""
         if self.gallery is not None:
             return Path(self.gallery)
         if self.cache_dir is None:
@@ -345,9 +347,13 @@ class SuggestionRecall:
                 "set `gallery=<folder>` or run through robossl (paths.cache_dir)."
             )
         config = {"num_images": self.num_images, "image_size": self.image_size, "seed": self.seed}
+        if studio is not None:
+            config["studio"] = studio.cache_key()
 
         def build(folder: Path) -> None:
-            generate_gallery(folder, self.num_images, self.image_size, seed=self.seed)
+            generate_gallery(
+                folder, self.num_images, self.image_size, seed=self.seed, studio=studio
+            )
 
         return get_or_build(self.cache_dir, "photobot-gallery", config, _GALLERY_VERSION, build)
 

@@ -75,7 +75,8 @@ def view_match_rows(
 
     ``matcher`` None is each pair's semantic oracle; ``settings`` holds ``estimator``,
     ``k``, ``steps`` and ``patience``. Returns two rows per pair (``photo`` ``initial`` /
-    ``final``), with the pair's scene and the matcher's ``label``, and the last pair's
+    ``final``), with the pair's scene, the matcher's ``label`` and what the first step did
+    (``first_step``: the move, or why the camera stayed), and the last pair's
     :class:`~robossl_photobot.adjust.Adjustment` (for the example figure).
     """
     rows, adjustment = [], None
@@ -110,6 +111,7 @@ def view_match_rows(
                     "keypoint_error_px": pair.keypoint_error(view, adjustment.reference),
                     "steps": len(adjustment.steps) - 1 if photo == "final" else 0,
                     "moved": bool(photo == "final" and adjustment.best > 0),
+                    "first_step": adjustment.steps[0].move_message if photo == "final" else "",
                 }
             )
     return rows, adjustment
