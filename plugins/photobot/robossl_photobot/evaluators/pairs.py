@@ -230,12 +230,14 @@ class PairStudy:
     def describe(self, count: int, repeats: int | None = None, matcher: str | None = None) -> str:
         """``semantic oracle matches (30% structured outliers, 1 px noise), 6 cross-scene ...``."""
         kind = matcher or self.matcher
-        matches = (
-            f"semantic oracle matches ({self.outlier_rate:.0%} structured outliers, "
-            f"{self.oracle_noise_px:g} px noise)"
-            if kind == "oracle"
-            else f"{kind} matches"
-        )
+        matches = f"{kind} matches"
+        if kind == "oracle":
+            matches = (
+                f"semantic oracle matches ({self.outlier_rate:.0%} structured outliers, "
+                f"{self.oracle_noise_px:g} px noise)"
+            )
+        elif kind == "each":
+            matches = "each matcher"
         runs = f" x {repeats} repeats" if repeats is not None else ""
         scene = "cross" if self.cross_scene else "same"
         style = f", {self.reference_style} references" if self.reference_style != "none" else ""

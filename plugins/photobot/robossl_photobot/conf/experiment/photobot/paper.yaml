@@ -1,8 +1,10 @@
 # @package _global_
 # PhotoBot (chapter 6) at the dissertation's sizes: a 75-photo gallery, 8 adjustment steps,
-# 4 cross-scene reference/scene pairs x 3 repeats, k in 10..50. No model is trained.
-# Oracle correspondences isolate PnP and outlier rejection; `evaluators.ransac.study.matcher=sift`
-# (or dino with study.dino_weights) swaps in image features. ~20 CPU minutes with the oracle.
+# 6 cross-scene reference/scene pairs (four object presets, two with a person) x 3 repeats,
+# k in 10..50, in varied studios. No model is trained. view_match runs SIFT, the DINO path and
+# the semantic oracle on the same pairs; Figs 6.8/6.9 use the oracle (it isolates PnP and
+# outlier rejection) unless `evaluators.ransac.study.matcher=sift|dino`. Over an hour of CPU
+# for all evaluators on a shared 2-core machine (plugins/photobot/docs/results.md: each one).
 #   robossl experiment=photobot/paper
 defaults:
   - override /simulator: photobot_studio
