@@ -36,9 +36,9 @@ import numpy as np
 from robossl.cache import get_or_build
 from robossl.errors import ConfigError
 from robossl.evaluation import EvalContext, Needs, rng, write_table
+from robossl.stats import binomial_interval
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.captions import normalise_name
-from robossl_photobot.evaluators.paired import binomial_interval
 from robossl_photobot.gallery import Gallery, generate_gallery
 from robossl_photobot.rerank import ChatReranker, OfflineReranker, Query, Reranker
 from robossl_photobot.retrieval import ReferenceIndex
