@@ -194,7 +194,7 @@ class DinoMatcher:
 
     @classmethod
     def from_dino_weights(cls, path: str | Path, **kwargs) -> DinoMatcher:
-        """ViT-S/8 with the official DINO weights from a local file (``photobot.dino_weights``)."""
+        """ViT-S/8 with the official DINO weights from a local file (``dino_weights``)."""
         return cls(load_dino_weights(build_vit("vit_s8"), path), **kwargs)
 
     @classmethod

@@ -27,7 +27,14 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-__all__ = ["DinoHead", "DinoLoss", "learning_rate", "multi_crop", "teacher_momentum"]
+__all__ = [
+    "DinoHead",
+    "DinoLoss",
+    "jitter_colour",
+    "learning_rate",
+    "multi_crop",
+    "teacher_momentum",
+]
 
 _MEAN = torch.tensor([0.485, 0.456, 0.406]).view(1, 3, 1, 1)
 _STD = torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1)
@@ -123,7 +130,7 @@ _YIQ = torch.tensor([[0.299, 0.587, 0.114], [0.596, -0.274, -0.322], [0.211, -0.
 _RGB = torch.linalg.inv(_YIQ)
 
 
-def _jitter_colour(crops: Tensor, gen: torch.Generator, hue: float = 0.0, p: float = 0.8) -> Tensor:
+def jitter_colour(crops: Tensor, gen: torch.Generator, hue: float = 0.0, p: float = 0.8) -> Tensor:
     """With probability ``p`` per crop: brightness, contrast and saturation x U(0.6, 1.4)
     and a hue turn of U(-180, 180) x ``hue`` degrees; then grey with probability 0.2.
 
@@ -171,7 +178,7 @@ def _crop(
     theta[:, 1, 1], theta[:, 1, 2] = ch, cy
     grid = F.affine_grid(theta, (b, 3, size, size), align_corners=False)
     crops = F.grid_sample(images, grid, mode="bilinear", align_corners=False)
-    return (_jitter_colour(crops, gen, hue) - _MEAN) / _STD
+    return (jitter_colour(crops, gen, hue) - _MEAN) / _STD
 
 
 def multi_crop(

@@ -230,12 +230,19 @@ _OFFICIAL = [
     (r"^blocks\.(\d+)\.mlp\.fc2\.", r"layers.\1.project."),
     (r"^norm\.", "norm."),
 ]
+#: the config key that names the weights file, as a user sets it
+_WEIGHTS_KEY = (
+    "`evaluators.correspondences.dino_weights` (or `evaluators.<ransac|keypoints|view_match>"
+    ".study.dino_weights`)"
+)
 _WEIGHTS_HELP = (
-    "Set `photobot.dino_weights=<path>` to the official DINO ViT-S/8 backbone file "
+    f"Set {_WEIGHTS_KEY} to the official DINO ViT-S/8 backbone file "
     "`dino_deitsmall8_pretrain.pth`, downloaded on a machine with internet access from "
     "https://dl.fbaipublicfiles.com/dino/dino_deitsmall8_pretrain/dino_deitsmall8_pretrain.pth "
-    "(linked from github.com/facebookresearch/dino, 'Pretrained models'), or leave it unset "
-    "to use the project's own DINO-trained ViT."
+    "(linked from github.com/facebookresearch/dino, 'Pretrained models'), and render at "
+    "224 px or more for it (`image_size=224`: the dissertation's setup); or set it to "
+    "`random` for a seeded random-weight tiny ViT (a baseline), or to the "
+    "checkpoints/last.ckpt of a `robossl experiment=photobot/dino` run."
 )
 
 
@@ -266,21 +273,26 @@ def load_dino_weights(model: VisionTransformer, path: str | Path) -> VisionTrans
     """Load the official DINO ViT-S/8 weights from a local file into ``model`` (in place).
 
     Raises:
-        ConfigError: naming ``photobot.dino_weights`` when the file is missing, is not a
-            state dict, or does not fit the model (missing, unexpected or mis-shaped keys).
+        ConfigError: naming the evaluators' ``dino_weights`` key when the file is missing,
+            is not a state dict, or does not fit the model (missing, unexpected or
+            mis-shaped keys).
     """
     path = Path(path).expanduser()
     if not path.is_file():
-        raise ConfigError(f"`photobot.dino_weights={path}`: no such file. {_WEIGHTS_HELP}")
+        raise ConfigError(f"dino_weights={path}: no such file. {_WEIGHTS_HELP}")
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # any unreadable file is the same user error
         raise ConfigError(
-            f"`photobot.dino_weights={path}` is not a PyTorch state dict ({exc}). {_WEIGHTS_HELP}"
+            f"dino_weights={path}: the file is not a PyTorch state dict (torch.load cannot "
+            f"read it as one: {type(exc).__name__}). {_WEIGHTS_HELP}"
         ) from exc
     if not isinstance(state, dict):
-        raise ConfigError(f"`photobot.dino_weights={path}` holds a {type(state).__name__}")
-    _load_strict(model, official_to_ours(state), f"`photobot.dino_weights={path}`", _WEIGHTS_HELP)
+        raise ConfigError(
+            f"dino_weights={path}: the file holds a {type(state).__name__}, not a state dict. "
+            f"{_WEIGHTS_HELP}"
+        )
+    _load_strict(model, official_to_ours(state), f"dino_weights={path}", _WEIGHTS_HELP)
     return model
 
 

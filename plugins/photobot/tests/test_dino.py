@@ -14,7 +14,7 @@ from robossl.errors import ConfigError
 from robossl_photobot.dino import (
     DinoLoss,
     _collapse_stats,
-    _jitter_colour,
+    jitter_colour,
     learning_rate,
     multi_crop,
     teacher_momentum,
@@ -139,11 +139,11 @@ def test_collapse_stats_tell_a_uniform_from_a_constant_from_a_healthy_teacher():
 def test_colour_jitter_turns_hue_but_keeps_grey_grey():
     gen = torch.Generator().manual_seed(0)
     grey = torch.full((32, 3, 4, 4), 0.5)
-    out = _jitter_colour(grey, gen, hue=1.0)
+    out = jitter_colour(grey, gen, hue=1.0)
     assert torch.allclose(out[:, 0], out[:, 1], atol=1e-5)  # no chroma to turn
     red = torch.zeros(32, 3, 4, 4)
     red[:, 0] = 0.8
-    hues = _jitter_colour(red, gen, hue=1.0)[:, :, 0, 0]
+    hues = jitter_colour(red, gen, hue=1.0)[:, :, 0, 0]
     assert (hues.argmax(1) != 0).sum() >= 8  # many crops are no longer red
-    kept = _jitter_colour(red, gen)[:, :, 0, 0]  # hue=0: red, or grey, never another hue
+    kept = jitter_colour(red, gen)[:, :, 0, 0]  # hue=0: red, or grey, never another hue
     assert (kept[:, 0] >= kept[:, 1:].max(1).values - 1e-6).all()

@@ -36,18 +36,19 @@ class CorrespondenceQuality:
     """Share of matches within ``tolerance_px`` per backend, on same- and cross-scene pairs.
 
     Args:
-        matchers: backends to score (``oracle``, ``sift``, ``dino``).
+        matchers: backends to score (``oracle``, ``sift``, ``dino``, ``dense``).
         k: matches asked of each backend per pair.
         tolerance_px: a match is correct this close to the truth (the dissertation: 10 px).
         num_pairs: pairs of each kind (same-scene, cross-scene).
-        dino_weights, image_size, width, reference_width, ik_samples: as ``photobot.ransac``.
+        dino_weights, image_size, width, reference_width, ik_samples, dense_weights: as
+            ``photobot.ransac``'s ``study``.
     """
 
     needs = Needs()
 
     def __init__(
         self,
-        matchers: list[Literal["oracle", "sift", "dino"]] = ["oracle", "sift", "dino"],  # noqa: B006
+        matchers: list[Literal["oracle", "sift", "dino", "dense"]] = ["oracle", "sift", "dino"],  # noqa: B006
         k: Annotated[int, Gt(3)] = 30,
         tolerance_px: PositiveFloat = 10.0,
         num_pairs: PositiveInt = 4,
@@ -56,7 +57,9 @@ class CorrespondenceQuality:
         width: PositiveInt = 128,
         reference_width: PositiveInt = 96,
         ik_samples: Annotated[int, Gt(1)] = 16,
+        dense_weights: str = "shipped",
     ):
+        self.dense_weights = dense_weights
         self.matchers, self.k, self.tolerance_px = list(matchers), k, tolerance_px
         self.num_pairs, self.dino_weights = num_pairs, dino_weights
         self.image_size, self.width, self.reference_width = image_size, width, reference_width
@@ -77,7 +80,9 @@ class CorrespondenceQuality:
             )
             for name in self.matchers:
                 shares, scored, correct, seconds = [], 0, 0, []
-                matcher = feature_matcher(name, self.dino_weights, self.image_size, seed)
+                matcher = feature_matcher(
+                    name, self.dino_weights, self.image_size, seed, self.dense_weights
+                )
                 for pair in pairs:
                     pair.restart()
                     view = pair.task.view(pair.physics)

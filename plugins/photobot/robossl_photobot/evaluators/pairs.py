@@ -115,10 +115,12 @@ class PairStudy:
 
     Attributes:
         num_pairs: reference/scene pairs (cycling through the four object presets).
-        matcher: ``oracle`` (true matches with ``outlier_rate`` outliers), ``sift`` or
-            ``dino``.
+        matcher: ``oracle`` (true matches with ``outlier_rate`` outliers), ``sift``,
+            ``dino`` or ``dense`` (descriptors learned from the robot's own views,
+            :mod:`robossl_photobot.dense`).
         outlier_rate: the oracle's share of wrong matches.
         dino_weights: ``random``, a checkpoint of ours, or the official ViT-S/8 file.
+        dense_weights: ``shipped`` (the package's) or a ``photobot.dense`` checkpoint.
         cross_scene: reference from another seed of the preset (else the same scene).
         image_size, width: the robot camera's image; reference_width: the reference's
             (same height; narrower, so it is padded).
@@ -126,9 +128,10 @@ class PairStudy:
     """
 
     num_pairs: PositiveInt = 4
-    matcher: Literal["oracle", "sift", "dino"] = "oracle"
+    matcher: Literal["oracle", "sift", "dino", "dense"] = "oracle"
     outlier_rate: Probability = 0.3
     dino_weights: str = "random"
+    dense_weights: str = "shipped"
     cross_scene: bool = True
     image_size: PositiveInt = 96
     width: PositiveInt = 128
@@ -174,7 +177,9 @@ class PairStudy:
 
     def feature_matcher(self, seed: int) -> Matcher | None:
         """The configured matcher (None for the oracle, which is built per pair)."""
-        return feature_matcher(self.matcher, self.dino_weights, self.image_size, seed)
+        return feature_matcher(
+            self.matcher, self.dino_weights, self.image_size, seed, self.dense_weights
+        )
 
     def describe(self, count: int, repeats: int | None = None) -> str:
         """``oracle matches (30% outliers), 4 cross-scene pairs x 3 repeats, 96 x 128 px``."""
@@ -292,7 +297,9 @@ def oracle_truth(pair: Pair, padded: PaddedReference) -> Callable:
     return truth
 
 
-def feature_matcher(kind: str, dino_weights: str, image_size: int, seed: int) -> Matcher | None:
+def feature_matcher(
+    kind: str, dino_weights: str, image_size: int, seed: int, dense_weights: str = "shipped"
+) -> Matcher | None:
     """The configured image-feature backend, built once per evaluation (None for ``oracle``,
     whose matcher needs each pair's truth: :func:`oracle_matcher`).
 
@@ -301,11 +308,18 @@ def feature_matcher(kind: str, dino_weights: str, image_size: int, seed: int) ->
     ``experiment=photobot/dino`` run), or the official ViT-S/8 weights file. Renders are
     fed at their own height: upsampling a 96 px render to 224 px adds no detail and costs
     5x the time.
+
+    ``dense_weights``: ``shipped`` or a ``photobot.dense`` checkpoint
+    (:func:`~robossl_photobot.dense.matcher.dense_matcher`).
     """
     if kind == "oracle":
         return None
     if kind == "sift":
         return SiftMatcher()
+    if kind == "dense":
+        from robossl_photobot.dense.matcher import dense_matcher
+
+        return dense_matcher(dense_weights, random_state=seed)
     if dino_weights == "random":
         torch.manual_seed(seed)
         return DinoMatcher(build_vit("tiny"), load_size=image_size, random_state=seed)

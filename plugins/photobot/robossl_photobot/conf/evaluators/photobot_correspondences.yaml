@@ -7,6 +7,7 @@ correspondences:
   tolerance_px: 10.0
   num_pairs: 4
   dino_weights: random
+  dense_weights: shipped   # dense only: shipped | <photobot.dense checkpoint>
   image_size: 96
   width: 128
   reference_width: 96

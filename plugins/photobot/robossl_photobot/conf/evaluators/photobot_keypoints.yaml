@@ -12,6 +12,7 @@ keypoints:
     matcher: oracle
     outlier_rate: 0.3
     dino_weights: random
+    dense_weights: shipped         # dense only: shipped | <photobot.dense checkpoint>
     cross_scene: true
     image_size: 96
     width: 128

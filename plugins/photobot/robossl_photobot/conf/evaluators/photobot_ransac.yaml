@@ -10,9 +10,10 @@ ransac:
   scale_thresholds: true           # x width / 640 (plugins/photobot/docs/results.md: why)
   study:                           # the pairs and their matcher (PairStudy)
     num_pairs: 4
-    matcher: oracle                # oracle | sift | dino
+    matcher: oracle                # oracle | sift | dino | dense
     outlier_rate: 0.3              # oracle only
     dino_weights: random           # dino only: random | <our checkpoint> | <official ViT-S/8>
+    dense_weights: shipped         # dense only: shipped | <photobot.dense checkpoint>
     cross_scene: true
     image_size: 96
     width: 128
