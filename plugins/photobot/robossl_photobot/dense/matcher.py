@@ -122,7 +122,7 @@ class DenseMatcher:
         nearest_ab = two.indices[:, 0]
         nearest_ba = distance.argmin(0)
         mutual = nearest_ba[nearest_ab] == torch.arange(len(desc_a))
-        pairs_a = torch.flatnonzero(mutual)
+        pairs_a = torch.nonzero(mutual).flatten()
         if len(pairs_a) == 0:
             return Matches.empty()
         pairs_b = nearest_ab[pairs_a]

@@ -12,7 +12,7 @@ defaults:
   - override /trainer: cpu
 
 trainer:
-  max_steps: 1200
+  max_steps: 700
   max_epochs: -1
 
 threads: 1
