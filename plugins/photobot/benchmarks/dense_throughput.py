@@ -33,13 +33,9 @@ def main() -> None:
 
     wall, cpu = time.perf_counter(), time.process_time()
     views = render_scene_views(args.scenes, args.views, seed=12345)
-    per_scene = [
-        (time.perf_counter() - wall) / args.scenes,
-        (time.process_time() - cpu) / args.scenes,
-    ]
-    print(
-        f"render: {per_scene[0]:.1f} s wall, {per_scene[1]:.1f} s CPU per scene of {args.views} views"
-    )
+    per_wall = (time.perf_counter() - wall) / args.scenes
+    per_cpu = (time.process_time() - cpu) / args.scenes
+    print(f"render: {per_wall:.1f} s wall, {per_cpu:.1f} s CPU per scene of {args.views} views")
 
     model = DenseModel(width=args.width)
     optimizer = torch.optim.AdamW(model.parameters(), lr=1e-3)

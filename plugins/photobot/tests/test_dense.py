@@ -121,3 +121,22 @@ def test_training_through_the_cli_feeds_the_matcher_and_exports_the_shipped_form
     assert result.returncode == 0, result.stderr[-2000:]
     assert json.loads((run_dir / "metrics.json").read_text())["train/loss"] > 0
     assert dense_matcher(str(shipped)).net.dim == 16
+
+    # selectable like the other matchers in the evaluators
+    scored = tmp_path / "scored"
+    result = _robossl(
+        "fit=false",
+        "evaluators=[photobot_correspondences]",
+        "evaluators.correspondences.matchers=[dense]",
+        f"evaluators.correspondences.dense_weights={shipped}",
+        "evaluators.correspondences.num_pairs=1",
+        "evaluators.correspondences.image_size=48",
+        "evaluators.correspondences.width=64",
+        "evaluators.correspondences.reference_width=48",
+        f"paths.cache_dir={cache}",
+        f"hydra.run.dir={scored}",
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    table = (scored / "correspondences" / "correspondences.md").read_text()
+    assert "dense" in table

@@ -1,0 +1,133 @@
+"""Issue 21's goal for the learned dense descriptors, measured in one command.
+
+Runs ``photobot.view_match`` twice on the same pairs (same run seed and evaluator key, so
+the same scenes and references): with the dense matcher and with the oracle. Then prints,
+per pair, the keypoint error of the suggestion-only view and of the final photo; how many
+presets end below the suggestion-only view (the goal: at least 3 of 4); the paired sign
+test over pairs (final < initial); and the ratio of the mean final error to the oracle's on
+the same pairs with the sign test between them (the goal: within 2x). ``--oracle``
+passes extra overrides to the oracle's run (a noisy oracle's settings, once it exists).
+
+    python plugins/photobot/scripts/dense_goal.py --dense-weights RUN/checkpoints/last.ckpt
+    python plugins/photobot/scripts/dense_goal.py --compare OUT/dense OUT/oracle   # no runs
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+from scipy.stats import binomtest
+
+
+def read(run: str) -> dict[str, dict[str, float]]:
+    """pair -> {"initial": px, "final": px} from a run dir or its CSV."""
+    path = Path(run)
+    if path.is_dir():
+        found = sorted(path.rglob("view_match.csv"))
+        if not found:
+            raise SystemExit(f"{run}: no view_match.csv below it (was photobot.view_match run?)")
+        path = found[0]
+    errors: dict[str, dict[str, float]] = defaultdict(dict)
+    with path.open() as handle:
+        for row in csv.DictReader(handle):
+            photo = "initial" if row["photo"].startswith("initial") else "final"
+            errors[row["pair"]][photo] = float(row["keypoint_error_px"])
+    return dict(errors)
+
+
+def sign_test(wins: int, losses: int) -> float:
+    """Two-sided sign-test p-value (ties dropped); 1.0 with no untied pair."""
+    n = wins + losses
+    return binomtest(wins, n, 0.5).pvalue if n else 1.0
+
+
+def view_match(out: Path, seed: int, pairs: int, *overrides: str) -> Path:
+    """One ``robossl fit=false evaluators=[photobot_view_match]`` run into ``out``."""
+    robossl = Path(sys.executable).with_name("robossl")
+    study = "evaluators.view_match.study"
+    args = [
+        str(robossl),
+        "fit=false",
+        "evaluators=[photobot_view_match]",
+        f"seed={seed}",
+        f"{study}.num_pairs={pairs}",
+        *overrides,
+        f"hydra.run.dir={out}",
+    ]
+    print("$", " ".join(args[1:]), flush=True)
+    subprocess.run(args, check=True)
+    return out
+
+
+def compare(run: Path, against: Path) -> None:
+    """Print the goal's numbers for ``run`` (the learned matcher) against ``against``."""
+    errors = read(str(run))
+    print("| pair | initial (suggestion only) px | final px |")
+    print("| --- | --- | --- |")
+    for pair, e in errors.items():
+        print(f"| {pair} | {e['initial']:.2f} | {e['final']:.2f} |")
+    by_preset: dict[str, list[tuple[float, float]]] = defaultdict(list)
+    for pair, e in errors.items():
+        by_preset[pair.split("/")[0]].append((e["initial"], e["final"]))
+    below = [p for p, v in by_preset.items() if sum(f for _, f in v) < sum(i for i, _ in v)]
+    print(
+        f"\npresets whose mean final error is below the suggestion-only view's: {len(below)} "
+        f"of {len(by_preset)} ({', '.join(sorted(below)) or 'none'})"
+    )
+    wins = sum(e["final"] < e["initial"] for e in errors.values())
+    losses = sum(e["final"] > e["initial"] for e in errors.values())
+    mean_i = sum(e["initial"] for e in errors.values()) / len(errors)
+    mean_f = sum(e["final"] for e in errors.values()) / len(errors)
+    print(
+        f"mean initial {mean_i:.2f} px, mean final {mean_f:.2f} px; pairs improved {wins}, "
+        f"worsened {losses}, tied {len(errors) - wins - losses}; sign test "
+        f"p = {sign_test(wins, losses):.3g}"
+    )
+    other = read(str(against))
+    shared = [p for p in errors if p in other]
+    if not shared:
+        raise SystemExit("the runs share no pair: run both with the same seed and pairs")
+    mine = sum(errors[p]["final"] for p in shared) / len(shared)
+    theirs = sum(other[p]["final"] for p in shared) / len(shared)
+    better = sum(errors[p]["final"] < other[p]["final"] for p in shared)
+    worse = sum(errors[p]["final"] > other[p]["final"] for p in shared)
+    print(
+        f"against {against}: mean final {mine:.2f} vs {theirs:.2f} px on {len(shared)} shared "
+        f"pairs, ratio {mine / theirs:.2f}; learned better on {better}, worse on {worse}; "
+        f"sign test p = {sign_test(better, worse):.3g}"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dense-weights", default="shipped", help="shipped or a checkpoint")
+    parser.add_argument("--seed", type=int, default=1, help="run seed: draws the pairs")
+    parser.add_argument("--pairs", type=int, default=8, help="pairs (cycling the 4 presets)")
+    parser.add_argument("--out", type=Path, default=Path("outputs/dense_goal"))
+    parser.add_argument("--oracle", nargs="*", default=[], help="extra oracle overrides")
+    parser.add_argument("--compare", nargs=2, type=Path, default=None, metavar=("DENSE", "ORACLE"))
+    args = parser.parse_args()
+    if args.compare:
+        compare(*args.compare)
+        return
+    study = "evaluators.view_match.study"
+    dense = view_match(
+        args.out / "dense",
+        args.seed,
+        args.pairs,
+        f"{study}.matcher=dense",
+        f"{study}.dense_weights={args.dense_weights}",
+    )
+    oracle = view_match(
+        args.out / "oracle", args.seed, args.pairs, f"{study}.matcher=oracle", *args.oracle
+    )
+    compare(dense, oracle)
+
+
+if __name__ == "__main__":
+    main()
