@@ -25,7 +25,8 @@ from scipy.stats import binomtest
 
 
 def read(run: str) -> dict[str, dict[str, float]]:
-    """pair -> {"initial": px, "final": px} from a run dir or its CSV."""
+    """pair -> {"initial": px, "final": px, "initial_m": ..., "final_deg": ...,
+    "final_iou": ...} from a run dir or its CSV."""
     path = Path(run)
     if path.is_dir():
         found = sorted(path.rglob("view_match.csv"))
@@ -37,6 +38,9 @@ def read(run: str) -> dict[str, dict[str, float]]:
         for row in csv.DictReader(handle):
             photo = "initial" if row["photo"].startswith("initial") else "final"
             errors[row["pair"]][photo] = float(row["keypoint_error_px"])
+            errors[row["pair"]][f"{photo}_m"] = float(row["pose_error_m"])
+            errors[row["pair"]][f"{photo}_deg"] = float(row["pose_error_deg"])
+            errors[row["pair"]][f"{photo}_iou"] = float(row["layout_iou"])
     return dict(errors)
 
 
@@ -67,10 +71,22 @@ def view_match(out: Path, seed: int, pairs: int, *overrides: str) -> Path:
 def compare(run: Path, against: Path) -> None:
     """Print the goal's numbers for ``run`` (the learned matcher) against ``against``."""
     errors = read(str(run))
-    print("| pair | initial (suggestion only) px | final px |")
-    print("| --- | --- | --- |")
+    other = read(str(against))
+    print("| pair | photo | keypoint error px | pose error m / deg | layout IoU |")
+    print("| --- | --- | --- | --- | --- |")
     for pair, e in errors.items():
-        print(f"| {pair} | {e['initial']:.2f} | {e['final']:.2f} |")
+        rows = [("suggestion only", e, "initial"), ("learned, final", e, "final")]
+        if pair in other:
+            rows.append(("oracle, final", other[pair], "final"))
+        for label, source, key in rows:
+            print(
+                f"| {pair} | {label} | {source[key]:.2f} | {source[key + '_m']:.3f} / "
+                f"{source[key + '_deg']:.1f} | {source[key + '_iou']:.2f} |"
+            )
+    unscored = [p for p, e in errors.items() if e["initial"] != e["initial"]]  # NaN
+    if unscored:
+        print(f"left out, no keypoint of the scene inside the reference: {', '.join(unscored)}")
+        errors = {p: e for p, e in errors.items() if p not in unscored}
     by_preset: dict[str, list[tuple[float, float]]] = defaultdict(list)
     for pair, e in errors.items():
         by_preset[pair.split("/")[0]].append((e["initial"], e["final"]))
@@ -88,7 +104,6 @@ def compare(run: Path, against: Path) -> None:
         f"worsened {losses}, tied {len(errors) - wins - losses}; sign test "
         f"p = {sign_test(wins, losses):.3g}"
     )
-    other = read(str(against))
     shared = [p for p in errors if p in other]
     if not shared:
         raise SystemExit("the runs share no pair: run both with the same seed and pairs")

@@ -1,11 +1,11 @@
 """A small fully convolutional network mapping an RGB image to a D-dim descriptor per pixel.
 
 Dense Object Nets used a ResNet-34 FCN; a CPU budget of an hour buys far less, so this is a
-four-level encoder (strides 1, 2, 4, 8; two dilated convolutions at 1/8 widen the receptive
-field to most of a 96 px image, which a cross-scene match needs: a mug's rim is a rim by its
-surroundings) and a decoder that upsamples with skip connections back to half resolution.
-The descriptors are bilinearly upsampled to the input size. GroupNorm, not BatchNorm: a
-batch is a few image pairs.
+four-level encoder (strides 1, 2, 4, 8; two dilated convolutions at 1/8 take the receptive
+field to 125 px, more than a 96 px render's height, which a cross-scene match needs: a mug's
+rim is a rim by its surroundings) and a decoder that upsamples with skip connections back
+to half resolution. The descriptors are bilinearly upsampled to the input size. GroupNorm,
+not BatchNorm: a batch is a few image pairs.
 """
 
 from __future__ import annotations

@@ -98,6 +98,8 @@ class Pair:
         camera off the scene scores badly instead of dropping out of the mean."""
         K = self.task.intrinsics()
         names = [n for n in self.reference_keypoints_px if n in self.keypoints]
+        if not names:  # the reference shows none of the scene's keypoints: nothing to score
+            return float("nan")
         target = padded.to_padded(np.array([self.reference_keypoints_px[n] for n in names]))
         now, _ = project(np.array([self.keypoints[n] for n in names]), K, view.T_world_camera)
         distance = np.linalg.norm(target - now, axis=1)

@@ -3,7 +3,7 @@
 # The matcher reads checkpoints/last.ckpt (dense_weights=<path>).
 name: photobot.dense
 dim: 16                  # descriptor dimension
-width: 32                # channels of the network's first level (0.37 M parameters at 32)
+width: 32                # channels of the network's first level (0.46 M parameters at 32)
 margin: 0.5              # non-matches are pushed this far apart
 non_match_weight: 1.0
 hue: 1.0                 # hue jitter per view, share of +-180 degrees
