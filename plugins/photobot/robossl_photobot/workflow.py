@@ -228,10 +228,11 @@ def workflow_figure(query: str, reference, before, after, result: WorkflowResult
 
     fig, axes = plt.subplots(1, 4, figsize=(13, 3.4))
     person = textwrap.fill(f"person: {result.posed}", 34)
+    asked = textwrap.fill(f"query: {query!r}", 34)
     axes[0].text(
         0.02,
         0.5,
-        f"query: {query!r}\n\ndetected (segmentation render,\na perfect detector):\n"
+        f"{asked}\n\ndetected (segmentation render,\na perfect detector):\n"
         f"{', '.join(result.detected_objects) or 'no objects'}; people {result.detected_people}"
         f"\n\n{person}\nmatcher: {result.matcher}",
         fontsize=8,

@@ -82,6 +82,14 @@ def test_the_matcher_pairs_an_image_with_itself_and_never_the_padding():
     assert (matches.points_a[:, 0] >= 12).all()
 
 
+def test_without_shipped_weights_the_default_says_how_to_get_some(tmp_path, monkeypatch):
+    import robossl_photobot.dense.matcher as module
+
+    monkeypatch.setattr(module, "SHIPPED", tmp_path / "weights" / "dense.ckpt")
+    with pytest.raises(ConfigError, match=r"dense_weights=shipped.*no dense\.ckpt.*photobot/dense"):
+        feature_matcher("dense", "random", 48, 0)  # the default never falls back to random
+
+
 def test_missing_weights_say_what_to_do(tmp_path):
     with pytest.raises(ConfigError, match=r"dense_weights=.*no such file.*photobot/dense"):
         load_dense(tmp_path / "absent.ckpt")

@@ -38,7 +38,9 @@ def dense_matcher(weights: str | Path = "shipped", **kwargs) -> DenseMatcher:
             raise ConfigError(
                 f"dense_weights=shipped: this installation has no {SHIPPED.name} in "
                 f"{SHIPPED.parent}. Train descriptors with `robossl experiment=photobot/dense` "
-                "and pass dense_weights=<run dir>/checkpoints/last.ckpt."
+                "and pass dense_weights=<run dir>/checkpoints/last.ckpt (`--dense-weights` of "
+                "`robossl photobot workflow`); plugins/photobot/docs/results.md says why none "
+                "is shipped."
             )
         weights = SHIPPED
     return DenseMatcher.from_checkpoint(weights, **kwargs)
