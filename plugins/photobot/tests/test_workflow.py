@@ -83,6 +83,8 @@ def test_one_command_goes_from_a_query_to_a_cropped_photo_and_its_scores(tmp_pat
         str(tmp_path / "o2"),
         "--gallery",
         str(tmp_path / "no-such-gallery"),
+        "--matcher",
+        "sift",
     )
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
     assert "no-such-gallery does not exist" in bad.stderr
