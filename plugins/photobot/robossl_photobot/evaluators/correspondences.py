@@ -39,13 +39,14 @@ class CorrespondenceQuality:
     """Share of matches within ``tolerance_px`` per backend, on same- and cross-scene pairs.
 
     Args:
-        matchers: backends to score (``oracle``, ``sift``, ``dino``).
+        matchers: backends to score (``oracle``, ``sift``, ``dino``, ``dense``).
         k: matches asked of each backend per pair.
         tolerance_px: a match is correct this close to the truth (the dissertation: 10 px).
         num_pairs: pairs of each kind (same-scene, cross-scene).
         dino_weights: as ``photobot.ransac``'s ``study.dino_weights``.
         study: the pairs' cameras and scenes (as ``photobot.ransac``; its ``num_pairs``,
             ``matcher``, ``dino_weights`` and ``cross_scene`` are set here).
+        dense_weights: as ``photobot.ransac``'s ``study.dense_weights``.
     """
 
     needs = Needs(simulator=True)
@@ -58,7 +59,9 @@ class CorrespondenceQuality:
         num_pairs: PositiveInt = 4,
         dino_weights: str = "random",
         study: PairStudy = PairStudy(),  # noqa: B008 (frozen)
+        dense_weights: str = "shipped",
     ):
+        self.dense_weights = dense_weights
         self.matchers, self.k, self.tolerance_px = list(matchers), k, tolerance_px
         self.num_pairs, self.dino_weights = num_pairs, dino_weights
         self.study = study
@@ -74,7 +77,9 @@ class CorrespondenceQuality:
             pairs = study.make(ctx.simulator, seed)
             for name in self.matchers:
                 shares, scored, correct, seconds = [], 0, 0, []
-                matcher = feature_matcher(name, self.dino_weights, self.image_size, seed)
+                matcher = feature_matcher(
+                    name, self.dino_weights, self.image_size, seed, self.dense_weights
+                )
                 for pair in pairs:
                     pair.restart()
                     view = pair.task.view(pair.physics)

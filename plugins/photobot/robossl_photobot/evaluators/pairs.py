@@ -72,7 +72,7 @@ OBJECT_PRESETS = (
 PERSON_PRESETS = ("human_and_cellphone", "confident_human")
 
 #: what ``study.matcher`` names: the semantic oracle, SIFT, the DINO ViT path
-MatcherName = Literal["oracle", "sift", "dino"]
+MatcherName = Literal["oracle", "sift", "dino", "dense"]
 
 
 @dataclass
@@ -141,11 +141,13 @@ class PairStudy:
         num_pairs: reference/scene pairs, cycling through ``presets``.
         presets: the scenes (Fig 6.7's four object scenes and the two with a person).
         matcher: ``oracle`` (the semantic oracle: true object/person matches with
-            ``oracle_noise_px`` noise and ``outlier_rate`` structured outliers), ``sift``
-            or ``dino``.
+            ``oracle_noise_px`` noise and ``outlier_rate`` structured outliers), ``sift``,
+            ``dino`` or ``dense`` (descriptors learned from the robot's own views,
+            :mod:`robossl_photobot.dense`).
         outlier_rate, oracle_noise_px: the oracle's share of wrong matches and its
             localisation noise (standard deviation, px).
         dino_weights: ``random``, a checkpoint of ours, or the official ViT-S/8 file.
+        dense_weights: ``shipped`` (the package's) or a ``photobot.dense`` checkpoint.
         cross_scene: reference from another seed of the preset (else the same scene).
         image_size, width: the robot camera's image.
         reference_size, reference_width, reference_fovy: the reference camera's image
@@ -160,6 +162,7 @@ class PairStudy:
     outlier_rate: Probability = 0.3
     oracle_noise_px: NonNegativeFloat = 1.0
     dino_weights: str = "random"
+    dense_weights: str = "shipped"
     cross_scene: bool = True
     image_size: PositiveInt = 96
     width: PositiveInt = 128
@@ -225,7 +228,9 @@ class PairStudy:
 
     def feature_matcher(self, seed: int, kind: str | None = None) -> Matcher | None:
         """The configured matcher, or ``kind``'s (None for the oracle, built per pair)."""
-        return feature_matcher(kind or self.matcher, self.dino_weights, self.image_size, seed)
+        return feature_matcher(
+            kind or self.matcher, self.dino_weights, self.image_size, seed, self.dense_weights
+        )
 
     def describe(self, count: int, repeats: int | None = None, matcher: str | None = None) -> str:
         """``semantic oracle matches (30% structured outliers, 1 px noise), 6 cross-scene ...``."""
@@ -424,7 +429,9 @@ def oracle_matcher(
     )
 
 
-def feature_matcher(kind: str, dino_weights: str, image_size: int, seed: int) -> Matcher | None:
+def feature_matcher(
+    kind: str, dino_weights: str, image_size: int, seed: int, dense_weights: str = "shipped"
+) -> Matcher | None:
     """The configured image-feature backend, built once per evaluation (None for ``oracle``,
     whose matcher needs each pair's truth: :func:`oracle_matcher`).
 
@@ -433,11 +440,18 @@ def feature_matcher(kind: str, dino_weights: str, image_size: int, seed: int) ->
     ``experiment=photobot/dino`` run), or the official ViT-S/8 weights file. Renders are
     fed at their own height: upsampling a 96 px render to 224 px adds no detail and costs
     5x the time.
+
+    ``dense_weights``: ``shipped`` or a ``photobot.dense`` checkpoint
+    (:func:`~robossl_photobot.dense.matcher.dense_matcher`).
     """
     if kind == "oracle":
         return None
     if kind == "sift":
         return SiftMatcher()
+    if kind == "dense":
+        from robossl_photobot.dense.matcher import dense_matcher
+
+        return dense_matcher(dense_weights, random_state=seed)
     if dino_weights == "random":
         torch.manual_seed(seed)
         return DinoMatcher(build_vit("tiny"), load_size=image_size, random_state=seed)

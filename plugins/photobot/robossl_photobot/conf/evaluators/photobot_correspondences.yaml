@@ -7,6 +7,7 @@ correspondences:
   tolerance_px: 10.0
   num_pairs: 4
   dino_weights: random
+  dense_weights: shipped   # dense only: shipped | <photobot.dense checkpoint>
   study:                  # the pairs' cameras and scenes (PairStudy); studios from the simulator
     presets: [mug_and_book, plate_and_utensils, mug_and_book_distractors, plate_and_utensils_distractors, human_and_cellphone, confident_human]
     image_size: 96

@@ -10,10 +10,11 @@ keypoints:
   study:                  # the pairs (PairStudy); studios from the run's simulator
     num_pairs: 6          # cycling through presets
     presets: [mug_and_book, plate_and_utensils, mug_and_book_distractors, plate_and_utensils_distractors, human_and_cellphone, confident_human]
-    matcher: oracle       # oracle (the semantic oracle) | sift | dino
+    matcher: oracle       # oracle (the semantic oracle) | sift | dino | dense
     outlier_rate: 0.3     # oracle only: share of structured outliers
     oracle_noise_px: 1.0  # oracle only: localisation noise, std in px
     dino_weights: random  # dino only: random | <our checkpoint> | <official ViT-S/8>
+    dense_weights: shipped   # dense only: shipped | <photobot.dense checkpoint>
     cross_scene: true
     image_size: 96        # the robot camera
     width: 128

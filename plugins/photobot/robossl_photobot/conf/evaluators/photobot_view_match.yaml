@@ -16,6 +16,7 @@ view_match:
     outlier_rate: 0.3     # oracle only: share of structured outliers
     oracle_noise_px: 1.0  # oracle only: localisation noise, std in px
     dino_weights: random  # dino only: random | <our checkpoint> | <official ViT-S/8>
+    dense_weights: shipped   # dense only: shipped | <photobot.dense checkpoint>
     cross_scene: true
     image_size: 96        # the robot camera
     width: 128
