@@ -8,12 +8,24 @@ the pregrasp to a clearance pose sampled around a fixed pose, recording the end-
 pose at 120 Hz (eq 5.1). The dense retrieval is resampled at the policy's 5 Hz by nearest
 time (5.2), reversed (5.3) and turned into relative actions (5.4); the robot then plays
 those actions from the clearance pose back into the goal through ``env.step``, recording the
-wrist frames, and opens the gripper for N steps (5.5). Every failure is detected on the
-simulator state and returned as its cause; the caller discards the episode and goes on.
+wrist frames, and opens the gripper for N steps (5.5); it lets go (retreats and returns to
+the viewing pose) and looks again.
+
+Every decision is the robot's own, from its onboard signals: the scene camera's view
+(:mod:`robossl_pvp.perception`), the pads' forces and contact images, the gripper's width
+and the arm's joint encoders (the grip-site pose is their forward kinematics). A grasp
+planner may read the simulator (:class:`~robossl_pvp.grasping.AntipodalPlanner`, on the
+exact meshes: ``planner="mesh"``) or only the camera
+(:class:`~robossl_pvp.grasping.PointCloudPlanner`: ``planner="point_cloud"``). A demo is kept
+or discarded by :meth:`Collector.onboard_verdict` alone; the simulator's own test
+(``object_in_goal``) is recorded beside it (``attrs["sim_in_goal"]``) only to score how
+often the robot keeps a misplaced demo. :meth:`Collector.run_cycle` runs a cycle on the scene
+as it is, so :mod:`robossl_pvp.cycle` chains them without a reset.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import time
@@ -28,17 +40,26 @@ import torch
 
 from robossl.errors import ConfigError
 from robossl.sim import SimulatorSpec, episode_seed, map_episodes
-from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF
+from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF, pose_error
 from robossl_pvp.demos import DemoWriter
-from robossl_pvp.grasping import AntipodalPlanner, Grasp, GraspPlanner, with_pose_error
+from robossl_pvp.entities.panda import HOME_QPOS
+from robossl_pvp.grasping import (
+    AntipodalPlanner,
+    Grasp,
+    GraspPlanner,
+    PointCloudPlanner,
+    with_pose_error,
+)
 from robossl_pvp.motion import IKFailed, JointPlanner, MotionFailure
 from robossl_pvp.noise import NoiseConfig, place_commands, pose_to_command
+from robossl_pvp.perception import Detection, detect
 from robossl_robots import robots
 from robossl_robots.calibration import Calibration, calibrate
 from robossl_robots.reach import reachable_configuration
 
 __all__ = [
     "CAUSES",
+    "PLANNERS",
     "CollectionConfig",
     "Collector",
     "EpisodeResult",
@@ -89,8 +110,13 @@ def place_actions(moves: np.ndarray, num_open: int = 5) -> np.ndarray:
 
 
 # -- the cycle --------------------------------------------------------------------------------
-CAUSES = ("no_grasp", "ik_failed", "planning_failed", "unstable_grasp", "dropped", "misplaced")
-"""Why an episode is discarded, in the order the cycle can meet them."""
+CAUSES = ("no_grasp", "ik_failed", "planning_failed", "unstable_grasp", "dropped", "place_rejected")
+"""Why an episode is discarded, in the order the cycle can meet them; each is decided on the
+robot's own signals (``place_rejected``: :meth:`Collector.onboard_verdict`)."""
+
+PLANNERS = ("mesh", "point_cloud")
+"""``CollectionConfig.planner``: grasps on the simulator's exact meshes and poses (an oracle
+of the scene, named so), or on the scene camera's point cloud (sensed)."""
 
 
 @dataclass(frozen=True)
@@ -110,9 +136,20 @@ class CollectionConfig:
         clearance: the fixed position the clearance pose is sampled around, world frame.
         clearance_sigma: σ_tr of the clearance pose's translation noise (2.5 cm).
         max_grasp_tries: grasps tried (in random order) for a reachable one.
-        dropped_distance: the object moved this far in the gripper frame, or a pad lost
-            contact: it fell. Smaller slips and pivots are left to the final check (an
-            object that turned in the hand ends up misplaced).
+        planner: one of :data:`PLANNERS`; ``"mesh"`` reads the simulator's meshes and poses
+            (the oracle kept for the demos the policy helper's runs were sized on),
+            ``"point_cloud"`` only the scene camera.
+        min_held_width: a gripper closed narrower than this (m) holds nothing; with a pad
+            that lost contact, the object fell (``dropped``).
+        keep_reach: the arm must end the place this close (m, deg) to the pose it grasped
+            at, by its encoders; farther, the object met something first.
+        keep_slip: the contact centroid may move this far (m) on either pad between the
+            grasp and the end of the place (the object slid in the hand), half the
+            placement's 1.5 cm position tolerance.
+        keep_seen: after letting go, the camera must see the object's top
+            (:attr:`~robossl_pvp.perception.Detection.top`) this close (m) to where it saw it
+            before the pick (the placement's position tolerance).
+        view_size: ``(height, width)`` of the scene camera's render the robot looks at.
         grasp_noise_t, grasp_noise_deg: the perception error of the planned grasp poses,
             std per axis in metres and degrees (:func:`~robossl_pvp.grasping.with_pose_error`;
             0: the exact grasps of the mesh sampler). Drawn from the episode seed's own
@@ -138,11 +175,21 @@ class CollectionConfig:
     regrasp_budget: int = 2
     max_regrasp_shift: float = 0.02
     max_grasp_tries: int = 6
-    dropped_distance: float = 0.05
+    planner: str = "mesh"
+    min_held_width: float = 0.002
+    keep_reach: tuple[float, float] = (0.01, 5.0)
+    keep_slip: float = 0.0075
+    keep_seen: float = 0.015
+    view_size: tuple[int, int] = (240, 320)
     grasp_noise_t: float = 0.0
     grasp_noise_deg: float = 0.0
 
     def __post_init__(self):
+        if self.planner not in PLANNERS:
+            raise ConfigError(
+                f"CollectionConfig.planner={self.planner!r}: use one of {list(PLANNERS)} "
+                "('mesh': grasps on the simulator's meshes, 'point_cloud': on the camera's view)"
+            )
         for name in ("grasp_noise_t", "grasp_noise_deg"):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0:
@@ -187,13 +234,15 @@ class Collector:
     Args:
         env: a ``composer.Environment`` of a PvP task (``make_dish_rack(...)``).
         config: the cycle's options.
-        planner: the grasp planner (default: :class:`~robossl_pvp.grasping.AntipodalPlanner`).
+        planner: the grasp planner (default: the one ``config.planner`` names).
     """
 
     def __init__(
         self, env, config: CollectionConfig | None = None, planner: GraspPlanner | None = None
     ):
         self.env, self.config = env, config or CollectionConfig()
+        if planner is None:
+            planner = PointCloudPlanner() if self.config.planner == "point_cloud" else None
         self.planner = planner or AntipodalPlanner()
         self.robot = robots.get("panda")
         self._calibration: Calibration | None = None
@@ -225,17 +274,29 @@ class Collector:
 
     def collect_episode(self, seed: int) -> EpisodeResult:
         """Reset the task with ``seed`` and run one cycle; never raises for a failed cycle."""
-        rng = np.random.default_rng(seed)
         self.env.random_state.seed(seed % 2**32)
         self.env.reset()
+        return self.run_cycle(seed)
+
+    def run_cycle(self, seed: int) -> EpisodeResult:
+        """One cycle on the scene as it is now (no reset), its draws from ``seed``; the arm
+        ends at the viewing pose with the gripper open. Never raises for a failed cycle."""
+        rng = np.random.default_rng(seed)
         timings: dict[str, float] = {}
         try:
             result = self._cycle(rng, seed, timings)
         except MotionFailure as failure:
             result = EpisodeResult(failure.cause, detail=str(failure))
+            self.let_go()
         result.timings = timings
         result.attrs.setdefault("seed", int(seed))
         return result
+
+    def view(self) -> dict[str, Detection]:
+        """What the scene camera sees now, by sensed name (``perception.detect``)."""
+        task, physics = self.task, self.env.physics
+        render = task.scene_rgbd(physics, *self.config.view_size)
+        return {d.name: d for d in detect(render, {o.name: o.kind for o in task.objects})}
 
     def pick(self, seed: int) -> PickResult:
         """Reset the task with ``seed``, grasp and retrieve to the clearance pose, and stop.
@@ -252,18 +313,29 @@ class Collector:
         except MotionFailure as failure:
             return PickResult(failure.cause, detail=str(failure))
         if isinstance(picked, EpisodeResult):
-            return PickResult(picked.cause, picked.attrs.get("target"), detail=picked.detail)
-        return PickResult(None, picked[0])
+            return PickResult(picked.cause, picked.attrs.get("object"), detail=picked.detail)
+        return PickResult(None, picked[0].scored_object)
 
     # -- phases --------------------------------------------------------------------------
-    def _pick(self, rng: np.random.Generator, seed: int, timings: dict[str, float]):
-        """Plan, reach, grasp and retrieve: ``(target, readings, retrieval log, attrs)``, or
-        the failed episode's :class:`EpisodeResult`."""
+    def _plan(self, rng: np.random.Generator, seed: int) -> list[Grasp]:
+        """The planner's grasps on ``config.target`` (none: the camera sees no such object),
+        with the optional injected pose error."""
         cfg, task, physics = self.config, self.task, self.env.physics
-        clock = time.perf_counter()
-        grasps = self.planner.plan(task, physics, cfg.target, rng)
+        try:
+            grasps = self.planner.plan(task, physics, cfg.target, rng)
+        except ConfigError:
+            if not isinstance(self.planner, PointCloudPlanner):
+                raise
+            grasps = []  # nothing the camera sees answers to the target
         errors = np.random.default_rng([int(seed), _GRASP_ERROR_STREAM])
-        grasps = with_pose_error(grasps, cfg.grasp_noise_t, cfg.grasp_noise_deg, errors)
+        return with_pose_error(grasps, cfg.grasp_noise_t, cfg.grasp_noise_deg, errors)
+
+    def _pick(self, rng: np.random.Generator, seed: int, timings: dict[str, float]):
+        """Plan, reach, grasp and retrieve: ``(grasp, readings, retrieval log, attrs)``, or
+        the failed episode's :class:`EpisodeResult`."""
+        cfg = self.config
+        clock = time.perf_counter()
+        grasps = self._plan(rng, seed)
         timings["grasp_planning"] = time.perf_counter() - clock
         if not grasps:
             return EpisodeResult("no_grasp", detail=f"no antipodal grasp on {cfg.target!r}")
@@ -276,7 +348,12 @@ class Collector:
         clock = time.perf_counter()
         grasp_pose, readings, stable = self._grasp(grasp)
         timings["grasp"] = time.perf_counter() - clock
-        attrs = {"target": grasp.target, "grasp_depth": grasp.depth, "regrasps": len(readings) - 1}
+        attrs = {
+            "target": grasp.target,
+            "object": grasp.scored_object,
+            "grasp_depth": grasp.depth,
+            "regrasps": len(readings) - 1,
+        }
         if not stable:
             return EpisodeResult(
                 "unstable_grasp",
@@ -285,35 +362,80 @@ class Collector:
                 detail="contact area below threshold after the regrasp budget",
             )
         clock = time.perf_counter()
-        retrieval, dropped = self._retrieve(grasp.target, rng)
+        retrieval, dropped = self._retrieve(rng)
         timings["retrieve"] = time.perf_counter() - clock
         if dropped:
             return EpisodeResult(
                 "dropped",
                 attrs=attrs,
                 tactile=readings,
-                detail=f"{grasp.target} slipped during the retrieval",
+                detail=f"{grasp.target} left the pads during the retrieval",
             )
-        return grasp.target, readings, retrieval, attrs
+        return grasp, readings, retrieval, attrs
 
     def _cycle(self, rng: np.random.Generator, seed: int, timings: dict) -> EpisodeResult:
         cfg, task, physics = self.config, self.task, self.env.physics
+        before = self.view()
         picked = self._pick(rng, seed, timings)
         if isinstance(picked, EpisodeResult):
+            self.let_go()
             return picked
-        target, readings, retrieval, attrs = picked
+        grasp, readings, retrieval, attrs = picked
         clock = time.perf_counter()
-        obs, actions = self._place(retrieval, rng)
+        obs, actions, end = self._place(retrieval, rng)
         timings["place"] = time.perf_counter() - clock
         attrs["num_place_steps"] = len(actions) - cfg.num_open
-        if not task.object_in_goal(physics, target):
-            return EpisodeResult(
-                "misplaced",
-                attrs=attrs,
-                tactile=readings,
-                detail=f"{target} is not back in its goal",
-            )
+        self.let_go()
+        after = self.view()
+        verdict = self.onboard_verdict(retrieval[0][1], readings[-1], end, before, after, grasp)
+        attrs["sim_in_goal"] = task.object_in_goal(physics, grasp.scored_object)
+        if verdict:
+            return EpisodeResult("place_rejected", attrs=attrs, tactile=readings, detail=verdict)
         return EpisodeResult(None, obs, actions, attrs, readings)
+
+    def onboard_verdict(self, grasp_pose, grasped, end, before, after, grasp) -> str:
+        """Why the robot discards this demo ("" to keep it), from its own signals only.
+
+        Args:
+            grasp_pose: the grip site where the retrieval began (encoders).
+            grasped: the tactile reading that accepted the grasp.
+            end: ``(reading, grip-site pose)`` after the last closed place step.
+            before, after: the camera's detections before the pick and after letting go.
+            grasp: the grasp made (its sensed ``target`` name).
+        """
+        cfg = self.config
+        reading, pose = end
+        if float(reading.forces.min()) <= 0.0:
+            return "a pad lost contact during the place"
+        gap = pose_error(grasp_pose, pose)
+        short_m, short_deg = (
+            float(np.linalg.norm(gap[:3])),
+            float(np.degrees(np.linalg.norm(gap[3:]))),
+        )
+        if short_m > cfg.keep_reach[0] or short_deg > cfg.keep_reach[1]:
+            return f"the arm ended {short_m * 100:.1f} cm / {short_deg:.1f} deg from the grasp pose"
+        slip = np.nanmax(np.abs(reading.centroids - grasped.centroids))
+        if not np.isfinite(slip) or slip > cfg.keep_slip:
+            return f"the contact moved {slip * 1000:.1f} mm on the pads"
+        if grasp.target not in before or grasp.target not in after:
+            return f"the camera does not see {grasp.target} before and after"
+        shift = float(np.linalg.norm(after[grasp.target].top - before[grasp.target].top))
+        if shift > cfg.keep_seen:
+            return f"the camera sees {grasp.target} {shift * 100:.1f} cm from where it was"
+        return ""
+
+    def let_go(self) -> None:
+        """Open the gripper, back off along the approach and return to the viewing pose.
+
+        A transfer the planner cannot find (the arm is wedged) leaves the arm where it is;
+        the next view or transfer shows it.
+        """
+        task, physics, cfg = self.task, self.env.physics, self.config
+        pose = task.ee_pose(physics)
+        task.servo(physics, pose, gripper=0.0, duration=0.1, hold=0.3)
+        task.servo(physics, pose @ _offset(-cfg.pregrasp_offset), gripper=0.0, duration=0.6)
+        with contextlib.suppress(MotionFailure):
+            self._transfer(HOME_QPOS)
 
     def _reachable_grasp(self, grasps, rng):
         """A grasp chosen at random whose pregrasp and grasp poses IK reaches collision-free;
@@ -401,13 +523,13 @@ class Collector:
         shift = float(np.nanmax(offsets)) if np.isfinite(offsets).any() else 0.01
         return float(np.clip(shift, 0.004, self.config.max_regrasp_shift))
 
-    def _retrieve(self, target: str, rng: np.random.Generator):
+    def _retrieve(self, rng: np.random.Generator):
         """Under rotational compliance through the pregrasp to a sampled clearance pose,
         logging the grip site at ``record_hz`` (eq 5.1). Returns the log and whether the
-        object moved in the hand (slipped or fell)."""
+        object fell, by the robot's own signals: a pad without contact, or the gripper
+        closed on nothing."""
         task, physics, cfg = self.task, self.env.physics, self.config
         start = task.ee_pose(physics)
-        held = np.linalg.inv(start) @ task.object_pose(physics, target)
         pregrasp = start @ _offset(-cfg.pregrasp_offset)
         clearance = np.eye(4)
         clearance[:3, :3] = start[:3, :3]
@@ -424,14 +546,16 @@ class Collector:
             )
             offset = log[-1][0] if log else 0.0
             log += [(offset + t, p) for t, p in samples[1 if log else 0 :]]
-        now = np.linalg.inv(task.ee_pose(physics)) @ task.object_pose(physics, target)
-        moved = float(np.linalg.norm(now[:3, 3] - held[:3, 3]))
         lost = float(task.tactile(physics).forces.min()) <= 0.0
-        return log, lost or moved > cfg.dropped_distance
+        closed = task.panda.gripper_width(physics) < cfg.min_held_width
+        return log, lost or closed
 
     def _place(self, retrieval, rng: np.random.Generator):
-        """Eqs 5.2-5.5: resample, reverse, relative actions, roll out through ``env.step``."""
-        cfg = self.config
+        """Eqs 5.2-5.5: resample, reverse, relative actions, roll out through ``env.step``.
+
+        Returns the wrist frames, the recorded actions and ``(tactile reading, grip-site
+        pose)`` after the last closed step, before the gripper opens."""
+        cfg, task, physics = self.config, self.task, self.env.physics
         times, poses = zip(*retrieval, strict=True)
         place = resample_nearest(times, poses, 1.0 / cfg.policy_hz)[::-1]
         noise = cfg.noise_config if cfg.noise else None
@@ -439,10 +563,15 @@ class Collector:
         labels = place_actions(recorded, cfg.num_open)
         commands = place_actions(executed, cfg.num_open)
         frames = [self.wrist_frame()]
-        for command in commands[:-1]:
-            frames.append(self.env.step(command).observation["wrist_rgb"])
-        self.env.step(commands[-1])
-        return {"wrist_rgb": np.stack(frames)}, labels
+        closed = len(commands) - cfg.num_open
+        end = (task.tactile(physics), task.ee_pose(physics)) if closed == 0 else None
+        for i, command in enumerate(commands):
+            step = self.env.step(command)
+            if i + 1 < len(commands):
+                frames.append(step.observation["wrist_rgb"])
+            if i + 1 == closed:
+                end = (task.tactile(physics), task.ee_pose(physics))
+        return {"wrist_rgb": np.stack(frames)}, labels, end
 
     def wrist_frame(self) -> np.ndarray:
         """The wrist camera now (the last environment step's frame predates the servoing)."""

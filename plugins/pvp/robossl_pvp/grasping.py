@@ -36,7 +36,7 @@ import numpy as np
 import trimesh
 from scipy.spatial.transform import Rotation
 
-__all__ = ["AntipodalPlanner", "Grasp", "GraspPlanner", "with_pose_error"]
+__all__ = ["AntipodalPlanner", "Grasp", "GraspPlanner", "PointCloudPlanner", "with_pose_error"]
 
 DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -52,6 +52,9 @@ class Grasp:
         target: name of the object grasped.
         depth: how far the object reaches from the grip site towards the palm (metres);
             small values are shallow grasps, the case tactile regrasping corrects.
+        segment: for a grasp planned on the camera's view, the simulator's name of the
+            segment it was planned on (the segmentation stand-in's identity, to score the
+            cycle, never to decide); None for a grasp planned on the simulator's meshes.
     """
 
     pose: np.ndarray
@@ -59,6 +62,12 @@ class Grasp:
     score: float
     target: str
     depth: float
+    segment: str | None = None
+
+    @property
+    def scored_object(self) -> str:
+        """The simulator's name of the object this grasp is on (to score, not to decide)."""
+        return self.segment or self.target
 
 
 class GraspPlanner(Protocol):
@@ -232,3 +241,158 @@ class AntipodalPlanner:
         if len(hits) == 0:
             return 0.0
         return float(np.max((hits - origin) @ back))
+
+
+@dataclass
+class PointCloudPlanner:
+    """Grasps sampled on the target's point cloud from the scene RGB-D camera.
+
+    The robot's own view of the scene, as the dissertation's Contact-GraspNet gets it: the
+    camera's render (:meth:`~robossl_pvp.tasks.base.PvpTask.scene_rgbd`), the objects found in it
+    (:func:`robossl_pvp.perception.detect`; masks from the segmentation render, our stand-in
+    for Grounding-DINO + SAM), the language target resolved against those detections (an
+    object the camera does not see cannot be a target), and grasps sampled on the masked
+    points only. Nothing reads the simulator's poses, meshes or masses.
+
+    A grasp from above is sampled the antipodal way on a one-view cloud: a seed point's
+    column (points within ``column_radius`` horizontally) gives the local top, the finger
+    pads' slab below it (``depth`` drawn in ``[0, max_depth]``) gives the cross-section the
+    pads would squeeze, its thinnest horizontal direction (the minor axis of the slab's
+    horizontal spread) the closing axis and its extent along that axis the width; the two
+    sides of the cross-section must lean no more than the friction cone's half-angle from
+    the closing axis's normal plane (the antipodal condition, fitted on each side's points
+    where they span ``min_side_span`` in height; a side the view cannot fit counts as half
+    a score), and the points must cover the pad across its width (``min_pad_support``).
+    The centre of mass is estimated as the middle of the visible points' bounding box
+    (:attr:`~robossl_pvp.perception.Detection.centre`): its moment about the
+    contact axis per unit weight must stay under ``max_moment_arm`` (see the module's
+    docstring for why). The errors this view makes (pixel footprint ~2 mm at 0.6 m, the
+    unseen back of the object, a centre of mass guessed from what is visible) are the
+    perception errors the grasps carry.
+
+    Args:
+        num_samples: seed points drawn per target object.
+        friction: Coulomb coefficient; the cone's half-angle is ``atan(friction)``.
+        min_width, max_width: the cross-section's extent the fingers can close on.
+        max_depth: deepest grip site below the local top (the Panda's pads span ~4 cm).
+        column_radius: horizontal radius of the seed's column (m).
+        pad_length, pad_centre, pad_width: the pad along the approach (its centre from the
+            grip site, negative towards the palm) and across the finger (m).
+        min_pad_support: the share of the pad's width the cross-section must span.
+        max_moment_arm: see :class:`AntipodalPlanner`.
+        min_side_span: height a side's points must span for its lean to be fitted (m).
+        image_size: ``(height, width)`` of the render planned on.
+    """
+
+    num_samples: int = 128
+    friction: float = 0.5
+    min_width: float = 0.002
+    max_width: float = 0.075
+    max_depth: float = 0.03
+    column_radius: float = 0.02
+    pad_length: float = 0.016
+    pad_centre: float = -0.0036
+    pad_width: float = 0.016
+    min_pad_support: float = 0.5
+    max_moment_arm: float = 0.015
+    min_side_span: float = 0.004
+    image_size: tuple[int, int] = (240, 320)
+
+    def plan(self, task: Any, physics: Any, target: str, random_state: Any) -> list[Grasp]:
+        """Grasps on what the camera sees of the objects ``target`` names, best first.
+
+        Raises:
+            ConfigError: no object the camera sees answers to ``target`` (the message lists
+                what it sees); the collection cycle counts that as no graspable target.
+        """
+        from robossl_pvp.perception import detect
+        from robossl_pvp.tasks.language import resolve_target
+
+        view = task.scene_rgbd(physics, *self.image_size)
+        detections = detect(view, {o.name: o.kind for o in task.objects})
+        names = set(resolve_target(target, detections))
+        rng = np.random.default_rng(random_state)
+        grasps: list[Grasp] = []
+        for detection in detections:
+            if detection.name in names:
+                found = self.grasps_on_points(
+                    detection.points, detection.centre, detection.name, rng
+                )
+                grasps += [replace(g, segment=detection.segment) for g in found]
+        return sorted(grasps, key=lambda g: -g.score)
+
+    def grasps_on_points(
+        self, points: np.ndarray, com: np.ndarray, name: str, rng: np.random.Generator
+    ) -> list[Grasp]:
+        """Grasps from above on one object's world points ``(N, 3)``; ``com``: its centre of
+        mass as estimated from the view."""
+        from scipy.spatial import cKDTree
+
+        if len(points) < 10:
+            return []
+        tree = cKDTree(points[:, :2])
+        cone = math.atan(self.friction)
+        out = []
+        for seed in rng.choice(len(points), size=min(self.num_samples, len(points)), replace=False):
+            column = points[tree.query_ball_point(points[seed, :2], self.column_radius)]
+            top = column[np.argmax(column[:, 2])]
+            depth = float(rng.uniform(0.0, self.max_depth))
+            centre_z = top[2] - depth
+            low = centre_z - (self.pad_length / 2 + self.pad_centre)
+            slab = column[column[:, 2] >= low]
+            if len(slab) < 10:
+                continue
+            grasp = self._grasp_on_slab(slab, top, centre_z, com, cone)
+            if grasp is not None:
+                pose, width, score = grasp
+                out.append(Grasp(pose, width, score, name, depth))
+        return out
+
+    def _grasp_on_slab(self, slab, top, centre_z, com, cone):
+        """``(pose, width, score)`` of the pinch across ``slab``, or None."""
+        flat = slab[:, :2] - slab[:, :2].mean(axis=0)
+        _, vectors = np.linalg.eigh(flat.T @ flat)
+        axis = np.array([*vectors[:, 0], 0.0])
+        along = np.array([*vectors[:, 1], 0.0])
+        across = slab @ axis
+        width = float(across.max() - across.min())
+        if not self.min_width <= width <= self.max_width:
+            return None
+        spread = slab @ along - top @ along
+        support = float(
+            min(spread.max(), self.pad_width / 2) - max(spread.min(), -self.pad_width / 2)
+        )
+        if support / self.pad_width < self.min_pad_support:
+            return None
+        centre = top + ((across.max() + across.min()) / 2 - top @ axis) * axis
+        centre[2] = centre_z
+        if abs(axis @ np.cross(com - centre, DOWN)) > self.max_moment_arm:
+            return None
+        score = 1.0
+        for lean in self._side_leans(slab[:, 2], across):
+            if lean is None:
+                score -= 0.25
+            elif lean > cone:
+                return None
+            else:
+                score -= 0.5 * lean / cone
+        x = axis if axis[1] >= 0 else -axis
+        pose = np.eye(4)
+        pose[:3, :3] = np.column_stack([x, np.cross(DOWN, x), DOWN])
+        pose[:3, 3] = centre
+        return pose, width, score
+
+    def _side_leans(self, heights: np.ndarray, across: np.ndarray) -> list[float | None]:
+        """How far (rad) each side of the cross-section leans from vertical: the outermost
+        point of each 1 mm height bin, fitted by a line; None where they span too little."""
+        bins = np.floor((heights - heights.min()) / 0.001).astype(int)
+        leans: list[float | None] = []
+        for outer in (np.min, np.max):
+            levels = np.unique(bins)
+            if len(levels) < 3 or np.ptp(heights) < self.min_side_span:
+                leans.append(None)
+                continue
+            z = np.array([heights[bins == b].mean() for b in levels])
+            edge = np.array([outer(across[bins == b]) for b in levels])
+            leans.append(math.atan(abs(np.polyfit(z, edge, 1)[0])))
+        return leans

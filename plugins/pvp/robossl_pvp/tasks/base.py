@@ -29,6 +29,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 
+import mujoco
 import numpy as np
 import trimesh
 from dm_control import composer
@@ -166,6 +167,21 @@ class PvpTask(composer.Task):
 
     def _place_objects(self, physics, random_state) -> None:
         raise NotImplementedError
+
+    def put_back(self, physics, names) -> None:
+        """A person's intervention: the named objects back in their goal poses, the arm at
+        home with the gripper open, everything settled (the simulator's hands, used only
+        where an uninterrupted collection says a person must step in)."""
+        self.panda.set_arm_qpos(physics, HOME_QPOS)
+        for obj in self._targets:
+            if obj.name in names:
+                goal = self._goals[obj.name]
+                quat = np.empty(4)
+                mujoco.mju_mat2Quat(quat, goal[:3, :3].ravel())
+                obj.set_pose(physics, position=goal[:3, 3], quaternion=quat)
+                obj.set_velocity(physics, velocity=np.zeros(3), angular_velocity=np.zeros(3))
+        physics.forward()
+        self.servo(physics, self.ee_pose(physics), gripper=0.0, duration=_SETTLE)
 
     # ----- README's task API -----------------------------------------------------------
 

@@ -27,7 +27,7 @@ trainer:
 
 evaluators:
   placing: {num_rollouts: 30}
-  collection: {num_episodes: 128}
+  collection: {num_runs: 8, cycles_per_run: 16, contacts: [pad_pairs, objects_own, stiff_contact]}
 
 monitor: val/loss
 optimized_metric: eval/placing/success_rate

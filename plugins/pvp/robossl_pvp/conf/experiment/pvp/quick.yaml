@@ -31,7 +31,7 @@ trainer:
 
 evaluators:
   placing: {num_rollouts: 4, max_steps: 40}
-  collection: {num_episodes: 2}
+  collection: {num_runs: 1, cycles_per_run: 2, num_workers: 0}
 
 monitor: val/loss
 optimized_metric: eval/placing/success_rate

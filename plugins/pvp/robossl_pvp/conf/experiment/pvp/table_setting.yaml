@@ -30,7 +30,7 @@ trainer:
 
 evaluators:
   placing: {num_rollouts: 30, target: objects}
-  collection: {num_episodes: 128, target: objects}
+  collection: {num_runs: 8, cycles_per_run: 16, target: objects}
 
 monitor: val/loss
 optimized_metric: eval/placing/success_rate
