@@ -176,3 +176,135 @@ def test_one_real_episode(collector):
     assert result.tactile and result.tactile[-1].coverage >= collector.config.min_coverage
     # the place moves end where the retrieval started: the grasp pose, below the clearance
     assert result.actions[:steps, 2].sum() > 0.1  # net motion along the approach axis
+
+
+# -- the robot's own verdicts and the uninterrupted cycle -------------------------------------
+def _reading(forces=(5.0, 5.0), centroids=((0.0, 0.0), (0.0, 0.0))):
+    from robossl_pvp.tactile import TactileReading
+
+    images = np.zeros((2, 4, 4), np.float32)
+    return TactileReading(images, np.full(2, 1e-4), np.array(forces), np.array(centroids), 2.56e-4)
+
+
+def _seen(name, top):
+    from robossl_pvp.perception import Detection
+
+    points = np.asarray(top, float) + np.zeros((40, 3))
+    return {name: Detection(name, "plate", name.split()[0], points, 40, name)}
+
+
+def test_onboard_verdict_keeps_a_clean_place_and_names_each_reason_to_discard(collector):
+    from robossl_pvp.grasping import Grasp
+
+    grasp = Grasp(np.eye(4), 0.012, 1.0, "blue plate", 0.01)
+    at = np.eye(4)
+    before = _seen("blue plate", [0.0, 0.1, 0.2])
+    verdict = collector.onboard_verdict
+    assert verdict(at, _reading(), (_reading(), at), before, before, grasp) == ""
+    assert "lost contact" in verdict(
+        at, _reading(), (_reading(forces=(0.0, 4.0)), at), before, before, grasp
+    )
+    short = pose([0, 0, 0.02])  # the arm stopped 2 cm before the grasp pose
+    assert "2.0 cm" in verdict(at, _reading(), (_reading(), short), before, before, grasp)
+    slid = _reading(centroids=((0.0, 0.01), (0.0, 0.01)))  # 1 cm along the pads
+    assert "10.0 mm on the pads" in verdict(at, _reading(), (slid, at), before, before, grasp)
+    moved = _seen("blue plate", [0.0, 0.13, 0.2])
+    assert "3.0 cm from where it was" in verdict(
+        at, _reading(), (_reading(), at), before, moved, grasp
+    )
+    assert "does not see" in verdict(at, _reading(), (_reading(), at), before, {}, grasp)
+
+
+def test_interventions_come_from_the_robots_signals_and_a_person_puts_things_back():
+    """Off the table, out of its place, held by a closed gripper: each is what the robot's
+    camera, pads and gripper width report; put_back restores the scene and the check passes."""
+    from robossl_pvp.collection import CollectionConfig, Collector
+    from robossl_pvp.cycle import _check
+    from robossl_pvp.tasks import make_dish_rack
+
+    env = make_dish_rack(num_plates=2, image_size=64, random_state=3)
+    env.reset()
+    collector = Collector(env, CollectionConfig(planner="point_cloud"))
+    task, physics = env.task, env.physics
+    places = {name: d.top for name, d in collector.view().items()}
+    assert len(places) == 2
+    assert _check(collector, places, 0.06, 0.03) == (None, "")
+    first, second = task.plates
+    first.set_pose(physics, position=[3.0, 0.0, -0.7])  # off the table, on the floor
+    physics.forward()
+    assert _check(collector, places, 0.06, 0.03)[0] == "object_lost"
+    task.put_back(physics, [first.name])
+    assert task.object_in_goal(physics, first.name)
+    second.set_pose(physics, position=[0.25, -0.25, 0.02], quaternion=[1, 0, 0, 0])  # on the table
+    task.servo(physics, task.ee_pose(physics), gripper=0.0, duration=0.3)
+    kind, detail = _check(collector, places, 0.06, 0.03)
+    assert kind == "object_out_of_place" and second.name in detail
+    task.put_back(physics, [second.name])
+    task.servo(physics, task.ee_pose(physics), gripper=1.0, duration=0.5)  # fingers shut
+    assert _check(collector, places, 0.06, 0.03)[0] == "stuck_in_gripper"
+    task.servo(physics, task.ee_pose(physics), gripper=0.0, duration=0.5)
+    assert _check(collector, places, 0.06, 0.03) == (None, "")
+
+
+@pytest.mark.slow
+def test_cycles_chain_on_one_reset_and_score_only_with_the_simulator():
+    from robossl_pvp.collection import CAUSES, CollectionConfig, Collector
+    from robossl_pvp.cycle import INTERVENTIONS, run_cycles
+    from robossl_pvp.tasks import make_dish_rack
+
+    env = make_dish_rack(num_plates=2, image_size=64, random_state=0)
+    resets = []
+    reset = env.reset
+    env.reset = lambda: resets.append(1) or reset()
+    collector = Collector(env, CollectionConfig(planner="point_cloud"))
+    seen = []
+    records = run_cycles(collector, 5, 2, on_result=lambda k, r: seen.append((k, r.cause)))
+    assert len(resets) == 1  # one reset for the run, none between its cycles
+    assert [r.cycle for r in records] == [0, 1] and [k for k, _ in seen] == [0, 1]
+    for r in records:
+        assert r.outcome in ("kept", "discarded", "intervention")
+        assert r.cause is None or r.cause in CAUSES
+        assert (r.intervention is None) == (r.outcome != "intervention")
+        assert r.intervention is None or r.intervention in INTERVENTIONS
+        assert 0 <= r.sim_misplaced <= 2
+
+
+@pytest.mark.slow
+def test_fig_5_7_through_the_cli_runs_uninterrupted_cycles_per_setting(tmp_path):
+    """``robossl ... evaluators=[pvp_collection]``: runs of chained cycles for every setting,
+    the same runs (scene seeds) in each, a row per cycle and the paired tests."""
+    import csv
+    import json
+    import os
+    import subprocess
+    import sys
+
+    run_dir = tmp_path / "run"
+    command = [
+        sys.executable,
+        "-m",
+        "robossl.cli",
+        "simulator=pvp_dish_rack",
+        "simulator.image_size=64",
+        "simulator.num_plates=2",
+        "evaluators=[pvp_collection]",
+        "evaluators.collection.num_runs=1",
+        "evaluators.collection.cycles_per_run=2",
+        "evaluators.collection.num_workers=0",
+        "fit=false",
+        f"hydra.run.dir={run_dir}",
+    ]
+    env = {**os.environ, "ROBOSSL_CACHE": str(tmp_path / "cache"), "MUJOCO_GL": "egl"}
+    done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-3000:]
+    with open(run_dir / "collection" / "collection_cycles.csv") as f:
+        cycles = list(csv.DictReader(f))
+    assert [(c["setting"], c["cycle"]) for c in cycles] == [
+        (s, k) for s in ("naive", "tr", "ccg", "ccg_tr") for k in ("0", "1")
+    ]
+    with open(run_dir / "collection" / "collection_paired.csv") as f:
+        assert len(list(csv.DictReader(f))) == 6  # every pair of the four settings
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    for setting in ("naive", "tr", "ccg", "ccg_tr"):
+        assert 0 <= metrics[f"eval/collection/pad_pairs/{setting}/kept"] <= 2
+        assert metrics[f"eval/collection/pad_pairs/{setting}/cycles_per_intervention"] > 0

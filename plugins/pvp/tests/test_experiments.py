@@ -30,7 +30,9 @@ def test_dish_rack_experiment_has_the_dissertations_sizes():
     assert cfg.dataset.num_demos == 128 and cfg.simulator.image_size == 128
     assert cfg.model.width == 64 and cfg.model.head == "gaussian" and not cfg.dataset.noise
     assert cfg.evaluators.placing.num_rollouts == 30
-    assert cfg.evaluators.collection.num_episodes == 128
+    collection = cfg.evaluators.collection
+    assert collection.num_runs * collection.cycles_per_run == 128  # cycles per setting
+    assert list(collection.contacts) == ["pad_pairs", "objects_own", "stiff_contact"]
     assert cfg.trainer.accelerator == "gpu"
 
 
@@ -43,7 +45,8 @@ def test_table_setting_experiment_has_the_dissertations_sizes_and_picks_both_obj
     assert cfg.dataset.target == "objects"
     assert cfg.evaluators.placing.target == cfg.evaluators.collection.target == "objects"
     assert cfg.evaluators.placing.num_rollouts == 30
-    assert cfg.evaluators.collection.num_episodes == 128
+    collection = cfg.evaluators.collection
+    assert collection.num_runs * collection.cycles_per_run == 128
     assert cfg.trainer.accelerator == "gpu"
 
 

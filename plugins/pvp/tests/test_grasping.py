@@ -126,3 +126,64 @@ def test_cup_grasps_all_rest_their_pads_on_the_wall():
     # the filter drops exactly the unfiltered candidates whose pads rest on under half a face
     supported = [planner.pad_support(mesh, g.pose, g.width) >= 0.5 for g in everything]
     assert len(kept) == sum(supported)
+
+
+# -- grasps from the scene camera's view ------------------------------------------------------
+def test_palette_colours_are_named_by_hue_and_greys_by_brightness():
+    from robossl_pvp.entities import COLOURS
+    from robossl_pvp.perception import nearest_colour
+
+    for name, rgba in COLOURS.items():
+        for shade in (0.45, 0.8, 1.0):  # shading scales a colour, it keeps its hue
+            rgb = np.asarray(rgba[:3]) * (shade if name != "black" else 1.0) * 255
+            assert nearest_colour(rgb) == name, (name, shade)
+
+
+@pytest.fixture(scope="module")
+def rack():
+    from robossl_pvp.tasks import make_dish_rack
+
+    env = make_dish_rack(num_plates=3, image_size=64, random_state=0)
+    env.reset()
+    return env
+
+
+def test_the_camera_sees_and_names_every_plate_and_grasps_land_on_its_rim(rack):
+    """Detections carry the sensed colour; grasps planned on the point cloud alone sit on
+    the plate's top rim, closing across its faces, each on the plate the camera saw."""
+    from robossl_pvp.grasping import PointCloudPlanner
+    from robossl_pvp.perception import detect
+
+    task, physics = rack.task, rack.physics
+    view = task.scene_rgbd(physics)
+    seen = detect(view, {o.name: o.kind for o in task.objects})
+    assert sorted(d.name for d in seen) == sorted(o.name for o in task.objects)
+    for d in seen:
+        assert d.name == d.segment  # the sensed colour names it as the scene does
+        truth = task.object_pose(physics, d.segment)[:3, 3]
+        assert np.linalg.norm(d.top[[1]] - truth[[1]]) < 0.02  # in its slot (y)
+    grasps = PointCloudPlanner().plan(task, physics, "plates", 0)
+    assert len({g.segment for g in grasps}) == 3
+    for g in grasps:
+        plate = task.object_pose(physics, g.segment)
+        axis = plate[:3, 2]  # the plate's own axis: the fingers close across its faces
+        assert abs(g.pose[:3, 0] @ axis) > 0.95
+        np.testing.assert_allclose(g.pose[:3, 2], [0, 0, -1], atol=1e-9)
+        assert abs(g.pose[1, 3] - plate[1, 3]) < 0.01  # within its slot
+        assert 0.002 < g.width < 0.02  # 10-14 mm thick, thinner on the chamfered rim
+        assert 0 <= g.depth <= 0.03
+
+
+def test_a_target_the_camera_does_not_see_is_refused_and_counts_as_no_grasp(rack):
+    from robossl.errors import ConfigError
+    from robossl_pvp.collection import CollectionConfig, Collector
+    from robossl_pvp.grasping import PointCloudPlanner
+
+    task, physics = rack.task, rack.physics
+    absent = next(
+        c for c in ("orange", "black", "yellow", "purple") if f"{c} plate" not in task.object_names
+    )
+    with pytest.raises(ConfigError, match="no object in the scene answers"):
+        PointCloudPlanner().plan(task, physics, f"{absent} plate", 0)
+    collector = Collector(rack, CollectionConfig(planner="point_cloud", target=f"{absent} plate"))
+    assert collector._plan(np.random.default_rng(0), 0) == []
