@@ -49,11 +49,6 @@ class Detection:
     segment: str
 
     @property
-    def centroid(self) -> np.ndarray:
-        """Mean of the visible points (the object's sensed position)."""
-        return self.points.mean(axis=0)
-
-    @property
     def top(self) -> np.ndarray:
         """Mean of the points within 5 mm of the highest one: a plate's rim apex, a bowl's or
         cup's rim, which the camera sees whatever the neighbours hide of the rest (the
