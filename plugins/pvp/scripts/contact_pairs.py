@@ -15,7 +15,7 @@ from __future__ import annotations
 import csv
 import sys
 
-from robossl_pvp.stats import paired_sign_test
+from robossl.stats import sign_test
 
 SETTINGS = ("naive", "tr", "ccg", "ccg_tr")
 
@@ -43,7 +43,7 @@ def compare(path_a: str, path_b: str) -> list[str]:
             mine = [s for s in slots if s[1] == run]
             pairs_a.append(sum(a[s]["outcome"] == "intervention" for s in mine))
             pairs_b.append(sum(b[s]["outcome"] == "intervention" for s in mine))
-    test = paired_sign_test(pairs_a, pairs_b)
+    test = sign_test(pairs_a, pairs_b)
     lines.append(f"interventions per (setting, run), {name_a} vs {name_b}: {test}")
     return lines
 

@@ -16,7 +16,6 @@ from robossl_pvp.evaluators.collection_ablation import (
     ablation_row,
     bar_figure,
 )
-from robossl_pvp.stats import binomial_interval, paired_sign_test
 
 
 def record(k, intervention=None, cause=None, sim_in_goal=True):
@@ -55,17 +54,19 @@ def test_ablation_row_counts_kept_misplaced_and_interventions_and_the_figure_sta
     assert [s[1:] for s in SETTINGS] == [(False, False), (False, True), (True, False), (True, True)]
 
 
-def test_paired_sign_test_and_binomial_interval():
-    # 8 runs, the first setting fewer interventions in every run: p = 2 / 2^8
-    test = paired_sign_test([0] * 8, [1] * 8)
-    assert test["a_lower"] == 8 and test["ties"] == 0
-    assert test["p_sign"] == pytest.approx(2 / 2**8)
-    tied = paired_sign_test([1, 2], [1, 2])
-    assert tied["ties"] == 2 and tied["p_sign"] == 1.0
-    with pytest.raises(ValueError, match="different lengths"):
-        paired_sign_test([1], [1, 2])
-    low, high = binomial_interval(0, 128)
-    assert low == 0.0 and 0.02 < high < 0.03  # the rule of three: ~3 / 128
+def test_paired_rows_test_interventions_run_by_run():
+    from robossl_pvp.evaluators.collection_ablation import _paired_rows
+
+    # 8 runs; the naive setting needs a person once in every run, CCG+TR never
+    runs = {
+        ("pad_pairs", name): [[record(0, "object_lost" if name == "naive" else None)]] * 8
+        for name, _, _ in SETTINGS
+    }
+    rows = {(r["a"], r["b"]): r for r in _paired_rows("pad_pairs", runs)}
+    assert len(rows) == 6
+    row = rows[("naive", "ccg_tr")]
+    assert row["b_lower"] == 8 and row["ties"] == 0 and row["p_sign"] == pytest.approx(2 / 2**8)
+    assert rows[("tr", "ccg")]["ties"] == 8 and rows[("tr", "ccg")]["p_sign"] == 1.0
 
 
 def test_unknown_contact_or_planner_is_refused_with_the_names_there_are():

@@ -26,11 +26,11 @@ from matplotlib.figure import Figure
 from robossl.errors import ConfigError
 from robossl.evaluation import EvalContext, Needs, RunParts, rng, save_figure, write_table
 from robossl.sim import episode_seed, map_episodes
+from robossl.stats import binomial_interval, sign_test
 from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
 from robossl_pvp.collection import CAUSES, PLANNERS, CollectionConfig, Collector
 from robossl_pvp.cycle import INTERVENTIONS, CycleRecord, run_cycles
 from robossl_pvp.evaluators.placing import check_scene_target
-from robossl_pvp.stats import binomial_interval, paired_sign_test
 from robossl_pvp.tasks import PadContact
 
 __all__ = ["CONTACTS", "SETTINGS", "CollectionAblation", "ablation_row"]
@@ -232,6 +232,17 @@ def _paired_rows(contact: str, runs: dict) -> list[dict]:
     }
     out = []
     for (a, _, _), (b, _, _) in itertools.combinations(SETTINGS, 2):
-        test = paired_sign_test(counts[a], counts[b])
-        out.append({"contact": contact, "a": a, "b": b, **test})
+        test = sign_test(counts[a], counts[b])
+        out.append(
+            {
+                "contact": contact,
+                "a": a,
+                "b": b,
+                "pairs": test.pairs,
+                "a_lower": test.a_lower,
+                "b_lower": test.b_lower,
+                "ties": test.ties,
+                "p_sign": test.p,
+            }
+        )
     return out
