@@ -28,11 +28,12 @@ import torch
 
 from robossl.errors import ConfigError
 from robossl.sim import SimulatorSpec, episode_seed, map_episodes
-from robossl_pvp.control import COMPLIANT, ROTATION_COMPLIANT, STIFF
+from robossl_pvp.control import COMPLIANT, STIFF
 from robossl_pvp.demos import DemoWriter
 from robossl_pvp.grasping import AntipodalPlanner, Grasp, GraspPlanner, with_pose_error
 from robossl_pvp.motion import IKFailed, JointPlanner, MotionFailure
 from robossl_pvp.noise import NoiseConfig, place_commands, pose_to_command
+from robossl_pvp.retrieval import RetrievalConfig, nearer_turn, retrieval_legs
 from robossl_robots import robots
 from robossl_robots.calibration import Calibration, calibrate
 from robossl_robots.reach import reachable_configuration
@@ -109,6 +110,8 @@ class CollectionConfig:
         pregrasp_offset: the pregrasp pose's offset from the grasp, against the approach.
         clearance: the fixed position the clearance pose is sampled around, world frame.
         clearance_sigma: σ_tr of the clearance pose's translation noise (2.5 cm).
+        retrieval: the retrieval's pace, compliance and clearance orientation
+            (:mod:`robossl_pvp.retrieval`).
         max_grasp_tries: grasps tried (in random order) for a reachable one.
         dropped_distance: the object moved this far in the gripper frame, or a pad lost
             contact: it fell. Smaller slips and pivots are left to the final check (an
@@ -132,7 +135,7 @@ class CollectionConfig:
     clearance_sigma: float = 0.025
     approach_time: float = 0.8
     close_time: float = 0.6
-    retrieve_time: float = 1.2
+    retrieval: RetrievalConfig = RetrievalConfig()
     transfer_speed: float = 1.0
     min_coverage: float = 0.35
     regrasp_budget: int = 2
@@ -157,11 +160,14 @@ _GRASP_ERROR_STREAM = 2
 @dataclass(frozen=True)
 class PickResult:
     """A pick (:meth:`Collector.pick`): ``cause`` None and ``target`` held at the clearance
-    pose, or the cause it failed for (one of :data:`CAUSES` before ``misplaced``)."""
+    pose, or the cause it failed for (one of :data:`CAUSES` before ``misplaced``).
+    ``expert`` holds the noise-free place actions PvP would record from this pick
+    (eqs 5.2-5.5), what a placing evaluator compares a policy's actions with."""
 
     cause: str | None
     target: str | None = None
     detail: str = ""
+    expert: np.ndarray | None = None
 
 
 @dataclass
@@ -253,7 +259,7 @@ class Collector:
             return PickResult(failure.cause, detail=str(failure))
         if isinstance(picked, EpisodeResult):
             return PickResult(picked.cause, picked.attrs.get("target"), detail=picked.detail)
-        return PickResult(None, picked[0])
+        return PickResult(None, picked[0], expert=self.expert_actions(picked[2]))
 
     # -- phases --------------------------------------------------------------------------
     def _pick(self, rng: np.random.Generator, seed: int, timings: dict[str, float]):
@@ -327,7 +333,10 @@ class Collector:
         tried = [grasps[i] for i in rng.permutation(len(grasps))[: cfg.max_grasp_tries]]
         last: MotionFailure | None = None
         for grasp in tried:
-            for turn in (np.eye(4), _HALF_TURN):
+            turns = (np.eye(4), _HALF_TURN)
+            if nearer_turn(grasp.pose, grasp.pose @ _HALF_TURN):
+                turns = turns[::-1]
+            for turn in turns:
                 pose = grasp.pose @ turn
                 pregrasp = pose @ _offset(-cfg.pregrasp_offset)
                 try:
@@ -402,24 +411,22 @@ class Collector:
         return float(np.clip(shift, 0.004, self.config.max_regrasp_shift))
 
     def _retrieve(self, target: str, rng: np.random.Generator):
-        """Under rotational compliance through the pregrasp to a sampled clearance pose,
-        logging the grip site at ``record_hz`` (eq 5.1). Returns the log and whether the
-        object moved in the hand (slipped or fell)."""
+        """Through the pregrasp to a sampled clearance pose (:func:`retrieval_legs`: wrist
+        compliant on the first leg only, fixed clearance orientation), logging the grip site
+        at ``record_hz`` (eq 5.1). Returns the log and whether the object moved in the hand
+        (slipped or fell)."""
         task, physics, cfg = self.task, self.env.physics, self.config
         start = task.ee_pose(physics)
         held = np.linalg.inv(start) @ task.object_pose(physics, target)
-        pregrasp = start @ _offset(-cfg.pregrasp_offset)
-        clearance = np.eye(4)
-        clearance[:3, :3] = start[:3, :3]
-        clearance[:3, 3] = np.asarray(cfg.clearance) + rng.normal(0.0, cfg.clearance_sigma, 3)
+        position = np.asarray(cfg.clearance) + rng.normal(0.0, cfg.clearance_sigma, 3)
         log = []
-        for goal in (pregrasp, clearance):
+        for leg in retrieval_legs(start, cfg.pregrasp_offset, position, cfg.retrieval):
             samples = task.servo(
                 physics,
-                goal,
+                leg.goal,
                 gripper=1.0,
-                stiffness=ROTATION_COMPLIANT,
-                duration=cfg.retrieve_time,
+                stiffness=leg.stiffness,
+                duration=leg.duration,
                 record_hz=cfg.record_hz,
             )
             offset = log[-1][0] if log else 0.0
@@ -428,6 +435,12 @@ class Collector:
         moved = float(np.linalg.norm(now[:3, 3] - held[:3, 3]))
         lost = float(task.tactile(physics).forces.min()) <= 0.0
         return log, lost or moved > cfg.dropped_distance
+
+    def expert_actions(self, retrieval) -> np.ndarray:
+        """Eqs 5.2-5.5 without noise: the place actions reversing ``retrieval``."""
+        times, poses = zip(*retrieval, strict=True)
+        place = resample_nearest(times, poses, 1.0 / self.config.policy_hz)[::-1]
+        return place_actions(relative_actions(place), self.config.num_open)
 
     def _place(self, retrieval, rng: np.random.Generator):
         """Eqs 5.2-5.5: resample, reverse, relative actions, roll out through ``env.step``."""

@@ -42,7 +42,7 @@ from robossl_pvp.kinesthetic import KinestheticConfig, record_demos
 __all__ = ["PvPDemos"]
 
 #: Bump when the collection code changes what is written (invalidates cached entries).
-DATA_VERSION = "4"
+DATA_VERSION = "5"
 NUM_FRAMES = 4
 DEMOS = "demos.hdf5"
 
@@ -51,7 +51,7 @@ ValidFraction = Annotated[float, Ge(0), Lt(1)]
 
 # -- serving -----------------------------------------------------------------------------------
 class FrameWindows(Dataset):
-    """Every step of the given episodes as (stacked frames, action)."""
+    """Every step of the given episodes as (stacked frames, action, step index)."""
 
     def __init__(self, frames: list[np.ndarray], actions: list[np.ndarray]):
         self.frames, self.actions = frames, actions
@@ -68,6 +68,7 @@ class FrameWindows(Dataset):
         return {
             "frames": stacked.permute(2, 0, 1).float().div_(255.0),
             "action": torch.from_numpy(self.actions[episode][t].astype(np.float32)),
+            "step": torch.tensor(t),
         }
 
 
@@ -247,6 +248,15 @@ class PvPDemos(L.LightningDataModule):
         """Per-dimension ``(low, high)`` of the training actions (the policy's normaliser)."""
         train = np.concatenate([self._loaded()["actions"][i] for i in self._split("train")])
         return train.min(0), train.max(0)
+
+    def train_actions(self) -> list[np.ndarray]:
+        """The training demonstrations' ``(T_i, 7)`` actions (the mean-trajectory baseline's)."""
+        return [self._loaded()["actions"][i] for i in self._split("train")]
+
+    def train_seeds(self) -> list[int]:
+        """The episode seeds of the training demonstrations: their own start states."""
+        demos = self.demo_file
+        return [int(demos.episode(i, ["wrist_rgb"]).attrs["seed"]) for i in self._split("train")]
 
     @property
     def image_size(self) -> int:

@@ -40,7 +40,14 @@ from robossl.evaluation import model_state
 from robossl.validation import NonNegativeFloat, PositiveFloat, PositiveInt
 from robossl_pvp.resnet import ResNet18
 
-__all__ = ["ACTION_DIM", "NUM_FRAMES", "BCPolicy", "FrameStack", "stack_frames"]
+__all__ = [
+    "ACTION_DIM",
+    "NUM_FRAMES",
+    "BCPolicy",
+    "FrameStack",
+    "normalize_actions",
+    "stack_frames",
+]
 
 ACTION_DIM = 7  # relative translation (3), rotation vector (3), gripper (1): eq. 5.4
 NUM_FRAMES = 4  # the current wrist frame and the three before it
@@ -63,6 +70,14 @@ def stack_frames(frames: Sequence[np.ndarray]) -> Tensor:
     window = [window[0]] * (NUM_FRAMES - len(window)) + window
     stacked = np.concatenate([np.asarray(f) for f in window], axis=-1)  # (S, S, 12)
     return torch.from_numpy(stacked).permute(2, 0, 1).float().div_(255.0)
+
+
+def normalize_actions(action: Tensor, low: Tensor, high: Tensor) -> Tensor:
+    """Actions in the units of eq. 5.4 to [-1, 1] by the per-dimension range ``[low, high]``
+    (a constant dimension maps to 0)."""
+    centre = (high + low) / 2
+    half = ((high - low) / 2).clamp_min(1e-6)
+    return ((action - centre) / half).clamp(-1.0, 1.0)
 
 
 class FrameStack:
@@ -197,8 +212,8 @@ class BCPolicy(L.LightningModule):
 
     def normalize(self, action: Tensor) -> Tensor:
         """Actions in the units of eq. 5.4 to [-1, 1] (a constant dimension maps to 0)."""
-        centre, half = self._scale()
-        return ((action - centre) / half).clamp(-1.0, 1.0)
+        self._scale()
+        return normalize_actions(action, self.action_low, self.action_high)
 
     def denormalize(self, action: Tensor) -> Tensor:
         """Inverse of :meth:`normalize`."""
@@ -217,6 +232,9 @@ class BCPolicy(L.LightningModule):
     def loss(self, frames: Tensor, action: Tensor) -> Tensor:
         """The BC loss (eq. 5.8, per sample): NLL of the normalised demonstrated actions."""
         return self.head.loss(self.features(frames), self.normalize(action))
+
+    def start_rollout(self) -> None:
+        """A new rollout. Nothing to reset: the frame stack is the policy's only memory."""
 
     @torch.no_grad()
     def act(self, frames: Tensor) -> Tensor:

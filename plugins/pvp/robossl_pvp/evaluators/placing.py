@@ -2,16 +2,28 @@
 
 Each rollout starts where section 5.4.2's do: the robot has grasped an object in its goal
 (the PvP pick: grasp under CCG and TR, retrieve to a clearance pose sampled around the fixed
-one), so the object is held above the scene, away from the goal, in a state the policy has
-not seen. The policy then acts from its stacked wrist frames through ``env.step`` until it
-has commanded the gripper open for ``num_open`` steps in a row (the end of every
-demonstration, eq 5.5) or ``max_steps`` ran out; the gripper is then opened in place, the
-scene settles, and success is the task's own test on the simulator state
-(``object_in_goal``: within 1.5 cm and 8 degrees). A failed pick is not a policy failure: it
-is counted apart and the next seed is tried.
+one), so the object is held above the scene, away from the goal. ``starts="heldout"`` draws
+those picks from the run's seed, states no demonstration started from; ``starts="train"``
+uses the training demonstrations' own episode seeds, so a policy that learned its data
+replays them (the learning check of issue 20).
+
+The policy acts from its stacked wrist frames through ``env.step`` until it has commanded
+the gripper open for ``num_open`` steps in a row (the end of every demonstration, eq 5.5);
+the scene then settles with the gripper open and success is the task's own test on the
+simulator state (``object_in_goal``: within 1.5 cm and 8 degrees). A policy that has not
+released the object after ``max_steps`` is not helped: it failed (``timed_out``), and the
+error is measured with the object still in the hand. A failed pick is not a policy failure:
+it is counted apart (``pick_failures``) and the next seed is tried.
+
+Besides success, each row says where a rollout went wrong: the step the policy first
+commanded the gripper open against the step the expert would (the reversal of this very
+pick's retrieval, ``PickResult.expert``), and the mean per-step difference between the
+policy's moves and the expert's over the steps both made.
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -20,10 +32,12 @@ from robossl.errors import ConfigError
 from robossl.evaluation import EvalContext, Needs, RunParts, rng, save_figure, write_table
 from robossl.sim import SimulatorSpec, episode_seed
 from robossl.validation import PositiveInt
+from robossl_pvp.baselines import MeanTrajectory
 from robossl_pvp.collection import CollectionConfig, Collector
 from robossl_pvp.policy import BCPolicy, FrameStack
+from robossl_pvp.stats import binomial_interval
 
-__all__ = ["Placing", "check_scene_target", "frame_strip"]
+__all__ = ["Placing", "action_diagnostics", "check_scene_target", "frame_strip", "summary"]
 
 
 def check_scene_target(simulator: SimulatorSpec, target: str) -> None:
@@ -52,6 +66,55 @@ def frame_strip(frames: list[np.ndarray], title: str, num: int = 8) -> Figure:
     return fig
 
 
+def first_open(actions: np.ndarray) -> int:
+    """The first step whose gripper command is open (0), or -1 if none is."""
+    opened = np.flatnonzero(actions[:, 6] < 0.5) if len(actions) else []
+    return int(opened[0]) if len(opened) else -1
+
+
+def action_diagnostics(actions: np.ndarray, expert: np.ndarray) -> dict[str, float]:
+    """How a rollout's actions differ from the expert's of the same pick, step by step.
+
+    ``open_step`` and ``expert_open_step`` are the first open-gripper steps; the move errors
+    are the mean norm of the translation (cm) and rotation-vector (deg) differences over
+    the steps both made before either opened.
+    """
+    actions = actions.reshape(-1, 7)
+    own, theirs = first_open(actions), first_open(expert)
+    moves = min(len(actions), len(expert))
+    for opened in (own, theirs):
+        moves = min(moves, opened) if opened >= 0 else moves
+    diff = actions[:moves, :6] - expert[:moves, :6]
+    return {
+        "open_step": own,
+        "expert_open_step": theirs,
+        "move_error_cm": 100 * float(np.linalg.norm(diff[:, :3], axis=1).mean()) if moves else np.nan,
+        "move_error_deg": float(np.degrees(np.linalg.norm(diff[:, 3:], axis=1)).mean())
+        if moves
+        else np.nan,
+    }
+
+
+def summary(rows: list[dict], pick_failures: int) -> dict[str, float]:
+    """The evaluator's metrics: success rate with its exact binomial 95 % interval, the
+    rollouts that never released, failed picks, and the gripper timing against the expert's."""
+    successes = sum(bool(row["success"]) for row in rows)
+    low, high = binomial_interval(successes, len(rows))
+    timing = [row["open_step"] - row["expert_open_step"] for row in rows if row["open_step"] >= 0]
+    return {
+        "success_rate": successes / len(rows),
+        "success_ci_low": low,
+        "success_ci_high": high,
+        "successes": successes,
+        "rollouts": len(rows),
+        "timed_out": sum(bool(row["timed_out"]) for row in rows),
+        "pick_failures": pick_failures,
+        "mean_steps": float(np.mean([row["steps"] for row in rows])),
+        "mean_open_delay": float(np.mean(timing)) if timing else np.nan,
+        "mean_move_error_cm": float(np.nanmean([row["move_error_cm"] for row in rows])),
+    }
+
+
 class Placing:
     """Success rate of the policy placing a grasped object from a clearance pose.
 
@@ -61,9 +124,11 @@ class Placing:
         num_open: consecutive open-gripper commands that end a rollout (eq 5.5's N).
         max_pick_attempts: picks tried per rollout before the evaluator gives up.
         target: the language target of the pick ("plates", "blue plate", ...).
+        starts: ``heldout`` (picks drawn from the run seed) or ``train`` (the training
+            demonstrations' own start states; ``num_rollouts`` of them at most).
     """
 
-    needs = Needs(model=BCPolicy, simulator=True)
+    needs = Needs(model=(BCPolicy, MeanTrajectory), simulator=True)
 
     def __init__(
         self,
@@ -72,35 +137,41 @@ class Placing:
         num_open: PositiveInt = 5,
         max_pick_attempts: PositiveInt = 4,
         target: str = "plates",
+        starts: Literal["heldout", "train"] = "heldout",
     ):
         self.num_rollouts, self.max_steps, self.num_open = num_rollouts, max_steps, num_open
-        self.max_pick_attempts, self.target = max_pick_attempts, target
+        self.max_pick_attempts, self.target, self.starts = max_pick_attempts, target, starts
 
     def check_run(self, parts: RunParts) -> None:
-        """The target must be one the run's scene can hold (checked before training)."""
+        """The target must be one the run's scene can hold (checked before training), and
+        ``starts=train`` needs the demonstrations' seeds."""
         check_scene_target(parts.simulator, self.target)
+        if self.starts == "train" and not hasattr(parts.datamodule, "train_seeds"):
+            raise ConfigError(
+                "evaluators.placing.starts=train replays the training demonstrations' start "
+                "states, so it needs dataset=pvp_demos; use starts=heldout without one."
+            )
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         """Write ``placing.csv/.md`` and frame strips of a success and a failure."""
         collector = Collector(ctx.simulator(), CollectionConfig(target=self.target))
-        rows, strips, pick_failures = self.rollouts(ctx.model, collector, rng(ctx))
+        seeds = ctx.datamodule.train_seeds()[: self.num_rollouts] if self.starts == "train" else None
+        rows, strips, pick_failures = self.rollouts(ctx.model, collector, rng(ctx), seeds)
         write_table(rows, ctx.output_dir, "placing", title=self._title(rows), float_format=".3g")
         for success, frames in strips.items():
             name = "success" if success else "failure"
             save_figure(ctx, frame_strip(frames, f"{name} (wrist camera)"), f"rollout_{name}")
-        successes = sum(row["success"] for row in rows)
-        return {
-            "success_rate": successes / len(rows),
-            "successes": successes,
-            "rollouts": len(rows),
-            "pick_failures": pick_failures,
-            "mean_steps": float(np.mean([row["steps"] for row in rows])),
-        }
+        return summary(rows, pick_failures)
 
     def rollouts(
-        self, model, collector: Collector, generator: np.random.Generator
+        self,
+        model,
+        collector: Collector,
+        generator: np.random.Generator,
+        seeds: list[int] | None = None,
     ) -> tuple[list[dict], dict[bool, list], int]:
-        """``num_rollouts`` rollouts of ``model`` from picks seeded by ``generator``.
+        """``num_rollouts`` rollouts of ``model`` from picks seeded by ``generator`` (or
+        from exactly the episode seeds ``seeds``, one rollout each).
 
         Returns the rows, the wrist frames of the first success and first failure (keyed by
         success), and the failed picks. Two calls with equally seeded generators start from
@@ -111,17 +182,20 @@ class Placing:
             ConfigError: no pick succeeded in ``max_pick_attempts * num_rollouts`` tries.
         """
         base = int(generator.integers(2**31))
+        wanted = self.num_rollouts if seeds is None else len(seeds)
         rows, strips, pick_failures, episode = [], {}, 0, 0
-        while len(rows) < self.num_rollouts:
+        while len(rows) < wanted:
             if pick_failures >= self.max_pick_attempts * self.num_rollouts:
                 break
-            seed = episode_seed(base, episode)
+            if seeds is not None and episode >= len(seeds):
+                break
+            seed = episode_seed(base, episode) if seeds is None else seeds[episode]
             episode += 1
             picked = collector.pick(seed)
             if picked.cause is not None:
                 pick_failures += 1
                 continue
-            row, frames = self._rollout(model, collector, picked.target)
+            row, frames = self._rollout(model, collector, picked)
             rows.append({"rollout": len(rows), "seed": seed, **row})
             strips.setdefault(row["success"], frames)
         if not rows:
@@ -131,25 +205,35 @@ class Placing:
             )
         return rows, strips, pick_failures
 
-    def _rollout(self, model, collector: Collector, target: str) -> tuple[dict, list]:
+    def _rollout(self, model, collector: Collector, picked) -> tuple[dict, list]:
         """One policy rollout from the held state; the row and the wrist frames."""
-        env, task = collector.env, collector.task
-        stack, frames = FrameStack(), [collector.wrist_frame()]
-        open_run, steps = 0, 0
-        while steps < self.max_steps and open_run < self.num_open:
+        env, task, target = collector.env, collector.task, picked.target
+        stack, frames, actions = FrameStack(), [collector.wrist_frame()], []
+        model.start_rollout()
+        open_run = 0
+        while len(actions) < self.max_steps and open_run < self.num_open:
             action = model.act(stack.push(frames[-1])).detach().cpu().numpy().astype(np.float64)
             action[6] = float(action[6] >= 0.5)
             open_run = open_run + 1 if action[6] == 0.0 else 0
+            actions.append(action)
             frames.append(env.step(action).observation["wrist_rgb"])
-            steps += 1
-        for _ in range(self.num_open - open_run + 2):  # release in place and let it settle
-            frames.append(env.step(_OPEN).observation["wrist_rgb"])
+        released = open_run >= self.num_open
+        if released:
+            for _ in range(2):  # let the released object settle
+                frames.append(env.step(_OPEN).observation["wrist_rgb"])
         pose, goal = task.object_pose(env.physics, target), self._goal(task, target)
         error = float(np.linalg.norm(pose[:3, 3] - goal[:3, 3]))
         angle = float(np.degrees(np.arccos(np.clip(pose[:3, 2] @ goal[:3, 2], -1.0, 1.0))))
-        success = task.object_in_goal(env.physics, target)
-        row = {"target": target, "success": success, "steps": steps, "error_cm": 100 * error}
-        return {**row, "angle_deg": angle, "opened": open_run >= self.num_open}, frames
+        row = {
+            "target": target,
+            "success": released and task.object_in_goal(env.physics, target),
+            "timed_out": not released,
+            "steps": len(actions),
+            "error_cm": 100 * error,
+            "angle_deg": angle,
+            **action_diagnostics(np.array(actions), picked.expert),
+        }
+        return row, frames
 
     @staticmethod
     def _goal(task, target: str) -> np.ndarray:

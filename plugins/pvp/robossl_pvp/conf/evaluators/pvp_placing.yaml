@@ -7,3 +7,4 @@ placing:
   num_open: 5            # consecutive open commands that end a rollout (eq 5.5's N)
   max_pick_attempts: 4   # picks tried per rollout before giving up
   target: plates
+  starts: heldout        # heldout: picks from the run seed; train: the training demos' own starts

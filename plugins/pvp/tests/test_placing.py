@@ -1,0 +1,157 @@
+"""What ``pvp.placing`` and ``pvp.replay`` measure, and the learning check of issue 20.
+
+On the real dish-rack simulator: a scripted policy that never opens the gripper is not
+helped to release at ``max_steps`` (it fails, ``timed_out``, object still held), and the
+expert's own actions of a pick place it. Through the real CLI: two demonstrations replay
+open loop from their start states, a BC policy trained on them replays them closed loop, and
+the time-indexed mean-trajectory baseline runs through the same evaluator.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from robossl_pvp.baselines import MeanTrajectory, step_means
+from robossl_pvp.collection import CollectionConfig, Collector
+from robossl_pvp.evaluators.placing import Placing, action_diagnostics, summary
+from robossl_pvp.stats import binomial_interval, fisher_p, sign_test_p
+from robossl_pvp.tasks import make_dish_rack
+
+
+class Scripted:
+    """A policy that plays fixed actions, one per call (a test double of the policy only)."""
+
+    def __init__(self, actions):
+        self.actions, self.step = np.asarray(actions, np.float32), 0
+
+    def start_rollout(self):
+        self.step = 0
+
+    def act(self, frames):
+        action = self.actions[min(self.step, len(self.actions) - 1)]
+        self.step += 1
+        return torch.from_numpy(action.copy())
+
+
+@pytest.fixture(scope="module")
+def collector():
+    env = make_dish_rack(num_plates=3, image_size=32)
+    yield Collector(env, CollectionConfig())
+    env.close()
+
+
+def _picked(collector, seed=4):
+    for k in range(seed, seed + 6):
+        picked = collector.pick(k)
+        if picked.cause is None:
+            return picked
+    raise AssertionError("no pick succeeded in 6 seeds")
+
+
+def test_a_policy_that_never_opens_fails_and_is_not_released_for(collector):
+    picked = _picked(collector)
+    hold = Scripted([[0, 0, 0, 0, 0, 0, 1.0]])
+    row, frames = Placing(max_steps=3)._rollout(hold, collector, picked)
+    assert row["timed_out"] and not row["success"] and row["steps"] == 3
+    assert row["open_step"] == -1 and len(frames) == 4  # no settling steps were added
+    # still held: the object is where the hand holds it, far above its goal
+    assert row["error_cm"] > 5 and collector.task.tactile(collector.env.physics).forces.min() > 0
+
+
+def test_the_experts_own_actions_of_a_pick_place_it(collector):
+    picked = _picked(collector)
+    expert = picked.expert
+    assert expert.shape[1] == 7 and (expert[-5:, 6] == 0).all() and (expert[:-5, 6] == 1).all()
+    row, _ = Placing(max_steps=len(expert) + 5)._rollout(Scripted(expert), collector, picked)
+    assert row["success"] and not row["timed_out"], row
+    assert row["open_step"] == row["expert_open_step"] == len(expert) - 5
+    assert row["move_error_cm"] == pytest.approx(0.0, abs=1e-4)
+
+
+def test_action_diagnostics_compare_moves_before_either_opens():
+    expert = np.zeros((6, 7))
+    expert[:4, 6] = 1
+    actions = np.zeros((3, 7))
+    actions[:, 0] = 0.01  # 1 cm off in x at each step
+    actions[:2, 6] = 1
+    d = action_diagnostics(actions, expert)
+    assert d["open_step"] == 2 and d["expert_open_step"] == 4
+    assert d["move_error_cm"] == pytest.approx(1.0)
+    rows = [{"success": s, "timed_out": False, "steps": 3, **d} for s in (True, False)]
+    metrics = summary(rows, pick_failures=1)
+    assert metrics["success_rate"] == 0.5 and metrics["mean_open_delay"] == -2
+    assert metrics["success_ci_low"] == pytest.approx(0.0126, abs=1e-4)
+
+
+def test_binomial_interval_and_tests_match_known_values():
+    # Clopper-Pearson 95 % for 8/24: 0.156-0.553 (tables); 0/10 upper 0.308.
+    low, high = binomial_interval(8, 24)
+    assert low == pytest.approx(0.1563, abs=1e-3) and high == pytest.approx(0.5532, abs=1e-3)
+    assert binomial_interval(0, 10) == (0.0, pytest.approx(0.3085, abs=1e-3))
+    assert fisher_p(8, 24, 2, 24) == pytest.approx(0.0725, abs=1e-3)
+    assert sign_test_p([1, 1, 1, 0], [0, 0, 0, 0]) == pytest.approx(0.25)
+
+
+def test_step_means_average_each_step_over_the_episodes_that_reach_it():
+    a = np.ones((3, 7), np.float32)
+    b = 3 * np.ones((2, 7), np.float32)
+    means = step_means([a, b], 5)
+    np.testing.assert_allclose(means[:2], 2.0)
+    np.testing.assert_allclose(means[2], 1.0)
+    np.testing.assert_allclose(means[3:], 0.0)
+    baseline = MeanTrajectory(max_length=5)
+    baseline.means.copy_(torch.from_numpy(means))
+    baseline.start_rollout()
+    played = [baseline.act(torch.zeros(12, 8, 8))[0].item() for _ in range(7)]
+    assert played == [2, 2, 1, 0, 0, 0, 0]
+    baseline.start_rollout()
+    assert baseline.act(torch.zeros(12, 8, 8))[0].item() == 2
+
+
+def _robossl(tmp_path, experiment, *overrides):
+    env = {**os.environ, "ROBOSSL_CACHE": str(tmp_path / "cache"), "MUJOCO_GL": "egl"}
+    return subprocess.run(
+        [sys.executable, "-m", "robossl.cli", f"experiment={experiment}", *overrides],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=1200,
+    )
+
+
+def test_two_demos_replay_open_loop_and_a_policy_trained_on_them_replays_them(tmp_path):
+    """Issue 20 section 2a and 2c through the CLI: ``experiment=pvp/learning_check``."""
+    run = tmp_path / "check"
+    done = _robossl(tmp_path, "pvp/learning_check", f"hydra.run.dir={run}")
+    assert done.returncode == 0, done.stderr[-3000:]
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["eval/replay/placed"] == 2 and metrics["eval/replay/max_start_pixel_diff"] < 1
+    assert metrics["eval/placing/rollouts"] == 2
+    assert metrics["eval/placing/successes"] == 2, (run / "placing" / "placing.md").read_text()
+
+    # the baseline without vision through the same evaluator, on the same two demos
+    base = tmp_path / "baseline"
+    done = _robossl(
+        tmp_path,
+        "pvp/placing_cpu_baseline",
+        "dataset.num_demos=2",
+        "dataset.noise=false",
+        "dataset.valid_fraction=0.0",
+        "dataset.num_workers=0",
+        "trainer.limit_val_batches=0",
+        "monitor=null",
+        "evaluators.placing.num_rollouts=2",
+        "evaluators.placing.starts=train",
+        f"hydra.run.dir={base}",
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    metrics = json.loads((base / "metrics.json").read_text())
+    assert metrics["eval/placing/rollouts"] == 2 and "eval/placing/timed_out" in metrics
