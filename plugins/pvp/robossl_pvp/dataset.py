@@ -19,7 +19,6 @@ normalises with :meth:`PvPDemos.action_stats`.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import shutil
 from pathlib import Path
@@ -34,7 +33,7 @@ from torch.utils.data import DataLoader, Dataset
 from robossl.cache import cache_key, get_or_build
 from robossl.errors import ConfigError
 from robossl.sim import SimulatorSpec
-from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
+from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_pvp.collection import CollectionConfig, collect_demos
 from robossl_pvp.demos import DemoFile
 from robossl_pvp.kinesthetic import KinestheticConfig, record_demos
@@ -75,9 +74,8 @@ class FrameWindows(Dataset):
 class PvPDemos(L.LightningDataModule):
     """Placing demonstrations collected by PvP, cached, as stacked wrist frames and actions.
 
-    ``source=kinesthetic`` serves Fig 5.8's baseline instead: the scripted kinesthetic
-    teacher (:mod:`robossl_pvp.kinesthetic`), its lengths scaled from the mean length of the
-    PvP demonstrations of the same settings (collected, or found in the cache, first).
+    ``source=kinesthetic`` serves Fig 5.8's baseline instead: the scripted variable-path
+    teacher (:mod:`robossl_pvp.kinesthetic`), its own pace, path, aim and gripper timing.
     Episode ``k`` is the same whatever ``num_demos`` is, so a smaller set is the start of a
     larger one (nested subsets, as Fig 5.8 needs).
 
@@ -96,9 +94,8 @@ class PvPDemos(L.LightningDataModule):
         num_workers: collection processes (0: collect in this process).
         loader_workers: DataLoader worker processes.
         data_seed: seed of the collection; None uses the run seed.
-        source: ``pvp`` (the robot's own reversed retrievals) or ``kinesthetic``.
-        length_ratio: kinesthetic over PvP mean length (5.4.3: 41.66 / 29.41).
-        length_cv: coefficient of variation of the kinesthetic length (5.69 / 41.66).
+        source: ``pvp`` (the robot's own reversed retrievals) or ``kinesthetic`` (the
+            scripted variable-path teacher standing in for kinesthetic teaching).
     """
 
     def __init__(
@@ -118,8 +115,6 @@ class PvPDemos(L.LightningDataModule):
         loader_workers: NonNegativeInt = 0,
         data_seed: int | None = None,
         source: Literal["pvp", "kinesthetic"] = "pvp",
-        length_ratio: PositiveFloat = 41.66 / 29.41,
-        length_cv: PositiveFloat = 5.69 / 41.66,
     ):
         super().__init__()
         if simulator is None:
@@ -137,7 +132,7 @@ class PvPDemos(L.LightningDataModule):
         self.num_workers, self.loader_workers = num_workers, loader_workers
         self.seed = seed if data_seed is None else data_seed
         self.source = source
-        self.kinesthetic = KinestheticConfig(length_ratio=length_ratio, length_cv=length_cv)
+        self.kinesthetic = KinestheticConfig()
         self._demos: DemoFile | None = None
         self._data: dict[str, list[np.ndarray]] | None = None
 
@@ -193,27 +188,18 @@ class PvPDemos(L.LightningDataModule):
         )
 
     def _record_kinesthetic(self) -> None:
-        """The scripted teacher's demonstrations, their lengths scaled from PvP's."""
-        pvp = DemoFile(self._pvp_twin()._entry() / DEMOS, action_dim=7)
-        pvp_steps = float(np.mean(pvp.lengths)) - self.config.num_open
+        """The scripted variable-path teacher's demonstrations."""
         record_demos(
             self.simulator,
             self.work_file,
             self.num_demos,
             self.config,
             self.seed,
-            pvp_steps,
             self.kinesthetic,
             self.cache_config(),
             self.max_attempts,
             self.valid_fraction,
         )
-
-    def _pvp_twin(self) -> PvPDemos:
-        """These settings with ``source=pvp``: the PvP set the kinesthetic lengths scale from."""
-        twin = copy.copy(self)
-        twin.source, twin._demos, twin._data = "pvp", None, None
-        return twin
 
     def setup(self, stage: str | None = None) -> None:
         """Open the cached file and load its episodes into memory."""

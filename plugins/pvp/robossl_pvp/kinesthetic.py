@@ -1,23 +1,32 @@
-"""Scripted "kinesthetic" placing demonstrations: the baseline of Fig 5.8 (section 5.4.3).
+"""A scripted variable-path teacher: the stand-in for kinesthetic teaching in Fig 5.8 (5.4.3).
 
-In the dissertation a person guided the arm by hand from a held pose into the rack. Those
-demonstrations were longer and more variable than PvP's reversed retrievals (41.66 (5.69)
-steps against 29.41 (2.22)): a person does not repeat a path or a pace. Here a scripted
-teacher stands in for the person, with the variability a person brings:
+In the dissertation a person guided the arm by hand from a held pose into the rack. No
+person is available here, so Fig 5.8's baseline is a **scripted teacher**, named so wherever
+it appears (``dataset.source=kinesthetic`` selects it). It has the kinds of variability a
+person brings, each a documented knob of :class:`KinestheticConfig`, and none of them is
+set from the dissertation's measured demonstrations (their lengths are a result to compare
+with, not a parameter):
 
-- **timing**: the number of 5 Hz steps is drawn around ``length_ratio`` times the PvP
-  demonstrations' length with the dissertation's coefficient of variation, the share of
-  steps spent on the transport and on the insertion varies, and each segment follows a
-  minimum-jerk profile warped by a random exponent (some people slow at the start, some
-  at the end);
+- **pace**: a hand speed for the transport and a slower one for the insertion, drawn per
+  demonstration; the number of 5 Hz steps follows from the path's length at that pace, so
+  lengths vary because paths and paces do. An idle pause before the first move ("remaining
+  idle for some time to think", 5.4.3) is drawn too;
 - **path**: the transport to a point above the slot bows sideways by a random amount, the
   point's height above the slot varies, the orientation wobbles in between, and a small
   tremor rides on every interior waypoint; the insertion is straight down the approach
-  axis, as a person lines an object up before pushing it in;
-- **aim**: the teacher places the object, not the hand: the final pose is the object's
-  goal pose composed with the object's pose in the hand as it is held now, so an object
-  that turned in the hand is still put in its slot (PvP's reversal replays the retrieval
-  instead).
+  axis, as a person lines an object up before pushing it in. Each segment follows a
+  minimum-jerk profile on a randomly warped clock;
+- **aim**: the teacher places the object where it sees the slot: the final pose is the
+  object's goal, perturbed by an aiming error (a person lines the object up by eye), composed
+  with the object's pose in the hand as it is held now;
+- **gripper timing**: its own, not PvP's: it holds still at the goal for a drawn number of
+  steps, then opens for a drawn number of steps (at least the ``num_open`` the policy's
+  evaluator waits for).
+
+What this can and cannot say about human teaching: it tests whether PvP's reversed
+retrievals teach a policy better than demonstrations with these variabilities of the same
+task; it says nothing about the errors a person makes that this script does not, or how
+large a real person's variabilities are.
 
 The poses here are pure geometry (``(4, 4)`` world-frame arrays); the recording through the
 simulator is :func:`record_demo`, and a whole set of them :func:`record_demos`, which
@@ -46,45 +55,50 @@ from robossl_pvp.demos import DemoWriter
 
 __all__ = [
     "KinestheticConfig",
-    "kinesthetic_length",
+    "kinesthetic_actions",
     "kinesthetic_poses",
     "record_demo",
     "record_demos",
+    "segment_steps",
 ]
 
 
 @dataclass(frozen=True)
 class KinestheticConfig:
-    """The scripted teacher's variability; lengths in metres, angles in degrees.
+    """The scripted teacher's variability; metres, seconds, degrees, 5 Hz steps.
 
     Attributes:
-        length_ratio: mean kinesthetic length over mean PvP length (41.66 / 29.41).
-        length_cv: coefficient of variation of the kinesthetic length (5.69 / 41.66).
-        transport_share: range of the share of steps spent reaching the point above the slot.
-        via_height: range of that point's height above the goal along the approach axis.
+        hand_speed: range of the transport's mean speed (m/s), drawn per demonstration.
+        insertion_speed: range of the insertion's mean speed (m/s), drawn per demonstration.
+        pause_steps: range (inclusive) of idle steps before the first move.
+        dwell_steps: range (inclusive) of steps held still at the goal before opening.
+        extra_open_steps: range (inclusive) of open steps beyond the ``num_open`` release.
+        via_height: range of the height of the point above the goal along the approach axis.
+        aim_sigma: std per axis of the aiming error's translation (m).
+        aim_sigma_deg: std per axis of the aiming error's rotation (deg).
         bow_sigma: std of the transport's sideways bow at its middle.
         warp_range: range of the exponent warping each segment's time (1: minimum jerk).
         wobble_sigma: std of the orientation's wobble at the middle of the path.
         tremor_sigma: std of the tremor added to every interior waypoint.
     """
 
-    length_ratio: float = 41.66 / 29.41
-    length_cv: float = 5.69 / 41.66
-    transport_share: tuple[float, float] = (0.55, 0.75)
+    hand_speed: tuple[float, float] = (0.06, 0.14)
+    insertion_speed: tuple[float, float] = (0.02, 0.05)
+    pause_steps: tuple[int, int] = (0, 3)
+    dwell_steps: tuple[int, int] = (0, 3)
+    extra_open_steps: tuple[int, int] = (0, 2)
     via_height: tuple[float, float] = (0.05, 0.11)
+    aim_sigma: float = 0.002
+    aim_sigma_deg: float = 1.5
     bow_sigma: float = 0.03
     warp_range: tuple[float, float] = (0.7, 1.4)
     wobble_sigma: float = 3.0
     tremor_sigma: float = 0.001
 
 
-def kinesthetic_length(
-    pvp_steps: float, rng: np.random.Generator, config: KinestheticConfig
-) -> int:
-    """Move steps of one demonstration: ``pvp_steps * length_ratio``, spread by ``length_cv``
-    (at least 4, so both segments have two steps)."""
-    mean = pvp_steps * config.length_ratio
-    return max(4, int(round(mean * (1.0 + config.length_cv * rng.normal()))))
+def segment_steps(distance: float, speed: float, dt: float = 0.2) -> int:
+    """5 Hz steps to cover ``distance`` at mean ``speed`` (at least 2)."""
+    return max(2, int(np.ceil(distance / (speed * dt))))
 
 
 def _min_jerk(s: np.ndarray) -> np.ndarray:
@@ -100,32 +114,33 @@ def _profile(num: int, rng: np.random.Generator, config: KinestheticConfig) -> n
 def kinesthetic_poses(
     start: np.ndarray,
     goal: np.ndarray,
-    num_steps: int,
     rng: np.random.Generator,
     config: KinestheticConfig,
+    dt: float = 0.2,
 ) -> list[np.ndarray]:
-    """``num_steps + 1`` grip-site poses from ``start`` to exactly ``goal``.
+    """Grip-site poses, one per 5 Hz step, from ``start`` to exactly ``goal``.
 
     The transport goes to a point ``via_height`` above ``goal`` along its approach axis (its
-    z), bowing sideways; the insertion then moves straight down that axis. The orientation
-    turns from ``start``'s to ``goal``'s over the whole path with a wobble that vanishes at
-    both ends; tremor is added to the interior positions only.
+    z), bowing sideways, at a drawn hand speed; the insertion then moves straight down that
+    axis at a drawn insertion speed. The orientation turns from ``start``'s to ``goal``'s
+    over the whole path with a wobble that vanishes at both ends; tremor is added to the
+    interior positions only.
     """
-    if num_steps < 4:
-        raise ValueError(f"a kinesthetic demonstration needs at least 4 steps, got {num_steps}")
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     approach = goal[:3, 2]
-    via = goal[:3, 3] - rng.uniform(*config.via_height) * approach
-    share = rng.uniform(*config.transport_share)
-    num_transport = int(np.clip(round(share * num_steps), 2, num_steps - 2))
-
+    height = rng.uniform(*config.via_height)
+    via = goal[:3, 3] - height * approach
     chord = via - start[:3, 3]
+    num_transport = segment_steps(float(np.linalg.norm(chord)), rng.uniform(*config.hand_speed), dt)
+    num_insertion = segment_steps(height, rng.uniform(*config.insertion_speed), dt)
+    num_steps = num_transport + num_insertion
+
     side = np.cross(chord, rng.normal(size=3))
     side /= max(np.linalg.norm(side), 1e-12)
     s = _profile(num_transport, rng, config)
     bow = rng.normal(0.0, config.bow_sigma) * np.sin(np.pi * s)
     transport = start[:3, 3] + s[:, None] * chord + bow[:, None] * side
-    s = _profile(num_steps - num_transport, rng, config)[1:]
+    s = _profile(num_insertion, rng, config)[1:]
     insertion = via + s[:, None] * (goal[:3, 3] - via)
     positions = np.vstack([transport, insertion])
     positions[1:-1] += rng.normal(0.0, config.tremor_sigma, (num_steps - 1, 3))
@@ -145,10 +160,34 @@ def kinesthetic_poses(
     return poses
 
 
+def kinesthetic_actions(
+    poses: list[np.ndarray], rng: np.random.Generator, config: KinestheticConfig, num_open: int
+) -> np.ndarray:
+    """The teacher's ``(T, 7)`` actions along ``poses``: an idle pause, the moves with the
+    gripper closed, a dwell at the goal, then at least ``num_open`` open steps."""
+    pause = rng.integers(config.pause_steps[0], config.pause_steps[1] + 1)
+    dwell = rng.integers(config.dwell_steps[0], config.dwell_steps[1] + 1)
+    extra = rng.integers(config.extra_open_steps[0], config.extra_open_steps[1] + 1)
+    still = np.zeros((1, 6))
+    moves = np.vstack(
+        [np.repeat(still, pause, 0), relative_actions(poses), np.repeat(still, dwell, 0)]
+    )
+    return place_actions(moves, num_open + int(extra))
+
+
+def _aim_error(rng: np.random.Generator, config: KinestheticConfig) -> np.ndarray:
+    """The teacher's error lining the object up by eye, as a relative pose."""
+    error = np.eye(4)
+    error[:3, :3] = Rotation.from_rotvec(
+        np.radians(rng.normal(0.0, config.aim_sigma_deg, 3))
+    ).as_matrix()
+    error[:3, 3] = rng.normal(0.0, config.aim_sigma, 3)
+    return error
+
+
 def record_demo(
     collector: Collector,
     seed: int,
-    pvp_steps: float,
     config: KinestheticConfig,
     num_open: int = 5,
 ):
@@ -166,9 +205,9 @@ def record_demo(
     start = task.ee_pose(physics)
     held = np.linalg.inv(start) @ task.object_pose(physics, picked.target)
     goal = next(o.goal_pose for o in task.objects if o.name == picked.target)
-    steps = kinesthetic_length(pvp_steps, rng, config)
-    poses = kinesthetic_poses(start, goal @ np.linalg.inv(held), steps, rng, config)
-    actions = place_actions(relative_actions(poses), num_open)
+    seen = goal @ _aim_error(rng, config)
+    poses = kinesthetic_poses(start, seen @ np.linalg.inv(held), rng, config)
+    actions = kinesthetic_actions(poses, rng, config, num_open)
     frames = [collector.wrist_frame()]
     for action in actions[:-1]:
         frames.append(env.step(action).observation["wrist_rgb"])
@@ -184,7 +223,6 @@ def record_demos(
     num_demos: int,
     collection: CollectionConfig,
     seed: int,
-    pvp_steps: float,
     config: KinestheticConfig,
     env_args: dict[str, Any],
     max_attempts: int,
@@ -217,9 +255,7 @@ def record_demos(
                     "dataset.max_attempts to go on"
                 )
             seed_k = episode_seed(seed + 1, episode)
-            cause, obs, actions = record_demo(
-                collector, seed_k, pvp_steps, config, collection.num_open
-            )
+            cause, obs, actions = record_demo(collector, seed_k, config, collection.num_open)
             if cause is None:
                 writer.add(obs, actions, attrs={"episode": episode, "seed": seed_k})
                 bar.update(1)

@@ -21,7 +21,11 @@ def binomial_interval(successes: int, trials: int, level: float = 0.95) -> tuple
         return 0.0, 1.0
     alpha = 1.0 - level
     low = 0.0 if successes == 0 else stats.beta.ppf(alpha / 2, successes, trials - successes + 1)
-    high = 1.0 if successes == trials else stats.beta.ppf(1 - alpha / 2, successes + 1, trials - successes)
+    high = (
+        1.0
+        if successes == trials
+        else stats.beta.ppf(1 - alpha / 2, successes + 1, trials - successes)
+    )
     return float(low), float(high)
 
 

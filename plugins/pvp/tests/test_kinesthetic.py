@@ -1,5 +1,6 @@
-"""Fig 5.8's kinesthetic baseline: the scripted teacher's geometry and statistics exactly, and
-one tiny real run of ``experiment=pvp/data_efficiency`` with ``dataset.source=kinesthetic``."""
+"""Fig 5.8's baseline, the scripted variable-path teacher: its geometry, pace and gripper
+timing exactly, and one tiny real run of ``experiment=pvp/data_efficiency`` with
+``dataset.source=kinesthetic``."""
 
 from __future__ import annotations
 
@@ -17,7 +18,12 @@ from robossl.testing import compose_config
 from robossl.validation import check_kwargs
 from robossl_pvp.dataset import PvPDemos
 from robossl_pvp.demos import DemoFile
-from robossl_pvp.kinesthetic import KinestheticConfig, kinesthetic_length, kinesthetic_poses
+from robossl_pvp.kinesthetic import (
+    KinestheticConfig,
+    kinesthetic_actions,
+    kinesthetic_poses,
+    segment_steps,
+)
 
 
 def _pose(rotvec, position) -> np.ndarray:
@@ -33,8 +39,7 @@ GOAL = _pose([np.pi - 0.3, 0.2, 0.1], [0.25, -0.1, 0.12])
 
 def test_path_ends_exactly_at_the_goal_and_inserts_down_the_approach_axis():
     config = replace(KinestheticConfig(), tremor_sigma=0.0)
-    poses = kinesthetic_poses(START, GOAL, 17, np.random.default_rng(3), config)
-    assert len(poses) == 18
+    poses = kinesthetic_poses(START, GOAL, np.random.default_rng(3), config)
     np.testing.assert_array_equal(poses[0], START)
     np.testing.assert_array_equal(poses[-1], GOAL)
     # the insertion: the last poses lie on the goal's approach axis, above it, descending
@@ -42,42 +47,63 @@ def test_path_ends_exactly_at_the_goal_and_inserts_down_the_approach_axis():
     along = offsets @ GOAL[:3, 2]
     lateral = np.linalg.norm(offsets - along[:, None] * GOAL[:3, 2], axis=1)
     on_axis = np.flatnonzero(lateral < 1e-9)
-    assert 4 <= len(on_axis) <= 9  # 25-45 % of 17 steps, plus the via point itself
+    assert len(on_axis) >= 3 and on_axis[-1] == len(poses) - 1
     assert np.all(np.diff(along[on_axis]) >= 0) and -0.11 <= along[on_axis[0]] <= -0.05
     for pose in poses:  # rotations stay rotations
         np.testing.assert_allclose(pose[:3, :3] @ pose[:3, :3].T, np.eye(3), atol=1e-12)
 
 
-def test_without_variability_the_path_is_the_minimum_jerk_straight_line():
-    still = KinestheticConfig(
-        transport_share=(0.6, 0.6),
-        via_height=(0.08, 0.08),
-        bow_sigma=0.0,
-        warp_range=(1.0, 1.0),
-        wobble_sigma=0.0,
-        tremor_sigma=0.0,
-    )
-    a = kinesthetic_poses(START, GOAL, 10, np.random.default_rng(0), still)
-    b = kinesthetic_poses(START, GOAL, 10, np.random.default_rng(1), still)
+STILL = KinestheticConfig(
+    hand_speed=(0.1, 0.1),
+    insertion_speed=(0.03, 0.03),
+    via_height=(0.08, 0.08),
+    bow_sigma=0.0,
+    warp_range=(1.0, 1.0),
+    wobble_sigma=0.0,
+    tremor_sigma=0.0,
+)
+
+
+def test_without_variability_the_path_is_the_minimum_jerk_straight_line_at_the_set_pace():
+    a = kinesthetic_poses(START, GOAL, np.random.default_rng(0), STILL)
+    b = kinesthetic_poses(START, GOAL, np.random.default_rng(1), STILL)
     np.testing.assert_allclose(np.stack(a), np.stack(b), atol=1e-12)
     via = GOAL[:3, 3] - 0.08 * GOAL[:3, 2]
-    s = np.linspace(0, 1, 7)
+    transport = segment_steps(float(np.linalg.norm(via - START[:3, 3])), 0.1)
+    insertion = segment_steps(0.08, 0.03)  # 8 cm at 3 cm/s: 2.67 s, 14 steps
+    assert insertion == 14 and len(a) == transport + insertion + 1
+    s = np.linspace(0, 1, transport + 1)
     expected = START[:3, 3] + (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None] * (via - START[:3, 3])
-    np.testing.assert_allclose([p[:3, 3] for p in a[:7]], expected, atol=1e-12)
+    np.testing.assert_allclose([p[:3, 3] for p in a[: transport + 1]], expected, atol=1e-12)
 
 
-def test_paths_and_lengths_vary_as_section_5_4_3_measured():
+def test_lengths_follow_the_path_and_the_drawn_pace_not_a_target_statistic():
     config, rng = KinestheticConfig(), np.random.default_rng(0)
-    lengths = np.array([kinesthetic_length(29.41, rng, config) for _ in range(4000)])
-    # 41.66 (5.69) steps against PvP's 29.41: the dissertation's kinesthetic statistics
-    assert lengths.mean() == pytest.approx(41.66, abs=0.3)
-    assert lengths.std() == pytest.approx(5.69, abs=0.3)
-    middles = np.array(
-        [kinesthetic_poses(START, GOAL, 20, rng, config)[6][:3, 3] for _ in range(200)]
-    )
+    near = START.copy()
+    near[:3, 3] = GOAL[:3, 3] - 0.2 * GOAL[:3, 2]
+    far_lengths = [len(kinesthetic_poses(START, GOAL, rng, config)) for _ in range(200)]
+    near_lengths = [len(kinesthetic_poses(near, GOAL, rng, config)) for _ in range(200)]
+    assert np.mean(far_lengths) > np.mean(near_lengths) + 3
+    assert np.std(far_lengths) > 1  # the pace varies from demonstration to demonstration
+    middles = np.array([kinesthetic_poses(START, GOAL, rng, config)[6][:3, 3] for _ in range(200)])
     assert 0.01 < middles.std(0).max() < 0.05  # centimetres of spread, not metres
-    with pytest.raises(ValueError, match="at least 4"):
-        kinesthetic_poses(START, GOAL, 3, rng, config)
+
+
+def test_the_teachers_gripper_timing_is_its_own_and_ends_with_the_release():
+    config = replace(STILL, pause_steps=(2, 2), dwell_steps=(1, 3), extra_open_steps=(0, 2))
+    poses = kinesthetic_poses(START, GOAL, np.random.default_rng(0), config)
+    seen = set()
+    for k in range(40):
+        actions = kinesthetic_actions(poses, np.random.default_rng(k), config, num_open=5)
+        moves = len(poses) - 1
+        np.testing.assert_array_equal(actions[:2, :6], 0)  # the idle pause, gripper closed
+        closed = int((actions[:, 6] == 1).sum())
+        assert (actions[:closed, 6] == 1).all() and (actions[closed:, 6] == 0).all()
+        assert 2 + moves + 1 <= closed <= 2 + moves + 3  # pause + moves + dwell
+        assert 5 <= len(actions) - closed <= 7
+        np.testing.assert_array_equal(actions[closed:, :6], 0)
+        seen.add((closed, len(actions)))
+    assert len(seen) > 3
 
 
 TINY = [
@@ -104,8 +130,8 @@ def test_the_experiment_trains_on_every_demo_and_scores_placing():
 
 @pytest.mark.slow
 def test_a_kinesthetic_run_trains_the_policy_and_places_from_the_pvp_picks(tmp_path):
-    """One kinesthetic demonstration, scaled from the PvP set of the same settings (both
-    cached), trains the BC policy through the runner; pvp.placing scores it."""
+    """One demonstration of the scripted teacher trains the BC policy through the runner;
+    pvp.placing scores it from the PvP picks."""
     out, cache = tmp_path / "run", tmp_path / "cache"
     cfg = compose_config(
         *TINY,
@@ -119,12 +145,6 @@ def test_a_kinesthetic_run_trains_the_policy_and_places_from_the_pvp_picks(tmp_p
     assert 0 <= metrics["eval/placing/success_rate"] <= 1 and "train/loss" in metrics
     assert read_checkpoint(out / "checkpoints" / "last.ckpt")["epoch"] == 0
     entries = sorted(cache.glob("pvp-demos-*/demos.hdf5"))
-    assert len(entries) == 2  # PvP first, then the teacher
-    kinds = {
-        DemoFile(p, action_dim=7).env_args.get("source", "pvp"): DemoFile(p, action_dim=7)
-        for p in entries
-    }
-    assert set(kinds) == {"pvp", "kinesthetic"}
-    assert kinds["kinesthetic"].num_demos == 1 and kinds["pvp"].num_demos == 1
-    # the scripted teacher is slower than the reversed retrieval, as a person was
-    assert kinds["kinesthetic"].lengths[0] > kinds["pvp"].lengths[0]
+    assert len(entries) == 1  # the teacher no longer reads a PvP set for its lengths
+    demos = DemoFile(entries[0], action_dim=7)
+    assert demos.env_args["source"] == "kinesthetic" and demos.num_demos == 1

@@ -88,7 +88,9 @@ def action_diagnostics(actions: np.ndarray, expert: np.ndarray) -> dict[str, flo
     return {
         "open_step": own,
         "expert_open_step": theirs,
-        "move_error_cm": 100 * float(np.linalg.norm(diff[:, :3], axis=1).mean()) if moves else np.nan,
+        "move_error_cm": 100 * float(np.linalg.norm(diff[:, :3], axis=1).mean())
+        if moves
+        else np.nan,
         "move_error_deg": float(np.degrees(np.linalg.norm(diff[:, 3:], axis=1)).mean())
         if moves
         else np.nan,
@@ -155,7 +157,9 @@ class Placing:
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         """Write ``placing.csv/.md`` and frame strips of a success and a failure."""
         collector = Collector(ctx.simulator(), CollectionConfig(target=self.target))
-        seeds = ctx.datamodule.train_seeds()[: self.num_rollouts] if self.starts == "train" else None
+        seeds = (
+            ctx.datamodule.train_seeds()[: self.num_rollouts] if self.starts == "train" else None
+        )
         rows, strips, pick_failures = self.rollouts(ctx.model, collector, rng(ctx), seeds)
         write_table(rows, ctx.output_dir, "placing", title=self._title(rows), float_format=".3g")
         for success, frames in strips.items():

@@ -50,7 +50,9 @@ class Replay:
         data = ctx.datamodule
         collector = Collector(ctx.simulator(), CollectionConfig(target=self.target))
         indices = data.demo_file.mask("train")[: self.num_demos]
-        rows = [self._replay(collector, data.demo_file.episode(i, ["wrist_rgb"]), i) for i in indices]
+        rows = [
+            self._replay(collector, data.demo_file.episode(i, ["wrist_rgb"]), i) for i in indices
+        ]
         title = (
             f"Open-loop replay of {len(rows)} demonstrations' recorded actions from their own "
             f"start states: {sum(r['placed'] for r in rows)} placed."

@@ -12,6 +12,4 @@ batch_size: 32
 num_workers: 2           # collection processes
 loader_workers: 0
 data_seed: null          # null: the run seed
-source: pvp              # pvp | kinesthetic: the scripted teacher of Fig 5.8 (kinesthetic.py)
-length_ratio: 1.4165     # kinesthetic only: mean length over PvP's, 41.66 / 29.41 steps (5.4.3)
-length_cv: 0.1366        # kinesthetic only: coefficient of variation of the length, 5.69 / 41.66
+source: pvp              # pvp | kinesthetic: the scripted variable-path teacher of Fig 5.8 (kinesthetic.py)

@@ -3,6 +3,9 @@
 # from their own start states (evaluators.placing.starts=train), and the demonstrations'
 # recorded actions must themselves place open loop (pvp.replay). Minutes on one CPU core:
 #   robossl experiment=pvp/learning_check
+# The deterministic (Gaussian) head at 32x32: scripts/fit_check.py measured that it fits two
+# demonstrations to 0.044 cm per step in 800 Adam steps, the GMM head only to 0.23 cm, and
+# a closed-loop replay needs errors far below 1.5 cm over ~17 steps.
 defaults:
   - override /simulator: pvp_dish_rack
   - override /dataset: pvp_demos
@@ -11,7 +14,7 @@ defaults:
   - override /evaluators: [pvp_replay, pvp_placing]
 
 simulator:
-  image_size: 64
+  image_size: 32
 
 dataset:
   num_demos: 2
@@ -22,13 +25,13 @@ dataset:
   num_workers: 0
 
 model:
-  head: gmm
+  head: gaussian
   width: 8
   hidden: [128, 128]
   lr: 1.0e-3
 
 trainer:
-  max_epochs: 150
+  max_epochs: 300
   limit_val_batches: 0
 
 evaluators:
