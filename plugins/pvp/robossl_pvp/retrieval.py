@@ -10,9 +10,11 @@ three details decide what the demonstrations teach:
 - **Legs last as long as their motion needs.** Each leg's duration comes from a set
   translational and angular speed of the reference, so a retrieval lasts longer when its
   clearance pose is farther, and the demonstrations vary in length as a real robot's do.
-  The default speeds make the mean length close to the dissertation's demonstrations
-  (29.41 steps at 5 Hz, section 5.4.3); that figure sets the pace only, it is not a result
-  measured here.
+  The default 0.15 m/s keeps a retrieval about as long as the fixed 2 x 1.2 s it replaced
+  (~12 place moves). A pace like the dissertation's (~24 moves, 29.41 steps with the
+  release, section 5.4.3) is ``speed=0.08``; in this simulator it misplaces several times
+  more retrievals, since the plate creeps in the soft-contact grasp for longer
+  (plugins/pvp/docs/results.md has the counts).
 - **Rotational compliance only on the leg to the pregrasp.** There the wrist may turn to
   follow the object out of its contact constraints; from the pregrasp on, the arm is stiff,
   so the wrist does not drift on the way to the clearance pose.
@@ -64,7 +66,7 @@ class RetrievalConfig:
             keeps the grasp's orientation (the earlier behaviour, for comparison).
     """
 
-    speed: float = 0.08
+    speed: float = 0.15
     angular_speed: float = math.radians(30.0)
     min_duration: float = 0.4
     fixed_orientation: bool = True

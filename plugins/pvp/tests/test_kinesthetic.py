@@ -122,7 +122,7 @@ def test_the_experiment_trains_on_every_demo_and_scores_placing():
     cfg = compose_config("experiment=pvp/data_efficiency")
     assert (cfg.dataset.source, cfg.dataset.valid_fraction) == ("pvp", 0.0)
     assert cfg.trainer.limit_val_batches == 0 and cfg.monitor is None
-    assert list(cfg.evaluators) == ["placing"] and cfg.evaluators.placing.num_rollouts == 4
+    assert list(cfg.evaluators) == ["placing"] and cfg.evaluators.placing.num_rollouts == 8
     assert cfg.optimized_metric == "eval/placing/success_rate"
     with pytest.raises(ConfigError, match="dataset.source"):
         check_kwargs(PvPDemos, {"source": "teleoperation"}, "dataset")

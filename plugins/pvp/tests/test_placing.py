@@ -127,6 +127,7 @@ def _robossl(tmp_path, experiment, *overrides):
     )
 
 
+@pytest.mark.slow
 def test_two_demos_replay_open_loop_and_a_policy_trained_on_them_replays_them(tmp_path):
     """Issue 20 section 2a and 2c through the CLI: ``experiment=pvp/learning_check``."""
     run = tmp_path / "check"
@@ -146,7 +147,7 @@ def test_two_demos_replay_open_loop_and_a_policy_trained_on_them_replays_them(tm
         "dataset.noise=false",
         "dataset.valid_fraction=0.0",
         "dataset.num_workers=0",
-        "trainer.limit_val_batches=0",
+        "+trainer.limit_val_batches=0",
         "monitor=null",
         "evaluators.placing.num_rollouts=2",
         "evaluators.placing.starts=train",

@@ -1,9 +1,11 @@
 # @package _global_
-# Table 5.1 (section 5.4.2) at a size two CPU cores run in about 40 minutes: 32 PvP
-# demonstrations at 64x64 (one set with and one without noise augmentation, each collected
-# once: data_seed is fixed, so the three training seeds share it), ResNet18 at width 16,
-# 30 epochs, 8 placing rollouts per model from non-goal initial states. The paper's sizes
-# (128 demos at 128x128, width 64, 30 rollouts) are experiment=pvp/dish_rack on a GPU.
+# Table 5.1 (section 5.4.2) at issue 20's CPU protocol: 2 datasets of 128 PvP demonstrations
+# at 64x64 (one with and one without noise augmentation, each collected once: data_seed is
+# fixed, so the three training seeds share it), deterministic vs GMM head, 3 seeds, 24
+# held-out placing rollouts per model. ResNet18 at width 16, 30 epochs. On 2 shared cores
+# this is many CPU-hours (collection ~2 x 170 episodes, 12 trainings, 288 rollouts); it was
+# not run whole (plugins/pvp/docs/results.md says what was). The paper's sizes (128x128,
+# width 64, 30 rollouts) are experiment=pvp/dish_rack on a GPU.
 #   robossl -m experiment=pvp/table51_cpu model.head=gaussian,gmm dataset.noise=true,false seed=0,1,2 \
 #       hydra/launcher=joblib hydra.launcher.n_jobs=3
 #   robossl report outputs/multirun/<stamp> --metric eval/placing --sort model.head
@@ -18,10 +20,11 @@ simulator:
   image_size: 64
 
 dataset:
-  num_demos: 32
+  num_demos: 128
   noise: true
   data_seed: 0
-  batch_size: 16
+  valid_fraction: 0.125
+  batch_size: 32
   num_workers: 0
 
 model:
@@ -34,7 +37,7 @@ trainer:
   max_epochs: 30
 
 evaluators:
-  placing: {num_rollouts: 8, max_steps: 30}
+  placing: {num_rollouts: 24, max_steps: 60, starts: heldout}
 
 threads: 1
 monitor: val/loss
