@@ -31,7 +31,7 @@ model:
   lr: 1.0e-3
 
 trainer:
-  max_epochs: 300
+  max_epochs: 600
   limit_val_batches: 0
 
 evaluators:
