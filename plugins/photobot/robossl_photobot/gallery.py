@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -162,6 +162,7 @@ def generate_gallery(
     seed: int = 0,
     views_per_scene: PositiveInt = 3,
     width: PositiveInt | None = None,
+    studio: Callable | None = None,
 ) -> Gallery:
     """Render a gallery of studio photos with caption inputs and ground truth.
 
@@ -176,12 +177,16 @@ def generate_gallery(
         seed: the whole gallery is a function of it.
         views_per_scene: camera poses per scene.
         width: image width, pixels.
+        studio: makes each scene's studio (a simulator spec; None: ``make_studio``), called
+            with ``image_size``, ``width``, ``random_state`` and ``scene`` or ``emotion``.
 
     Raises:
         ConfigError: ``folder`` exists and is not empty.
     """
     from robossl_photobot.entities import EMOTIONS
     from robossl_photobot.studio import make_studio
+
+    studio = studio or make_studio
 
     folder = Path(folder)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
@@ -199,23 +204,21 @@ def generate_gallery(
         index, scene_index = 0, 0
         while index < num_images:
             scene_seed = int(rs.randint(2**31))
+            size = {"image_size": image_size, "width": width, "random_state": scene_seed}
             if scene_index % 4 == 3:
-                env = make_studio(
-                    image_size, scene_seed, scene=presets[(scene_index // 4) % 4], width=width
-                )
+                env = studio(**size, scene=presets[(scene_index // 4) % 4])
             else:
-                env = make_studio(
-                    image_size, scene_seed, emotion=EMOTIONS[scene_index % 3], width=width
-                )
+                env = studio(**size, emotion=EMOTIONS[scene_index % 3])
             for _ in range(min(views_per_scene, num_images - index)):
-                _photograph(env, rs, work, f"{index:04d}")
+                _photograph(env, rs, work, f"{index:04d}", scene_index)
                 index += 1
             scene_index += 1
     return Gallery(folder)
 
 
-def _photograph(env, rs: np.random.RandomState, folder: Path, stem: str) -> None:
-    """Aim the camera at the scene's subject from a random reachable pose and save a photo."""
+def _photograph(env, rs: np.random.RandomState, folder: Path, stem: str, scene_id: int) -> None:
+    """Aim the camera at the scene's subject from a random reachable pose and save a photo;
+    ``scene_id`` (ground truth) says which photos show the same scene."""
     task, physics = env.task, env.physics
     info = task.scene_info()
     subject = np.array([1.25, 0.0, 1.0]) if info.people else np.array([0.85, 0.0, 0.74])
@@ -256,6 +259,7 @@ def _photograph(env, rs: np.random.RandomState, folder: Path, stem: str) -> None
             "colours": info.colours,
         },
         "ground_truth": {
+            "scene_id": int(scene_id),
             "T_world_camera": view.T_world_camera.tolist(),
             "K": K.tolist(),
             "keypoints": {n: keypoints[n].tolist() for n in names},

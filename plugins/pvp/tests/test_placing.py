@@ -21,7 +21,6 @@ import torch
 from robossl_pvp.baselines import MeanTrajectory, step_means
 from robossl_pvp.collection import CollectionConfig, Collector
 from robossl_pvp.evaluators.placing import Placing, action_diagnostics, summary
-from robossl_pvp.stats import binomial_interval, fisher_p, sign_test_p
 from robossl_pvp.tasks import make_dish_rack
 
 
@@ -88,15 +87,6 @@ def test_action_diagnostics_compare_moves_before_either_opens():
     metrics = summary(rows, pick_failures=1)
     assert metrics["success_rate"] == 0.5 and metrics["mean_open_delay"] == -2
     assert metrics["success_ci_low"] == pytest.approx(0.0126, abs=1e-4)
-
-
-def test_binomial_interval_and_tests_match_known_values():
-    # Clopper-Pearson 95 % for 8/24: 0.156-0.553 (tables); 0/10 upper 0.308.
-    low, high = binomial_interval(8, 24)
-    assert low == pytest.approx(0.1563, abs=1e-3) and high == pytest.approx(0.5532, abs=1e-3)
-    assert binomial_interval(0, 10) == (0.0, pytest.approx(0.3085, abs=1e-3))
-    assert fisher_p(8, 24, 2, 24) == pytest.approx(0.0725, abs=1e-3)
-    assert sign_test_p([1, 1, 1, 0], [0, 0, 0, 0]) == pytest.approx(0.25)
 
 
 def test_step_means_average_each_step_over_the_episodes_that_reach_it():

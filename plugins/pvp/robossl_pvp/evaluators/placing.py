@@ -31,11 +31,11 @@ from matplotlib.figure import Figure
 from robossl.errors import ConfigError
 from robossl.evaluation import EvalContext, Needs, RunParts, rng, save_figure, write_table
 from robossl.sim import SimulatorSpec, episode_seed
+from robossl.stats import binomial_interval
 from robossl.validation import PositiveInt
 from robossl_pvp.baselines import MeanTrajectory
 from robossl_pvp.collection import CollectionConfig, Collector
 from robossl_pvp.policy import BCPolicy, FrameStack
-from robossl_pvp.stats import binomial_interval
 
 __all__ = ["Placing", "action_diagnostics", "check_scene_target", "frame_strip", "summary"]
 

@@ -17,11 +17,11 @@ from __future__ import annotations
 import numpy as np
 
 from robossl.evaluation import EvalContext, Needs, RunParts, write_table
+from robossl.stats import binomial_interval
 from robossl.validation import PositiveInt
 from robossl_pvp.collection import CollectionConfig, Collector
 from robossl_pvp.dataset import PvPDemos
 from robossl_pvp.evaluators.placing import check_scene_target
-from robossl_pvp.stats import binomial_interval
 
 __all__ = ["Replay"]
 
