@@ -19,7 +19,6 @@ normalises with :meth:`PvPDemos.action_stats`.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import shutil
 from pathlib import Path
@@ -34,7 +33,7 @@ from torch.utils.data import DataLoader, Dataset
 from robossl.cache import cache_key, get_or_build
 from robossl.errors import ConfigError
 from robossl.sim import SimulatorSpec
-from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
+from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_pvp.collection import CollectionConfig, collect_demos
 from robossl_pvp.demos import DemoFile
 from robossl_pvp.kinesthetic import KinestheticConfig, record_demos
@@ -42,7 +41,7 @@ from robossl_pvp.kinesthetic import KinestheticConfig, record_demos
 __all__ = ["PvPDemos"]
 
 #: Bump when the collection code changes what is written (invalidates cached entries).
-DATA_VERSION = "4"
+DATA_VERSION = "5"
 NUM_FRAMES = 4
 DEMOS = "demos.hdf5"
 
@@ -51,7 +50,7 @@ ValidFraction = Annotated[float, Ge(0), Lt(1)]
 
 # -- serving -----------------------------------------------------------------------------------
 class FrameWindows(Dataset):
-    """Every step of the given episodes as (stacked frames, action)."""
+    """Every step of the given episodes as (stacked frames, action, step index)."""
 
     def __init__(self, frames: list[np.ndarray], actions: list[np.ndarray]):
         self.frames, self.actions = frames, actions
@@ -68,15 +67,15 @@ class FrameWindows(Dataset):
         return {
             "frames": stacked.permute(2, 0, 1).float().div_(255.0),
             "action": torch.from_numpy(self.actions[episode][t].astype(np.float32)),
+            "step": torch.tensor(t),
         }
 
 
 class PvPDemos(L.LightningDataModule):
     """Placing demonstrations collected by PvP, cached, as stacked wrist frames and actions.
 
-    ``source=kinesthetic`` serves Fig 5.8's baseline instead: the scripted kinesthetic
-    teacher (:mod:`robossl_pvp.kinesthetic`), its lengths scaled from the mean length of the
-    PvP demonstrations of the same settings (collected, or found in the cache, first).
+    ``source=kinesthetic`` serves Fig 5.8's baseline instead: the scripted variable-path
+    teacher (:mod:`robossl_pvp.kinesthetic`), its own pace, path, aim and gripper timing.
     Episode ``k`` is the same whatever ``num_demos`` is, so a smaller set is the start of a
     larger one (nested subsets, as Fig 5.8 needs).
 
@@ -95,9 +94,8 @@ class PvPDemos(L.LightningDataModule):
         num_workers: collection processes (0: collect in this process).
         loader_workers: DataLoader worker processes.
         data_seed: seed of the collection; None uses the run seed.
-        source: ``pvp`` (the robot's own reversed retrievals) or ``kinesthetic``.
-        length_ratio: kinesthetic over PvP mean length (5.4.3: 41.66 / 29.41).
-        length_cv: coefficient of variation of the kinesthetic length (5.69 / 41.66).
+        source: ``pvp`` (the robot's own reversed retrievals) or ``kinesthetic`` (the
+            scripted variable-path teacher standing in for kinesthetic teaching).
     """
 
     def __init__(
@@ -117,8 +115,6 @@ class PvPDemos(L.LightningDataModule):
         loader_workers: NonNegativeInt = 0,
         data_seed: int | None = None,
         source: Literal["pvp", "kinesthetic"] = "pvp",
-        length_ratio: PositiveFloat = 41.66 / 29.41,
-        length_cv: PositiveFloat = 5.69 / 41.66,
     ):
         super().__init__()
         if simulator is None:
@@ -136,7 +132,7 @@ class PvPDemos(L.LightningDataModule):
         self.num_workers, self.loader_workers = num_workers, loader_workers
         self.seed = seed if data_seed is None else data_seed
         self.source = source
-        self.kinesthetic = KinestheticConfig(length_ratio=length_ratio, length_cv=length_cv)
+        self.kinesthetic = KinestheticConfig()
         self._demos: DemoFile | None = None
         self._data: dict[str, list[np.ndarray]] | None = None
 
@@ -192,27 +188,18 @@ class PvPDemos(L.LightningDataModule):
         )
 
     def _record_kinesthetic(self) -> None:
-        """The scripted teacher's demonstrations, their lengths scaled from PvP's."""
-        pvp = DemoFile(self._pvp_twin()._entry() / DEMOS, action_dim=7)
-        pvp_steps = float(np.mean(pvp.lengths)) - self.config.num_open
+        """The scripted variable-path teacher's demonstrations."""
         record_demos(
             self.simulator,
             self.work_file,
             self.num_demos,
             self.config,
             self.seed,
-            pvp_steps,
             self.kinesthetic,
             self.cache_config(),
             self.max_attempts,
             self.valid_fraction,
         )
-
-    def _pvp_twin(self) -> PvPDemos:
-        """These settings with ``source=pvp``: the PvP set the kinesthetic lengths scale from."""
-        twin = copy.copy(self)
-        twin.source, twin._demos, twin._data = "pvp", None, None
-        return twin
 
     def setup(self, stage: str | None = None) -> None:
         """Open the cached file and load its episodes into memory."""
@@ -247,6 +234,15 @@ class PvPDemos(L.LightningDataModule):
         """Per-dimension ``(low, high)`` of the training actions (the policy's normaliser)."""
         train = np.concatenate([self._loaded()["actions"][i] for i in self._split("train")])
         return train.min(0), train.max(0)
+
+    def train_actions(self) -> list[np.ndarray]:
+        """The training demonstrations' ``(T_i, 7)`` actions (the mean-trajectory baseline's)."""
+        return [self._loaded()["actions"][i] for i in self._split("train")]
+
+    def train_seeds(self) -> list[int]:
+        """The episode seeds of the training demonstrations: their own start states."""
+        demos = self.demo_file
+        return [int(demos.episode(i, ["wrist_rgb"]).attrs["seed"]) for i in self._split("train")]
 
     @property
     def image_size(self) -> int:
