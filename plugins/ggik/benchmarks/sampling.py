@@ -5,7 +5,8 @@ call, N = 1024 for one goal), each measured three ways in the same process with 
 weights (the authors' architecture by default: nodes 64, MLPs 128, 5 layers):
 
 - ``ours``: ``GGIK.sample_points`` (prior encoder + decoder), the sample graphs cut into
-  chunks that fit the L2 cache (``cache_sized_chunk``);
+  the chunks this CPU measured fastest (``robossl_ggik.chunking``; ``chunks.py`` shows the
+  sweep);
 - ``fixed_16k``: the same with the earlier fixed chunk of 16,384 node pairs;
 - ``edge_list``: the authors' formulation (``reference.py``: edge lists, per-edge
   concatenation, scatter-add) for both GNNs, every sample graph in one call as their
@@ -36,13 +37,14 @@ import os
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
+from chunks import l2_rule_chunk
 from reference import ScatterEGNN, scatter_egnn
 from robossl.benchmarking import best_time, device_sync, matmul_peak
 from robossl.evaluation import markdown_table
 from robossl_ggik import graph as graphs
 from robossl_ggik.graph import graph_batch
-from robossl_ggik.model import GGIK, cache_sized_chunk
-from robossl_ggik.sampling import sample_solutions
+from robossl_ggik.model import GGIK
+from robossl_ggik.sampling import decoder_chunk, sample_solutions
 from robossl_robots import robots
 
 
@@ -219,7 +221,8 @@ def main() -> None:
     chunks = (
         "one decoder call per row"
         if gpu
-        else f"chunks of {cache_sized_chunk(args.mlp_hidden)} pairs"
+        else f"calibrated chunks of {decoder_chunk(build_model(args), robots.get('panda'))} "
+        f"pairs (the L2 rule: {l2_rule_chunk(args.mlp_hidden)})"
     )
     print(
         f"{where} load={os.getloadavg()[0]:.1f} model=nodes {args.hidden}, "

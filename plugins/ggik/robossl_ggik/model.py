@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import time
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -80,9 +81,9 @@ from robossl.validation import (
     PositiveInt,
     validated,
 )
+from robossl_ggik import chunking
 from robossl_ggik.backbones import Backbone, build_backbone, matched_hidden
 from robossl_ggik.checkpoints import Shipped, read_shipped
-from robossl_ggik.chunking import cache_sized_chunk
 from robossl_ggik.egnn import mlp
 from robossl_ggik.graph import authors_node_type
 
@@ -483,31 +484,58 @@ class GGIK(L.LightningModule):
     ) -> torch.Tensor:
         """Algorithm 1's first two lines: ``Z_N ~ p(Z | G~)``, ``P_N = GNN_dec(G~, Z_N)``.
 
-        All samples of all goals form one batch of graphs. On a CPU the decoder's edge
-        tensors are memory-bound, so that batch is cut into chunks of about ``chunk_edges``
-        node pairs; by default as many as keep one edge tensor of the decoder's MLP width
-        in half the per-core L2 cache (:func:`cache_sized_chunk`). On a GPU every graph
-        is decoded in one call.
+        All samples of all goals form one batch of graphs, which the decoder takes in chunks
+        of about ``chunk_edges`` node pairs (at least one graph per pass). None: on a GPU
+        every graph in one call; on a CPU the chunk this machine measured fastest for this
+        network width (:meth:`calibrated_chunk_edges`; the first call times it).
 
         Returns:
             ``(G, num_samples, N, 3)`` sampled point sets.
         """
-        if chunk_edges is None:
-            width = self.hparams.mlp_hidden or self.hparams.hidden
-            cpu = g["pos"].device.type == "cpu"
-            chunk_edges = cache_sized_chunk(width) if cpu else 1 << 62
         h_partial, prior = self.encode_prior(g)
         z = prior.sample(num_samples, generator).transpose(0, 1)  # (G, S, N, F)
         n = h_partial.shape[-2]
-        per_chunk = max(1, chunk_edges // (n * n))
         flat = z.reshape(-1, *z.shape[2:])  # graph index = goal * S + sample
         goal_of = torch.arange(flat.shape[0], device=flat.device) // num_samples
+        if chunk_edges is None:
+            cpu = g["pos"].device.type == "cpu"
+            chunk_edges = (
+                self.calibrated_chunk_edges(g, h_partial, flat, goal_of) if cpu else 1 << 62
+            )
+        out = self._decode_chunks(g, h_partial, flat, goal_of, chunk_edges)
+        return out.reshape(*z.shape[:2], n, 3)
+
+    def _decode_chunks(self, g, h_partial, flat, goal_of, chunk_edges: int) -> torch.Tensor:
+        """Decode graphs ``flat`` (latents; graph ``i`` of goal ``goal_of[i]``) in chunks."""
+        n = h_partial.shape[-2]
+        per_chunk = max(1, chunk_edges // (n * n))
         out = []
         for start in range(0, flat.shape[0], per_chunk):
             idx = goal_of[start : start + per_chunk]
             sub = {k: v[idx] for k, v in g.items()}
             out.append(self.decode(sub, h_partial[idx], flat[start : start + per_chunk]))
-        return torch.cat(out).reshape(*z.shape[:2], n, 3)
+        return torch.cat(out)
+
+    def calibrated_chunk_edges(self, g, h_partial, flat, goal_of) -> int:
+        """This CPU's fastest decoder chunk for this width, timed once and then read back.
+
+        The timing decodes enough of the call's own graphs (latents and goals reused, no
+        random numbers drawn, so samples do not depend on whether it ran) to fill the
+        largest candidate chunk, at each candidate size (:mod:`~robossl_ggik.chunking`).
+        """
+        width = self.hparams.mlp_hidden or self.hparams.hidden
+        key = chunking.machine_key(width, flat.dtype)
+        n = h_partial.shape[-2]
+        graphs = -(-max(chunking.CANDIDATES) // (n * n))
+        pick = torch.arange(graphs, device=flat.device) % flat.shape[0]
+        cal_goal, cal_z = goal_of[pick], flat[pick]
+
+        def seconds_per_graph(pairs: int) -> float:
+            start = time.perf_counter()
+            self._decode_chunks(g, h_partial, cal_z, cal_goal, pairs)
+            return (time.perf_counter() - start) / graphs
+
+        return chunking.calibrated_chunk(key, seconds_per_graph)
 
 
 def saved_architecture(hparams: Mapping[str, Any]) -> dict[str, Any]:

@@ -41,6 +41,7 @@ def solve(
     refine_iters: NonNegativeInt = 100,
     generator: torch.Generator | None = None,
     max_graphs: PositiveInt | None = None,
+    chunk_edges: PositiveInt | None = None,
     seeds: Literal["random", "ggik"] = "random",
     stop: Literal["each", "any"] = "each",
 ) -> Solutions:
@@ -70,6 +71,10 @@ def solve(
         refine_iters: most local-solver iterations per seed when ``refine`` is set.
         generator: torch generator for reproducible samples and seeds.
         max_graphs: graphs per decoder pass (memory bound); None: all goals in one pass.
+        chunk_edges: node pairs the decoder takes at once within a pass (speed); None: on a
+            CPU the chunk this machine measured fastest for the network's width (timed on
+            the first call, then read from ``~/.cache/robossl/ggik_chunks.json`` or
+            ``$ROBOSSL_GGIK_CHUNK_CACHE``), on a GPU every graph at once.
         seeds: where ``refine`` starts: ``"random"`` configurations inside the limits, or the
             ``"ggik"`` model's best ``keep`` of ``num_samples`` samples.
         stop: ``"each"``: a goal stops once all ``keep`` configurations converged (several
@@ -101,7 +106,9 @@ def solve(
         )
     if model is None:
         model = load_model(checkpoint if checkpoint is not None else shipped_checkpoint(robot.name))
-    best = sample_solutions(model, robot, goals, num_samples, keep, generator, max_graphs)
+    best = sample_solutions(
+        model, robot, goals, num_samples, keep, generator, max_graphs, chunk_edges
+    )
     if not refine:
         return best
     return inverse_kinematics(

@@ -12,7 +12,7 @@ from robossl.errors import ConfigError
 from robossl_ggik import graph as gr
 from robossl_ggik.backbones import BACKBONES, build_backbone, count_parameters, matched_hidden
 from robossl_ggik.checkpoints import load_model, read_shipped, save_shipped
-from robossl_ggik.chunking import cache_sized_chunk, l2_cache_bytes
+from robossl_ggik.chunking import l2_cache_bytes
 from robossl_ggik.dataset import IKProblems
 from robossl_ggik.model import GGIK, MixturePrior, saved_architecture, warmup_beta
 
@@ -216,8 +216,8 @@ def test_chunked_sampling_equals_one_pass(batch):
     one = model.sample_points(g, 5, torch.Generator().manual_seed(4), chunk_edges=1 << 30)
     many = model.sample_points(g, 5, torch.Generator().manual_seed(4), chunk_edges=1)
     torch.testing.assert_close(one, many, atol=1e-5, rtol=0)
-    cache_sized = model.sample_points(g, 5, torch.Generator().manual_seed(4))
-    torch.testing.assert_close(one, cache_sized, atol=1e-5, rtol=0)
+    calibrated = model.sample_points(g, 5, torch.Generator().manual_seed(4))
+    torch.testing.assert_close(one, calibrated, atol=1e-5, rtol=0)
 
 
 def _write_sysfs_caches(root, *caches: tuple[str, str]):
@@ -243,15 +243,6 @@ def test_l2_size_is_read_from_sysfs_and_defaults_to_1_mib(tmp_path):
     no_l2 = _write_sysfs_caches(tmp_path / "e", ("1", "32K"), ("3", "8192K"))
     assert l2_cache_bytes(no_l2) == 1 << 20
     assert l2_cache_bytes(tmp_path / "absent") == 1 << 20
-
-
-def test_cache_sized_chunk_fills_half_of_l2_with_one_edge_tensor():
-    assert cache_sized_chunk(128, l2_bytes=2 << 20) == 2048  # 2048 x 128 x 4 B = 1 MiB
-    assert cache_sized_chunk(128, l2_bytes=512 << 10) == 512
-    assert cache_sized_chunk(64, dtype_bytes=8, l2_bytes=512 << 10) == 512
-    assert cache_sized_chunk(1 << 20, l2_bytes=512 << 10) == 1  # never zero pairs
-    # Unset, it is the same rule on this host's L2, whatever size that is.
-    assert cache_sized_chunk(128) == cache_sized_chunk(128, l2_bytes=l2_cache_bytes())
 
 
 def test_mixture_log_prob_rejects_z_that_only_broadcasts():

@@ -50,6 +50,7 @@ def evaluate_robots(
     rot_tol_deg: float,
     baseline_random: bool,
     max_graphs: int,
+    chunk_edges: int | None,
     gen: torch.Generator,
     extra: dict[str, dict] | None = None,
 ) -> tuple[list[dict], dict[str, float], dict[str, torch.Tensor]]:
@@ -66,7 +67,14 @@ def evaluate_robots(
     for robot in robots:
         goals, where = test_goals(ctx, robot, num_problems, source, gen)
         sol = solve(
-            robot, goals, num_samples, keep, model=ctx.model, generator=gen, max_graphs=max_graphs
+            robot,
+            goals,
+            num_samples,
+            keep,
+            model=ctx.model,
+            generator=gen,
+            max_graphs=max_graphs,
+            chunk_edges=chunk_edges,
         )
         stats = accuracy_stats(sol.pos_err, sol.rot_err, pos_tol_mm, rot_tol_deg)
         info = {"problems": goals.shape[0], "samples": sample_label, "source": where}
@@ -129,6 +137,7 @@ class Accuracy:
         pos_tol_mm, rot_tol_deg: success thresholds of ``success_rate``.
         baseline_random: also score uniformly random configurations (same N and M).
         max_graphs: graphs per decoder pass (memory bound).
+        chunk_edges: node pairs per decoder pass (speed only); None: the calibrated chunk.
     """
 
     needs = Needs(model=GGIK)
@@ -144,9 +153,11 @@ class Accuracy:
         rot_tol_deg: NonNegativeFloat = 1.0,
         baseline_random: bool = True,
         max_graphs: PositiveInt = 2048,
+        chunk_edges: PositiveInt | None = None,
     ):
         check_keep(num_samples, keep)
         self.robots, self.num_problems = named_robots(robots), num_problems
+        self.chunk_edges = chunk_edges
         self.num_samples, self.keep, self.problems = num_samples, keep, problems
         self.tol = (float(pos_tol_mm), float(rot_tol_deg))
         self.baseline_random, self.max_graphs = baseline_random, max_graphs
@@ -165,6 +176,7 @@ class Accuracy:
             rot_tol_deg=self.tol[1],
             baseline_random=self.baseline_random,
             max_graphs=self.max_graphs,
+            chunk_edges=self.chunk_edges,
             gen=generator(ctx),
         )
         title = (

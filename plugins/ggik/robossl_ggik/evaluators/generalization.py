@@ -38,6 +38,7 @@ class Generalization:
         pos_tol_mm, rot_tol_deg: success thresholds.
         baseline_random: also score uniformly random configurations.
         max_graphs: graphs per decoder pass.
+        chunk_edges: node pairs per decoder pass (speed only); None: the calibrated chunk.
     """
 
     needs = Needs(model=GGIK)
@@ -54,6 +55,7 @@ class Generalization:
         rot_tol_deg: NonNegativeFloat = 1.0,
         baseline_random: bool = True,
         max_graphs: PositiveInt = 2048,
+        chunk_edges: PositiveInt | None = None,
     ):
         check_keep(num_samples, keep)
         self.robots = named_robots(robots)
@@ -63,6 +65,7 @@ class Generalization:
         self.num_problems, self.num_samples, self.keep = num_problems, num_samples, keep
         self.tol = (float(pos_tol_mm), float(rot_tol_deg))
         self.baseline_random, self.max_graphs = baseline_random, max_graphs
+        self.chunk_edges = chunk_edges
 
     def _random_robots(self, ctx) -> list[Robot]:
         gen = generator(ctx, "robots")
@@ -89,6 +92,7 @@ class Generalization:
             rot_tol_deg=self.tol[1],
             baseline_random=self.baseline_random,
             max_graphs=self.max_graphs,
+            chunk_edges=self.chunk_edges,
             gen=generator(ctx),
             extra=seen,
         )

@@ -68,6 +68,7 @@ class JointLimits:
         tol: radians a joint may exceed its limit and still count as inside.
         max_points: configurations drawn in the figure (a random subset).
         max_graphs: graphs per decoder pass.
+        chunk_edges: node pairs per decoder pass (speed only); None: the calibrated chunk.
     """
 
     needs = Needs(model=GGIK)
@@ -82,12 +83,14 @@ class JointLimits:
         tol: NonNegativeFloat = 1e-6,
         max_points: PositiveInt = 4000,
         max_graphs: PositiveInt = 2048,
+        chunk_edges: PositiveInt | None = None,
     ):
         check_keep(num_samples, keep)
         self.robot = next(iter(named_robots(robot)), None)
         self.num_problems, self.problems = num_problems, problems
         self.num_samples, self.keep, self.tol = num_samples, keep, float(tol)
         self.max_points, self.max_graphs = max_points, max_graphs
+        self.chunk_edges = chunk_edges
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``joint_limits.csv/.md`` and ``joint_limits.png``; return the shares."""
@@ -102,6 +105,7 @@ class JointLimits:
             model=ctx.model,
             generator=gen,
             max_graphs=self.max_graphs,
+            chunk_edges=self.chunk_edges,
         )
         lo, hi = robot.lower.to(sol.q), robot.upper.to(sol.q)
         q = nearest_in_limits(sol.q.reshape(-1, robot.dof), lo, hi)

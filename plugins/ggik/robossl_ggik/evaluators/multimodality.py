@@ -70,6 +70,7 @@ class Multimodality:
         scatter_samples: samples drawn for the pairwise scatter of one goal (1,000; 0: none).
         problems: ``"val"`` or ``"fresh"`` (see :mod:`.problems`).
         max_graphs: graphs per decoder pass.
+        chunk_edges: node pairs per decoder pass (speed only); None: the calibrated chunk.
     """
 
     needs = Needs(model=GGIK)
@@ -83,15 +84,26 @@ class Multimodality:
         scatter_samples: NonNegativeInt = 1000,
         problems: Source = "val",
         max_graphs: PositiveInt = 2048,
+        chunk_edges: PositiveInt | None = None,
     ):
         self.robot = next(iter(named_robots(robot)), None)
         self.num_problems, self.num_samples = num_problems, num_samples
         self.eps = [float(e) for e in eps]
         self.scatter_samples, self.problems, self.max_graphs = scatter_samples, problems, max_graphs
+        self.chunk_edges = chunk_edges
 
     def _solve(self, ctx, robot: Robot, goals: torch.Tensor, n: int, gen: torch.Generator):
         """All ``n`` samples of each goal (none dropped: the clusters are of every sample)."""
-        return solve(robot, goals, n, n, model=ctx.model, generator=gen, max_graphs=self.max_graphs)
+        return solve(
+            robot,
+            goals,
+            n,
+            n,
+            model=ctx.model,
+            generator=gen,
+            max_graphs=self.max_graphs,
+            chunk_edges=self.chunk_edges,
+        )
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``clusters.csv/.md``, ``cluster_counts.csv``, ``clusters.png``,

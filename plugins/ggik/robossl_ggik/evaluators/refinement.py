@@ -24,7 +24,7 @@ from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
 from robossl_ggik.evaluators.table_statistics import accuracy_stats, table_row
 from robossl_ggik.model import GGIK
-from robossl_ggik.sampling import check_keep, sample_solutions
+from robossl_ggik.sampling import check_keep, decoder_chunk, sample_solutions
 from robossl_robots.local_solver import solve_local
 from robossl_robots.robots import Robot
 
@@ -50,6 +50,8 @@ class Refinement:
         problems: ``"val"`` or ``"fresh"`` (see :mod:`.problems`).
         pos_tol_mm, rot_tol_deg: success thresholds (1 mm, 1 deg).
         max_graphs: graphs per decoder pass; a chunk holds ``max_graphs // num_samples`` goals.
+        chunk_edges: node pairs per decoder pass (speed only); None: the calibrated chunk,
+            measured before the first timed chunk where it never was.
     """
 
     needs = Needs(model=GGIK)
@@ -65,18 +67,21 @@ class Refinement:
         pos_tol_mm: NonNegativeFloat = 1.0,
         rot_tol_deg: NonNegativeFloat = 1.0,
         max_graphs: PositiveInt = 2048,
+        chunk_edges: PositiveInt | None = None,
     ):
         check_keep(num_samples, keep)
         self.robots, self.num_problems, self.problems = named_robots(robots), num_problems, problems
         self.num_samples, self.keep, self.local_iters = num_samples, keep, local_iters
         self.tol = (float(pos_tol_mm), float(rot_tol_deg))
-        self.max_graphs = max_graphs
+        self.max_graphs, self.chunk_edges = max_graphs, chunk_edges
 
-    def _chunk(self, model, robot: Robot, goals: torch.Tensor, gen, device) -> dict:
+    def _chunk(self, model, robot: Robot, goals: torch.Tensor, gen, device, chunk_edges) -> dict:
         """All three methods on one chunk: errors ``(G, keep)`` and ms per solution."""
         out = {}
         t0 = _clock(device)
-        sol = sample_solutions(model, robot, goals, self.num_samples, self.keep, gen)
+        sol = sample_solutions(
+            model, robot, goals, self.num_samples, self.keep, gen, chunk_edges=chunk_edges
+        )
         t1 = _clock(device)
         ref = solve_local(robot, goals, sol.q, iters=self.local_iters)
         t2 = _clock(device)
@@ -100,9 +105,10 @@ class Refinement:
         for robot in robots:
             goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)
             mine = {m: ([], [], []) for m in METHODS}
+            chunk_edges = decoder_chunk(model, robot, self.chunk_edges)  # not in the times
             for i in range(0, goals.shape[0], step):
                 for m, (pos, rot, ms) in self._chunk(
-                    model, robot, goals[i : i + step], gen, device
+                    model, robot, goals[i : i + step], gen, device, chunk_edges
                 ).items():
                     for acc in (mine[m], pooled[m]):
                         acc[0].append(pos)

@@ -20,6 +20,7 @@ from robossl.evaluation import Needs, generator, save_figure, write_table
 from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_ggik.arguments import DOFs, PositiveInts
 from robossl_ggik.model import GGIK
+from robossl_ggik.sampling import decoder_chunk
 from robossl_ggik.solver import solve
 from robossl_robots import robots as robots_mod
 
@@ -54,6 +55,8 @@ class Timing:
         repeats: timed runs per point.
         warmup: untimed runs per point before them.
         max_graphs: graphs per decoder pass (larger N runs in several passes).
+        chunk_edges: node pairs per decoder pass; None: the calibrated chunk, measured
+            before the first timed call where it never was.
     """
 
     needs = Needs(model=GGIK)
@@ -65,9 +68,11 @@ class Timing:
         repeats: PositiveInt = 5,
         warmup: NonNegativeInt = 1,
         max_graphs: PositiveInt = 1024,
+        chunk_edges: PositiveInt | None = None,
     ):
         self.samples, self.dofs = [int(n) for n in samples], [int(d) for d in dofs]
         self.repeats, self.warmup, self.max_graphs = repeats, warmup, max_graphs
+        self.chunk_edges = chunk_edges
 
     def __call__(self, ctx) -> dict[str, float]:
         """Write ``timing.csv/.md`` and ``timing.png``; return ms per point and per sample."""
@@ -78,9 +83,18 @@ class Timing:
         for dof in self.dofs:
             robot = robots_mod.random(dof, gen)
             goal = robot.fk(robot.sample(1, gen))
+            chunk_edges = decoder_chunk(model, robot, self.chunk_edges)  # not in the times
             for n in self.samples:
                 run = functools.partial(
-                    solve, robot, goal, n, n, model=model, generator=gen, max_graphs=self.max_graphs
+                    solve,
+                    robot,
+                    goal,
+                    n,
+                    n,
+                    model=model,
+                    generator=gen,
+                    max_graphs=self.max_graphs,
+                    chunk_edges=chunk_edges,
                 )
                 ms = torch.tensor(
                     time_call(run, self.repeats, self.warmup, device), dtype=torch.float64

@@ -12,3 +12,4 @@ accuracy:
   rot_tol_deg: 1.0
   baseline_random: true
   max_graphs: 2048       # graphs per decoder pass (memory)
+  chunk_edges: null      # node pairs per decoder pass (speed); null: this CPU's calibrated chunk

@@ -13,3 +13,4 @@ generalization:
   rot_tol_deg: 1.0
   baseline_random: true
   max_graphs: 2048
+  chunk_edges: null      # node pairs per decoder pass (speed); null: this CPU's calibrated chunk

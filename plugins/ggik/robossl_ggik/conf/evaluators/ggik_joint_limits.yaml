@@ -9,3 +9,4 @@ joint_limits:
   tol: 1.0e-6            # radians past a limit still counted inside
   max_points: 4000       # configurations drawn in the figure
   max_graphs: 2048
+  chunk_edges: null      # node pairs per decoder pass (speed); null: this CPU's calibrated chunk

@@ -9,3 +9,4 @@ multimodality:
   scatter_samples: 1000
   problems: val
   max_graphs: 2048
+  chunk_edges: null      # node pairs per decoder pass (speed); null: this CPU's calibrated chunk

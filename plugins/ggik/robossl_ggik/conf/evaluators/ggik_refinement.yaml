@@ -11,3 +11,4 @@ refinement:
   pos_tol_mm: 1.0
   rot_tol_deg: 1.0
   max_graphs: 2048
+  chunk_edges: null      # node pairs per decoder pass (speed); null: this CPU's calibrated chunk

@@ -6,3 +6,4 @@ timing:
   repeats: 5
   warmup: 1
   max_graphs: 1024
+  chunk_edges: null      # node pairs per decoder pass (speed); null: this CPU's calibrated chunk
