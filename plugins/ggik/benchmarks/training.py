@@ -11,7 +11,9 @@ architecture (nodes and messages 64 wide, MLPs 128, 5 layers, a 16-component pri
 - ``dense_direct_kl``: ours before the KL rewrite: dense complete-graph layers with the split
   first linear, the same direct mixture log-density;
 - ``ours``: ``GGIK`` as shipped: the mixture log-density as one batched matmul per node
-  (``MixturePrior.log_prob``).
+  (``MixturePrior.log_prob``);
+- ``ours_authors_layout`` (only from ``authors/compare.py``): ``ours`` with
+  ``model.layout=authors``, the authors' lifting MLPs, output MLPs and heads.
 
 Each (formulation, batch) runs in a fresh process; its step memory is the rise of the
 peak resident set over the set before the first step (the kernel's peak mark reset first,
@@ -44,6 +46,7 @@ from robossl.evaluation import markdown_table
 from robossl_ggik.model import GGIK, MixturePrior
 
 FORMULATIONS = ("edge_list", "dense_direct_kl", "ours")
+AUTHORS_LAYOUT = "ours_authors_layout"  # model.layout=authors: their lifts, outputs, heads
 OURS_LOG_PROB = MixturePrior.log_prob
 COMPILED = "ours_compiled"  # with --compile: the three GNNs through torch.compile
 ARCHITECTURE = {"hidden": 64, "mlp_hidden": 128, "num_layers": 5}
@@ -59,7 +62,9 @@ def direct_log_prob(prior: MixturePrior, z: torch.Tensor) -> torch.Tensor:
 def build(formulation: str, kl_samples: int, dtype: torch.dtype = torch.float32) -> GGIK:
     """A seeded model in ``formulation``; all share the same initial weights."""
     torch.manual_seed(0)
-    model = GGIK(node_types="dissertation", kl_samples=kl_samples, **ARCHITECTURE).to(dtype)
+    layout = "authors" if formulation == AUTHORS_LAYOUT else "ours"
+    model = GGIK(node_types="dissertation", kl_samples=kl_samples, layout=layout, **ARCHITECTURE)
+    model = model.to(dtype)
     if formulation == "edge_list":
         for name in ("enc_partial", "enc_full", "decoder"):
             setattr(model, name, ScatterEGNN(getattr(model, name)))

@@ -82,6 +82,7 @@ from robossl.validation import (
     validated,
 )
 from robossl_ggik import chunking
+from robossl_ggik.authors_layout import BranchedHead, LiftedEGNN
 from robossl_ggik.backbones import Backbone, build_backbone, matched_hidden
 from robossl_ggik.checkpoints import Shipped, read_shipped
 from robossl_ggik.egnn import mlp
@@ -99,11 +100,14 @@ ARCHITECTURE = (
     "num_components",
     "node_types",
     "output",
+    "layout",
 )
 #: Node classes the networks read: section 4.3.3's or the authors' release's (see module doc).
 NodeTypes = Literal["authors", "dissertation"]
 #: The decoder's mean: the final EGNN coordinates, or those plus anchor-vector combinations.
 Output = Literal["egnn", "anchors"]
+#: The networks around the EGNN layers: ours (equivariant) or the authors' release's.
+Layout = Literal["ours", "authors"]
 #: Anchor nodes of every graph: p0, x, y, q0, pn, qn (``graph.py``).
 NUM_ANCHORS = 6
 
@@ -209,6 +213,7 @@ class GGIK(L.LightningModule):
         mlp_hidden: PositiveInt | None = None,
         node_types: NodeTypes = "authors",
         output: Output = "egnn",
+        layout: Layout = "ours",
         coord_gain: PositiveFloat = 1e-3,
         latent_dim: PositiveInt = 16,
         num_components: PositiveInt = 16,
@@ -237,6 +242,9 @@ class GGIK(L.LightningModule):
                 or ``authors`` (their release; what models before this key read).
             output: decoder mean: ``egnn`` (final coordinates) or ``anchors`` (plus a learnt
                 combination of the anchor vectors per node).
+            layout: ``ours`` (coordinates 3-D throughout, E(3)-equivariant) or ``authors``
+                (their release's lifting MLPs, output MLPs and branched heads around the
+                same layers; not equivariant; :mod:`~robossl_ggik.authors_layout`).
             coord_gain: init gain of the EGNN coordinate weights ``phi_x`` (1e-3 as the
                 reference EGNN: points barely move at first).
             latent_dim: per-node latent size ``F`` (16).
@@ -269,6 +277,11 @@ class GGIK(L.LightningModule):
             )
         self.save_hyperparameters(ignore=["pretrained"])
         node_dim = 3 + 6  # node type one-hot + goal se(3) log on every node
+        if layout == "authors":
+            self._build_authors_layout(node_dim)
+            if pretrained is not None:
+                self._load_shipped(pretrained)
+            return
         width = hidden
         if backbone != "egnn" and match_parameters:
             width = matched_hidden(backbone, node_dim, 1, hidden, num_layers, mlp_hidden)
@@ -284,6 +297,31 @@ class GGIK(L.LightningModule):
         self.output_head = mlp([width, head, NUM_ANCHORS - 1]) if output == "anchors" else None
         if pretrained is not None:
             self._load_shipped(pretrained)
+
+    def _build_authors_layout(self, node_dim: int) -> None:
+        """``layout=authors``: their three GNNs and two heads (see module ``authors_layout``).
+
+        Node embeddings are ``latent_dim`` wide, as their ``dim_latent_node_out``; the
+        decoder's lifted "coordinates" are ``[z, prior embedding]``.
+        """
+        hp = self.hparams
+        if hp.backbone != "egnn" or hp.output != "egnn":
+            raise ConfigError(
+                "model.layout=authors is the authors' EGNN network with its own output MLP; "
+                f"it takes model.backbone=egnn and model.output=egnn (got backbone="
+                f"{hp.backbone!r}, output={hp.output!r}). Set those, or layout=ours."
+            )
+        f, k, head = hp.latent_dim, hp.num_components, hp.mlp_hidden or hp.hidden
+
+        def gnn(coord_dim: int, out_dim: int) -> LiftedEGNN:
+            sizes = (hp.hidden, head, hp.num_layers)
+            return LiftedEGNN(coord_dim, node_dim, 1, out_dim, *sizes, coord_gain=hp.coord_gain)
+
+        self.width = f
+        self.enc_full, self.enc_partial, self.decoder = gnn(3, f), gnn(3, f), gnn(2 * f, 3)
+        self.posterior_head = BranchedHead(2 * f, head, (f, f))
+        self.prior_head = BranchedHead(f, head, (k * f, k * f, k))
+        self.output_head = None
 
     def _load_shipped(self, name: str) -> None:
         """Load the weights of shipped model ``name``; a different architecture is an error."""
@@ -327,7 +365,12 @@ class GGIK(L.LightningModule):
         pos, dist = self._partial(g)
         h, _ = self.enc_partial(self._node_features(g), pos, dist, g["node_mask"])
         k, f = self.hparams.num_components, self.hparams.latent_dim
-        out = self.prior_head(h).reshape(*h.shape[:-1], k, 2 * f + 1)
+        out = self.prior_head(h)
+        if self.hparams.layout == "authors":  # branches: means, log-stds, logits
+            mu, log_std, logits = out.split([k * f, k * f, k], dim=-1)
+            shape = (*h.shape[:-1], k, f)
+            return h, MixturePrior(logits, mu.reshape(shape), log_std.reshape(shape).clamp(-7, 5))
+        out = out.reshape(*h.shape[:-1], k, 2 * f + 1)
         prior = MixturePrior(out[..., 0], out[..., 1 : 1 + f], out[..., 1 + f :].clamp(-7, 5))
         return h, prior
 
@@ -350,6 +393,8 @@ class GGIK(L.LightningModule):
         """
         lead = z.shape[: z.dim() - h_partial.dim()]
         pos, dist = self._partial(g)
+        if self.hparams.layout == "authors":
+            return self._decode_authors(g, h_partial, z, lead, dist)
         cond = torch.cat([h_partial, self._node_features(g)], dim=-1)
         feats = torch.cat([z, cond.expand(*lead, *cond.shape)], dim=-1)
         n = pos.shape[-2]
@@ -368,6 +413,17 @@ class GGIK(L.LightningModule):
         if self.output_head is not None:
             x = x + self._anchor_step(h, pos, anchor, mask)
         return x.reshape(*lead, *g["pos"].shape)
+
+    def _decode_authors(self, g, h_partial, z, lead, dist) -> torch.Tensor:
+        """``layout=authors``: lifted ``[z, h_partial]`` as coordinates, zero edge features,
+        the points from the decoder's output MLP (their decoder sees no positions)."""
+        n = h_partial.shape[-2]
+        flat = lambda t: t.expand(*lead, *t.shape).reshape(-1, *t.shape[-2:])  # noqa: E731
+        coords = torch.cat([z.reshape(-1, n, z.shape[-1]), flat(h_partial)], dim=-1)
+        mask = g["node_mask"].expand(*lead, *g["node_mask"].shape).reshape(-1, n)
+        zeros = torch.zeros_like(dist).expand(*lead, *dist.shape).reshape(-1, n, n, 1)
+        points, _ = self.decoder(flat(self._node_features(g)), coords, zeros, mask)
+        return points.reshape(*lead, *g["pos"].shape)
 
     def _anchor_step(
         self, h: torch.Tensor, pos: torch.Tensor, anchor: torch.Tensor, mask: torch.Tensor

@@ -378,3 +378,41 @@ def test_the_anchor_output_places_nodes_far_from_the_first_step(batch):
 
     assert mean_step("egnn") < 0.01
     assert mean_step("anchors") > 0.1
+
+
+def test_the_authors_layout_has_their_parameter_count_and_trains(batch):
+    # 1,366,242: the authors' train.sh model counted in their own code (authors_side.py count)
+    authors = GGIK(hidden=64, mlp_hidden=128, num_layers=5, layout="authors")
+    assert count_parameters(authors) == 1_366_242
+    assert count_parameters(GGIK(hidden=64, mlp_hidden=128, num_layers=5)) == 991_679
+    torch.manual_seed(0)
+    model = GGIK(hidden=16, mlp_hidden=24, num_layers=2, layout="authors", kl_samples=4)
+    out = model(batch)
+    b, n = batch["node_mask"].shape
+    assert out["recon"].shape == (b, n, 3) and out["kl"].shape == (b,)
+    assert model.sample_points(batch, 3, chunk_edges=1 << 30).shape == (b, 3, n, 3)
+    opt = torch.optim.AdamW(model.parameters(), 3e-3)
+    losses = []
+    for _ in range(30):
+        out = model(batch)
+        loss = model.reconstruction(out["recon"], batch).mean() + 1e-3 * out["kl"].mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.5 * losses[0]
+
+
+def test_the_authors_layout_is_not_equivariant_and_says_what_it_needs(batch):
+    # Their coordinate lift is what breaks E(3) equivariance; ours keeps it (test above).
+    torch.manual_seed(0)
+    model = GGIK(hidden=16, num_layers=2, layout="authors", coord_gain=1.0).double()
+    batch = {k: v.double() if v.is_floating_point() else v for k, v in batch.items()}
+    rot = _orthogonal(torch.Generator().manual_seed(1), reflect=False)
+    moved = dict(batch, pos=batch["pos"] @ rot.T)
+    h, _ = model.encode_prior(batch)
+    h_moved, _ = model.encode_prior(moved)
+    assert (h_moved - h).abs().max() > 1e-3
+    with pytest.raises(ConfigError, match="layout=authors"):
+        GGIK(layout="authors", output="anchors")
+    assert saved_architecture({})["layout"] == "ours"  # older checkpoints load as they were

@@ -4,7 +4,9 @@ Run by ``compare.py`` with the Python of the environment ``setup_env.sh`` builds
 the project's: it imports their packages (``generative_graphik``, ``graphik``,
 ``liegroups``) and nothing of ours. Their model is built by their argument parser from the
 flags of their ``train.sh`` (``--device cpu``), randomly initialised (times do not depend
-on the weights). Prints one JSON line:
+on the weights). With ``all``, one process measures everything of one round (the training
+batches first, so that the first one's step memory is measured before anything else
+grew) and prints one JSON line:
 
 - ``sample``: seconds per call of ``Model.forward_eval`` followed by ``batchIKmultiDOF``
   with the goal's orientation (their sampling and joint recovery, as their TRAC-IK
@@ -16,8 +18,8 @@ on the weights). Prints one JSON line:
   generation (``generate_specific_robot_data``), and the rise of the peak resident set
   during the first step, as ``plugins/ggik/benchmarks/training.py`` measures ours.
 
-    /tmp/ggik-authors/bin/python authors_side.py sample [--rows 1x32 64x32 1x1024]
-    /tmp/ggik-authors/bin/python authors_side.py train 128
+    /tmp/ggik-authors/bin/python authors_side.py all [--batches 128 64] [--rows 1x32 64x32 1x1024]
+    /tmp/ggik-authors/bin/python authors_side.py count   # their parameter count
 """
 
 from __future__ import annotations
@@ -187,18 +189,18 @@ def train(batch_size: int, repeats: int) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=["sample", "train", "count"])
-    parser.add_argument("batch", nargs="?", type=int, default=128)
+    parser.add_argument("what", choices=["all", "count"])
+    parser.add_argument("--batches", nargs="+", type=int, default=[128, 64])
     parser.add_argument("--rows", nargs="+", default=["1x32", "64x32", "1x1024"])
     parser.add_argument("--repeats", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    if args.what == "sample":
-        out = sample(args.rows, args.repeats)
-    elif args.what == "train":
-        out = train(args.batch, args.repeats)
-    else:
-        out = {"parameters": sum(p.numel() for p in authors_model().parameters())}
+    if args.what == "count":
+        print(json.dumps({"parameters": sum(p.numel() for p in authors_model().parameters())}))
+        return
+    # Training first: the first batch's step memory is measured before anything else grew.
+    out = {f"train {b}": train(b, args.repeats) for b in args.batches}
+    out.update(sample(args.rows, args.repeats))
     print(json.dumps(out))
 
 
