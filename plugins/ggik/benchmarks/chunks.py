@@ -3,7 +3,7 @@
 For each row of the GGIK speed issue (N = 32 samples for 1 and for 64 goals, N = 1024 for
 one goal; Panda, the authors' widths: nodes 64, MLPs 128, 5 layers, random weights),
 ``GGIK.sample_points`` (prior encoder + decoder) is timed at every chunk size of the
-sweep, in interleaved rounds (best of each), one thread. Beside them:
+sweep, in interleaved rounds after one warm-up call per row (best of each), one thread. Beside them:
 
 - ``calibrated``: the chunk ``solve`` uses here (``robossl_ggik.chunking``: read from this
   machine's calibration file, measured now if it has none for this width);
@@ -54,9 +54,10 @@ def sweep_row(model, robot, goals_n: int, n: int, chunks: list[int], rounds: int
     g = {k: v.float() if v.is_floating_point() else v for k, v in g.items()}
     best: dict[int, float] = {}
     with torch.no_grad():
+        model.sample_points(g, n, chunk_edges=chunks[0])  # one warm-up per row
         for _ in range(rounds):
             for c in chunks:
-                t = best_time(lambda c=c: model.sample_points(g, n, chunk_edges=c), 1, warmup=1)
+                t = best_time(lambda c=c: model.sample_points(g, n, chunk_edges=c), 1, warmup=0)
                 best[c] = min(best.get(c, float("inf")), t)
     return best
 

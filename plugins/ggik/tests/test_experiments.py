@@ -78,3 +78,12 @@ def test_the_cpu_five_robot_run_is_the_paper_model_from_the_shipped_panda_weight
     assert cpu.model.pretrained == "panda" and cpu.model.beta_warmup_steps == 0
     assert cpu.monitor == "val/prior_point_err" and cpu.trainer.max_time == "00:02:00:00"
     _model(cpu)  # the shipped Panda weights fit this network (a mismatch: ConfigError)
+
+
+def test_the_cpu_panda_run_takes_the_authors_layout_as_one_override():
+    # The command of Table 4.1 with both layouts (docs/benchmarks/authors.md).
+    cfg = compose_config("experiment=ggik/panda_cpu", "model.layout=authors")
+    model = _model(cfg)
+    assert model.hparams.layout == "authors" and model.hparams.node_types == "dissertation"
+    assert sum(p.numel() for p in model.parameters()) == 1_366_242
+    assert compose_config("experiment=ggik/panda_cpu").model.layout == "ours"

@@ -192,16 +192,20 @@ def main() -> None:
                         "step_mb": min(new["step_mb"], old["step_mb"]),
                     }
                 )
-        print(f"round {r + 1}/{rounds} done, load {os.getloadavg()[0]:.1f}", file=sys.stderr)
+        report(best, rows, batches, args.sides, params, f"{r + 1} of {rounds}")
+
+
+def report(best, rows, batches, sides, params, rounds: str) -> None:
+    """The table so far (after every round: a run cut short still leaves its rounds)."""
     from robossl_ggik import chunking
 
     print(
-        f"cpu={chunking.cpu_model()} L2={chunking.l2_cache_bytes() >> 10} KiB threads=1 "
+        f"\ncpu={chunking.cpu_model()} L2={chunking.l2_cache_bytes() >> 10} KiB threads=1 "
         f"rounds={rounds} load={os.getloadavg()[0]:.1f}; parameters: "
-        + ", ".join(f"{s} {params[s]:,}" for s in args.sides)
+        + ", ".join(f"{s} {params[s]:,}" for s in sides)
         + "\n"
     )
-    print(table(best, rows, batches, args.sides), end="")
+    print(table(best, rows, batches, sides), end="", flush=True)
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ mlp_hidden: null       # hidden width of the EGNN MLPs and the heads (null: hidd
 num_layers: 5          # message-passing layers per GNN
 node_types: authors    # authors (x, y base, the rest robot) | dissertation (base / joint / end effector, 4.3.3)
 output: egnn           # decoder mean: egnn (final coordinates) | anchors (plus learnt anchor-vector combinations)
+layout: ours           # ours (3-D coordinates, E(3)-equivariant) | authors (their lifting MLPs, output MLPs, heads)
 coord_gain: 1.0e-3     # init gain of the EGNN coordinate weights phi_x
 latent_dim: 16         # per-node latent size
 num_components: 16     # Gaussian-mixture components of the prior per node
