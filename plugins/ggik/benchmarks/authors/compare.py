@@ -128,8 +128,9 @@ def child(side: str, batches: list[int], rows: list[str], repeats: int) -> dict:
 def table(best: dict, rows: list[str], batches: list[int], sides: list[str]) -> str:
     from robossl.evaluation import markdown_table
 
-    ratios = [(o, "authors") for o in sides if o.startswith("ours")]
-    ratios += [("ours", "edge_list")] if {"ours", "edge_list"} <= set(sides) else []
+    wanted = [(o, "authors") for o in sides if o.startswith("ours")]
+    wanted += [("ours", "edge_list"), ("ours_authors_layout", "ours")]
+    ratios = [(a, b) for a, b in wanted if a in sides and b in sides]
     out = []
 
     def add(name: str, values: dict, unit: str, fmt: str) -> None:
@@ -164,7 +165,7 @@ def main() -> None:
     if args.child:
         print(json.dumps(child(args.child, args.batches, args.rows, args.repeats)))
         return
-    if not Path(args.authors_python).is_file():
+    if "authors" in args.sides and not Path(args.authors_python).is_file():
         parser.error(
             f"--authors-python {args.authors_python}: no such interpreter. Build the authors' "
             "environment first: bash plugins/ggik/benchmarks/authors/setup_env.sh "
