@@ -38,6 +38,9 @@ checkpoint_every_minutes: null
 # float32 matmuls: highest (exact), high (TF32 on GPUs that have it) or medium (bfloat16).
 # Models may keep parts that need exact float32 out of it (GGIK's KL).
 matmul_precision: highest
+# One line the run's summary ends with: quick experiments say they are sized to run, not to
+# reproduce, and where the paper-size command and numbers are.
+note: null
 
 simulator: null
 dataset: null

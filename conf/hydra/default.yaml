@@ -11,8 +11,14 @@ job:
   env_set:
     MUJOCO_GL: ${oc.env:MUJOCO_GL,egl}
 # Lightning brings its own console handler; route its records through Hydra's handlers once.
+# Import-time notes of the rendering stack (PyOpenGL's accelerate module, dm_control's absl
+# lines on MUJOCO_GL and MuJoCo's version) say nothing about the run: warnings only.
 job_logging:
   loggers:
+    absl:
+      level: WARNING
+    OpenGL:
+      level: WARNING
     lightning.pytorch:
       level: INFO
       handlers: [console, file]

@@ -1,5 +1,5 @@
 # TensorBoard event files in <run dir>/tensorboard/ (scalars, images, figures, hparams).
-_target_: lightning.pytorch.loggers.TensorBoardLogger
+_target_: robossl.tensorboard.RunLogger
 name: tensorboard
 version: ""
 default_hp_metric: false

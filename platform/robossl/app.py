@@ -8,7 +8,7 @@ from typing import Any
 import hydra
 from hydra.errors import CompactHydraException
 
-from robossl.errors import RobosslError, RunInterrupted
+from robossl.errors import ConfigError, PluginError, RobosslError, RunInterrupted
 
 
 class RunFailed(CompactHydraException):
@@ -27,5 +27,18 @@ def hydra_main(cfg: Any) -> float | None:
         # Hydra's launchers, which would otherwise go on with the next job.
         print(f"robossl: {exc}", file=sys.stderr)
         raise SystemExit(128 + exc.signal) from None
+    except (ConfigError, PluginError) as exc:
+        if not _is_sweep():
+            # One paragraph and status 2, without Hydra's "Error executing job" line.
+            print(f"robossl: error: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
+        raise RunFailed(f"robossl: {type(exc).__name__}: {exc}") from None
     except RobosslError as exc:
         raise RunFailed(f"robossl: {type(exc).__name__}: {exc}") from None
+
+
+def _is_sweep() -> bool:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN

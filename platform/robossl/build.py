@@ -61,12 +61,34 @@ def build(kind: str, node: Any, where: str, available: Mapping[str, Any]) -> Any
     kwargs.update(injected_kwargs(target, available))
     try:
         return target(**kwargs)
+    except ConfigError as exc:  # the plugin's own check: its message, with the key
+        raise ConfigError(f"`{where}` ({kind} {name!r}): {exc}") from exc
     except Exception as exc:
         raise ConfigError(
             f"Building {kind} {name!r} ({spec.distribution} {spec.version}, {spec.target}) from "
             f"config node {where!r} failed: {type(exc).__name__}: {exc}. Check the keys of "
             f"{where!r} (`robossl --cfg job` prints them)."
         ) from exc
+
+
+def check_nodes(cfg: Any) -> None:
+    """Check every plugin node's keys against its signature before anything is built.
+
+    Building the simulator or dataset can take minutes (a PvP dataset collects its demos);
+    a bad value of a later node (the model, an evaluator) is found first, in a second.
+    """
+    nodes = [(kind, cfg.get(kind), kind) for kind in ("simulator", "dataset", "model")]
+    nodes += [
+        ("evaluator", node, f"evaluators.{key}")
+        for key, node in (cfg.get("evaluators") or {}).items()
+        if node is not None and "name" in node
+    ]
+    for kind, node, where in nodes:
+        if node is None:
+            continue
+        name, kwargs = split_node(node, where)
+        _, target = _load(kind, name, where)
+        check_kwargs(target, kwargs, where, injected=INJECTABLE)
 
 
 def build_simulator(node: Any, cores: int = 1, where: str = "simulator") -> SimulatorSpec:

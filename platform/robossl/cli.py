@@ -52,10 +52,39 @@ def main(argv: list[str] | None = None) -> int | None:
     except RobosslError as exc:
         print(f"robossl: error: {exc}", file=sys.stderr)
         return 2
+    sys.argv = [sys.argv[0] or "robossl", *args]
+    return _run_hydra(args)
+
+
+def _run_hydra(args: list[str]) -> int | None:
+    """The Hydra application, with Hydra's own errors answered in the project's words.
+
+    Hydra prints its exceptions itself unless ``HYDRA_FULL_ERROR=1``; the CLI sets it for
+    the call so the exception reaches it here: a key that cannot be overridden gets the
+    paragraph of :mod:`robossl.composition` instead of Hydra's advice to append the typo.
+    A user who set ``HYDRA_FULL_ERROR=1`` gets Hydra's traceback, as Hydra would give it.
+    """
+    from hydra.errors import CompactHydraException, ConfigCompositionException
+
     from robossl.app import hydra_main
 
-    sys.argv = [sys.argv[0] or "robossl", *args]
-    return hydra_main()
+    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        return hydra_main()
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        return hydra_main()
+    except ConfigCompositionException as exc:
+        from robossl.composition import explain_composition
+
+        message = explain_composition(str(exc), args)
+        cause = f" ({exc.__cause__})" if exc.__cause__ is not None else ""
+        print(f"robossl: error: {message or f'{exc}{cause}'}", file=sys.stderr)
+        return 2
+    except CompactHydraException as exc:
+        print(str(exc), file=sys.stderr)
+        return 1
+    finally:
+        os.environ.pop("HYDRA_FULL_ERROR", None)
 
 
 def _subcommand(name: str, argv: list[str]) -> int:

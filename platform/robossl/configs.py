@@ -152,6 +152,7 @@ def check_option(group: str, option: str) -> None:
     if option not in options:
         close = difflib.get_close_matches(option, options, n=3, cutoff=0.5)
         hint = f" Did you mean {' or '.join(f'`{group}={c}`' for c in close)}?" if close else ""
+        hint += _missing_plugin(option, bool(close))
         raise ConfigError(
             f"`{group}={option}`: there is no option {option!r} in config group {group!r}.{hint} "
             f"Its options are: {', '.join(options) or '(none)'}. `robossl --help` lists every "
@@ -160,6 +161,25 @@ def check_option(group: str, option: str) -> None:
     shadowed = collisions().get(f"{group}/{option}.yaml")
     if shadowed:
         raise ConfigError(shadow_message(f"{group}/{option}.yaml", shadowed))
+
+
+def _missing_plugin(option: str, has_close: bool) -> str:
+    """A sentence for an option namespaced by a plugin that is not installed."""
+    namespace = option.split("/")[0].split("_")[0]
+    if namespace in {source.namespace for source in sources()}:
+        return ""
+    if namespace == "example":
+        return (
+            " The example plugin is not installed: `make demo` scaffolds and installs it, or "
+            "`robossl new-plugin example --dir build/demo && .venv/bin/pip install -e "
+            "build/demo/example`."
+        )
+    if has_close:
+        return ""
+    return (
+        f" No installed plugin has the namespace {namespace!r} (`robossl plugins list` shows "
+        f"what is installed)."
+    )
 
 
 def shadow_message(path: str, providers: list[str]) -> str:

@@ -15,6 +15,10 @@ can rely on, and must keep:
   evaluator's key, so evaluators give the same results in any order (the core also reseeds
   the global generators before each one).
 - Tables go through :func:`write_table` (CSV at full precision beside a Markdown copy).
+- Figures use the house style of :mod:`robossl.figures` and go through :func:`save_figure`.
+- A main loop longer than a few seconds shows a bar: :func:`track` / :func:`progress`.
+- ``caption`` and ``headline`` class attributes say what the run's summary shows of it
+  (:mod:`robossl.summary`).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 from robossl.context import EvalContext
 from robossl.errors import ConfigError
 from robossl.needs import Needs, RunParts
+from robossl.progress import progress, track
 
 if TYPE_CHECKING:
     import numpy as np
@@ -46,8 +51,10 @@ __all__ = [
     "generator",
     "markdown_table",
     "model_state",
+    "progress",
     "rng",
     "save_figure",
+    "track",
     "write_table",
 ]
 
@@ -140,6 +147,9 @@ def save_figure(ctx: EvalContext, fig: Figure, name: str, dpi: int = 110) -> Pat
     """
     import matplotlib.pyplot as plt
 
+    from robossl import figures
+
+    figures.record(ctx.key, name, fig)
     path = Path(ctx.output_dir) / f"{name}.png"
     path.parent.mkdir(parents=True, exist_ok=True)
     buffer = io.BytesIO()

@@ -34,6 +34,8 @@ class RunOptions:
         checkpoint_every_minutes: also save ``last.ckpt`` this often during an epoch.
         matmul_precision: ``torch.set_float32_matmul_precision`` for the run: ``highest``
             (exact float32), ``high`` (TF32 on GPUs that have it) or ``medium`` (bfloat16).
+        note: one line the run's summary ends with (a quick experiment says it is sized
+            to run, not to reproduce, and where the paper-size command is).
     """
 
     seed: int
@@ -47,6 +49,7 @@ class RunOptions:
     on_nonfinite: Literal["warn", "stop"] = "warn"
     checkpoint_every_minutes: PositiveFloat | None = None
     matmul_precision: Literal["highest", "high", "medium"] = "highest"
+    note: str | None = None
 
 
 def read_options(cfg: Any) -> RunOptions:

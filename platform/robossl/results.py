@@ -4,82 +4,144 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from robossl.io import atomic_write
-from robossl.rundir import RunDir
+from robossl.rundir import RunDir, parse_overrides
+from robossl.summary import EvaluatorSummary
 
 
-def write_results(rundir: RunDir, metrics: Mapping[str, float], failed: Iterable[str] = ()) -> None:
-    """``metrics.json`` (flat floats, NaN as null) and a Markdown summary of the run.
+def write_results(
+    rundir: RunDir,
+    metrics: Mapping[str, float],
+    failed: Iterable[str] = (),
+    summaries: Sequence[EvaluatorSummary] = (),
+) -> None:
+    """``metrics.json`` (flat floats, NaN as null) and ``results.md``, organised by evaluator.
 
     ``metrics.json`` is written last: its presence marks the run as finished.
     """
     clean = {k: (v if math.isfinite(v) else None) for k, v in sorted(metrics.items())}
-    atomic_write(rundir.results_file, _markdown(rundir, clean, list(failed)))
+    text = _markdown(rundir, clean, list(failed), summaries)
+    atomic_write(rundir.results_file, text)
     atomic_write(rundir.metrics_file, json.dumps(clean, indent=2) + "\n")
 
 
-def _markdown(rundir: RunDir, metrics: Mapping[str, Any], failed: list[str]) -> str:
+def _markdown(
+    rundir: RunDir,
+    metrics: Mapping[str, Any],
+    failed: list[str],
+    summaries: Sequence[EvaluatorSummary],
+) -> str:
     lines = [f"# Results of {rundir.path}", ""]
     lines += ["Command:", "", "```", " ".join(["robossl", *rundir.overrides()]), "```", ""]
     if failed:
         lines += [f"Failed evaluators: {', '.join(failed)} (see `<evaluator>/error.txt`).", ""]
-    lines += ["| metric | value |", "| --- | --- |"]
-    lines += [f"| {k} | {_fmt(v)} |" for k, v in metrics.items()]
-    return "\n".join(lines) + "\n"
+    shown: set[str] = set()
+    for s in summaries:
+        lines += [f"## {s.key}", "", s.caption, ""]
+        if s.failed:
+            lines += [f"Failed: {s.failed}", ""]
+        if s.headline:
+            lines += ["| headline metric | value | meaning |", "| --- | --- | --- |"]
+            lines += [f"| {n} | {_fmt(v)} | {m or '-'} |" for n, v, m in s.headline]
+            lines.append("")
+        rest = [n for n in s.metrics if n not in {h[0] for h in s.headline}]
+        if rest:
+            lines += [
+                f"All its metrics (`eval/{s.key}/<name>` in metrics.json); the evaluator's "
+                f"tables and figures in `{s.key}/`:",
+                "",
+                "| metric | value |",
+                "| --- | --- |",
+            ]
+            lines += [f"| {n} | {_fmt(s.metrics[n])} |" for n in rest]
+            lines.append("")
+        shown |= {f"eval/{s.key}/{n}" for n in s.metrics}
+    others = {k: v for k, v in metrics.items() if k not in shown}
+    if others:
+        lines += ["## Training", "", "Final training and validation metrics.", ""]
+        lines += ["| metric | value |", "| --- | --- |"]
+        lines += [f"| {k} | {_fmt(v)} |" for k, v in others.items()]
+    return "\n".join(lines).rstrip() + "\n"
 
 
 def _fmt(value: Any) -> str:
-    return "nan" if value is None else f"{value:.6g}"
+    return "nan" if value is None or not math.isfinite(value) else f"{value:.6g}"
 
 
-def flat_hparams(cfg: Any) -> dict[str, Any]:
-    """The run config as flat ``a/b/c`` scalars for TensorBoard's hparams view."""
+def run_hparams(cfg: Any) -> dict[str, Any]:
+    """The run's hyper-parameters for TensorBoard's HParams view: what the command line set.
+
+    The swept and overridden keys (and the seed) are the columns a reader compares; every
+    default of every config would bury them, and nulls say nothing. Group selections
+    (``experiment=ssm/quick``) are kept as the option's name. Booleans are ``true``/``false``
+    (TensorBoard shows a boolean as ``1.0000``).
+    """
+    from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
-    tree = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=False)
-    tree.pop("hydra", None)
-    tree.pop("paths", None)
-    flat: dict[str, Any] = {}
+    from robossl.configs import groups
 
-    def walk(node: Any, prefix: str) -> None:
-        if isinstance(node, Mapping):
-            for key, value in node.items():
-                walk(value, f"{prefix}{key}/")
-        elif isinstance(node, list):
-            flat[prefix[:-1]] = str(node)
-        elif node is None or isinstance(node, bool | int | float | str):
-            flat[prefix[:-1]] = "null" if node is None else node
+    params: dict[str, Any] = {}
+    if HydraConfig.initialized():
+        known = groups()
+        for override in parse_overrides(list(HydraConfig.get().overrides.task)):
+            key = override.key.lstrip("~")
+            if key.split(".")[0] in ("hydra", "paths") or key.startswith("~"):
+                continue
+            if key in known:
+                params[key] = override.value
+                continue
+            value = OmegaConf.select(cfg, key, default=None)
+            if OmegaConf.is_config(value):
+                value = OmegaConf.to_container(value, resolve=True)
+            if value is not None:
+                params[key.replace(".", "/")] = _hparam_value(value)
+    params.setdefault("seed", cfg.get("seed"))
+    return params
 
-    walk(tree, "")
-    return flat
+
+def _hparam_value(value: Any) -> Any:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float | str):
+        return value
+    return str(value)
+
+
+def log_headline_scalars(writer: Any, headline: Mapping[str, float], step: int) -> None:
+    """Each headline evaluator metric as a scalar, so a sweep's runs compare in one chart."""
+    for tag, value in headline.items():
+        writer.add_scalar(tag, value, step)
+    writer.flush()
 
 
 def log_hparams(
     writer: Any,
     params: Mapping[str, Any],
-    metrics: Mapping[str, float],
+    columns: Mapping[str, float],
     optimized_metric: str | None,
-    step: int,
+    metrics: Mapping[str, float],
 ) -> None:
-    """Write TensorBoard's hparams session of the run, linked to its headline metrics.
+    """Write TensorBoard's HParams session of the run.
 
-    The headline metrics are the final training/validation metrics (their curves are
-    already in the event files) and ``optimized_metric``, logged here as one scalar when
-    an evaluator produced it. Every other evaluator metric is in that evaluator's text
-    table, not in a single-point chart of its own.
+    Only the session (its hyper-parameters and status) is written, no experiment summary:
+    TensorBoard takes the first experiment summary it finds for every run in the folder,
+    so one chapter's columns would be imposed on the others. Without one it builds the
+    columns from all runs: each run's hyper-parameters (those that differ first) and its
+    scalars as metrics — the final training curves and the headline evaluator metrics
+    (:func:`log_headline_scalars`), plus ``optimized_metric`` when an evaluator made it.
     """
     from torch.utils.tensorboard.summary import hparams
 
-    headline = {k: v for k, v in metrics.items() if not k.startswith("eval/") and math.isfinite(v)}
     value = metrics.get(optimized_metric or "")
-    if optimized_metric and value is not None and math.isfinite(value):
-        headline[optimized_metric] = value
-        if optimized_metric.startswith("eval/"):
-            writer.add_scalar(optimized_metric, value, step)
+    if optimized_metric and optimized_metric.startswith("eval/") and optimized_metric not in columns:
+        if value is not None and math.isfinite(value):
+            writer.add_scalar(optimized_metric, value, 0)
+    _experiment, start, end = hparams(dict(params), dict(columns))
     file_writer = writer._get_file_writer()  # reopens it: Lightning closes the writer after fit
-    for summary in hparams(dict(params), headline):
-        file_writer.add_summary(summary)
+    file_writer.add_summary(start)
+    file_writer.add_summary(end)
     writer.flush()

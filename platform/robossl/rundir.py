@@ -100,6 +100,18 @@ class RunDir:
     def tensorboard(self) -> Path:
         return self.path / "tensorboard"
 
+    def discard(self) -> None:
+        """Remove this run dir (a run that failed on a mistake before producing anything),
+        and the ``runs/`` and output folders above it when that leaves them empty."""
+        import shutil
+
+        shutil.rmtree(self.path, ignore_errors=True)
+        for parent in list(self.path.parents)[:2]:
+            try:
+                parent.rmdir()  # only ever removes an empty folder
+            except OSError:
+                break
+
     def is_run(self) -> bool:
         """Whether this folder is a run dir (it has metrics.json or .hydra/)."""
         return self.metrics_file.is_file() or (self.path / ".hydra").is_dir()

@@ -19,14 +19,15 @@ from pathlib import Path
 from typing import Any
 
 from robossl.after_fit import MeasuresAfterFit, measure_after_fit
-from robossl.build import build, build_simulator
+from robossl.build import build, build_simulator, check_nodes
 from robossl.checkpoints import LoadedCheckpoint, load_weights
 from robossl.configs import check_choices
-from robossl.errors import ConfigError, EvaluatorError
+from robossl.errors import ConfigError, EvaluatorError, PluginError
 from robossl.evaluation import check_metrics, derived_seed, markdown_table, restore_model
 from robossl.needs import RunParts, check_evaluators
 from robossl.options import RunOptions, check_added_keys, read_options
-from robossl.results import flat_hparams, log_hparams, write_results
+from robossl.results import log_headline_scalars, log_hparams, run_hparams, write_results
+from robossl.summary import EvaluatorSummary, console_summary, headline_metrics, summarise
 from robossl.rundir import RunDir
 from robossl.threads import apply_threads, parallel_jobs, resolve_threads, simulation_cores
 
@@ -39,10 +40,20 @@ def run(cfg: Any) -> float | None:
     The run dir (``cfg.paths.output_dir``) receives ``metrics.json``, ``results.md``,
     ``tensorboard/``, ``checkpoints/`` and one folder per evaluator.
     """
+    rundir = RunDir(Path(cfg.paths.output_dir))
+    fresh = not rundir.checkpoints.exists() and not rundir.is_finished()
+    try:
+        return _run(cfg, rundir)
+    except (ConfigError, PluginError):
+        if fresh:  # a mistake leaves nothing behind: no run dir, no TensorBoard run
+            rundir.discard()
+        raise
+
+
+def _run(cfg: Any, rundir: RunDir) -> float | None:
     import lightning as L
     import torch
 
-    rundir = RunDir(Path(cfg.paths.output_dir))
     options = read_options(cfg)
     _check_command_line(cfg)
     jobs = parallel_jobs()
@@ -52,6 +63,7 @@ def run(cfg: Any) -> float | None:
     if plan.nothing_to_do:
         return _already_finished(rundir, options)
     _require_model(cfg, plan)
+    check_nodes(cfg)
     rundir.path.mkdir(parents=True, exist_ok=True)
     L.seed_everything(options.seed, workers=True, verbose=False)
 
@@ -92,13 +104,22 @@ def run(cfg: Any) -> float | None:
             cfg=cfg, model=model, datamodule=datamodule, simulator=simulator, trainer=trainer
         )
         writer = trainer.logger.experiment
-        eval_metrics, failures = run_evaluators(evaluators, ctx_args, writer, rundir.path, options)
+        eval_metrics, failures, summaries = run_evaluators(
+            evaluators, ctx_args, writer, rundir.path, options
+        )
         metrics.update(eval_metrics)
-        write_results(rundir, metrics, [key for key, _ in failures])
+        write_results(rundir, metrics, [key for key, _ in failures], summaries)
+        headline = headline_metrics(summaries)
+        log_headline_scalars(writer, headline, trainer.global_step)
         log_hparams(
-            writer, flat_hparams(cfg), metrics, options.optimized_metric, trainer.global_step
+            writer,
+            run_hparams(cfg),
+            {**_final_training(metrics), **headline},
+            options.optimized_metric,
+            metrics,
         )
         trainer.logger.finalize("failed" if failures else "success")
+        print(console_summary(summaries, str(rundir.path), str(rundir.tensorboard), options.note))
     watch.report_divergence()
     if failures:
         names = "; ".join(f"{key}: {type(exc).__name__}: {exc}" for key, exc in failures)
@@ -107,9 +128,14 @@ def run(cfg: Any) -> float | None:
             f"ran are in {rundir.metrics_file}; each failure's traceback is in "
             f"<run dir>/<evaluator>/error.txt."
         )
-    log.info("Results in %s (metrics.json, results.md)", rundir.path)
-    log.info("TensorBoard: tensorboard --logdir %s", rundir.tensorboard)
     return _optimized(options, metrics)
+
+
+def _final_training(metrics: Mapping[str, float]) -> dict[str, float]:
+    """The final ``val/`` metrics (and ``train/`` ones when nothing is validated)."""
+    val = {k: v for k, v in metrics.items() if k.startswith("val/") and math.isfinite(v)}
+    train = {k: v for k, v in metrics.items() if k.startswith("train/") and math.isfinite(v)}
+    return val or train
 
 
 def _check_command_line(cfg: Any) -> None:
@@ -256,7 +282,7 @@ def run_evaluators(
     writer: Any,
     output_dir: Path,
     options: RunOptions,
-) -> tuple[dict[str, float], list[tuple[str, BaseException]]]:
+) -> tuple[dict[str, float], list[tuple[str, BaseException]], list[EvaluatorSummary]]:
     """Call each evaluator in turn; one failing never stops the rest.
 
     Each one sees the model in eval mode on the same device and global generators seeded
@@ -271,6 +297,7 @@ def run_evaluators(
 
     metrics: dict[str, float] = {}
     failures: list[tuple[str, BaseException]] = []
+    summaries: list[EvaluatorSummary] = []
     model = ctx_args.get("model")
     device = _prepare(model)
     for key, evaluator in evaluators:
@@ -286,6 +313,7 @@ def run_evaluators(
             log.error("evaluator %s failed: %s", key, exc)
             (folder / "error.txt").write_text(traceback.format_exc(), encoding="utf-8")
             failures.append((key, exc))
+            summaries.append(summarise(key, evaluator, {}, f"{type(exc).__name__}: {exc}"))
             continue
         finally:
             if model is not None:
@@ -298,11 +326,12 @@ def run_evaluators(
                         " and ".join(changed),
                     )
         metrics.update({f"eval/{key}/{name}": value for name, value in result.items()})
+        summaries.append(summarise(key, evaluator, result))
         rows = [{"metric": name, "value": value} for name, value in result.items()]
         if rows:
             writer.add_text(f"eval/{key}", markdown_table(rows, ".6g"))
     writer.flush()
-    return metrics, failures
+    return metrics, failures, summaries
 
 
 def _prepare(model: Any) -> Any:

@@ -19,7 +19,7 @@ import inspect
 import math
 import types
 import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from typing import Annotated, Any
 
 from annotated_types import Ge, Gt, Le, Lt
@@ -53,7 +53,9 @@ Probability = Annotated[float, Field(ge=0, le=1)]
 _CONFIG = ConfigDict(arbitrary_types_allowed=True)
 
 
-def check_kwargs(target: Callable, kwargs: Mapping[str, Any], where: str) -> dict[str, Any]:
+def check_kwargs(
+    target: Callable, kwargs: Mapping[str, Any], where: str, injected: Collection[str] = ()
+) -> dict[str, Any]:
     """``kwargs`` checked (and converted, e.g. list -> tuple) against ``target``'s signature.
 
     Args:
@@ -63,6 +65,7 @@ def check_kwargs(target: Callable, kwargs: Mapping[str, Any], where: str) -> dic
         kwargs: the keyword arguments a config node gives.
         where: the config key of the node (``"dataset"``, ``"evaluators.accuracy"``), for
             the messages.
+        injected: arguments the core fills in later, not required of ``kwargs``.
 
     Raises:
         ConfigError: an unknown key (with close names), a missing required argument, or a
@@ -71,7 +74,7 @@ def check_kwargs(target: Callable, kwargs: Mapping[str, Any], where: str) -> dic
     params = _parameters(target)
     if params is None:
         return dict(kwargs)
-    _check_names(params, kwargs, where)
+    _check_names(params, kwargs, where, injected)
     hints = _hints(target)
     checked = {}
     for name, value in kwargs.items():
@@ -147,7 +150,12 @@ def _parameters(target: Callable) -> dict[str, inspect.Parameter] | None:
     return params
 
 
-def _check_names(params: dict[str, inspect.Parameter], kwargs: Mapping[str, Any], where: str):
+def _check_names(
+    params: dict[str, inspect.Parameter],
+    kwargs: Mapping[str, Any],
+    where: str,
+    injected: Collection[str] = (),
+):
     import difflib
 
     accepts_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
@@ -167,7 +175,10 @@ def _check_names(params: dict[str, inspect.Parameter], kwargs: Mapping[str, Any]
     missing = [
         n
         for n, p in params.items()
-        if p.default is inspect.Parameter.empty and p.kind not in _VARIADIC and n not in kwargs
+        if p.default is inspect.Parameter.empty
+        and p.kind not in _VARIADIC
+        and n not in kwargs
+        and n not in injected
     ]
     if missing:
         raise ConfigError(

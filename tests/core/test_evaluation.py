@@ -135,8 +135,8 @@ def test_evaluators_give_the_same_results_in_any_order(tmp_path, caplog):
     options = RunOptions(seed=7)
     evaluators = [("first", GlobalDraw()), ("careless", LeavesTrainMode()), ("after", SeesMode())]
     with caplog.at_level(logging.WARNING):
-        forward, _ = run_evaluators(evaluators, args, writer, tmp_path, options)
-    backward, _ = run_evaluators(evaluators[::-1], args, writer, tmp_path, options)
+        forward, _, _ = run_evaluators(evaluators, args, writer, tmp_path, options)
+    backward, _, _ = run_evaluators(evaluators[::-1], args, writer, tmp_path, options)
     writer.close()
     assert forward == backward
     assert forward["eval/after/training"] == 0.0  # the core put the model back in eval mode

@@ -230,8 +230,10 @@ _OFFICIAL = [
     (r"^blocks\.(\d+)\.mlp\.fc2\.", r"layers.\1.project."),
     (r"^norm\.", "norm."),
 ]
+#: where a run sets the weights file: the adjustment evaluators' study, or the correspondences'
+_WEIGHTS_KEY = "`evaluators.<ransac|keypoints|view_match>.study.dino_weights` (or `dino_weights` of photobot_correspondences)"
 _WEIGHTS_HELP = (
-    "Set `photobot.dino_weights=<path>` to the official DINO ViT-S/8 backbone file "
+    f"Set {_WEIGHTS_KEY} to the official DINO ViT-S/8 backbone file "
     "`dino_deitsmall8_pretrain.pth`, downloaded on a machine with internet access from "
     "https://dl.fbaipublicfiles.com/dino/dino_deitsmall8_pretrain/dino_deitsmall8_pretrain.pth "
     "(linked from github.com/facebookresearch/dino, 'Pretrained models'), or leave it unset "
@@ -266,21 +268,26 @@ def load_dino_weights(model: VisionTransformer, path: str | Path) -> VisionTrans
     """Load the official DINO ViT-S/8 weights from a local file into ``model`` (in place).
 
     Raises:
-        ConfigError: naming ``photobot.dino_weights`` when the file is missing, is not a
+        ConfigError: naming ``dino_weights`` and the keys that set it when the file is missing, is not a
             state dict, or does not fit the model (missing, unexpected or mis-shaped keys).
     """
     path = Path(path).expanduser()
+    what = f"`dino_weights={path}`"
     if not path.is_file():
-        raise ConfigError(f"`photobot.dino_weights={path}`: no such file. {_WEIGHTS_HELP}")
+        raise ConfigError(f"{what}: no such file. {_WEIGHTS_HELP}")
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # any unreadable file is the same user error
         raise ConfigError(
-            f"`photobot.dino_weights={path}` is not a PyTorch state dict ({exc}). {_WEIGHTS_HELP}"
+            f"{what}: the file is not a state dict (a PyTorch file of named weights) that torch "
+            f"can read ({type(exc).__name__}). {_WEIGHTS_HELP}"
         ) from exc
     if not isinstance(state, dict):
-        raise ConfigError(f"`photobot.dino_weights={path}` holds a {type(state).__name__}")
-    _load_strict(model, official_to_ours(state), f"`photobot.dino_weights={path}`", _WEIGHTS_HELP)
+        raise ConfigError(
+            f"{what}: the file holds a {type(state).__name__}, not a state dict of named "
+            f"weights. {_WEIGHTS_HELP}"
+        )
+    _load_strict(model, official_to_ours(state), what, _WEIGHTS_HELP)
     return model
 
 

@@ -64,7 +64,14 @@ def select_best(robot: Robot, q: torch.Tensor, goals: torch.Tensor, keep: int) -
 
 def as_goals(goals) -> torch.Tensor:
     """``(G, 4, 4)`` float64 rigid transforms from one pose or a batch, or a ConfigError."""
-    goals = torch.as_tensor(goals, dtype=torch.float64)
+    try:
+        goals = torch.as_tensor(goals, dtype=torch.float64)
+    except (TypeError, ValueError, RuntimeError) as exc:
+        raise ConfigError(
+            f"goals must be end-effector poses: a (G, 4, 4) or (4, 4) tensor or nested list of "
+            f"homogeneous transforms (e.g. `robot.fk(q)`), got {type(goals).__name__} "
+            f"{str(goals)[:40]!r} ({exc})."
+        ) from None
     if goals.shape == (4, 4):
         goals = goals[None]
     if goals.dim() != 3:

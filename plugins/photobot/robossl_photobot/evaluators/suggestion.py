@@ -186,6 +186,13 @@ class SuggestionRecall:
     ):
         if m_star > m:
             raise ConfigError(f"m_star={m_star} suggestions cannot come from m={m} candidates.")
+        if gallery is None and num_images <= m_star:
+            raise ConfigError(
+                f"`num_images={num_images}`: each leave-one-out query ranks the other "
+                f"{num_images - 1} photos, fewer than the m_star={m_star} suggestions it keeps. "
+                f"Generate at least {m_star + 1} photos (`num_images={m_star + 1}`), or lower "
+                f"`m_star`."
+            )
         self.gallery, self.num_images, self.image_size = gallery, num_images, image_size
         self.cache_dir, self.seed = cache_dir, seed
         self.num_queries, self.query_objects = num_queries, query_objects
@@ -199,6 +206,12 @@ class SuggestionRecall:
         names = [image.name for image in gallery]
         infos = [image.caption_inputs for image in gallery]
         images = [image.rgb() for image in gallery]
+        if len(names) <= self.m_star:
+            raise ConfigError(
+                f"The gallery {gallery.folder} has {len(names)} photos; each leave-one-out query "
+                f"needs m_star={self.m_star} others to suggest. Use a larger gallery or a "
+                f"smaller `m_star`."
+            )
         index = ReferenceIndex.from_caption_inputs(names, infos, images, backend=self.backend)
         queries = labelled_queries(infos, self.num_queries, self.query_objects, rng(ctx))
         if not queries:
