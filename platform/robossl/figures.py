@@ -10,7 +10,7 @@ that the easy path:
 - :func:`colors`: as many distinct colours as lines (tab10, then tab20, then a hue wheel).
 - :func:`integer_axis`: integer ticks on an axis of counts or steps.
 - :func:`legend`: a legend when an axes has more than one labelled artist, outside the
-  panel when there are many.
+  panel when there are many; :func:`figure_legend`: one for panels that share their curves.
 - :func:`mark_identical`: curves with the same data drawn dashed on top, labelled as equal.
 - :func:`fit_title`: a title wrapped to its panel's width.
 
@@ -36,6 +36,7 @@ __all__ = [
     "FigureRecord",
     "check_figure",
     "colors",
+    "figure_legend",
     "fit_title",
     "integer_axis",
     "legend",
@@ -141,8 +142,10 @@ def mark_identical(ax: Axes, atol: float = 1e-9) -> list[tuple[str, str]]:
         x, y = (np.asarray(v, dtype=float) for v in line.get_data())
         for earlier in lines[:i]:
             ex, ey = (np.asarray(v, dtype=float) for v in earlier.get_data())
-            if x.shape == ex.shape and np.allclose(x, ex, atol=atol, equal_nan=True) and (
-                np.allclose(y, ey, atol=atol, equal_nan=True)
+            if (
+                x.shape == ex.shape
+                and np.allclose(x, ex, atol=atol, equal_nan=True)
+                and (np.allclose(y, ey, atol=atol, equal_nan=True))
             ):
                 label = line.get_label()
                 line.set_linestyle(dashes[len(same) % len(dashes)])
@@ -184,14 +187,28 @@ def check_figure(fig: Figure) -> list[str]:
             if not label.strip():
                 problems.append(f"{name}: a colourbar without a label")
             continue
-        if not ax.axison or not ax.get_visible():
-            continue  # an image panel
+        if not ax.axison or not ax.get_visible() or _is_image_panel(ax):
+            continue
         problems += _check_labels(ax, name)
         problems += _check_legend(ax, fig, name)
         problems += _check_integer_ticks(ax, name)
         problems += _check_styles(ax, name)
     problems += _check_inside(fig, renderer)
     return problems
+
+
+def _is_image_panel(ax: Axes) -> bool:
+    """An axes showing an image without ticks: a frame of a strip, labelled by its row."""
+    return bool(ax.images) and not len(ax.get_xticks()) and not len(ax.get_yticks())
+
+
+def figure_legend(fig: Figure, ax: Axes, **kwargs: Any) -> Any:
+    """One legend for the whole figure, from ``ax``'s labelled artists, right of the panels
+    (the panels of a row share their curves; one legend names them for all)."""
+    handles, labels = ax.get_legend_handles_labels()
+    kwargs.setdefault("fontsize", FONT["legend.fontsize"])
+    kwargs.setdefault("frameon", False)
+    return fig.legend(handles, labels, loc="outside right upper", **kwargs)
 
 
 def _axes_name(ax: Axes, index: int) -> str:
@@ -285,8 +302,10 @@ def _check_styles(ax: Axes, name: str) -> list[str]:
         for earlier in lines[:i]:
             ex, ey = (np.asarray(v, dtype=float) for v in earlier.get_data())
             same = x.shape == ex.shape and np.allclose(x, ex, equal_nan=True)
-            if same and np.allclose(y, ey, equal_nan=True) and (
-                line.get_linestyle() == earlier.get_linestyle()
+            if (
+                same
+                and np.allclose(y, ey, equal_nan=True)
+                and (line.get_linestyle() == earlier.get_linestyle())
             ):
                 problems.append(
                     f"{name}: curve {line.get_label()!r} lies exactly on {earlier.get_label()!r} "

@@ -136,10 +136,10 @@ def log_hparams(
     """
     from torch.utils.tensorboard.summary import hparams
 
-    value = metrics.get(optimized_metric or "")
-    if optimized_metric and optimized_metric.startswith("eval/") and optimized_metric not in columns:
-        if value is not None and math.isfinite(value):
-            writer.add_scalar(optimized_metric, value, 0)
+    value = metrics.get(optimized_metric or "", math.nan)
+    extra = bool(optimized_metric) and optimized_metric.startswith("eval/")
+    if extra and optimized_metric not in columns and math.isfinite(value):
+        writer.add_scalar(optimized_metric, value, 0)
     _experiment, start, end = hparams(dict(params), dict(columns))
     file_writer = writer._get_file_writer()  # reopens it: Lightning closes the writer after fit
     file_writer.add_summary(start)

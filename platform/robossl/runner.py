@@ -27,8 +27,8 @@ from robossl.evaluation import check_metrics, derived_seed, markdown_table, rest
 from robossl.needs import RunParts, check_evaluators
 from robossl.options import RunOptions, check_added_keys, read_options
 from robossl.results import log_headline_scalars, log_hparams, run_hparams, write_results
-from robossl.summary import EvaluatorSummary, console_summary, headline_metrics, summarise
 from robossl.rundir import RunDir
+from robossl.summary import EvaluatorSummary, console_summary, headline_metrics, summarise
 from robossl.threads import apply_threads, parallel_jobs, resolve_threads, simulation_cores
 
 log = logging.getLogger(__name__)

@@ -53,7 +53,9 @@ def summarise(
     key: str, evaluator: object, metrics: Mapping[str, float], failed: str = ""
 ) -> EvaluatorSummary:
     """The :class:`EvaluatorSummary` of one evaluator's returned ``metrics``."""
-    return EvaluatorSummary(key, caption_of(evaluator), _headline(evaluator, metrics), metrics, failed)
+    return EvaluatorSummary(
+        key, caption_of(evaluator), _headline(evaluator, metrics), metrics, failed
+    )
 
 
 def caption_of(evaluator: object) -> str:
@@ -66,7 +68,9 @@ def caption_of(evaluator: object) -> str:
     return first.split(". ")[0].rstrip(".") + "." if first else type(evaluator).__name__
 
 
-def _headline(evaluator: object, metrics: Mapping[str, float]) -> tuple[tuple[str, float, str], ...]:
+def _headline(
+    evaluator: object, metrics: Mapping[str, float]
+) -> tuple[tuple[str, float, str], ...]:
     spec = getattr(evaluator, "headline", None) or {}
     chosen: list[tuple[str, float, str]] = []
     for pattern, meaning in spec.items():

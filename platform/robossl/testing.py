@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from omegaconf import DictConfig
 
-__all__ = ["compose_config"]
+__all__ = ["compose_config", "record_figures"]
 
 
 def compose_config(*overrides: str, hydra_config: bool = False) -> DictConfig:
@@ -32,3 +32,22 @@ def compose_config(*overrides: str, hydra_config: bool = False) -> DictConfig:
             return compose("config", overrides=list(overrides), return_hydra_config=hydra_config)
     finally:
         GlobalHydra.instance().clear()
+
+
+def record_figures(output_dir: str, *overrides: str) -> list:
+    """Run ``robossl <overrides>`` in this process and check every figure its evaluators save.
+
+    The run is the real one (composed config, :func:`robossl.runner.run`, the real
+    evaluators on the real simulator and model); each figure is checked by
+    :func:`robossl.figures.check_figure` on its matplotlib objects before it is saved.
+    Returns the :class:`~robossl.figures.FigureRecord` of every saved figure. A chapter's
+    figure test runs its evaluators on a tiny run this way and asserts per evaluator that
+    it saved a figure and that none lacks anything.
+    """
+    from robossl import figures
+    from robossl.runner import run
+
+    cfg = compose_config(*overrides, f"paths.output_dir={output_dir}")
+    with figures.recording() as records:
+        run(cfg)
+    return records

@@ -27,11 +27,16 @@ def events(run_dir: Path) -> EventAccumulator:
 
 
 @pytest.fixture(scope="module")
-def trained(plugin_site, tmp_path_factory) -> Path:
+def trained_output(plugin_site, tmp_path_factory) -> str:
     cwd = tmp_path_factory.mktemp("run")
     result = robossl(QUICK, cwd, plugin_site)
     assert result.returncode == 0, result.stderr[-3000:]
-    return run_dir_of(result.stdout + result.stderr)
+    return result.stdout + result.stderr
+
+
+@pytest.fixture(scope="module")
+def trained(trained_output) -> Path:
+    return run_dir_of(trained_output)
 
 
 def test_run_dir_holds_the_documented_files(trained):
@@ -57,10 +62,12 @@ def test_tensorboard_has_curves_one_table_per_evaluator_figures_and_hparams(trai
     acc = events(trained)
     tags = acc.Tags()
     metrics = json.loads((trained / "metrics.json").read_text())
-    # training curves, plus the optimized metric (for the hparams view); no single-point
-    # chart per evaluator metric: those are in the evaluator's text table
-    assert {"train/loss", "val/loss", "eval/coretest_mse/mse"} <= set(tags["scalars"])
-    assert "eval/coretest_mse/r2" not in tags["scalars"]
+    # training curves and the evaluator's headline metrics (comparable across a sweep's runs);
+    # Lightning's epoch counter is no chart; every metric is in the evaluator's text table
+    assert {"train/loss", "val/loss", "eval/coretest_mse/mse", "eval/coretest_mse/r2"} <= set(
+        tags["scalars"]
+    )
+    assert "epoch" not in tags["scalars"]
     (table,) = acc.Tensors("eval/coretest_mse/text_summary")
     text = table.tensor_proto.string_val[0].decode()
     assert "| r2 |" in text and "| mse |" in text
@@ -70,10 +77,25 @@ def test_tensorboard_has_curves_one_table_per_evaluator_figures_and_hparams(trai
     )
     from tensorboard.plugins.hparams import plugin_data_pb2
 
-    content = acc.PluginTagToContent("hparams")["_hparams_/experiment"]
-    experiment = plugin_data_pb2.HParamsPluginData.FromString(content).experiment
-    assert {"eval/coretest_mse/mse", "val/loss"} <= {m.name.tag for m in experiment.metric_infos}
-    assert "model/hidden" in {h.name for h in experiment.hparam_infos}
+    # a session without an experiment summary: TensorBoard builds the columns from every run
+    # in the folder (one chapter's would otherwise be imposed on all), differing keys first
+    content = acc.PluginTagToContent("hparams")
+    assert "_hparams_/experiment" not in content
+    start = plugin_data_pb2.HParamsPluginData.FromString(
+        content["_hparams_/session_start_info"]
+    ).session_start_info
+    # the command line's keys, not every default or null of the config
+    assert set(start.hparams) == {"experiment", "trainer/max_epochs", "dataset/num_samples", "seed"}
+    assert start.hparams["experiment"].string_value == "coretest/quick"
+
+
+def test_the_run_ends_with_what_it_found(trained_output):
+    assert "What the run found:" in trained_output
+    assert "coretest_mse: Test-set error of the regressor" in trained_output
+    assert "mean squared error on the test split" in trained_output
+    results = (run_dir_of(trained_output) / "results.md").read_text()
+    assert "## coretest_mse" in results and "| headline metric | value | meaning |" in results
+    assert "## Training" in results
 
 
 def test_evaluating_a_checkpoint_without_training(trained, plugin_site, tmp_path):

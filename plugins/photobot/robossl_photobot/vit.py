@@ -231,7 +231,10 @@ _OFFICIAL = [
     (r"^norm\.", "norm."),
 ]
 #: where a run sets the weights file: the adjustment evaluators' study, or the correspondences'
-_WEIGHTS_KEY = "`evaluators.<ransac|keypoints|view_match>.study.dino_weights` (or `dino_weights` of photobot_correspondences)"
+_WEIGHTS_KEY = (
+    "`evaluators.<ransac|keypoints|view_match>.study.dino_weights` (or `dino_weights` of "
+    "photobot_correspondences)"
+)
 _WEIGHTS_HELP = (
     f"Set {_WEIGHTS_KEY} to the official DINO ViT-S/8 backbone file "
     "`dino_deitsmall8_pretrain.pth`, downloaded on a machine with internet access from "
@@ -268,8 +271,9 @@ def load_dino_weights(model: VisionTransformer, path: str | Path) -> VisionTrans
     """Load the official DINO ViT-S/8 weights from a local file into ``model`` (in place).
 
     Raises:
-        ConfigError: naming ``dino_weights`` and the keys that set it when the file is missing, is not a
-            state dict, or does not fit the model (missing, unexpected or mis-shaped keys).
+        ConfigError: naming ``dino_weights`` and the keys that set it when the file is
+            missing, is not a state dict, or does not fit the model (missing, unexpected or
+            mis-shaped keys).
     """
     path = Path(path).expanduser()
     what = f"`dino_weights={path}`"

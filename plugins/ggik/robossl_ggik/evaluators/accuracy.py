@@ -14,9 +14,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
-from matplotlib.figure import Figure
 
-from robossl.evaluation import Needs, generator, save_figure, write_table
+from robossl import figures
+from robossl.evaluation import Needs, generator, save_figure, track, write_table
 from robossl.validation import NonNegativeFloat, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
@@ -63,7 +63,7 @@ def evaluate_robots(
     rows, metrics, boxes = [], {}, {}
     pooled: dict[str, list[list[torch.Tensor]]] = {"ggik": [[], []], "random": [[], []]}
     sample_label = f"{keep} of {num_samples}"
-    for robot in robots:
+    for robot in track(ctx, robots, "robots"):
         goals, where = test_goals(ctx, robot, num_problems, source, gen)
         sol = solve(
             robot, goals, num_samples, keep, model=ctx.model, generator=gen, max_graphs=max_graphs
@@ -107,12 +107,12 @@ def _blank(extra: dict[str, dict] | None) -> dict:
 
 def box_plot(ctx, boxes: dict[str, torch.Tensor], name: str, title: str) -> None:
     """Per-problem mean position errors per robot and its random baseline (Fig 4.3 layout)."""
-    fig = Figure(figsize=(1.2 + 1.1 * len(boxes), 3.2))
-    ax = fig.subplots()
+    fig, axes = figures.new_figure(1, 1, panel=(1.6 + 1.1 * len(boxes), 3.2))
+    ax = axes[0, 0]
     ax.boxplot([b.numpy() for b in boxes.values()], showfliers=False)
     ax.set_xticks(range(1, len(boxes) + 1), list(boxes), rotation=20)
-    ax.set_ylabel("per-problem mean position error [mm]")
-    ax.set_title(title, fontsize=9)
+    ax.set(xlabel="robot (sampler)", ylabel="per-problem mean position error [mm]")
+    figures.fit_title(ax, f"{title} (boxes: quartiles, whiskers 1.5 IQR)")
     save_figure(ctx, fig, name)
 
 
@@ -132,6 +132,16 @@ class Accuracy:
     """
 
     needs = Needs(model=GGIK)
+    caption = (
+        "Position and rotation errors of GGIK's kept IK samples per goal, beside the same "
+        "selection from uniformly random configurations (Tables 4.1, 4.2)."
+    )
+    headline = {
+        "success_rate": "goals whose best sample is within 1 mm and 1 deg, fraction",
+        "pos_err_mm_mean": "mean position error of the kept samples [mm]",
+        "rot_err_deg_mean": "mean rotation error of the kept samples [deg]",
+        "random/pos_err_mm_mean": "baseline: random configurations [mm]",
+    }
 
     def __init__(
         self,

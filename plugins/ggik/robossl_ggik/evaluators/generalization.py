@@ -40,6 +40,15 @@ class Generalization:
         max_graphs: graphs per decoder pass.
     """
 
+    caption = (
+        "GGIK on robots it was or was not trained on, beside random configurations "
+        "(Table 4.3): whether the model generalises across kinematic structures."
+    )
+    headline = {
+        "success_rate": "goals solved to 1 mm and 1 deg by the best sample, fraction",
+        "pos_err_mm_mean": "mean position error of the kept samples [mm]",
+        "random/pos_err_mm_mean": "baseline: random configurations [mm]",
+    }
     needs = Needs(model=GGIK)
 
     def __init__(

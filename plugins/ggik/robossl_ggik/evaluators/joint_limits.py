@@ -70,6 +70,15 @@ class JointLimits:
         max_graphs: graphs per decoder pass.
     """
 
+    caption = (
+        "Share of GGIK's samples inside the joint limits the model never sees, beside uniform "
+        "random angles (Fig. 4.8)."
+    )
+    headline = {
+        "within_limits_rate": "samples with every joint inside its limits, fraction",
+        "uniform_within_rate": "baseline: uniform random angles in [-pi, pi), fraction",
+        "max_violation_rad": "largest excursion past a limit [rad]",
+    }
     needs = Needs(model=GGIK)
 
     def __init__(

@@ -72,6 +72,11 @@ class Multimodality:
         max_graphs: graphs per decoder pass.
     """
 
+    caption = (
+        "How many distinct IK solutions GGIK's samples for one goal form (DBSCAN clusters "
+        "on the joint torus, Figs. 4.4-4.6)."
+    )
+    headline = {"eps_*/clusters_mean": "mean clusters per goal at that DBSCAN radius"}
     needs = Needs(model=GGIK)
 
     def __init__(

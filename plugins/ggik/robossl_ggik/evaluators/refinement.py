@@ -18,7 +18,8 @@ from collections.abc import Sequence
 
 import torch
 
-from robossl.evaluation import Needs, generator, write_table
+from robossl import figures
+from robossl.evaluation import Needs, generator, progress, save_figure, write_table
 from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
 from robossl_ggik.arguments import Source
 from robossl_ggik.evaluators.problems import named_robots, resolve_robots, test_goals
@@ -53,6 +54,17 @@ class Refinement:
     """
 
     needs = Needs(model=GGIK)
+    caption = (
+        "The local solver seeded by GGIK's samples against the same solver from random "
+        "seeds, and GGIK alone, on the same goals (Table 4.4)."
+    )
+    headline = {
+        "local_ggik/success_rate": "goals solved to 1 mm / 1 deg, solver from GGIK seeds",
+        "local_random/success_rate": "the same from random seeds (baseline)",
+        "ggik/success_rate": "GGIK's samples alone",
+        "local_ggik/ms_per_solution_mean": "time per solution, GGIK seeds [ms]",
+        "local_random/ms_per_solution_mean": "time per solution, random seeds [ms]",
+    }
 
     def __init__(
         self,
@@ -97,19 +109,20 @@ class Refinement:
         pooled = {m: ([], [], []) for m in METHODS}
         rows = []
         robots = resolve_robots(ctx, self.robots)
-        for robot in robots:
-            goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)
-            mine = {m: ([], [], []) for m in METHODS}
-            for i in range(0, goals.shape[0], step):
-                for m, (pos, rot, ms) in self._chunk(
-                    model, robot, goals[i : i + step], gen, device
-                ).items():
-                    for acc in (mine[m], pooled[m]):
-                        acc[0].append(pos)
-                        acc[1].append(rot)
-                        acc[2].append(ms)
-            if len(robots) > 1:
-                rows += [self._row(f"{robot.name}: {m}", *mine[m]) for m in METHODS]
+        with progress(ctx, len(robots) * self.num_problems, "goals") as advance:
+            for robot in robots:
+                goals, _ = test_goals(ctx, robot, self.num_problems, self.problems, gen)
+                mine = {m: ([], [], []) for m in METHODS}
+                for i in range(0, goals.shape[0], step):
+                    chunk = goals[i : i + step]
+                    for m, (pos, rot, ms) in self._chunk(model, robot, chunk, gen, device).items():
+                        for acc in (mine[m], pooled[m]):
+                            acc[0].append(pos)
+                            acc[1].append(rot)
+                            acc[2].append(ms)
+                    advance(chunk.shape[0])
+                if len(robots) > 1:
+                    rows += [self._row(f"{robot.name}: {m}", *mine[m]) for m in METHODS]
         total = [self._row(m, *pooled[m]) for m in METHODS]
         rows += [dict(r, method=f"all: {r['method']}") for r in total] if len(robots) > 1 else total
         title = (
@@ -120,6 +133,7 @@ class Refinement:
         )
         shown = [{k: v for k, v in r.items() if k != "_stats"} for r in rows]
         write_table(shown, ctx.output_dir, "refinement", title=title, float_format=".3f")
+        self._plot(ctx, pooled, total)
         metrics = {}
         for r, m in zip(total, METHODS, strict=True):
             name = m.replace("+", "_")
@@ -127,6 +141,28 @@ class Refinement:
             metrics[f"{name}/ms_per_solution_mean"] = r["ms_per_solution_mean"]
             metrics[f"{name}/ms_per_solution_std"] = r["ms_per_solution_std"]
         return metrics
+
+    def _plot(self, ctx, pooled: dict, total: list[dict]) -> None:
+        """Per method: the best solution's position error per goal (log scale; the success
+        threshold dashed) and the time per solution."""
+        fig, axes = figures.new_figure(1, 2, panel=(3.8, 3.2))
+        best = [
+            torch.cat(pooled[m][0]).min(1).values.clamp_min(1e-7).numpy() * 1000 for m in METHODS
+        ]
+        left, right = axes[0]
+        left.boxplot(best, showfliers=True, flierprops={"markersize": 2})
+        left.set_xticks(range(1, len(METHODS) + 1), METHODS)
+        left.set_yscale("log")
+        left.axhline(self.tol[0], color="k", ls="--", lw=0.8, label=f"success: {self.tol[0]:g} mm")
+        left.set(xlabel="method", ylabel="best solution's position error [mm]")
+        left.legend(fontsize=7, frameon=False)
+        ms = [r["ms_per_solution_mean"] for r in total]
+        err = [r["ms_per_solution_std"] for r in total]
+        right.bar(METHODS, ms, yerr=err, capsize=3, color=figures.colors(len(METHODS)))
+        right.set(xlabel="method", ylabel="time per solution [ms]")
+        goals = int(sum(r["problems"] for r in total) / len(total))
+        fig.suptitle(f"{self.keep} solutions per goal, {goals} goals", fontsize=9)
+        save_figure(ctx, fig, "refinement")
 
     def _row(self, label: str, pos: list, rot: list, ms: list) -> dict:
         stats = accuracy_stats(torch.cat(pos), torch.cat(rot), *self.tol)

@@ -16,7 +16,7 @@ import time
 import torch
 from matplotlib.figure import Figure
 
-from robossl.evaluation import Needs, generator, save_figure, write_table
+from robossl.evaluation import Needs, generator, save_figure, track, write_table
 from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_ggik.arguments import DOFs, PositiveInts
 from robossl_ggik.model import GGIK
@@ -56,6 +56,8 @@ class Timing:
         max_graphs: graphs per decoder pass (larger N runs in several passes).
     """
 
+    caption = "Wall time of Algorithm 1 for one goal by samples and robot size (Fig. 4.7)."
+    headline = {"n*/ms_mean": "mean time per goal at that many samples [ms]"}
     needs = Needs(model=GGIK)
 
     def __init__(
@@ -75,7 +77,7 @@ class Timing:
         device = next(model.parameters()).device
         gen = generator(ctx)
         rows, metrics = [], {}
-        for dof in self.dofs:
+        for dof in track(ctx, self.dofs, "robots"):
             robot = robots_mod.random(dof, gen)
             goal = robot.fk(robot.sample(1, gen))
             for n in self.samples:

@@ -18,7 +18,7 @@ from typing import Annotated, Literal
 import numpy as np
 from annotated_types import Gt
 
-from robossl.evaluation import EvalContext, Needs, rng, write_table
+from robossl.evaluation import EvalContext, Needs, rng, track, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.correspondences import correct_share
 from robossl_photobot.evaluators.pairs import (
@@ -44,6 +44,11 @@ class CorrespondenceQuality:
     """
 
     needs = Needs()
+    caption = (
+        "Share of each matcher's correspondences within tolerance of the truth, on same- and "
+        "cross-scene pairs (the oracle is a stand-in that scores 1 by construction)."
+    )
+    headline = {"*/*": "correct share of the correspondences, fraction"}
 
     def __init__(
         self,
@@ -78,7 +83,7 @@ class CorrespondenceQuality:
             for name in self.matchers:
                 shares, scored, correct, seconds = [], 0, 0, []
                 matcher = feature_matcher(name, self.dino_weights, self.image_size, seed)
-                for pair in pairs:
+                for pair in track(ctx, pairs, f"pairs ({kind}, {name})"):
                     pair.restart()
                     view = pair.task.view(pair.physics)
                     padded = pad_reference(pair.reference.rgb, *view.rgb.shape[:2])

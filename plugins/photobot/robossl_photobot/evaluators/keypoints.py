@@ -29,6 +29,11 @@ class KeypointCount:
     """
 
     needs = Needs()
+    caption = "Keypoint error per adjustment step by number of correspondences k (Fig. 6.9)."
+    headline = {
+        "initial_px": "keypoint error before adjusting [px]",
+        "final_px/*": "keypoint error after the last step, per k [px]",
+    }
 
     def __init__(
         self,

@@ -156,20 +156,23 @@ class PairStudy:
         Pairs come from the ``pairs`` stream and the runs' seeds from the ``repeats``
         stream, so an evaluator's curves depend on the run seed and its key alone.
         """
-        from robossl.evaluation import rng
+        from robossl.evaluation import progress, rng
         from robossl_photobot.evaluators.steps import error_curves  # steps imports this module
 
         pairs = self.pairs(ctx)
         seeds = rng(ctx, "repeats").integers(2**20, size=repeats)  # x 1000 + step < 2^31
-        curves, examples = error_curves(
-            pairs,
-            settings,
-            self.feature_matcher(int(seeds[0])),
-            repeats=repeats,
-            steps=steps,
-            outlier_rate=self.outlier_rate,
-            seeds=seeds,
-        )
+        total = len(settings) * len(pairs) * repeats
+        with progress(ctx, total, "runs") as advance:
+            curves, examples = error_curves(
+                pairs,
+                settings,
+                self.feature_matcher(int(seeds[0])),
+                repeats=repeats,
+                steps=steps,
+                outlier_rate=self.outlier_rate,
+                seeds=seeds,
+                advance=advance,
+            )
         return pairs, curves, examples
 
     def feature_matcher(self, seed: int) -> Matcher | None:

@@ -38,6 +38,14 @@ class RobustEstimators:
     """
 
     needs = Needs()
+    caption = (
+        "Keypoint error per adjustment step for each robust estimator (Fig. 6.8), from the "
+        "same pairs and seeds."
+    )
+    headline = {
+        "initial_px": "keypoint error before adjusting [px]",
+        "final_px/*": "keypoint error after the last step, per estimator [px]",
+    }
 
     def __init__(
         self,

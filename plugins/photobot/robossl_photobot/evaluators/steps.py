@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +32,7 @@ def error_curves(
     steps: int,
     outlier_rate: float,
     seeds: np.ndarray,
+    advance: Callable[[int], None] = lambda n: None,
 ) -> tuple[dict[str, np.ndarray], dict[str, Adjustment]]:
     """Errors ``(pairs * repeats, steps + 1)`` per setting, and each setting's first run.
 
@@ -54,6 +55,7 @@ def error_curves(
                 )
                 examples.setdefault(setting.label, adjustment)
                 runs.append(_padded(adjustment.errors_px, steps + 1))
+                advance(1)
         curves[setting.label] = np.array(runs)
     return curves, examples
 

@@ -166,6 +166,15 @@ class SuggestionRecall:
     """
 
     needs = Needs()
+    caption = (
+        "Recall of reference suggestion on leave-one-out queries of a generated gallery: "
+        "embedding alone, with re-ranking, and random photos (chance)."
+    )
+    headline = {
+        "recall_at_*/embedding": "right photo among the suggestions, embedding alone",
+        "recall_at_*/offline_rerank": "the same after the offline re-ranker",
+        "recall_at_*/chance": "baseline: random photos",
+    }
 
     def __init__(
         self,

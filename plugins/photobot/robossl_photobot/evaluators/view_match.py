@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 from annotated_types import Gt
 
-from robossl.evaluation import EvalContext, Needs, rng, save_figure, write_table
+from robossl.evaluation import EvalContext, Needs, rng, save_figure, track, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.camera import pose_error
 from robossl_photobot.evaluators.figures import adjustment_figure
@@ -60,6 +60,16 @@ class ViewMatch:
     """
 
     needs = Needs()
+    caption = (
+        "Camera pose, layout and keypoint error of the final photo against the initial view "
+        "of reference suggestion only (our stand-in for Fig. 6.6b's study)."
+    )
+    headline = {
+        "final/keypoint_error_px": "keypoint error of the final photo [px]",
+        "initial/keypoint_error_px": "baseline: the initial view [px]",
+        "final/layout_iou": "layout IoU of the final photo with the reference",
+        "initial/layout_iou": "baseline: the initial view",
+    }
 
     def __init__(
         self,
@@ -81,7 +91,7 @@ class ViewMatch:
         seed = int(rng(ctx, "runs").integers(2**20))  # x 1000 + step < 2^31
         matcher = self.study.feature_matcher(seed)
         rows = []
-        for i, pair in enumerate(pairs):
+        for i, pair in enumerate(track(ctx, pairs, "pairs")):
             adjustment = run_adjustment(
                 pair,
                 matcher,

@@ -13,7 +13,15 @@ from __future__ import annotations
 
 from matplotlib.figure import Figure
 
-from robossl.evaluation import EvalContext, Needs, RunParts, rng, save_figure, write_table
+from robossl.evaluation import (
+    EvalContext,
+    Needs,
+    RunParts,
+    rng,
+    save_figure,
+    track,
+    write_table,
+)
 from robossl.sim import episode_seed
 from robossl.validation import NonNegativeFloat, PositiveInt
 from robossl_pvp.collection import CAUSES, CollectionConfig, Collector
@@ -79,6 +87,14 @@ class CollectionAblation:
     """
 
     needs = Needs(simulator=True)
+    caption = (
+        "PvP collection failures by cause in the four CCG x tactile-regrasp settings, on "
+        "the same seeds (Fig. 5.7)."
+    )
+    headline = {
+        "*/failures": "episodes of that setting that needed an intervention",
+        "*/episodes_per_intervention": "episodes per intervention (higher is better)",
+    }
 
     def __init__(
         self,
@@ -104,7 +120,8 @@ class CollectionAblation:
                 target=self.target, ccg=ccg, tactile_regrasp=tr, **self.grasp_noise
             )
             collector = Collector(ctx.simulator(), config)
-            causes = [collector.collect_episode(seed).cause for seed in seeds]
+            episodes = track(ctx, seeds, f"episodes ({name})")
+            causes = [collector.collect_episode(seed).cause for seed in episodes]
             row = ablation_row(name, ccg, tr, causes)
             rows.append(row)
             metrics[f"{name}/failures"] = row["failures"]

@@ -17,7 +17,15 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from robossl.errors import ConfigError
-from robossl.evaluation import EvalContext, Needs, RunParts, rng, save_figure, write_table
+from robossl.evaluation import (
+    EvalContext,
+    Needs,
+    RunParts,
+    progress,
+    rng,
+    save_figure,
+    write_table,
+)
 from robossl.sim import SimulatorSpec, episode_seed
 from robossl.validation import PositiveInt
 from robossl_pvp.collection import CollectionConfig, Collector
@@ -64,6 +72,12 @@ class Placing:
     """
 
     needs = Needs(model=BCPolicy, simulator=True)
+    caption = "Placing by the trained BC policy from grasped clearance poses (Table 5.1)."
+    headline = {
+        "success_rate": "rollouts that placed the plate in the rack, fraction",
+        "successes": "placed rollouts",
+        "rollouts": "rollouts run",
+    }
 
     def __init__(
         self,
@@ -83,7 +97,8 @@ class Placing:
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         """Write ``placing.csv/.md`` and frame strips of a success and a failure."""
         collector = Collector(ctx.simulator(), CollectionConfig(target=self.target))
-        rows, strips, pick_failures = self.rollouts(ctx.model, collector, rng(ctx))
+        with progress(ctx, self.num_rollouts, "rollouts") as advance:
+            rows, strips, pick_failures = self.rollouts(ctx.model, collector, rng(ctx), advance)
         write_table(rows, ctx.output_dir, "placing", title=self._title(rows), float_format=".3g")
         for success, frames in strips.items():
             name = "success" if success else "failure"
@@ -98,7 +113,7 @@ class Placing:
         }
 
     def rollouts(
-        self, model, collector: Collector, generator: np.random.Generator
+        self, model, collector: Collector, generator: np.random.Generator, advance=None
     ) -> tuple[list[dict], dict[bool, list], int]:
         """``num_rollouts`` rollouts of ``model`` from picks seeded by ``generator``.
 
@@ -124,6 +139,8 @@ class Placing:
             row, frames = self._rollout(model, collector, picked.target)
             rows.append({"rollout": len(rows), "seed": seed, **row})
             strips.setdefault(row["success"], frames)
+            if advance is not None:
+                advance(1)
         if not rows:
             raise ConfigError(
                 f"pvp.placing: no pick of {self.target!r} succeeded in {pick_failures} tries "

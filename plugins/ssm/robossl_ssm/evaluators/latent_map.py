@@ -17,15 +17,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from robossl.errors import ConfigError  # noqa: E402
-from robossl.evaluation import Needs, generator, rng, save_figure, write_table  # noqa: E402
+from robossl.evaluation import Needs, generator, rng, save_figure, track, write_table  # noqa: E402
 from robossl.validation import NonNegativeInt, PositiveInt, Probability  # noqa: E402
 from robossl_ssm.corruptions import corrupt  # noqa: E402
 from robossl_ssm.dataset import EpisodeDataModule  # noqa: E402
@@ -83,6 +79,14 @@ class LatentMap:
     """
 
     needs = Needs(model=LatentSSM, datamodule=EpisodeDataModule)
+    caption = (
+        "How much of the true state a linear probe reads from the latents, inferred from "
+        "frames and predicted ahead, clean and occluded (Figs. 3.6, 3.13)."
+    )
+    headline = {
+        "inferred/r2/*": "R^2 of a linear probe of the inferred latents (1 = all of it)",
+        "predicted/*clean/r2/*": "the same for latents predicted from clean frames",
+    }
 
     def __init__(
         self,
@@ -110,7 +114,8 @@ class LatentMap:
         names = list(ctx.datamodule.state_names)
         inferred, states, predicted = [], [], {}
         gen = generator(ctx)
-        for batch in ctx.datamodule.test_batches(self.max_batches, ctx.device):
+        batches = ctx.datamodule.test_batches(self.max_batches, ctx.device)
+        for batch in track(ctx, batches, "batches", total=self.max_batches):
             N, T = batch["image"].shape[:2]
             names = names or [f"state{i}" for i in range(batch["state"].shape[-1])]
             inferred.append(model.latents(batch).reshape(N * T, -1).cpu())
@@ -152,10 +157,14 @@ class LatentMap:
             yield "occluded", occluded, None
 
     def _draw(self, ctx, title: str, panels: dict, names: list[str], angles: set[int]) -> None:
-        """One row per state column, one column per panel (3-D scatter when n = 3)."""
+        """One row per state column, one column per panel (3-D scatter when n = 3), each
+        point a latent coloured by the true state (an angle on a cyclic map, in rad)."""
+        from matplotlib.figure import Figure
+
         cols, rows = len(panels), max(1, len(names))
         three_d = next(iter(panels.values()))[0].shape[1] == 3
-        fig = plt.figure(figsize=(4.2 * cols, 3.6 * rows))
+        axis = "latent" if next(iter(panels.values()))[0].shape[1] <= 3 else "PC"
+        fig = Figure(figsize=(4.4 * cols, 3.6 * rows), layout="constrained")
         points = rng(ctx, f"draw/{title}")
         for c, (label, (z, s)) in enumerate(panels.items()):
             idx = points.permutation(len(z))[: self.max_points]
@@ -171,9 +180,14 @@ class LatentMap:
                     s=3,
                     cmap="hsv" if r in angles else "viridis",
                 )
-                ax.set_title(f"{label}: {name}", fontsize=8)
-                fig.colorbar(sc, ax=ax, shrink=0.6)
-        fig.tight_layout()
+                ax.set_xlabel(f"{axis} 1")
+                ax.set_ylabel(f"{axis} 2")
+                if three_d:
+                    ax.set_zlabel(f"{axis} 3")
+                ax.set_title(f"{label}: latents coloured by {name}", fontsize=8)
+                if color is not None:
+                    bar = fig.colorbar(sc, ax=ax, shrink=0.6)
+                    bar.set_label(f"true {name}" + (" [rad]" if r in angles else ""))
         save_figure(ctx, fig, title, dpi=90)
 
 

@@ -52,19 +52,17 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Annotated
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from annotated_types import MinLen  # noqa: E402
 
+from robossl import figures
 from robossl.errors import ConfigError  # noqa: E402
 from robossl.evaluation import (  # noqa: E402
     Needs,
     generator,
     model_state,
+    progress,
     rng,
     save_figure,
     write_table,
@@ -239,32 +237,35 @@ class MPCTracking:
         )
         goal_image, q_goal = self._goal(env)
         rows, traces = [], {}
-        for label, flag in self.weightings:
-            goal_z = self._goal_latent(model, goal_image, flag)
-            for trial in range(self.trials):
-                for protocol in self.protocols:
-                    for rep in range(self.repeats):
-                        # one stream per episode, shared by the weightings: identical occlusions
-                        stream = f"trial{trial}/{protocol.name}/repeat{rep}"
-                        occluded = protocol.occluded(self.steps, rng(ctx, stream))
-                        boxes = generator(ctx, stream)
-                        cost, trace, diag = self._episode(
-                            ctx, model, new_mpc(), goal_z, q_goal, trial, occluded, flag, boxes
-                        )
-                        rows.append(
-                            {
-                                "weighting": label,
-                                "setting": protocol.name,
-                                "trial": trial,
-                                "count": protocol.count,
-                                "duration": protocol.duration,
-                                "repeat": rep,
-                                "cost": cost,
-                                **diag,
-                            }
-                        )
-                        if rep == 0:
-                            traces[(label, protocol.name, trial)] = (trace, sorted(occluded))
+        total = len(self.weightings) * self.trials * len(self.protocols) * self.repeats
+        with progress(ctx, total, "episodes") as advance:
+            for label, flag in self.weightings:
+                goal_z = self._goal_latent(model, goal_image, flag)
+                for trial in range(self.trials):
+                    for protocol in self.protocols:
+                        for rep in range(self.repeats):
+                            # one stream per episode, shared by the weightings: identical occlusions
+                            stream = f"trial{trial}/{protocol.name}/repeat{rep}"
+                            occluded = protocol.occluded(self.steps, rng(ctx, stream))
+                            boxes = generator(ctx, stream)
+                            cost, trace, diag = self._episode(
+                                ctx, model, new_mpc(), goal_z, q_goal, trial, occluded, flag, boxes
+                            )
+                            rows.append(
+                                {
+                                    "weighting": label,
+                                    "setting": protocol.name,
+                                    "trial": trial,
+                                    "count": protocol.count,
+                                    "duration": protocol.duration,
+                                    "repeat": rep,
+                                    "cost": cost,
+                                    **diag,
+                                }
+                            )
+                            if rep == 0:
+                                traces[(label, protocol.name, trial)] = (trace, sorted(occluded))
+                            advance(1)
         m = model.action_dim
         zero = [self._zero_control_cost(ctx, q_goal, trial, m) for trial in range(self.trials)]
         return self._report(ctx, rows, traces, q_goal, zero)
@@ -473,9 +474,11 @@ class MPCTracking:
 
     def _plot_costs(self, ctx, summary) -> None:
         names = [p.name for p in self.protocols]
-        fig, ax = plt.subplots(figsize=(1.3 * len(names) + 2, 3.2))
+        fig, axes = figures.new_figure(1, 1, panel=(1.3 * len(names) + 2.4, 3.2))
+        ax = axes[0, 0]
         width = 0.8 / len(self.weightings)
-        for i, (label, _) in enumerate(self.weightings):
+        palette = figures.colors(len(self.weightings))
+        for i, ((label, _), color) in enumerate(zip(self.weightings, palette, strict=True)):
             rows = {r["setting"]: r for r in summary if r["weighting"] == label}
             x = np.arange(len(names)) + i * width
             ax.bar(
@@ -485,55 +488,67 @@ class MPCTracking:
                 label=label,
                 yerr=[rows[n]["std"] for n in names],
                 capsize=3,
+                color=color,
             )
         zero = [r["mean"] for r in summary if r["weighting"] == "zero_control"]
         if zero:
-            ax.axhline(zero[0], color="k", ls=":", lw=1, label="u = 0 throughout")
+            ax.axhline(zero[0], color="k", ls=":", lw=1, label="u = 0 throughout (baseline)")
         ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2, names)
-        ax.set_ylabel("tracking cost")
-        ax.legend(fontsize=7)
-        fig.tight_layout()
+        ax.set(xlabel="obstruction setting", ylabel="tracking cost (sum over steps)")
+        figures.legend(ax, title="weighting")
         save_figure(ctx, fig, "costs", dpi=100)
 
     def _plot_traces(self, ctx, traces, q_goal) -> None:
-        """Joint trajectories of trial 0 in the last Fig. 3.10 setting, one panel per joint."""
+        """Joint trajectories of trial 0 in the last Fig. 3.10 setting, one panel per joint;
+        grey: the obstructed steps."""
         joints = len(q_goal)
-        fig, axes = plt.subplots(joints, 1, figsize=(6, 2.4 * joints + 0.6), squeeze=False)
+        fig, axes = figures.new_figure(joints, 1, panel=(6.0, 2.4), sharex=True)
         fixed = [p.name for p in self.protocols if p.pattern is None]
         last = fixed[-1] if fixed else self.protocols[-1].name
+        palette = dict(
+            zip([w for w, _ in self.weightings], figures.colors(len(self.weightings)), strict=True)
+        )
         for j, ax in enumerate(axes[:, 0]):
             for (label, name, trial), (trace, occ) in traces.items():
                 if name == last and trial == 0:
-                    ax.plot(trace[:, j], label=label)
+                    ax.plot(trace[:, j], label=label, color=palette[label])
                     if label == self.weightings[0][0]:
                         for k in occ:
                             ax.axvspan(k - 0.5, k + 0.5, color="grey", alpha=0.15)
             ax.axhline(q_goal[j], color="k", ls="--", lw=0.8, label="goal")
-            ax.set_ylabel(f"joint {self.joints[j]} angle")
-        axes[-1, 0].set_xlabel("step")
-        axes[0, 0].legend(fontsize=7)
-        fig.tight_layout()
+            ax.set_ylabel(f"joint {self.joints[j]} angle [rad]")
+            figures.integer_axis(ax, "x")
+            figures.mark_identical(ax)
+        axes[-1, 0].set_xlabel("control step")
+        axes[0, 0].set_title(f"{last}, trial 0 (grey: obstructed frames)")
+        figures.figure_legend(fig, axes[0, 0], title="weighting")
         save_figure(ctx, fig, "trajectory", dpi=100)
 
     def _plot_joint_space(self, ctx, traces, q_goal, name: str) -> None:
         """Fig. 3.11: joint-space trajectories of the first four trials under the alternating
         protocol, with and without the weighting; the goal is the black cross."""
         trials = min(self.trials, 4)
-        fig, axes = plt.subplots(1, trials, figsize=(3 * trials, 3.2), squeeze=False)
+        fig, axes = figures.new_figure(1, trials, panel=(3.2, 3.2))
+        palette = figures.colors(len(self.weightings))
+        two_joints = len(q_goal) > 1
         for trial, ax in enumerate(axes[0]):
-            for label, _ in self.weightings:
+            for (label, _), color in zip(self.weightings, palette, strict=True):
                 trace, occ = traces[(label, name, trial)]
-                xy = trace[:, :2] if trace.shape[1] > 1 else np.c_[np.arange(len(trace)), trace]
-                (line,) = ax.plot(xy[:, 0], xy[:, 1], ".-", ms=3, lw=1, label=label)
-                ax.plot(xy[occ, 0], xy[occ, 1], "x", color=line.get_color(), ms=4)
-            if len(q_goal) > 1:
-                ax.plot(q_goal[0], q_goal[1], "k+", ms=12, mew=2)
-                ax.set_xlabel(f"joint {self.joints[0]}")
-            ax.set_title(f"trial {trial}", fontsize=9)
-        axes[0, 0].set_ylabel(f"joint {self.joints[1]}" if len(q_goal) > 1 else "angle")
-        axes[0, 0].legend(fontsize=7)
+                xy = trace[:, :2] if two_joints else np.c_[np.arange(len(trace)), trace]
+                ax.plot(xy[:, 0], xy[:, 1], ".-", ms=3, lw=1, label=label, color=color)
+                ax.plot(xy[occ, 0], xy[occ, 1], "x", color=color, ms=4)
+            if two_joints:
+                ax.plot(q_goal[0], q_goal[1], "k+", ms=12, mew=2, label="goal")
+                ax.set_xlabel(f"joint {self.joints[0]} angle [rad]")
+                ax.set_ylabel(f"joint {self.joints[1]} angle [rad]")
+            else:
+                ax.axhline(q_goal[0], color="k", ls="--", lw=0.8, label="goal")
+                ax.set_xlabel("control step")
+                ax.set_ylabel(f"joint {self.joints[0]} angle [rad]")
+                figures.integer_axis(ax, "x")
+            ax.set_title(f"trial {trial}")
+        figures.figure_legend(fig, axes[0, 0], title="weighting")
         fig.suptitle(f"{name}: x = obstructed frame", fontsize=9)
-        fig.tight_layout()
         save_figure(ctx, fig, "alternating", dpi=100)
 
 

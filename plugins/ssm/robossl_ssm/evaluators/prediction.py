@@ -11,19 +11,18 @@ a model that knows the scene but not its motion.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Literal, NotRequired
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import torch  # noqa: E402
+import torch
+from matplotlib.figure import Figure
 from torchmetrics.functional.image import structural_similarity_index_measure  # noqa: E402
 from typing_extensions import TypedDict  # noqa: E402  (pydantic needs it before Python 3.12)
 
+from robossl import figures
 from robossl.errors import ConfigError  # noqa: E402
-from robossl.evaluation import Needs, generator, save_figure, write_table  # noqa: E402
+from robossl.evaluation import Needs, generator, save_figure, track, write_table  # noqa: E402
 from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt  # noqa: E402
 from robossl_ssm.corruptions import corrupt  # noqa: E402
 from robossl_ssm.dataset import EpisodeDataModule
@@ -77,6 +76,16 @@ class Prediction:
     """
 
     needs = Needs(model=LatentSSM, datamodule=EpisodeDataModule)
+    caption = (
+        "Image prediction from 4 conditioning frames, clean and corrupted, by horizon "
+        "(Fig. 3.5, Table 3.1), beside repeating the last clean frame."
+    )
+    headline = {
+        "clean/*psnr": "PSNR of clean-conditioned predictions [dB], higher is better",
+        "clean/*ssim": "SSIM of clean-conditioned predictions (1 = identical)",
+        "occlusion/*psnr": "PSNR with an occluded conditioning frame [dB]",
+        "last_frame/psnr": "baseline: the last clean frame repeated [dB]",
+    }
 
     def __init__(
         self,
@@ -98,7 +107,8 @@ class Prediction:
         weighted = "heteroscedastic" in model.weightings
         scores: dict[tuple[str, str], dict[str, list]] = {}
         strips, alphas = {}, {}
-        for b, batch in enumerate(ctx.datamodule.test_batches(self.max_batches, ctx.device)):
+        batches = ctx.datamodule.test_batches(self.max_batches, ctx.device)
+        for b, batch in enumerate(track(ctx, batches, "batches", total=self.max_batches)):
             for c, (name, spec) in enumerate(self.conditions.items()):
                 gen = generator(ctx, f"batch{b}/{name}")  # the same boxes for every weighting
                 cond = self._corrupt(batch["image"][:, : self.k], spec, gen)
@@ -117,7 +127,8 @@ class Prediction:
                     for k, v in m.items():
                         acc[k].append(v.cpu())
                     if b == 0:
-                        strips.setdefault(name, {"gt": (cond, target)})[label] = out.images
+                        clean = batch["image"][:, : self.k]
+                        strips.setdefault(name, {"gt": (cond, clean, target)})[label] = out.images
         if not scores:
             raise ConfigError("prediction: the held-out loader yielded no batches")
         metrics = self._report(ctx, scores, strips)
@@ -179,44 +190,68 @@ class Prediction:
         return metrics
 
     def _plot_steps(self, ctx, per_step) -> None:
-        fig, axes = plt.subplots(1, 3, figsize=(13, 3.5))
+        """SE, SSIM and PSNR by prediction step, one curve per condition and weighting."""
+        fig, axes = figures.new_figure(1, 3, panel=(3.4, 2.8))
         curves = sorted({(r["condition"], r["weighting"]) for r in per_step})
-        for cond, w in curves:
+        palette = figures.colors(len(curves))
+        labels = {"se": "SE (sum over pixels)", "ssim": "SSIM", "psnr": "PSNR [dB]"}
+        for (cond, w), color in zip(curves, palette, strict=True):
             rows = [r for r in per_step if (r["condition"], r["weighting"]) == (cond, w)]
-            for ax, m in zip(axes, ("se", "ssim", "psnr"), strict=True):
-                ax.plot([r["step"] for r in rows], [r[m] for r in rows], label=f"{cond} {w}")
-                ax.set_title(m.upper())
-                ax.set_xlabel("prediction step")
-        axes[0].legend(fontsize=7)
-        fig.tight_layout()
+            for ax, m in zip(axes[0], labels, strict=True):
+                ax.plot(
+                    [r["step"] for r in rows],
+                    [r[m] for r in rows],
+                    color=color,
+                    label=f"{cond}, {w}",
+                )
+        for ax, label in zip(axes[0], labels.values(), strict=True):
+            ax.set(xlabel="prediction step", ylabel=label)
+            figures.integer_axis(ax, "x")
+            figures.mark_identical(ax)
+        figures.figure_legend(fig, axes[0, 0], title="condition, weighting")
         save_figure(ctx, fig, "per_step", dpi=100)
 
     def _plot_strips(self, ctx, strips) -> None:
         for name, rows in strips.items():
-            cond, target = rows["gt"]
+            cond, clean, target = rows["gt"]
             preds = {k: v for k, v in rows.items() if k != "gt"}
             for i in range(min(self.num_strips, cond.shape[0])):
-                gt = torch.cat([cond[i], target[i]]).nan_to_num(0.0)
-                fig = _strip(gt, {k or "model": v[i] for k, v in preds.items()}, self.k)
+                seen = cond[i].nan_to_num(0.0)
+                truth = torch.cat([clean[i], target[i]])
+                fig = _strip(seen, truth, {k or "model": v[i] for k, v in preds.items()}, name)
                 save_figure(ctx, fig, f"strip_{name}_{i}", dpi=80)
 
 
-def _strip(gt: torch.Tensor, preds: dict[str, torch.Tensor], k: int):
-    """Rows: ground truth (conditioning frames as the model saw them), then each prediction."""
-    T = gt.shape[0]
-    fig, axes = plt.subplots(1 + len(preds), T, figsize=(0.8 * T, 0.9 * (1 + len(preds))))
-    axes = axes.reshape(1 + len(preds), T)
-    for t in range(T):
-        axes[0, t].imshow(gt[t, 0].cpu(), cmap="gray", vmin=0, vmax=1)
-        axes[0, t].set_title(str(t + 1), fontsize=6, color="red" if t < k else "black")
-        for r, p in enumerate(preds.values(), start=1):
-            if t >= k:
-                axes[r, t].imshow(p[t - k, 0].cpu(), cmap="gray", vmin=0, vmax=1)
+#: frames per row of a strip: readable at TensorBoard's default image size
+STRIP_FRAMES = 8
+
+
+def _strip(seen: torch.Tensor, truth: torch.Tensor, preds: dict[str, torch.Tensor], name: str):
+    """Frames in blocks of :data:`STRIP_FRAMES`; in each block the rows are the input as the
+    model saw it (``name``'s corruption; conditioning frames only), the clean truth, and
+    each prediction (predicted frames only). Frame numbers count from 1."""
+    k, T = seen.shape[0], truth.shape[0]
+    labels = [f"input ({name})", "truth", *(f"predicted, {p}" for p in preds)]
+    blocks = math.ceil(T / STRIP_FRAMES)
+    rows = len(labels) * blocks
+    fig = Figure(figsize=(0.85 * STRIP_FRAMES + 1.3, 0.85 * rows + 0.5), layout="constrained")
+    axes = fig.subplots(rows, STRIP_FRAMES, squeeze=False)
     for ax in axes.flat:
         ax.set_xticks([])
         ax.set_yticks([])
-    axes[0, 0].set_ylabel("truth", fontsize=6)
-    for r, name in enumerate(preds, start=1):
-        axes[r, 0].set_ylabel(name[:6], fontsize=6)
-    fig.tight_layout(pad=0.1)
+        for spine in ax.spines.values():
+            spine.set_visible(False)
+    for t in range(T):
+        block, col = divmod(t, STRIP_FRAMES)
+        top = block * len(labels)
+        frames = [seen[t] if t < k else None, truth[t]]
+        frames += [p[t - k] if t >= k else None for p in preds.values()]
+        for r, frame in enumerate(frames):
+            if frame is not None:
+                axes[top + r, col].imshow(frame[0].cpu(), cmap="gray", vmin=0, vmax=1)
+        axes[top, col].set_title(f"t={t + 1}" + (" (cond.)" if t < k else ""), fontsize=6)
+    for block in range(blocks):
+        for r, label in enumerate(labels):
+            axes[block * len(labels) + r, 0].set_ylabel(label, fontsize=6, rotation=0, ha="right")
+    fig.suptitle(f"Prediction from {k} frames ({name} conditioning), {T - k} predicted", fontsize=8)
     return fig

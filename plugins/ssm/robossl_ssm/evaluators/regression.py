@@ -19,6 +19,7 @@ from typing import Annotated, Literal
 import numpy as np
 from annotated_types import MinLen
 
+from robossl import figures
 from robossl.errors import ConfigError
 from robossl.evaluation import Needs, save_figure, write_table
 from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
@@ -49,6 +50,15 @@ class Regression:
     """
 
     needs = Needs(model=LatentSSM, datamodule=EpisodeDataModule)
+    caption = (
+        "Plate position read from the latents by a probe, filtered and predicted, beside "
+        "always guessing the mean position (Fig. 3.17a, Table 3.3)."
+    )
+    headline = {
+        "filtered/rmse": "plate position RMSE from filtered latents (unit_scale: cm)",
+        "predicted/rmse": "the same from latents predicted ahead",
+        "constant/rmse": "baseline: the mean training position",
+    }
 
     def __init__(
         self,
@@ -138,23 +148,19 @@ class Regression:
             result.setdefault(target, {})[latents] = (np.concatenate(xs), np.concatenate(ys))
         return result
 
-    @staticmethod
-    def _plot(ctx, rows) -> None:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(4, 3))
+    def _plot(self, ctx, rows) -> None:
+        """Plate-position error of each probe and latent set, mean and std over test steps."""
+        fig, axes = figures.new_figure(1, 1, panel=(4.4, 3.0))
+        ax = axes[0, 0]
         rows = [r for r in rows if r["target"] == "plate"]
         ax.bar(
             [f"{r['probe']}\n{r['latents']}" for r in rows],
             [r["mean_error"] for r in rows],
             yerr=[r["std_error"] for r in rows],
             capsize=4,
+            color=figures.colors(len(rows)),
         )
-        ax.set_ylabel("position error")
-        fig.tight_layout()
+        ax.set(xlabel="probe, latents", ylabel=f"plate position error [{_unit(self.scale)}]")
         save_figure(ctx, fig, "regression", dpi=100)
 
 
@@ -186,3 +192,8 @@ def _error_row(err: np.ndarray, train_points: int) -> dict[str, float]:
         "train_points": train_points,
         "test_points": len(err),
     }
+
+
+def _unit(scale: float) -> str:
+    """The length unit of errors in metres times ``scale``."""
+    return {1.0: "m", 100.0: "cm", 1000.0: "mm"}.get(float(scale), f"m x {scale:g}")

@@ -1,0 +1,70 @@
+"""Every chapter-4 evaluator's figures, read on their matplotlib objects after a tiny real run:
+labels with units, legends, integer ticks for steps, nothing outside the figure
+(:func:`robossl.figures.check_figure`). One test per evaluator, so a failing one is named."""
+
+from __future__ import annotations
+
+import pytest
+
+from robossl import registry
+from robossl.figures import summarise_problems
+from robossl.testing import record_figures
+
+#: tiny runs that between them select every evaluator of the plugin
+TINY_RUNS = {
+    "panda": [
+        "experiment=ggik/quick",
+        "evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality,ggik_timing,ggik_generalization]",
+        "dataset.num_train=64",
+        "dataset.num_val=16",
+        "dataset.batch_size=16",
+        "model.hidden=8",
+        "model.num_layers=1",
+        "trainer.max_epochs=1",
+        "evaluators.accuracy.num_problems=4",
+        "evaluators.accuracy.num_samples=4",
+        "evaluators.accuracy.keep=4",
+        "evaluators.refinement.num_problems=4",
+        "evaluators.refinement.num_samples=4",
+        "evaluators.refinement.keep=4",
+        "evaluators.refinement.local_iters=5",
+        "evaluators.joint_limits.num_problems=4",
+        "evaluators.joint_limits.num_samples=4",
+        "evaluators.joint_limits.keep=4",
+        "evaluators.joint_limits.max_points=64",
+        "evaluators.multimodality.num_problems=4",
+        "evaluators.multimodality.num_samples=8",
+        "evaluators.multimodality.scatter_samples=32",
+        "evaluators.timing.samples=[1,4]",
+        "evaluators.timing.dofs=[6,12]",
+        "evaluators.timing.repeats=2",
+        "evaluators.generalization.robots=[ur10]",
+        "evaluators.generalization.num_problems=4",
+        "evaluators.generalization.num_samples=4",
+        "evaluators.generalization.keep=4",
+    ],
+}
+
+EVALUATORS = sorted(
+    s.name for s in registry.list_plugins("evaluator") if s.name.startswith("ggik.")
+)
+
+
+@pytest.fixture(scope="module")
+def records(tmp_path_factory):
+    root = tmp_path_factory.mktemp("figures")
+    cache = f"paths.cache_dir={root / 'cache'}"
+    found = []
+    for name, overrides in TINY_RUNS.items():
+        found += record_figures(str(root / name), *overrides, cache)
+    return found
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("evaluator", EVALUATORS)
+def test_each_evaluator_saves_figures_a_reader_can_read(records, evaluator):
+    key = evaluator.split(".", 1)[1]
+    mine = [r for r in records if r.evaluator == key]
+    assert mine, f"{evaluator} saved no figure in the tiny runs {sorted(TINY_RUNS)}"
+    problems = summarise_problems(mine)
+    assert not problems, problems

@@ -1,0 +1,61 @@
+"""Every chapter-3 evaluator's figures, read on their matplotlib objects after a tiny real run:
+labels with units, legends, integer ticks for steps, nothing outside the figure
+(:func:`robossl.figures.check_figure`). One test per evaluator, so a failing one is named."""
+
+from __future__ import annotations
+
+import pytest
+
+from robossl import registry
+from robossl.figures import summarise_problems
+from robossl.testing import record_figures
+
+#: tiny runs that between them select every evaluator of the plugin
+TINY_RUNS = {
+    "pendulum": [
+        "experiment=ssm/quick",
+        "evaluators=[ssm_prediction,ssm_latent_map,ssm_mpc]",
+        "dataset.num_episodes=12",
+        "dataset.episode_length=12",
+        "model.hidden_size=16",
+        "trainer.max_epochs=1",
+        "evaluators.prediction.horizon=8",
+        "evaluators.latent_map.horizon=8",
+        "evaluators.mpc.steps=6",
+        "evaluators.mpc.horizon=3",
+        "evaluators.mpc.trials=1",
+        "evaluators.mpc.settings=[[1,2]]",
+        "evaluators.mpc.alternate=[2,2]",
+        "evaluators.mpc.max_iters=2",
+    ],
+    "pushing": [
+        "experiment=ssm/pushing",
+        "dataset.num_episodes=16",
+        "dataset.batch_size=8",
+        "model.dim_z=4",
+        "trainer.max_epochs=1",
+        "evaluators.regression.max_train_batches=2",
+    ],
+}
+
+EVALUATORS = sorted(s.name for s in registry.list_plugins("evaluator") if s.name.startswith("ssm."))
+
+
+@pytest.fixture(scope="module")
+def records(tmp_path_factory):
+    root = tmp_path_factory.mktemp("figures")
+    cache = f"paths.cache_dir={root / 'cache'}"
+    found = []
+    for name, overrides in TINY_RUNS.items():
+        found += record_figures(str(root / name), *overrides, cache)
+    return found
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("evaluator", EVALUATORS)
+def test_each_evaluator_saves_figures_a_reader_can_read(records, evaluator):
+    key = evaluator.split(".", 1)[1]
+    mine = [r for r in records if r.evaluator == key]
+    assert mine, f"{evaluator} saved no figure in the tiny runs {sorted(TINY_RUNS)}"
+    problems = summarise_problems(mine)
+    assert not problems, problems
