@@ -177,8 +177,11 @@ def check_figure(fig: Figure) -> list[str]:
     hidden exactly under another without a different style. A colourbar needs a label.
     Nothing (text, legends) may be drawn outside the figure.
     """
-    fig.canvas.draw()
-    renderer = fig.canvas.get_renderer()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = fig.canvas if hasattr(fig.canvas, "get_renderer") else FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
     problems: list[str] = []
     for index, ax in enumerate(fig.axes):
         name = _axes_name(ax, index)
@@ -320,7 +323,13 @@ def _check_inside(fig: Figure, renderer: Any) -> list[str]:
 
     box = fig.bbox
     problems = []
-    artists = [t for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip()]
+    ticks = {id(t) for ax in fig.axes for axis in (ax.xaxis, ax.yaxis) for t in _tick_texts(axis)}
+    drawn = {id(t) for ax in fig.axes for axis in (ax.xaxis, ax.yaxis) for t in _drawn_ticks(axis)}
+    artists = [
+        t
+        for t in fig.findobj(Text)
+        if t.get_visible() and t.get_text().strip() and (id(t) not in ticks or id(t) in drawn)
+    ]
     artists += [lg for ax in fig.axes if (lg := ax.get_legend()) is not None] + list(fig.legends)
     for artist in artists:
         if isinstance(artist, Text) and not _in_visible_axes(artist):
@@ -335,6 +344,27 @@ def _check_inside(fig: Figure, renderer: Any) -> list[str]:
             what = artist.get_text()[:40] if isinstance(artist, Text) else "a legend"
             problems.append(f"{what!r} is drawn outside the figure")
     return problems
+
+
+def _tick_texts(axis: Any) -> list[Any]:
+    return [
+        t
+        for tick in axis.get_major_ticks() + axis.get_minor_ticks()
+        for t in (tick.label1, tick.label2)
+    ]
+
+
+def _drawn_ticks(axis: Any) -> list[Any]:
+    """The tick labels matplotlib draws: those of ticks inside the view interval."""
+    low, high = sorted(axis.get_view_interval())
+    span = (high - low) * 1e-9
+    return [
+        t
+        for tick in axis.get_major_ticks() + axis.get_minor_ticks()
+        if low - span <= tick.get_loc() <= high + span
+        for t in (tick.label1, tick.label2)
+        if t.get_visible()
+    ]
 
 
 def _in_visible_axes(text: Any) -> bool:

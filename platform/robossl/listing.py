@@ -15,6 +15,7 @@ import argparse
 import importlib
 import json
 import os
+import re
 import shutil
 import sys
 import textwrap
@@ -63,7 +64,7 @@ def rows(kind: str | None = None, check: bool = False) -> list[dict[str, str]]:
                 "distribution": spec.distribution,
                 "version": spec.version,
                 "target": spec.target,
-                "summary": summary,
+                "summary": plain_summary(summary),
                 "status": status,
                 "error": error,
             }
@@ -151,11 +152,21 @@ def format_table(items: list[dict[str, str]], width: int | None = None) -> str:
     return "\n".join(lines)
 
 
+#: width of the table when the output is not a terminal (a pipe, a file, a CI log)
+PIPED_WIDTH = 100
+
+
 def terminal_width() -> int:
-    """The terminal's width; ``COLUMNS`` when set; unlimited when piped into another program."""
+    """The terminal's width; ``COLUMNS`` when set; :data:`PIPED_WIDTH` when piped."""
     if os.environ.get("COLUMNS", "").isdigit() or sys.stdout.isatty():
         return shutil.get_terminal_size().columns
-    return 10_000
+    return PIPED_WIDTH
+
+
+def plain_summary(text: str) -> str:
+    """A docstring's first line without its markup: ````x````, ``:func:`x``` -> ``x``."""
+    text = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", text)
+    return re.sub(r"``([^`]+)``", r"\1", text)
 
 
 def _fit(widths: dict[str, int], total: int) -> dict[str, int]:
@@ -203,4 +214,16 @@ def main(argv: list[str]) -> int:
         for line in problems:
             print(textwrap.fill(line, columns, initial_indent="! ", subsequent_indent="  "))
     faults = any(i["status"] in ("broken", "duplicate") for i in items) or bool(problems)
+    if check and not getattr(args, "json", False):
+        print(_check_count(items, problems))
     return 1 if check and faults else 0
+
+
+def _check_count(items: list[dict[str, str]], problems: list[str]) -> str:
+    """The line ``plugins check`` ends with: what it checked and what it found."""
+    bad = sum(i["status"] in ("broken", "duplicate") for i in items)
+    kinds = sorted({i["kind"] for i in items})
+    what = f"Checked {len(items)} plugins ({', '.join(kinds)}) and every config package"
+    if not bad and not problems:
+        return f"{what}: all import and validate."
+    return f"{what}: {bad} broken or duplicate, {len(problems)} naming or config problems."

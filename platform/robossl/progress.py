@@ -41,7 +41,9 @@ def progress(ctx: Any, total: int | None, unit: str) -> Iterator[Callable[[int],
 
     columns = _columns(unit)
     with Progress(*columns, transient=False, auto_refresh=True) as bar:
-        task = bar.add_task(f"eval/{getattr(ctx, 'key', '') or 'evaluator'}", total=total)
+        # Lightning's columns spell an unknown total as infinity (a pulsing bar, "--")
+        size = float("inf") if total is None else total
+        task = bar.add_task(f"eval/{getattr(ctx, 'key', '') or 'evaluator'}", total=size)
 
         def advance(n: int = 1) -> None:
             bar.advance(task, n)

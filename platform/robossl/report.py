@@ -134,10 +134,23 @@ def build_table(
     available = sorted({m for _, values in runs.values() for m in values})
     rows = [_row(dict(key), paths, {p: runs[p] for p in paths}) for key, paths in groups.items()]
     columns, constant = _split_overrides(runs.values())
-    selected = select_metrics(available, metrics) if metrics else available
+    selected = select_metrics(available, metrics) if metrics else _headline(runs, available)
     by = sort or (selected[0] if selected else None)
     rows = _sorted(rows, columns, available, by, descending)
     return Table(rows, columns, constant, selected, skipped)
+
+
+def _headline(runs: dict[Path, _Run], available: list[str]) -> list[str]:
+    """The columns of a table without ``--metric``: the runs' headline metrics (what each
+    evaluator names first, ``headline.json``) and the final ``val/loss``; every metric when
+    no run names any (runs written before headlines were recorded)."""
+    names: list[str] = []
+    for run in runs:
+        names += RunDir(run).headline()
+    chosen = list(dict.fromkeys(n for n in names if n in available))
+    if not chosen:
+        return available
+    return [*(["val/loss"] if "val/loss" in available else []), *chosen]
 
 
 def find_runs(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
@@ -379,7 +392,8 @@ def _union(items: Iterable[str]) -> list[str]:
 
 def _notes(table: Table) -> list[str]:
     runs = sum(r.n for r in table.rows)
-    lines = [f"{runs} runs in {len(table.rows)} rows; metrics are mean ± std over seeds (n runs)."]
+    count = f"{_plural(runs, 'run')} in {_plural(len(table.rows), 'row')}"
+    lines = [f"{count}; metrics are mean ± std over seeds (n runs)."]
     if table.constant:
         lines.append("Constant: " + " ".join(f"{k}={v}" for k, v in table.constant.items()))
     if table.skipped:
@@ -388,6 +402,10 @@ def _notes(table: Table) -> list[str]:
             dirs = [str(p) for p, r in table.skipped.items() if r == reason]
             lines.append(f"Skipped {len(dirs)} run(s), {reason}: {', '.join(dirs)}")
     return lines
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
 
 def _override_cells(row: Row, columns: list[str]) -> list[str]:

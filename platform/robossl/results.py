@@ -25,6 +25,8 @@ def write_results(
     clean = {k: (v if math.isfinite(v) else None) for k, v in sorted(metrics.items())}
     text = _markdown(rundir, clean, list(failed), summaries)
     atomic_write(rundir.results_file, text)
+    headline = [f"eval/{s.key}/{name}" for s in summaries for name, _, _ in s.headline]
+    atomic_write(rundir.headline_file, json.dumps(headline, indent=2) + "\n")
     atomic_write(rundir.metrics_file, json.dumps(clean, indent=2) + "\n")
 
 

@@ -7,6 +7,7 @@ A run dir, as the runner writes it::
     checkpoints/best.ckpt   the best epoch by ``monitor``
     tensorboard/            event files
     metrics.json            flat floats; written last, so its presence means "finished"
+    headline.json           the names of the metrics each evaluator puts first
     results.md              the same metrics as a table, with the command
     <evaluator>/            each evaluator's tables and figures
 
@@ -111,6 +112,18 @@ class RunDir:
                 parent.rmdir()  # only ever removes an empty folder
             except OSError:
                 break
+
+    @property
+    def headline_file(self) -> Path:
+        return self.path / "headline.json"
+
+    def headline(self) -> list[str]:
+        """The names of the run's headline metrics (empty when it recorded none)."""
+        try:
+            names = json.loads(self.headline_file.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return []
+        return [str(n) for n in names] if isinstance(names, list) else []
 
     def is_run(self) -> bool:
         """Whether this folder is a run dir (it has metrics.json or .hydra/)."""

@@ -18,12 +18,14 @@ def adjustment_figure(adjustment: Adjustment, title: str):
     green where the estimator kept them, red where it rejected them, so what PnP had to
     work with is visible beside where it took the camera.
     """
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
     from matplotlib.patches import ConnectionPatch
 
     first = adjustment.steps[0]
     final = adjustment.steps[adjustment.best]
-    fig, axes = plt.subplots(1, 3, figsize=(10, 3.2))
+    fig = Figure(figsize=(10, 3.6), layout="constrained")
+    axes = fig.subplots(1, 3)
     panels = [
         (adjustment.reference.image, "reference (padded)"),
         (first.view.rgb, f"initial view, {first.error_px:.1f} px"),
@@ -43,23 +45,39 @@ def adjustment_figure(adjustment: Adjustment, title: str):
         )
         line.set(color=colour, lw=0.6)
         fig.add_artist(line)
+    marks = [
+        Line2D([], [], color="lime", marker="o", ms=4, lw=0.8, label="kept by the estimator"),
+        Line2D([], [], color="red", marker="o", ms=4, lw=0.8, label="rejected (outlier)"),
+    ]
+    fig.legend(handles=marks, loc="outside lower center", ncols=2, fontsize=8, frameon=False)
     fig.suptitle(title, fontsize=10)
     return fig
 
 
 def curves_figure(curves: Mapping[str, np.ndarray], title: str):
-    """Mean +- std keypoint error per step, one line per setting (``(repeats, steps + 1)``)."""
-    import matplotlib.pyplot as plt
+    """Mean keypoint error per step, one line per setting (``(repeats, steps + 1)``), the
+    shaded band +- one std over runs; settings whose curves coincide are drawn dashed on top
+    and named as equal in the legend."""
+    from matplotlib.patches import Patch
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    for label, errors in curves.items():
+    from robossl import figures
+
+    fig, axes = figures.new_figure(1, 1, panel=(6.4, 3.6))
+    ax = axes[0, 0]
+    for (label, errors), colour in zip(curves.items(), figures.colors(len(curves)), strict=True):
         mean, std = np.nanmean(errors, axis=0), np.nanstd(errors, axis=0)
         steps = np.arange(len(mean))
-        ax.plot(steps, mean, marker="o", ms=3, label=label)
-        ax.fill_between(steps, mean - std, mean + std, alpha=0.15)
+        ax.plot(steps, mean, marker="o", ms=3, label=label, color=colour)
+        ax.fill_between(steps, mean - std, mean + std, alpha=0.15, color=colour)
     ax.set_xlabel("adjustment step")
-    ax.set_ylabel("mean keypoint error (px)")
+    ax.set_ylabel("mean keypoint error [px]")
     ax.set_yscale("log")
-    ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=8)
+    figures.integer_axis(ax, "x")
+    figures.mark_identical(ax)
+    figures.fit_title(ax, title)
+    handles, labels = ax.get_legend_handles_labels()
+    handles.append(Patch(color="0.6", alpha=0.4, label="+- 1 std over runs"))
+    ax.legend(
+        handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7.5, frameon=False
+    )
     return fig

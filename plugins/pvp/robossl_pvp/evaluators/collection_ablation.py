@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from matplotlib.figure import Figure
 
+from robossl import figures
 from robossl.evaluation import (
     EvalContext,
     Needs,
@@ -65,10 +66,12 @@ def bar_figure(rows: list[dict]) -> Figure:
             ax.bar(names, counts, bottom=bottom, label=cause)
             bottom = [b + c for b, c in zip(bottom, counts, strict=True)]
     for i, row in enumerate(rows):
-        ax.text(
-            i, bottom[i], f"{row['episodes_per_intervention']:.0f}/int.", ha="center", va="bottom"
-        )
+        per = row["episodes_per_intervention"]
+        note = "no intervention" if not row["failures"] else f"1 intervention / {per:.3g} ep."
+        ax.text(i, bottom[i], note, ha="center", va="bottom", fontsize=7)
     ax.set_ylabel(f"failures in {rows[0]['episodes']} episodes")
+    ax.set_xlabel("setting (CCG: compliant grasp control, TR: tactile regrasp)")
+    figures.integer_axis(ax, "y")
     ax.set_title("PvP collection: CCG x TR ablation (Fig 5.7)", fontsize=9)
     if any(bottom):
         ax.legend(fontsize=7)

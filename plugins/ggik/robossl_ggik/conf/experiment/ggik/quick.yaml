@@ -25,6 +25,11 @@ model:
 trainer:
   max_epochs: 2          # 626 steps: 3-6 minutes on 2 cores, a fixed amount of training at any load
 
+note: >-
+  ggik/quick is sized to run in minutes, not to reproduce the dissertation: the paper-size
+  run is experiment=ggik/panda (a GPU's hours); the shipped CPU-trained models and their
+  numbers are in plugins/ggik/docs/results.md.
+
 evaluators:              # CPU-sized: 200 / 100 / 100 goals instead of the dissertation's 2,000
   accuracy: {num_problems: 200, max_graphs: 1024}
   refinement: {num_problems: 100, max_graphs: 1024}

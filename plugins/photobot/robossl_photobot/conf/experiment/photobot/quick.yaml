@@ -7,6 +7,10 @@ defaults:
   - override /evaluators: [photobot_suggestion, photobot_ransac, photobot_keypoints, photobot_view_match]
 
 fit: false
+note: >-
+  photobot/quick is sized to run in a minute or two, not to reproduce the dissertation: the
+  paper's sizes are experiment=photobot/paper; the measured numbers and their commands are in
+  plugins/photobot/docs/results.md.
 optimized_metric: eval/view_match/final/keypoint_error_px
 
 evaluators:

@@ -33,5 +33,10 @@ evaluators:
   placing: {num_rollouts: 4, max_steps: 40}
   collection: {num_episodes: 2}
 
+note: >-
+  pvp/quick is sized to run, not to place well or reproduce the dissertation: the paper-size
+  runs are experiment=pvp/dish_rack and pvp/table_setting (GPU); the CPU-size numbers and
+  their commands are in plugins/pvp/docs/results.md.
+
 monitor: val/loss
 optimized_metric: eval/placing/success_rate

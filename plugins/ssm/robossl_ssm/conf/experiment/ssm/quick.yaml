@@ -25,8 +25,12 @@ model:
   rnn_grad_clip: 0.5
 
 trainer:
-  max_epochs: 30
-  max_time: "00:00:08:00"
+  max_epochs: 30         # by epochs, not max_time: the same training at any machine load
+
+note: >-
+  ssm/quick is sized to run in minutes, not to reproduce the dissertation: the CPU-trained
+  pendulum, reacher and pushing results, each with its command (experiment=ssm/pendulum,
+  ssm/reacher, ssm/pushing), are in plugins/ssm/docs/results.md.
 
 evaluators:
   prediction:

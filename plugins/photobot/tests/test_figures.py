@@ -1,0 +1,55 @@
+"""Every chapter-6 evaluator's figures, read on their matplotlib objects after a tiny real run:
+labels with units, legends, integer ticks for steps, nothing outside the figure
+(:func:`robossl.figures.check_figure`). One test per evaluator, so a failing one is named."""
+
+from __future__ import annotations
+
+import pytest
+
+from robossl import registry
+from robossl.figures import summarise_problems
+from robossl.testing import record_figures
+
+#: tiny runs that between them select every evaluator of the plugin
+TINY_RUNS = {
+    "studio": [
+        "experiment=photobot/quick",
+        "evaluators=[photobot_suggestion,photobot_ransac,photobot_keypoints,photobot_view_match,photobot_correspondences]",
+        "evaluators.suggestion.num_images=4",
+        "evaluators.suggestion.num_queries=4",
+        "evaluators.suggestion.image_size=32",
+        "evaluators.ransac.study.num_pairs=1",
+        "evaluators.ransac.steps=2",
+        "evaluators.keypoints.study.num_pairs=1",
+        "evaluators.keypoints.steps=2",
+        "evaluators.keypoints.ks=[10,30]",
+        "evaluators.view_match.study.num_pairs=1",
+        "evaluators.view_match.steps=2",
+        "evaluators.correspondences.num_pairs=1",
+        "evaluators.correspondences.matchers=[oracle,sift]",
+    ],
+}
+
+EVALUATORS = sorted(
+    s.name for s in registry.list_plugins("evaluator") if s.name.startswith("photobot.")
+)
+
+
+@pytest.fixture(scope="module")
+def records(tmp_path_factory):
+    root = tmp_path_factory.mktemp("figures")
+    cache = f"paths.cache_dir={root / 'cache'}"
+    found = []
+    for name, overrides in TINY_RUNS.items():
+        found += record_figures(str(root / name), *overrides, cache)
+    return found
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("evaluator", EVALUATORS)
+def test_each_evaluator_saves_figures_a_reader_can_read(records, evaluator):
+    key = evaluator.split(".", 1)[1]
+    mine = [r for r in records if r.evaluator == key]
+    assert mine, f"{evaluator} saved no figure in the tiny runs {sorted(TINY_RUNS)}"
+    problems = summarise_problems(mine)
+    assert not problems, problems
