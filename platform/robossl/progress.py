@@ -12,7 +12,7 @@ or, where the loop is not one iterable, advances a bar itself::
         ...; advance()
 
 The bar has the columns of Lightning's ``RichProgressBar`` (description, bar, done/total,
-elapsed • remaining, speed in the loop's own unit), its theme, and says which evaluator it
+elapsed • remaining, speed per second), its theme, and says which evaluator it
 is (``eval/placing``). It draws on the terminal only; without one (a log file, a pipe) the
 finished bar is one line, so logs stay short.
 """
@@ -62,11 +62,13 @@ def track(ctx: Any, items: Iterable[T], unit: str, total: int | None = None) -> 
 
 
 def _columns(unit: str) -> list[Any]:
-    """Lightning's bar columns and theme, with the speed in ``unit`` per second."""
+    """Lightning's bar columns and theme, with the count's ``unit`` after it."""
+    import math
+    from datetime import timedelta
+
     from lightning.pytorch.callbacks.progress.rich_progress import (
         BatchesProcessedColumn,
         CustomBarColumn,
-        CustomTimeColumn,
         RichProgressBarTheme,
     )
     from rich.progress import ProgressColumn, TextColumn
@@ -74,10 +76,25 @@ def _columns(unit: str) -> list[Any]:
 
     theme = RichProgressBarTheme()
 
+    class TimeColumn(ProgressColumn):
+        """Elapsed • remaining as Lightning's bar shows them; no estimate without a total."""
+
+        max_refresh = 0.5
+
+        def render(self, task: Any) -> Text:
+            elapsed = task.finished_time if task.finished else task.elapsed
+            known = task.total is not None and math.isfinite(task.total)
+            remaining = task.time_remaining if known else None
+            spell = [
+                "-:--:--" if t is None else str(timedelta(seconds=int(t)))
+                for t in (elapsed, remaining)
+            ]
+            return Text(" • ".join(spell), style=theme.time)
+
     class SpeedColumn(ProgressColumn):
         def render(self, task: Any) -> Text:
             speed = f"{task.speed:.2f}" if task.speed is not None else "0.00"
-            return Text(f"{speed} {unit}/s", style=theme.processing_speed)
+            return Text(f"{speed}/s", style=theme.processing_speed)
 
     return [
         TextColumn("[progress.description]{task.description}"),
@@ -88,6 +105,6 @@ def _columns(unit: str) -> list[Any]:
         ),
         BatchesProcessedColumn(style=theme.batch_progress),
         TextColumn(unit),
-        CustomTimeColumn(style=theme.time),
+        TimeColumn(),
         SpeedColumn(),
     ]
