@@ -18,7 +18,7 @@ from typing import Annotated, Literal
 import numpy as np
 from annotated_types import Gt
 
-from robossl.evaluation import EvalContext, Needs, rng, track, write_table
+from robossl.evaluation import EvalContext, Needs, rng, save_figure, track, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.correspondences import correct_share
 from robossl_photobot.evaluators.pairs import (
@@ -125,4 +125,27 @@ class CorrespondenceQuality:
                 f"{self.width} px, DINO weights: {self.dino_weights}"
             ),
         )
+        save_figure(ctx, share_figure(rows, self.tolerance_px), "correspondences")
         return metrics
+
+
+def share_figure(rows: list[dict], tolerance_px: float):
+    """Correct share per matcher, same- and cross-scene pairs side by side, with the
+    binomial standard error of the pooled share."""
+    from robossl import figures
+
+    fig, axes = figures.new_figure(1, 1, panel=(4.8, 3.2))
+    ax = axes[0, 0]
+    matchers = list(dict.fromkeys(r["matcher"] for r in rows))
+    kinds = list(dict.fromkeys(r["pairs"] for r in rows))
+    width = 0.8 / len(kinds)
+    for i, (kind, colour) in enumerate(zip(kinds, figures.colors(len(kinds)), strict=True)):
+        mine = {r["matcher"]: r for r in rows if r["pairs"] == kind}
+        x = np.arange(len(matchers)) + i * width
+        shares = [mine[m]["pooled"] if m in mine else np.nan for m in matchers]
+        errors = [mine[m]["binomial_se"] if m in mine else np.nan for m in matchers]
+        ax.bar(x, shares, width, yerr=errors, capsize=3, color=colour, label=kind)
+    ax.set_xticks(np.arange(len(matchers)) + 0.4 - width / 2, matchers)
+    ax.set(xlabel="matcher", ylabel=f"correct share (within {tolerance_px:g} px)", ylim=(0, 1.05))
+    figures.legend(ax, title="pairs")
+    return fig

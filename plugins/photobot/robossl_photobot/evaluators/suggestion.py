@@ -23,7 +23,7 @@ import numpy as np
 
 from robossl.cache import get_or_build
 from robossl.errors import ConfigError
-from robossl.evaluation import EvalContext, Needs, rng, write_table
+from robossl.evaluation import EvalContext, Needs, rng, save_figure, write_table
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.captions import normalise_name
 from robossl_photobot.gallery import Gallery, generate_gallery
@@ -144,6 +144,32 @@ def _row(method: str, k: int, hits: list[tuple[bool, bool, bool]]) -> dict[str, 
     }
 
 
+def recall_figure(rows: list[dict[str, Any]]):
+    """Recall per method with its binomial 95 % interval; chance as a dashed line."""
+    from robossl import figures
+
+    fig, axes = figures.new_figure(1, 1, panel=(5.2, 3.2))
+    ax = axes[0, 0]
+    methods = [r for r in rows if not r["method"].startswith("chance")]
+    chance = [r for r in rows if r["method"].startswith("chance")]
+    n = max(1, int(rows[0]["queries"]))
+    half = [1.96 * math.sqrt(max(r["recall"] * (1 - r["recall"]), 0.0) / n) for r in methods]
+    labels = [f"{r['method']}\n(top {r['k']})" for r in methods]
+    ax.bar(
+        labels,
+        [r["recall"] for r in methods],
+        yerr=half,
+        capsize=3,
+        color=figures.colors(len(methods)),
+    )
+    if chance and math.isfinite(chance[0]["recall"]):
+        ax.axhline(chance[0]["recall"], color="k", ls="--", lw=0.8, label="chance (random photos)")
+        ax.legend(fontsize=7.5, frameon=False)
+    ax.set(xlabel="method", ylabel=f"recall over {n} queries", ylim=(0, 1.05))
+    ax.tick_params(axis="x", labelsize=7)
+    return fig
+
+
 def _mean(values: Sequence[float]) -> float:
     return float(np.mean(values)) if len(values) else math.nan
 
@@ -235,6 +261,7 @@ class SuggestionRecall:
             "left out); right = same emotion and every queried object present"
         )
         write_table(rows, ctx.output_dir, "suggestion", title=title)
+        save_figure(ctx, recall_figure(rows), "suggestion")
         metrics = {f"recall_at_{r['k']}/{_key(r['method'])}": r["recall"] for r in rows}
         metrics.update(queries=float(rows[0]["queries"]), unanswerable=float(len(unanswerable)))
         return metrics
