@@ -174,8 +174,8 @@ def check_figure(fig: Figure) -> list[str]:
     shares that axis with), a unit in brackets where the label names a physical quantity,
     a legend when it has more than one labelled artist, integer ticks where the label says
     counts or steps, labelled curves that differ in colour, style or marker, and no curve
-    hidden exactly under another without a different style. A colourbar needs a label.
-    Nothing (text, legends) may be drawn outside the figure.
+    hidden exactly under another unless it is marked as equal (:func:`mark_identical`). A
+    colourbar needs a label. Nothing (text, legends) may be drawn outside the figure.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
@@ -201,8 +201,10 @@ def check_figure(fig: Figure) -> list[str]:
 
 
 def _is_image_panel(ax: Axes) -> bool:
-    """An axes showing an image without ticks: a frame of a strip, labelled by its row."""
-    return bool(ax.images) and not len(ax.get_xticks()) and not len(ax.get_yticks())
+    """An axes without ticks showing an image or nothing: a frame (or a blank cell) of a
+    strip, labelled by its row and column titles."""
+    no_ticks = not len(ax.get_xticks()) and not len(ax.get_yticks())
+    return no_ticks and not ax.lines and not ax.collections
 
 
 def figure_legend(fig: Figure, ax: Axes, **kwargs: Any) -> Any:
@@ -305,11 +307,8 @@ def _check_styles(ax: Axes, name: str) -> list[str]:
         for earlier in lines[:i]:
             ex, ey = (np.asarray(v, dtype=float) for v in earlier.get_data())
             same = x.shape == ex.shape and np.allclose(x, ex, equal_nan=True)
-            if (
-                same
-                and np.allclose(y, ey, equal_nan=True)
-                and (line.get_linestyle() == earlier.get_linestyle())
-            ):
+            marked = "(= " in line.get_label() and line.get_linestyle() != earlier.get_linestyle()
+            if same and np.allclose(y, ey, equal_nan=True) and not marked:
                 problems.append(
                     f"{name}: curve {line.get_label()!r} lies exactly on {earlier.get_label()!r} "
                     f"(hidden; use figures.mark_identical)"
@@ -323,8 +322,10 @@ def _check_inside(fig: Figure, renderer: Any) -> list[str]:
 
     box = fig.bbox
     problems = []
-    ticks = {id(t) for ax in fig.axes for axis in (ax.xaxis, ax.yaxis) for t in _tick_texts(axis)}
-    drawn = {id(t) for ax in fig.axes for axis in (ax.xaxis, ax.yaxis) for t in _drawn_ticks(axis)}
+    # 3-D axes place the labels of ticks they do not draw anywhere: only 2-D ticks count
+    axes = [(ax, axis) for ax in fig.axes for axis in _axes_of(ax)]
+    ticks = {id(t) for _, axis in axes for t in _tick_texts(axis)}
+    drawn = {id(t) for ax, axis in axes if not hasattr(ax, "zaxis") for t in _drawn_ticks(axis)}
     artists = [
         t
         for t in fig.findobj(Text)
@@ -344,6 +345,10 @@ def _check_inside(fig: Figure, renderer: Any) -> list[str]:
             what = artist.get_text()[:40] if isinstance(artist, Text) else "a legend"
             problems.append(f"{what!r} is drawn outside the figure")
     return problems
+
+
+def _axes_of(ax: Axes) -> list[Any]:
+    return [ax.xaxis, ax.yaxis, *([ax.zaxis] if hasattr(ax, "zaxis") else [])]
 
 
 def _tick_texts(axis: Any) -> list[Any]:

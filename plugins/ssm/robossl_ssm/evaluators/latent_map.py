@@ -184,6 +184,7 @@ class LatentMap:
                 ax.set_ylabel(f"{axis} 2")
                 if three_d:
                     ax.set_zlabel(f"{axis} 3")
+                    ax.set_box_aspect(None, zoom=0.8)  # room for the tick labels in its slot
                 ax.set_title(f"{label}: latents coloured by {name}", fontsize=8)
                 if color is not None:
                     bar = fig.colorbar(sc, ax=ax, shrink=0.6)
