@@ -242,3 +242,28 @@ def test_module_runs_without_importing_torch(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr
     assert "| true" in done.stdout
+
+
+def test_without_metric_the_table_holds_the_headline_metrics_and_counts_grammatically(
+    tmp_path: Path, capsys
+) -> None:
+    run = make_run(
+        tmp_path / "run",
+        ["experiment=ssm/quick"],
+        {
+            "eval/prediction/clean/psnr": 20.0,
+            "eval/prediction/clean/se": 3.0,
+            "eval/prediction/noise/se": 4.0,
+            "val/loss": -1.0,
+        },
+    )
+    (run / "headline.json").write_text(json.dumps(["eval/prediction/clean/psnr"]))
+    table = build_table([run])
+    assert table.metrics == ["val/loss", "eval/prediction/clean/psnr"]
+    assert main([str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "1 run in 1 row;" in out and "1 runs" not in out
+    assert "eval/prediction/noise/se" not in out
+    # runs that recorded no headline keep every metric as columns
+    (run / "headline.json").unlink()
+    assert "eval/prediction/noise/se" in build_table([run]).metrics
