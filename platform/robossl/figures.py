@@ -159,8 +159,9 @@ def mark_identical(ax: Axes, atol: float = 1e-9) -> list[tuple[str, str]]:
 
 def fit_title(ax: Axes, text: str, **kwargs: Any) -> Any:
     """A title wrapped to the panel's width (about 2 characters per mm at the house font)."""
-    width_in = ax.get_position().width * ax.figure.get_figwidth()
-    chars = max(20, int(width_in * 72 / (0.55 * FONT["axes.titlesize"])))
+    # the panel's share of the figure before layout; labels and margins take some of it
+    width_in = 0.85 * ax.get_position().width * ax.figure.get_figwidth()
+    chars = max(20, int(width_in * 72 / (0.6 * FONT["axes.titlesize"])))
     return ax.set_title("\n".join(textwrap.wrap(text, chars)), **kwargs)
 
 
@@ -238,13 +239,32 @@ def _label_of(ax: Axes, axis: str) -> str:
     if own.strip():
         return own
     shared = ax.get_shared_x_axes() if axis == "x" else ax.get_shared_y_axes()
-    for other in shared.get_siblings(ax):
+    bare = not len(ax.get_xticks() if axis == "x" else ax.get_yticks())
+    grid = _same_column_or_row(ax, axis) if bare else []
+    for other in [*shared.get_siblings(ax), *grid]:
         text = other.get_xlabel() if axis == "x" else other.get_ylabel()
         if text.strip():
             return text
     if axis == "x" and _only_categorical(ax):
         return "categories"  # named categories along x label themselves
     return ""
+
+
+def _same_column_or_row(ax: Axes, axis: str) -> list[Axes]:
+    """The other axes of ``ax``'s grid column (for x) or row (for y): a grid of panels
+    without ticks that share what an axis shows is labelled once, on its outer edge."""
+    spec = ax.get_subplotspec() if hasattr(ax, "get_subplotspec") else None
+    if spec is None:
+        return []
+    span = spec.colspan if axis == "x" else spec.rowspan
+    out = []
+    for other in ax.figure.axes:
+        theirs = other.get_subplotspec() if hasattr(other, "get_subplotspec") else None
+        if other is ax or theirs is None or theirs.get_gridspec() is not spec.get_gridspec():
+            continue
+        if (theirs.colspan if axis == "x" else theirs.rowspan) == span:
+            out.append(other)
+    return out
 
 
 def _only_categorical(ax: Axes) -> bool:

@@ -14,6 +14,7 @@ import math
 import torch
 from matplotlib.figure import Figure
 
+from robossl import figures
 from robossl.errors import ConfigError
 from robossl.evaluation import Needs, generator, save_figure, write_table
 from robossl.validation import NonNegativeFloat, PositiveInt
@@ -153,7 +154,7 @@ class JointLimits:
         """Fig 4.8: per joint, the sampled angles (blue) over the limits (green bars)."""
         pick = torch.randperm(q.shape[0], generator=gen)[: self.max_points]
         q = q[pick].numpy()
-        fig = Figure(figsize=(1.0 + 0.9 * robot.dof, 3.4))
+        fig = Figure(figsize=(1.6 + 0.9 * robot.dof, 3.4), layout="constrained")
         ax = fig.subplots()
         for j in range(robot.dof):
             lo, hi = float(robot.lower[j]), float(robot.upper[j])
@@ -166,5 +167,5 @@ class JointLimits:
         low = min(float(robot.lower.min()), float(q.min()), -math.pi)
         high = max(float(robot.upper.max()), float(q.max()), math.pi)
         ax.set_ylim(low - 0.2, high + 0.2)
-        ax.set_title(f"{robot.name}: GGIK samples (blue) and joint limits (green)", fontsize=9)
+        figures.fit_title(ax, f"{robot.name}: GGIK samples (blue) and joint limits (green)")
         save_figure(ctx, fig, "joint_limits")

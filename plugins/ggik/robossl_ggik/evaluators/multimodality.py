@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from matplotlib.figure import Figure
 
+from robossl import figures
 from robossl.errors import ConfigError
 from robossl.evaluation import Needs, generator, save_figure, write_table
 from robossl.validation import NonNegativeInt, PositiveInt
@@ -143,15 +144,16 @@ class Multimodality:
         )
 
     def _histograms(self, ctx, robot: Robot, counts: np.ndarray) -> None:
-        fig = Figure(figsize=(3.2 * len(self.eps), 2.8))
+        fig = Figure(figsize=(3.2 * len(self.eps), 2.8), layout="constrained")
         axes = np.atleast_1d(fig.subplots(1, len(self.eps), sharey=True))
         top = int(counts.max())
         for j, (ax, e) in enumerate(zip(axes, self.eps, strict=True)):
             ax.hist(counts[:, j], bins=np.arange(0.5, top + 1.5), color="tab:blue", rwidth=0.85)
             ax.set_title(f"({chr(97 + j)}) eps = {e:g}", fontsize=9)
             ax.set_xlabel("clusters per goal")
+            figures.integer_axis(ax, "both")
         axes[0].set_ylabel("goals")
-        fig.suptitle(f"{robot.name}: DBSCAN clusters of GGIK samples", fontsize=9, y=1.03)
+        fig.suptitle(f"{robot.name}: DBSCAN clusters of GGIK samples", fontsize=9)
         save_figure(ctx, fig, "clusters")
 
     def _scatter(self, ctx, robot: Robot, goal: torch.Tensor, gen: torch.Generator) -> None:
@@ -168,7 +170,7 @@ class Multimodality:
             comments="",
         )
         d = robot.dof
-        fig = Figure(figsize=(1.5 * d, 1.5 * d))
+        fig = Figure(figsize=(1.5 * d + 0.6, 1.5 * d + 0.6), layout="constrained")
         axes = fig.subplots(d, d, squeeze=False)
         order = np.argsort(-err)  # accurate (light) samples drawn last, on top
         for i in range(d):
@@ -183,6 +185,9 @@ class Multimodality:
                     continue
                 ax.set_ylim(-math.pi, math.pi)
                 ax.scatter(q[order, j], q[order, i], c=-err[order], cmap="viridis", s=1.0)
+        for k in range(d):  # the grid's outer labels name each column's and row's joint
+            axes[-1, k].set_xlabel(f"theta{k + 1} [rad]", fontsize=7)
+            axes[k, 0].set_ylabel(f"theta{k + 1} [rad]", fontsize=7)
         fig.suptitle(
             f"{robot.name}: {s} GGIK samples for one goal (lighter = lower pose error)", fontsize=9
         )

@@ -113,7 +113,7 @@ class Timing:
         return metrics
 
     def _plot(self, ctx, rows: list[dict], device: torch.device) -> None:
-        fig = Figure(figsize=(5.0, 3.4))
+        fig = Figure(figsize=(5.0, 3.4), layout="constrained")
         ax = fig.subplots()
         for dof in self.dofs:
             mine = [r for r in rows if r["dof"] == dof]
