@@ -345,7 +345,12 @@ def _check_inside(fig: Figure, renderer: Any) -> list[str]:
     # 3-D axes place the labels of ticks they do not draw anywhere: only 2-D ticks count
     axes = [(ax, axis) for ax in fig.axes for axis in _axes_of(ax)]
     ticks = {id(t) for _, axis in axes for t in _tick_texts(axis)}
-    drawn = {id(t) for ax, axis in axes if not hasattr(ax, "zaxis") for t in _drawn_ticks(axis)}
+    drawn = {
+        id(t)
+        for ax, axis in axes
+        if ax.axison and ax.get_visible() and not hasattr(ax, "zaxis")
+        for t in _drawn_ticks(axis)
+    }
     artists = [
         t
         for t in fig.findobj(Text)

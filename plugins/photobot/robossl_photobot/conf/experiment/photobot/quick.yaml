@@ -8,7 +8,7 @@ defaults:
 
 fit: false
 note: >-
-  photobot/quick is sized to run in a minute or two, not to reproduce the dissertation: the
+  photobot/quick is sized to run (under a minute of CPU), not to reproduce the dissertation: the
   paper's sizes are experiment=photobot/paper; the measured numbers and their commands are in
   plugins/photobot/docs/results.md.
 optimized_metric: eval/view_match/final/keypoint_error_px
