@@ -156,6 +156,16 @@ class MPCTracking:
     """
 
     needs = Needs(model=StructuredSSM, simulator=True)
+    caption = (
+        "Latent MPC swinging the real simulator to a goal image with obstructed frames, each "
+        "weighting beside doing nothing (u = 0), cost summed over steps (Figs. 3.10, 3.11)."
+    )
+    headline = {
+        "heteroscedastic/cost": "mean tracking cost with the weighting (lower is better)",
+        "homoscedastic/cost": "the same without it",
+        "zero_control/cost": "baseline: no control at all",
+        "*/beats_zero": "share of episodes cheaper than no control",
+    }
 
     def __init__(
         self,
