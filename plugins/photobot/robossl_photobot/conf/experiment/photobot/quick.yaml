@@ -1,5 +1,6 @@
 # @package _global_
-# PhotoBot (chapter 6) in 2-4 CPU minutes, no model: a 12-photo generated gallery for
+# PhotoBot (chapter 6) in 49 s of CPU (797 s wall at load 11-15 on 2 cores, including the
+# gallery's generation: bash benchmarks/quick_times.sh photobot), no model: a 12-photo generated gallery for
 # reference suggestion, and oracle correspondences (30 % outliers) on 2 cross-scene pairs
 # for Figs 6.8/6.9 and the view-match table. Sizes of the paper: experiment=photobot/paper.
 #   robossl experiment=photobot/quick

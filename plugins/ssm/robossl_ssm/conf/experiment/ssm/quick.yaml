@@ -1,5 +1,6 @@
 # @package _global_
-# Chapter 3 in a few CPU minutes: the structured SLV model on a small visual-pendulum set, then
+# Chapter 3 in 4.8 CPU minutes (288 s; 58 min wall at load 12-20 on 2 cores, including the
+# rollouts' generation: bash benchmarks/quick_times.sh ssm): the structured SLV model on a small visual-pendulum set, then
 # prediction 4 -> 20 frames as Fig. 3.5 (clean and corrupted, both weightings of one model),
 # latent maps and a short MPC. The network is section 3.8's (256-unit GRU, weight norm but on
 # the GRU, transition gradients clipped at 0.5); batch, lr and KL warm-up are CPU choices.
