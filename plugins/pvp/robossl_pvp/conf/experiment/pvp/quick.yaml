@@ -1,5 +1,6 @@
 # @package _global_
-# Chapter 5 in a few CPU minutes: the robot collects a handful of placing demonstrations by
+# Chapter 5 in 2.3 CPU minutes (139 s; 29 min wall at load 14 on 2 cores, demos included:
+# bash benchmarks/quick_times.sh pvp): the robot collects a handful of placing demonstrations by
 # PvP at 64x64, a small BC policy (ResNet18 at width 16) trains on them for a few epochs, then
 # places grasped plates from clearance poses and the collection cycle runs a small CCG x TR
 # ablation. Sized to finish, not to place well: plugins/pvp/docs/results.md has the measured numbers.
