@@ -156,8 +156,9 @@ def save_figure(ctx: EvalContext, fig: Figure, name: str, dpi: int = 110) -> Pat
     fig.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight")
     path.write_bytes(buffer.getvalue())
     buffer.seek(0)
-    image = plt.imread(buffer, format="png")  # (H, W, 4) floats in [0, 1]
-    ctx.log.add_image(f"eval/{ctx.key}/{name}", image[..., :3], dataformats="HWC")
+    if ctx.log is not None:  # an evaluator called outside a run has no writer: PNG only
+        image = plt.imread(buffer, format="png")  # (H, W, 4) floats in [0, 1]
+        ctx.log.add_image(f"eval/{ctx.key}/{name}", image[..., :3], dataformats="HWC")
     plt.close(fig)
     return path
 

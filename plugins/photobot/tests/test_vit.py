@@ -99,16 +99,16 @@ def test_official_layout_state_dict_loads_exactly(tmp_path):
 def test_wrong_or_missing_weights_name_the_config_key(tmp_path):
     model = build_vit("vit_s8")
     with pytest.raises(
-        ConfigError, match=r"photobot\.dino_weights=.*no such file.*fbaipublicfiles"
+        ConfigError, match=r"`dino_weights=.*no such file.*study\.dino_weights.*fbaipublicfiles"
     ):
         load_dino_weights(model, tmp_path / "absent.pth")
     garbage = tmp_path / "garbage.pth"
     garbage.write_bytes(b"not a checkpoint")
-    with pytest.raises(ConfigError, match=r"photobot\.dino_weights"):
+    with pytest.raises(ConfigError, match=r"`dino_weights=.*`: the file is not a state dict"):
         load_dino_weights(model, garbage)
     tiny = tmp_path / "tiny.pth"
     torch.save(_official_layout(build_vit("tiny")), tiny)
-    with pytest.raises(ConfigError, match=r"photobot\.dino_weights.*mis-shaped"):
+    with pytest.raises(ConfigError, match=r"`dino_weights=.*mis-shaped"):
         load_dino_weights(model, tiny)
 
 
