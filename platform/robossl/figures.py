@@ -138,6 +138,7 @@ def mark_identical(ax: Axes, atol: float = 1e-9) -> list[tuple[str, str]]:
     lines = [line for line in ax.get_lines() if not line.get_label().startswith("_")]
     same: list[tuple[str, str]] = []
     dashes = ["--", ":", "-."]
+    markers = ["o", "s", "^", "v", "D", "x", "P", "*"]
     for i, line in enumerate(lines):
         x, y = (np.asarray(v, dtype=float) for v in line.get_data())
         for earlier in lines[:i]:
@@ -149,6 +150,8 @@ def mark_identical(ax: Axes, atol: float = 1e-9) -> list[tuple[str, str]]:
             ):
                 label = line.get_label()
                 line.set_linestyle(dashes[len(same) % len(dashes)])
+                line.set_marker(markers[len(same) % len(markers)])  # many equal curves differ too
+                line.set_markersize(3.5)
                 line.set_linewidth(max(line.get_linewidth(), 1.0) + 0.6)
                 line.set_label(f"{label} (= {earlier.get_label()})")
                 line.set_zorder(earlier.get_zorder() + 1)
@@ -327,7 +330,11 @@ def _check_styles(ax: Axes, name: str) -> list[str]:
         for earlier in lines[:i]:
             ex, ey = (np.asarray(v, dtype=float) for v in earlier.get_data())
             same = x.shape == ex.shape and np.allclose(x, ex, equal_nan=True)
-            marked = "(= " in line.get_label() and line.get_linestyle() != earlier.get_linestyle()
+            differs = (line.get_linestyle(), str(line.get_marker())) != (
+                earlier.get_linestyle(),
+                str(earlier.get_marker()),
+            )
+            marked = "(= " in line.get_label() and differs
             if same and np.allclose(y, ey, equal_nan=True) and not marked:
                 problems.append(
                     f"{name}: curve {line.get_label()!r} lies exactly on {earlier.get_label()!r} "
