@@ -56,7 +56,7 @@ def ablation_row(name: str, ccg: bool, tr: bool, causes: list[str | None]) -> di
 
 def bar_figure(rows: list[dict]) -> Figure:
     """Failures per setting stacked by cause, episodes per intervention above each bar."""
-    fig = Figure(figsize=(5.5, 3.4))
+    fig = Figure(figsize=(5.5, 3.4), layout="constrained")
     ax = fig.subplots()
     names = [row["setting"] for row in rows]
     bottom = [0] * len(rows)

@@ -49,14 +49,13 @@ _OPEN = np.array([0, 0, 0, 0, 0, 0, 0.0])  # hold the pose, gripper open
 def frame_strip(frames: list[np.ndarray], title: str, num: int = 8) -> Figure:
     """``num`` wrist frames evenly spaced over a rollout, first to last, in one row."""
     picks = np.linspace(0, len(frames) - 1, min(num, len(frames))).round().astype(int)
-    fig = Figure(figsize=(1.3 * len(picks), 1.6))
+    fig = Figure(figsize=(1.3 * len(picks), 1.8), layout="constrained")
     axes = fig.subplots(1, len(picks), squeeze=False)[0]
-    for i, (ax, k) in enumerate(zip(axes, picks, strict=True)):
+    for ax, k in zip(axes, picks, strict=True):
         ax.imshow(frames[k])
         ax.set_title(f"t={k}", fontsize=7)
         ax.axis("off")
-        if i == 0:
-            ax.text(0, -0.35, title, transform=ax.transAxes, fontsize=8, va="top")
+    fig.suptitle(title, fontsize=8)
     return fig
 
 
