@@ -1,5 +1,5 @@
 # @package _global_
-# GGIK on the Panda in a few CPU minutes: a small EGNN CVAE on 20k problems. Still clearly
+# GGIK on the Panda: a small EGNN CVAE on 20k problems. Still clearly
 # learning: sampled solutions land closer to the goal than random configurations, and the
 # refinement table compares local-solver runs seeded by them and at random (Table 4.4).
 # Measured figures and the beta trade-off: plugins/ggik/docs/training.md.
@@ -23,7 +23,7 @@ model:
   lr_step_epochs: 100
 
 trainer:
-  max_epochs: 2          # 626 steps: 3-6 minutes on 2 cores, a fixed amount of training at any load
+  max_epochs: 2          # 626 steps, a fixed amount of training at any load; its CPU time: bash benchmarks/quick_times.sh ggik
 
 note: >-
   ggik/quick is sized to run in minutes, not to reproduce the dissertation: the paper-size
