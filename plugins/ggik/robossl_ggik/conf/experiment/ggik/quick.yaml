@@ -23,7 +23,7 @@ model:
   lr_step_epochs: 100
 
 trainer:
-  max_epochs: 2          # 626 steps, a fixed amount of training at any load; its CPU time: bash benchmarks/quick_times.sh ggik
+  max_epochs: 2          # 626 steps at any load: 6.8 CPU minutes in all (410 s; bash benchmarks/quick_times.sh ggik)
 
 note: >-
   ggik/quick is sized to run in minutes, not to reproduce the dissertation: the paper-size
