@@ -230,10 +230,10 @@ _OFFICIAL = [
     (r"^blocks\.(\d+)\.mlp\.fc2\.", r"layers.\1.project."),
     (r"^norm\.", "norm."),
 ]
-#: the config key that names the weights file, as a user sets it
+#: where a run sets the weights file: the adjustment evaluators' study, or the correspondences'
 _WEIGHTS_KEY = (
-    "`evaluators.correspondences.dino_weights` (or `evaluators.<ransac|keypoints|view_match>"
-    ".study.dino_weights`)"
+    "`evaluators.<ransac|keypoints|view_match|reference_styles>.study.dino_weights` (or "
+    "`evaluators.correspondences.dino_weights`)"
 )
 _WEIGHTS_HELP = (
     f"Set {_WEIGHTS_KEY} to the official DINO ViT-S/8 backbone file "
@@ -273,26 +273,27 @@ def load_dino_weights(model: VisionTransformer, path: str | Path) -> VisionTrans
     """Load the official DINO ViT-S/8 weights from a local file into ``model`` (in place).
 
     Raises:
-        ConfigError: naming the evaluators' ``dino_weights`` key when the file is missing,
-            is not a state dict, or does not fit the model (missing, unexpected or
+        ConfigError: naming ``dino_weights`` and the keys that set it when the file is
+            missing, is not a state dict, or does not fit the model (missing, unexpected or
             mis-shaped keys).
     """
     path = Path(path).expanduser()
+    what = f"`dino_weights={path}`"
     if not path.is_file():
-        raise ConfigError(f"dino_weights={path}: no such file. {_WEIGHTS_HELP}")
+        raise ConfigError(f"{what}: no such file. {_WEIGHTS_HELP}")
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # any unreadable file is the same user error
         raise ConfigError(
-            f"dino_weights={path}: the file is not a PyTorch state dict (torch.load cannot "
-            f"read it as one: {type(exc).__name__}). {_WEIGHTS_HELP}"
+            f"{what}: the file is not a state dict (a PyTorch file of named weights) that torch "
+            f"can read ({type(exc).__name__}). {_WEIGHTS_HELP}"
         ) from exc
     if not isinstance(state, dict):
         raise ConfigError(
-            f"dino_weights={path}: the file holds a {type(state).__name__}, not a state dict. "
-            f"{_WEIGHTS_HELP}"
+            f"{what}: the file holds a {type(state).__name__}, not a state dict of named "
+            f"weights. {_WEIGHTS_HELP}"
         )
-    _load_strict(model, official_to_ours(state), f"dino_weights={path}", _WEIGHTS_HELP)
+    _load_strict(model, official_to_ours(state), what, _WEIGHTS_HELP)
     return model
 
 

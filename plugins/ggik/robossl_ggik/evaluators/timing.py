@@ -16,7 +16,7 @@ import time
 import torch
 from matplotlib.figure import Figure
 
-from robossl.evaluation import Needs, generator, save_figure, write_table
+from robossl.evaluation import Needs, generator, save_figure, track, write_table
 from robossl.validation import NonNegativeInt, PositiveInt
 from robossl_ggik.arguments import DOFs, PositiveInts
 from robossl_ggik.model import GGIK
@@ -59,6 +59,8 @@ class Timing:
             before the first timed call where it never was.
     """
 
+    caption = "Wall time of Algorithm 1 for one goal by samples and robot size (Fig. 4.7)."
+    headline = {"n*/ms_mean": "mean time per goal at that many samples [ms]"}
     needs = Needs(model=GGIK)
 
     def __init__(
@@ -80,7 +82,7 @@ class Timing:
         device = next(model.parameters()).device
         gen = generator(ctx)
         rows, metrics = [], {}
-        for dof in self.dofs:
+        for dof in track(ctx, self.dofs, "robots"):
             robot = robots_mod.random(dof, gen)
             goal = robot.fk(robot.sample(1, gen))
             chunk_edges = decoder_chunk(model, robot, self.chunk_edges)  # not in the times
@@ -125,7 +127,7 @@ class Timing:
         return metrics
 
     def _plot(self, ctx, rows: list[dict], device: torch.device) -> None:
-        fig = Figure(figsize=(5.0, 3.4))
+        fig = Figure(figsize=(5.0, 3.4), layout="constrained")
         ax = fig.subplots()
         for dof in self.dofs:
             mine = [r for r in rows if r["dof"] == dof]

@@ -35,7 +35,7 @@ import numpy as np
 
 from robossl.cache import get_or_build
 from robossl.errors import ConfigError
-from robossl.evaluation import EvalContext, Needs, rng, write_table
+from robossl.evaluation import EvalContext, Needs, rng, save_figure, write_table
 from robossl.stats import binomial_interval
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.captions import normalise_name
@@ -243,6 +243,32 @@ def _row(method: str, k: int, hits: list[tuple[bool, bool, bool]]) -> dict[str, 
     }
 
 
+def recall_figure(rows: list[dict[str, Any]]):
+    """Recall per method with its binomial 95 % interval; chance as a dashed line."""
+    from robossl import figures
+
+    fig, axes = figures.new_figure(1, 1, panel=(5.2, 3.2))
+    ax = axes[0, 0]
+    methods = [r for r in rows if not r["method"].startswith("chance")]
+    chance = [r for r in rows if r["method"].startswith("chance")]
+    n = max(1, int(rows[0]["queries"]))
+    half = [1.96 * math.sqrt(max(r["recall"] * (1 - r["recall"]), 0.0) / n) for r in methods]
+    labels = [f"{r['method']}\n(top {r['k']})" for r in methods]
+    ax.bar(
+        labels,
+        [r["recall"] for r in methods],
+        yerr=half,
+        capsize=3,
+        color=figures.colors(len(methods)),
+    )
+    if chance and math.isfinite(chance[0]["recall"]):
+        ax.axhline(chance[0]["recall"], color="k", ls="--", lw=0.8, label="chance (random photos)")
+        ax.legend(fontsize=7.5, frameon=False)
+    ax.set(xlabel="method", ylabel=f"recall over {n} queries", ylim=(0, 1.05))
+    ax.tick_params(axis="x", labelsize=7)
+    return fig
+
+
 def _mean(values: Sequence[float]) -> float:
     return float(np.mean(values)) if len(values) else math.nan
 
@@ -269,6 +295,15 @@ class SuggestionRecall:
     """
 
     needs = Needs()
+    caption = (
+        "Recall of reference suggestion on leave-one-out queries of a generated gallery: "
+        "embedding alone, with re-ranking, and random photos (chance)."
+    )
+    headline = {
+        "recall_at_*/embedding": "right photo among the suggestions, embedding alone",
+        "recall_at_*/offline_rerank": "the same after the offline re-ranker",
+        "recall_at_*/chance": "baseline: random photos",
+    }
 
     def __init__(
         self,
@@ -291,6 +326,13 @@ class SuggestionRecall:
     ):
         if m_star > m:
             raise ConfigError(f"m_star={m_star} suggestions cannot come from m={m} candidates.")
+        if gallery is None and num_images <= m_star:
+            raise ConfigError(
+                f"`num_images={num_images}`: each leave-one-out query ranks the other "
+                f"{num_images - 1} photos, fewer than the m_star={m_star} suggestions it keeps. "
+                f"Generate at least {m_star + 1} photos (`num_images={m_star + 1}`), or lower "
+                f"`m_star`."
+            )
         self.gallery, self.num_images, self.image_size = gallery, num_images, image_size
         self.cache_dir, self.seed = cache_dir, seed
         self.num_queries, self.query_objects = num_queries, query_objects
@@ -307,6 +349,12 @@ class SuggestionRecall:
         names = [image.name for image in gallery]
         infos = [image.caption_inputs for image in gallery]
         images = [image.rgb() for image in gallery]
+        if len(names) <= self.m_star:
+            raise ConfigError(
+                f"The gallery {gallery.folder} has {len(names)} photos; each leave-one-out query "
+                f"needs m_star={self.m_star} others to suggest. Use a larger gallery or a "
+                f"smaller `m_star`."
+            )
         index = ReferenceIndex.from_caption_inputs(names, infos, images, backend=self.backend)
         scene_ids = [(image.ground_truth or {}).get("scene_id") for image in gallery]
         by_scene = all(sid is not None for sid in scene_ids)
@@ -332,6 +380,7 @@ class SuggestionRecall:
             "right = same emotion and every queried object present"
         )
         write_table(rows, ctx.output_dir, "suggestion", title=title)
+        save_figure(ctx, recall_figure(rows), "suggestion")
         metrics = {f"recall_at_{r['k']}/{_key(r['method'])}": r["recall"] for r in rows}
         metrics.update(queries=float(rows[0]["queries"]), unanswerable=float(len(unanswerable)))
         return metrics

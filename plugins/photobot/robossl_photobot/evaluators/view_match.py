@@ -22,7 +22,15 @@ import cv2
 import numpy as np
 from annotated_types import Gt
 
-from robossl.evaluation import EvalContext, Needs, rng, save_figure, write_table
+from robossl.evaluation import (
+    EvalContext,
+    Needs,
+    progress,
+    rng,
+    save_figure,
+    track,
+    write_table,
+)
 from robossl.validation import PositiveFloat, PositiveInt
 from robossl_photobot.camera import pose_error
 from robossl_photobot.evaluators.figures import adjustment_figure
@@ -161,6 +169,19 @@ class ViewMatch:
     """
 
     needs = Needs(simulator=True)
+    caption = (
+        "Camera pose, layout and keypoint error of the final photo against the initial view, "
+        "per matcher, with paired tests over pairs (the oracle is the semantic oracle, a "
+        "stand-in shown beside the matchers, never a headline)."
+    )
+    headline = {
+        "initial/keypoint_error_px": "baseline: the initial view [px]",
+        "final/sift/keypoint_error_px": "keypoint error of SIFT's final photo [px]",
+        "final/dino/keypoint_error_px": "keypoint error of DINO's final photo [px]",
+        "initial/layout_iou": "baseline: layout IoU of the initial view with the reference",
+        "final/sift/layout_iou": "layout IoU of SIFT's final photo",
+        "final/dino/layout_iou": "layout IoU of DINO's final photo",
+    }
 
     def __init__(
         self,
@@ -183,7 +204,7 @@ class ViewMatch:
         pairs = self.study.pairs(ctx)
         seed = int(rng(ctx, "runs").integers(2**20))  # x 1000 + step < 2^31
         rows, tests, metrics = [], [], {}
-        for name in self.matchers:
+        for name in track(ctx, self.matchers, "matchers"):
             found, example = view_match_rows(
                 pairs, self.study.feature_matcher(seed, name), name, self.study, self.settings, seed
             )
@@ -225,6 +246,17 @@ class ReferenceStyles:
     """
 
     needs = Needs(simulator=True)
+    caption = (
+        "View match with references restyled into another medium (section 6.4.4's "
+        "paintings): keypoint error and layout of the final photo per style and matcher, "
+        "against the initial view (the oracle is a stand-in, never a headline)."
+    )
+    headline = {
+        "final/none/sift/keypoint_error_px": "SIFT, unstyled reference: final photo [px]",
+        "final/*/sift/keypoint_error_px": "SIFT, that style's reference: final photo [px]",
+        "final/none/dino/keypoint_error_px": "DINO, unstyled reference: final photo [px]",
+        "final/*/dino/keypoint_error_px": "DINO, that style's reference: final photo [px]",
+    }
 
     def __init__(
         self,
@@ -248,24 +280,26 @@ class ReferenceStyles:
         pairs = self.study.pairs(ctx)
         seed = int(rng(ctx, "runs").integers(2**20))
         rows, tests, metrics = [], [], {}
-        for style in self.styles:
-            styled = [_restyled(p, style) for p in pairs]
-            for name in self.matchers:
-                matcher = self.study.feature_matcher(seed, name)
-                found, example = view_match_rows(
-                    styled, matcher, name, self.study, self.settings, seed
-                )
-                save_figure(
-                    ctx,
-                    adjustment_figure(example, f"{style}: {styled[-1].name}, {name}"),
-                    f"{style}_{name}",
-                )
-                for row in found:
-                    row["style"] = style
-                scores, checks = summarise(found, f"{style}/{name}")
-                metrics.update(scores)
-                tests += _test_rows(checks, style=style, matcher=name)
-                rows += found
+        with progress(ctx, len(self.styles) * len(self.matchers), "style x matcher") as advance:
+            for style in self.styles:
+                styled = [_restyled(p, style) for p in pairs]
+                for name in self.matchers:
+                    matcher = self.study.feature_matcher(seed, name)
+                    found, example = view_match_rows(
+                        styled, matcher, name, self.study, self.settings, seed
+                    )
+                    save_figure(
+                        ctx,
+                        adjustment_figure(example, f"{style}: {styled[-1].name}, {name}"),
+                        f"{style}_{name}",
+                    )
+                    for row in found:
+                        row["style"] = style
+                    scores, checks = summarise(found, f"{style}/{name}")
+                    metrics.update(scores)
+                    tests += _test_rows(checks, style=style, matcher=name)
+                    rows += found
+                    advance(1)
         what = self.study.describe(len(pairs), matcher="each")
         write_table(rows, ctx.output_dir, "reference_styles", title=f"Restyled references, {what}")
         write_table(

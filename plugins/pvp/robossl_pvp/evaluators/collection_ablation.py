@@ -23,8 +23,17 @@ from collections.abc import Sequence
 
 from matplotlib.figure import Figure
 
+from robossl import figures
 from robossl.errors import ConfigError
-from robossl.evaluation import EvalContext, Needs, RunParts, rng, save_figure, write_table
+from robossl.evaluation import (
+    EvalContext,
+    Needs,
+    RunParts,
+    rng,
+    save_figure,
+    track,
+    write_table,
+)
 from robossl.sim import episode_seed, map_episodes
 from robossl.stats import binomial_interval, sign_test
 from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt
@@ -97,26 +106,29 @@ def _init(env, base_config: dict, cycles: int) -> tuple:
 
 
 def bar_figure(rows: list[dict]) -> Figure:
-    """Interventions per setting stacked by kind, one panel per contact setting."""
+    """Interventions per setting stacked by kind, cycles per intervention above each bar, one
+    panel per contact setting."""
     contacts = list(dict.fromkeys(row["contact"] for row in rows))
-    fig = Figure(figsize=(4.2 * len(contacts), 3.4))
-    axes = fig.subplots(1, len(contacts), squeeze=False)[0]
-    for ax, contact in zip(axes, contacts, strict=True):
+    fig, axes = figures.new_figure(1, len(contacts), panel=(4.6, 3.4))
+    colours = dict(zip(INTERVENTIONS, figures.colors(len(INTERVENTIONS)), strict=True))
+    for ax, contact in zip(axes[0], contacts, strict=True):
         mine = [row for row in rows if row["contact"] == contact]
         names = [row["setting"] for row in mine]
         bottom = [0] * len(mine)
         for kind in INTERVENTIONS:
             counts = [row[kind] for row in mine]
             if any(counts):
-                ax.bar(names, counts, bottom=bottom, label=kind)
+                ax.bar(names, counts, bottom=bottom, label=kind, color=colours[kind])
                 bottom = [b + c for b, c in zip(bottom, counts, strict=True)]
         for i, row in enumerate(mine):
-            label = f"{row['cycles_per_intervention']:.1f}/int."
-            ax.text(i, bottom[i], label, ha="center", va="bottom", fontsize=7)
-        ax.set_title(f"contact: {contact}", fontsize=9)
+            per = row["cycles_per_intervention"]
+            note = "no intervention" if not row["interventions"] else f"{per:.3g} cycles / int."
+            ax.text(i, bottom[i], note, ha="center", va="bottom", fontsize=7)
         ax.set_ylabel(f"interventions in {mine[0]['cycles']} cycles")
-        if any(bottom):
-            ax.legend(fontsize=6)
+        ax.set_xlabel("setting (CCG: compliant grasp control, TR: tactile regrasp)")
+        figures.integer_axis(ax, "y")
+        figures.fit_title(ax, f"contact: {contact}")
+        figures.legend(ax, fontsize=7)
     fig.suptitle("PvP uninterrupted collection: CCG x TR (Fig 5.7)", fontsize=9)
     return fig
 
@@ -138,6 +150,14 @@ class CollectionAblation:
     """
 
     needs = Needs(simulator=True)
+    caption = (
+        "Interventions of uninterrupted PvP collection in the four CCG x tactile-regrasp "
+        "settings, paired by run (same scenes and draws), per pad contact (Fig. 5.7)."
+    )
+    headline = {
+        "pad_pairs/*/interventions": "cycles of that setting that needed a person (pad pairs)",
+        "*/*/interventions": "cycles of that contact and setting that needed a person",
+    }
 
     def __init__(
         self,
@@ -186,9 +206,8 @@ class CollectionAblation:
         init = functools.partial(_init, base_config=self.base_config, cycles=self.cycles_per_run)
         runs: dict[tuple[str, str], list[list[CycleRecord]]] = {}
         cycle_rows = []
-        for contact, name, r, records in map_episodes(
-            ctx.simulator, init, _run, items, self.num_workers
-        ):
+        done = map_episodes(ctx.simulator, init, _run, items, self.num_workers)
+        for contact, name, r, records in track(ctx, done, "runs", total=len(items)):
             runs.setdefault((contact, name), []).append(records)
             cycle_rows += [
                 {"contact": contact, "setting": name, "run": r, **c.row()} for c in records
