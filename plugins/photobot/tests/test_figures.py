@@ -14,7 +14,7 @@ from robossl.testing import record_figures
 TINY_RUNS = {
     "studio": [
         "experiment=photobot/quick",
-        "evaluators=[photobot_suggestion,photobot_ransac,photobot_keypoints,photobot_view_match,photobot_correspondences]",
+        "evaluators=[photobot_suggestion,photobot_ransac,photobot_keypoints,photobot_view_match,photobot_correspondences,photobot_reference_styles]",
         "evaluators.suggestion.num_images=4",
         "evaluators.suggestion.num_queries=4",
         "evaluators.suggestion.image_size=32",
@@ -27,6 +27,10 @@ TINY_RUNS = {
         "evaluators.view_match.steps=2",
         "evaluators.correspondences.num_pairs=1",
         "evaluators.correspondences.matchers=[oracle,sift]",
+        "evaluators.reference_styles.study.num_pairs=1",
+        "evaluators.reference_styles.steps=2",
+        "evaluators.reference_styles.styles=[none,hue]",
+        "evaluators.reference_styles.matchers=[sift]",
     ],
 }
 

@@ -19,7 +19,10 @@ TINY_RUNS = {
         "trainer.max_epochs=1",
         "evaluators.placing.num_rollouts=1",
         "evaluators.placing.max_steps=4",
-        "evaluators.collection.num_episodes=1",
+        "evaluators=[pvp_placing,pvp_collection,pvp_replay]",
+        "evaluators.collection.num_runs=1",
+        "evaluators.collection.cycles_per_run=1",
+        "evaluators.replay.num_demos=2",
     ],
 }
 

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from robossl.evaluation import EvalContext, Needs, RunParts, write_table
+from robossl import figures
+from robossl.evaluation import EvalContext, Needs, RunParts, save_figure, track, write_table
 from robossl.stats import binomial_interval
 from robossl.validation import PositiveInt
 from robossl_pvp.collection import CollectionConfig, Collector
@@ -37,6 +38,17 @@ class Replay:
     """
 
     needs = Needs(datamodule=PvPDemos, simulator=True)
+    caption = (
+        "Training demonstrations' recorded actions replayed open loop from their own start "
+        "states: whether the data itself places (a check of the data, not of a policy)."
+    )
+    headline = {
+        "placed_rate": "replays that put the object in its goal, fraction",
+        "placed_ci_low": "exact binomial 95 % interval, low end",
+        "placed_ci_high": "exact binomial 95 % interval, high end",
+        "replays": "demonstrations replayed",
+        "max_start_pixel_diff": "largest mean wrist-frame difference at the start [0-255]",
+    }
 
     def __init__(self, num_demos: PositiveInt = 8, target: str = "plates"):
         self.num_demos, self.target = num_demos, target
@@ -51,13 +63,15 @@ class Replay:
         collector = Collector(ctx.simulator(), CollectionConfig(target=self.target))
         indices = data.demo_file.mask("train")[: self.num_demos]
         rows = [
-            self._replay(collector, data.demo_file.episode(i, ["wrist_rgb"]), i) for i in indices
+            self._replay(collector, data.demo_file.episode(i, ["wrist_rgb"]), i)
+            for i in track(ctx, list(indices), "demos")
         ]
         title = (
             f"Open-loop replay of {len(rows)} demonstrations' recorded actions from their own "
             f"start states: {sum(r['placed'] for r in rows)} placed."
         )
         write_table(rows, ctx.output_dir, "replay", title=title, float_format=".3g")
+        save_figure(ctx, replay_figure(rows), "replay")
         placed = sum(bool(r["placed"]) for r in rows)
         low, high = binomial_interval(placed, len(rows))
         return {
@@ -87,3 +101,23 @@ class Replay:
         error = 100 * float(np.linalg.norm(pose[:3, 3] - goal[:3, 3]))
         placed = task.object_in_goal(env.physics, picked.target)
         return {**row, "placed": placed, "start_pixel_diff": diff, "error_cm": error}
+
+
+def replay_figure(rows: list[dict]):
+    """Each replay's final distance of the object from its goal, placed and not placed in
+    their own colours (a failed pick has no bar and is named on the axis)."""
+    fig, axes = figures.new_figure(1, 1, panel=(max(3.6, 0.5 * len(rows) + 1.5), 3.2))
+    ax = axes[0, 0]
+    placed_colour, missed_colour = figures.colors(2)
+    names = [f"{r['demo']}" if r["pick"] == "ok" else f"{r['demo']} ({r['pick']})" for r in rows]
+    for outcome, colour in (("placed", placed_colour), ("not placed", missed_colour)):
+        chosen = [i for i, r in enumerate(rows) if bool(r["placed"]) == (outcome == "placed")]
+        if chosen:
+            errors = [0.0 if np.isnan(rows[i]["error_cm"]) else rows[i]["error_cm"] for i in chosen]
+            ax.bar([names[i] for i in chosen], errors, color=colour, label=outcome)
+    ax.set_xticks(range(len(names)), names)
+    ax.set(xlabel="demonstration", ylabel="object's final distance from its goal [cm]")
+    placed = sum(bool(r["placed"]) for r in rows)
+    figures.fit_title(ax, f"Open-loop replay of the demonstrations: {placed} of {len(rows)} placed")
+    figures.legend(ax)
+    return fig
