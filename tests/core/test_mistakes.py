@@ -56,8 +56,8 @@ def assert_nothing_left(cwd) -> None:
             ["Did you mean `evaluators.ransac.steps`"],
         ),
         (
-            ["experiment=photobot/quick", "simulator.image_size=-5"],
-            ["`experiment=photobot/quick` selects no simulator", "`simulator=<option>`"],
+            ["experiment=ggik/quick", "simulator.image_size=-5"],
+            ["`experiment=ggik/quick` selects no simulator", "`simulator=<option>`"],
         ),
         (["experiment=example/quick"], ["example plugin is not installed", "make demo"]),
         (
