@@ -153,11 +153,19 @@ def test_repeated_claim_ids_are_refused(tmp_path):
 
 # ------------------------------------------------------------------ records from a real run
 @pytest.mark.slow
-def test_a_real_run_is_recorded_traced_and_decided(run_in_process, tmp_path, plugin_site):
+def test_a_real_run_is_recorded_traced_and_decided(run_in_process, tmp_path, plugin_site, capsys):
     run_dir = run_in_process("experiment=coretest/quick", "trainer.max_epochs=2")
     provenance = json.loads((run_dir / "provenance.json").read_text())
     assert provenance["cores"] >= 1 and provenance["wall_s"] > 0 and provenance["cpu_s"] > 0
-    assert "coretest.fits_toy_data" in (run_dir / "results.md").read_text()
+    results = (run_dir / "results.md").read_text()
+    claims_at = results.index("## Claims this run decides")
+    assert "coretest.fits_toy_data" in results[claims_at:]
+    assert claims_at < results.index("## coretest_mse")  # claims first, then each evaluator
+    printed = capsys.readouterr().out  # the console summary: a line per decided claim
+    summary = printed[printed.index("Claims this run decides") :]
+    line = next(ln for ln in summary.splitlines() if "coretest.fits_toy_data" in ln)
+    assert any(v in line for v in ("holds", "does not hold", "unresolved")), line
+    assert "coretest.paper_size" not in summary  # untested: not decided by a run
 
     coretest = [p for p in installed_claims() if p.plugin == "coretest"]
     written = record_runs(finished_runs(run_dir), tuple(coretest))
