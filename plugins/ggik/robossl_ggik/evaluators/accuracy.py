@@ -156,6 +156,8 @@ class Accuracy:
         "pos_err_mm_mean": "mean position error of the kept samples [mm]",
         "rot_err_deg_mean": "mean rotation error of the kept samples [deg]",
         "random/pos_err_mm_mean": "baseline: random configurations [mm]",
+        "vs_random/problems_ahead": "goals where the samples are closer than random ones",
+        "vs_random/problems_decided": "goals not tied (the sign test's n)",
     }
 
     def __init__(

@@ -68,7 +68,8 @@ class Refinement:
     headline = {
         "local_ggik/success_rate": "goals solved to 1 mm / 1 deg, solver from GGIK seeds",
         "local_random/success_rate": "the same from random seeds (baseline)",
-        "ggik/success_rate": "GGIK's samples alone",
+        "local_ggik_vs_random/problems_ahead": "goals where GGIK seeds converge more solutions",
+        "local_ggik_vs_random/problems_decided": "goals not tied (the sign test's n)",
         "local_ggik/ms_per_solution_mean": "time per solution, GGIK seeds [ms]",
         "local_random/ms_per_solution_mean": "time per solution, random seeds [ms]",
     }
