@@ -109,7 +109,7 @@ def bar_figure(rows: list[dict]) -> Figure:
     """Interventions per setting stacked by kind, cycles per intervention above each bar, one
     panel per contact setting."""
     contacts = list(dict.fromkeys(row["contact"] for row in rows))
-    fig, axes = figures.new_figure(1, len(contacts), panel=(4.6, 3.4))
+    fig, axes = figures.new_figure(1, len(contacts), panel=(5.0, 3.4))
     colours = dict(zip(INTERVENTIONS, figures.colors(len(INTERVENTIONS)), strict=True))
     for ax, contact in zip(axes[0], contacts, strict=True):
         mine = [row for row in rows if row["contact"] == contact]
@@ -118,18 +118,22 @@ def bar_figure(rows: list[dict]) -> Figure:
         for kind in INTERVENTIONS:
             counts = [row[kind] for row in mine]
             if any(counts):
-                ax.bar(names, counts, bottom=bottom, label=kind, color=colours[kind])
+                ax.bar(range(len(mine)), counts, bottom=bottom, label=kind, color=colours[kind])
                 bottom = [b + c for b, c in zip(bottom, counts, strict=True)]
+        top = max(1, *bottom)
         for i, row in enumerate(mine):
             per = row["cycles_per_intervention"]
-            note = "no intervention" if not row["interventions"] else f"{per:.3g} cycles / int."
-            ax.text(i, bottom[i], note, ha="center", va="bottom", fontsize=7)
+            note = "none" if not row["interventions"] else f"{per:.3g} cycles / int."
+            ax.text(i, bottom[i] + 0.02 * top, note, ha="center", va="bottom", fontsize=7)
+        ax.set_xticks(range(len(mine)), names)
+        ax.set_xlim(-0.6, len(mine) - 0.4)
+        ax.set_ylim(0, 1.3 * top)
         ax.set_ylabel(f"interventions in {mine[0]['cycles']} cycles")
-        ax.set_xlabel("setting (CCG: compliant grasp control, TR: tactile regrasp)")
+        ax.set_xlabel("setting (CCG: compliant grasp, TR: tactile regrasp)")
         figures.integer_axis(ax, "y")
         figures.fit_title(ax, f"contact: {contact}")
         figures.legend(ax, fontsize=7)
-    fig.suptitle("PvP uninterrupted collection: CCG x TR (Fig 5.7)", fontsize=9)
+    fig.suptitle("Uninterrupted collection, CCG x TR (Fig 5.7)", fontsize=9)
     return fig
 
 
