@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping
 
 import numpy as np
@@ -93,5 +94,7 @@ def curves_figure(curves: Mapping[str, np.ndarray], title: str, scenes=None):
     handles, labels = first.get_legend_handles_labels()
     handles.append(Patch(color="0.6", alpha=0.4, label="+- 1 std over runs"))
     fig.legend(handles=handles, loc="outside right upper", fontsize=7.5, frameon=False)
-    fig.suptitle(title, fontsize=9)
+    # the suptitle wrapped to the panels' width (9 pt: about 0.6 x 9 pt a character)
+    chars = max(30, int(0.8 * fig.get_figwidth() * 72 / (0.6 * 9)))
+    fig.suptitle("\n".join(textwrap.wrap(title, chars)), fontsize=9)
     return fig
