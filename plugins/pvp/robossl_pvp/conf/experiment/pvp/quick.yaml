@@ -1,9 +1,10 @@
 # @package _global_
-# Chapter 5 in 2.3 CPU minutes (139 s; 29 min wall at load 14 on 2 cores, demos included:
-# bash benchmarks/quick_times.sh pvp): the robot collects a handful of placing demonstrations by
-# PvP at 64x64, a small BC policy (ResNet18 at width 16) trains on them for a few epochs, then
-# places grasped plates from clearance poses and the collection cycle runs a small CCG x TR
-# ablation. Sized to finish, not to place well: plugins/pvp/docs/results.md has the measured numbers.
+# Chapter 5 on CPU (time it with bash benchmarks/quick_times.sh pvp; the 2.3 CPU minutes
+# measured before the uninterrupted-cycle rewrite no longer apply): the robot collects a
+# handful of placing demonstrations by PvP at 64x64, a small BC policy (ResNet18 at width
+# 16) trains on them for a few epochs, then places grasped plates from clearance poses and
+# the collection cycle runs a small CCG x TR ablation. Sized to finish, not to place well:
+# plugins/pvp/docs/results.md has the measured numbers.
 #   robossl experiment=pvp/quick
 defaults:
   - override /simulator: pvp_dish_rack
