@@ -123,13 +123,13 @@ def console_summary(
         for name, value, meaning in s.headline:
             text = f"      {name.ljust(width)}  {format_value(value):>10}"
             lines.append(f"{text}  {meaning}".rstrip())
+    if note:
+        lines.append(f"  Note: {' '.join(str(note).split())}")
     if claims:
         lines.append("Claims this run decides (`robossl claims` for all):")
         width = max(len(name) for name, _ in claims)
         for name, outcome in claims:
             lines.append(f"  {name.ljust(width)}  {outcome.verdict}: {outcome.ours}".rstrip())
-    if note:
-        lines.append(f"  Note: {' '.join(str(note).split())}")
     lines.append(f"Results in {where} (results.md, metrics.json, one folder per evaluator)")
     lines.append(f"TensorBoard: tensorboard --logdir {tensorboard}")
     return "\n".join(lines)
