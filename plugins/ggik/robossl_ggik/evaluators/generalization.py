@@ -41,6 +41,15 @@ class Generalization:
         chunk_edges: node pairs per decoder pass (speed only); None: the calibrated chunk.
     """
 
+    caption = (
+        "GGIK on robots it was or was not trained on, beside random configurations "
+        "(Table 4.3): whether the model generalises across kinematic structures."
+    )
+    headline = {
+        "success_rate": "goals solved to 1 mm and 1 deg by the best sample, fraction",
+        "pos_err_mm_mean": "mean position error of the kept samples [mm]",
+        "random/pos_err_mm_mean": "baseline: random configurations [mm]",
+    }
     needs = Needs(model=GGIK)
 
     def __init__(

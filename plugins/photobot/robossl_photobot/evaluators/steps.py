@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +33,7 @@ def error_curves(
     outlier_rate: float,
     seeds: np.ndarray,
     noise_px: float = 0.0,
+    advance: Callable[[int], None] = lambda n: None,
 ) -> tuple[dict[str, np.ndarray], dict[str, Adjustment]]:
     """Errors ``(pairs * repeats, steps + 1)`` per setting (pair-major rows: row ``i``
     is pair ``i // repeats``), and each setting's first run.
@@ -57,6 +58,7 @@ def error_curves(
                 )
                 examples.setdefault(setting.label, adjustment)
                 runs.append(_padded(adjustment.errors_px, steps + 1))
+                advance(1)
         curves[setting.label] = np.array(runs)
     return curves, examples
 

@@ -29,7 +29,15 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from robossl.errors import ConfigError
-from robossl.evaluation import EvalContext, Needs, RunParts, rng, save_figure, write_table
+from robossl.evaluation import (
+    EvalContext,
+    Needs,
+    RunParts,
+    progress,
+    rng,
+    save_figure,
+    write_table,
+)
 from robossl.sim import SimulatorSpec, episode_seed
 from robossl.stats import binomial_interval
 from robossl.validation import PositiveInt
@@ -55,14 +63,13 @@ _OPEN = np.array([0, 0, 0, 0, 0, 0, 0.0])  # hold the pose, gripper open
 def frame_strip(frames: list[np.ndarray], title: str, num: int = 8) -> Figure:
     """``num`` wrist frames evenly spaced over a rollout, first to last, in one row."""
     picks = np.linspace(0, len(frames) - 1, min(num, len(frames))).round().astype(int)
-    fig = Figure(figsize=(1.3 * len(picks), 1.6))
+    fig = Figure(figsize=(1.3 * len(picks), 1.8), layout="constrained")
     axes = fig.subplots(1, len(picks), squeeze=False)[0]
-    for i, (ax, k) in enumerate(zip(axes, picks, strict=True)):
+    for ax, k in zip(axes, picks, strict=True):
         ax.imshow(frames[k])
         ax.set_title(f"t={k}", fontsize=7)
         ax.axis("off")
-        if i == 0:
-            ax.text(0, -0.35, title, transform=ax.transAxes, fontsize=8, va="top")
+    fig.suptitle(title, fontsize=8)
     return fig
 
 
@@ -131,6 +138,18 @@ class Placing:
     """
 
     needs = Needs(model=(BCPolicy, MeanTrajectory), simulator=True)
+    caption = (
+        "Placing by the run's policy (the BC policy, or the no-vision mean-trajectory "
+        "baseline) from grasped clearance poses; a rollout that never releases fails "
+        "(Table 5.1)."
+    )
+    headline = {
+        "success_rate": "rollouts that placed the object in its goal, fraction",
+        "success_ci_low": "exact binomial 95 % interval, low end",
+        "success_ci_high": "exact binomial 95 % interval, high end",
+        "rollouts": "rollouts run",
+        "timed_out": "rollouts that never released",
+    }
 
     def __init__(
         self,
@@ -160,7 +179,11 @@ class Placing:
         seeds = (
             ctx.datamodule.train_seeds()[: self.num_rollouts] if self.starts == "train" else None
         )
-        rows, strips, pick_failures = self.rollouts(ctx.model, collector, rng(ctx), seeds)
+        total = self.num_rollouts if seeds is None else len(seeds)
+        with progress(ctx, total, "rollouts") as advance:
+            rows, strips, pick_failures = self.rollouts(
+                ctx.model, collector, rng(ctx), seeds, advance
+            )
         write_table(rows, ctx.output_dir, "placing", title=self._title(rows), float_format=".3g")
         for success, frames in strips.items():
             name = "success" if success else "failure"
@@ -173,6 +196,7 @@ class Placing:
         collector: Collector,
         generator: np.random.Generator,
         seeds: list[int] | None = None,
+        advance=None,
     ) -> tuple[list[dict], dict[bool, list], int]:
         """``num_rollouts`` rollouts of ``model`` from picks seeded by ``generator`` (or
         from exactly the episode seeds ``seeds``, one rollout each).
@@ -202,6 +226,8 @@ class Placing:
             row, frames = self._rollout(model, collector, picked)
             rows.append({"rollout": len(rows), "seed": seed, **row})
             strips.setdefault(row["success"], frames)
+            if advance is not None:
+                advance(1)
         if not rows:
             raise ConfigError(
                 f"pvp.placing: no pick of {self.target!r} succeeded in {pick_failures} tries "

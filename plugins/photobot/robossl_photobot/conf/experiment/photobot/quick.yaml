@@ -2,12 +2,17 @@
 # PhotoBot (chapter 6) in 2-4 CPU minutes, no model: a 12-photo generated gallery for
 # reference suggestion, and semantic-oracle correspondences (30 % structured outliers) on 2
 # cross-scene pairs for Figs 6.8/6.9; the view-match table with SIFT beside the oracle.
+# Sizes of the paper: experiment=photobot/paper.
 #   robossl experiment=photobot/quick
 defaults:
   - override /simulator: photobot_studio
   - override /evaluators: [photobot_suggestion, photobot_ransac, photobot_keypoints, photobot_view_match]
 
 fit: false
+note: >-
+  photobot/quick is sized to run (a few CPU minutes), not to reproduce the dissertation: the
+  paper's sizes are experiment=photobot/paper; the measured numbers and their commands are in
+  plugins/photobot/docs/results.md.
 optimized_metric: eval/view_match/final/sift/keypoint_error_px
 
 # the studios of every pair: each seed its own room, table, lighting and clutter
