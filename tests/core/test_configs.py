@@ -29,7 +29,7 @@ def test_primary_config_has_core_keys_and_groups(composed):
     assert cfg.seed == 0 and cfg.fit is True and cfg.ckpt is None
     assert cfg.optimized_metric == "val/loss"
     assert cfg.trainer._target_ == "lightning.Trainer"
-    assert cfg.logger._target_.endswith("TensorBoardLogger")
+    assert cfg.logger._target_ == "robossl.tensorboard.RunLogger"  # a TensorBoardLogger
     assert cfg.hydra.job.chdir is False
     from omegaconf import OmegaConf
 

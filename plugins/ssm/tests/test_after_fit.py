@@ -26,7 +26,6 @@ TINY = [
     "model.hidden_size=16",
     "model.num_bases=3",
     "model.kl_warmup_steps=0",
-    "trainer.max_time=null",
     "monitor_mode=max",  # best.ckpt keeps the first epoch, so it differs from last.ckpt
 ]
 
