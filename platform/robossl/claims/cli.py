@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from robossl.claims.declared import installed_claims
 from robossl.claims.records import finished_runs, record_runs
@@ -29,15 +30,21 @@ def main(argv: list[str]) -> int:
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--check", action="store_true", help="fail when a doc's block is stale")
     mode.add_argument("--write", action="store_true", help="rewrite the docs' claims blocks")
+    parser.add_argument(
+        "--root",
+        type=Path,
+        default=Path("."),
+        help="the checkout whose README.md and plugins/<name>/docs/results.md hold the blocks",
+    )
     args = parser.parse_args(argv)
     plugins = _selected(args.plugin)
     table = rows(plugins)
     if args.write:
-        for path in write_blocks(rows(installed_claims())):
+        for path in write_blocks(rows(installed_claims()), args.root):
             print(f"wrote {path}")
         return 0
     if args.check:
-        problems = stale_blocks(rows(installed_claims()))
+        problems = stale_blocks(rows(installed_claims()), args.root)
         for line in problems:
             print(f"! {line}")
         if problems:
@@ -85,9 +92,7 @@ def _selected(names: list[str] | None):
     return tuple(known[n] for n in names)
 
 
-def _path(text: str):
-    from pathlib import Path
-
+def _path(text: str) -> Path:
     path = Path(text)
     if not path.exists():
         raise ConfigError(f"{text} does not exist; pass a run dir or a multirun dir")

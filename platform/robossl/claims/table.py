@@ -127,32 +127,27 @@ def counts_markdown(all_rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
-def chapter_doc(plugin: PluginClaims) -> Path:
-    """The chapter's results doc in a source checkout: ``plugins/<name>/docs/results.md``."""
-    return plugin.folder.parent.parent / "docs" / "results.md"
+def chapter_doc(plugin: PluginClaims, root: Path) -> Path:
+    """The chapter's results doc in the checkout at ``root``: ``plugins/<name>/docs/results.md``."""
+    return root / "plugins" / plugin.plugin / "docs" / "results.md"
 
 
-def source_readme() -> Path:
-    """The repository README of a source checkout (``platform/robossl`` is two levels down)."""
-    return Path(__file__).resolve().parents[3] / "README.md"
-
-
-def expected_blocks(all_rows: list[Row], readme: Path) -> dict[Path, dict[str, str]]:
-    """Per doc file, the generated text of each block it carries: the counts in ``readme``,
-    each chapter's table in its results doc."""
-    blocks: dict[Path, dict[str, str]] = {readme: {COUNTS: counts_markdown(all_rows)}}
+def expected_blocks(all_rows: list[Row], root: Path) -> dict[Path, dict[str, str]]:
+    """Per doc file of the checkout at ``root``, the generated text of each block it carries:
+    the counts in its ``README.md``, each chapter's table in its results doc."""
+    blocks: dict[Path, dict[str, str]] = {root / "README.md": {COUNTS: counts_markdown(all_rows)}}
     for row in all_rows:
-        doc = chapter_doc(row.plugin)
+        doc = chapter_doc(row.plugin, root)
         chapter = [r for r in all_rows if r.plugin is row.plugin]
         blocks.setdefault(doc, {})[row.plugin.plugin] = markdown_table(chapter)
     return blocks
 
 
-def stale_blocks(all_rows: list[Row], readme: Path | None = None) -> list[str]:
-    """Each doc block that is missing or differs from the registry, as a sentence. Docs that
-    do not exist (a plugin installed from a wheel has none) are not checked."""
+def stale_blocks(all_rows: list[Row], root: Path) -> list[str]:
+    """Each doc block of the checkout at ``root`` that is missing or differs from the
+    registry, as a sentence. Docs that do not exist there are not checked."""
     problems = []
-    for path, blocks in expected_blocks(all_rows, readme or source_readme()).items():
+    for path, blocks in expected_blocks(all_rows, root).items():
         if not path.is_file():
             continue
         text = path.read_text(encoding="utf-8")
@@ -168,12 +163,13 @@ def stale_blocks(all_rows: list[Row], readme: Path | None = None) -> list[str]:
     return problems
 
 
-def write_blocks(all_rows: list[Row], readme: Path | None = None) -> list[Path]:
-    """Rewrite every block that exists in its doc; return the files changed."""
+def write_blocks(all_rows: list[Row], root: Path) -> list[Path]:
+    """Rewrite every block that exists in the docs of the checkout at ``root``; return the
+    files changed."""
     from robossl.io import atomic_write
 
     changed = []
-    for path, blocks in expected_blocks(all_rows, readme or source_readme()).items():
+    for path, blocks in expected_blocks(all_rows, root).items():
         if not path.is_file():
             continue
         text = new = path.read_text(encoding="utf-8")
