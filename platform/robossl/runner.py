@@ -140,18 +140,16 @@ def _run(cfg: Any, rundir: RunDir) -> float | None:
 
 
 def _claims_decided(metrics: dict[str, float]) -> list:
-    """The declared claims this run's metrics decide, logged; none when a claims file is
-    broken (``robossl plugins check`` names it), so a run never fails over the registry."""
+    """The declared claims this run's metrics decide (the console summary and results.md
+    show them); none when a claims file is broken (``robossl plugins check`` names it), so a
+    run never fails over the registry."""
     from robossl.claims.table import decided_by_run
 
     try:
-        decided = decided_by_run(metrics)
+        return decided_by_run(metrics)
     except ConfigError as exc:
         log.warning("claims not decided: %s", exc)
         return []
-    for name, outcome in decided:
-        log.info("claim %s: %s (%s)", name, outcome.verdict, outcome.ours)
-    return decided
 
 
 def _final_training(metrics: Mapping[str, float]) -> dict[str, float]:

@@ -8,12 +8,20 @@ ends with a clean slate and tests stay independent of their order.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from omegaconf import DictConfig
 
-__all__ = ["compose_config", "record_figures"]
+__all__ = [
+    "assert_readable_figures",
+    "compose_config",
+    "plugin_evaluators",
+    "record_figures",
+    "record_tiny_runs",
+]
 
 
 def compose_config(*overrides: str, hydra_config: bool = False) -> DictConfig:
@@ -51,3 +59,35 @@ def record_figures(output_dir: str, *overrides: str) -> list:
     with figures.recording() as records:
         run(cfg)
     return records
+
+
+def plugin_evaluators(plugin: str) -> list[str]:
+    """Every installed evaluator of ``plugin`` (entry points ``<plugin>.<name>``), sorted: what
+    a plugin's figure test parametrises over, so a new evaluator is tested without a new line."""
+    from robossl import registry
+
+    return sorted(
+        s.name for s in registry.list_plugins("evaluator") if s.name.startswith(f"{plugin}.")
+    )
+
+
+def record_tiny_runs(root: Path, runs: Mapping[str, Sequence[str]]) -> list:
+    """:func:`record_figures` of each named run (``name -> overrides``) under ``root``, the
+    runs sharing one dataset cache; the records of every figure they saved."""
+    cache = f"paths.cache_dir={root / 'cache'}"
+    found = []
+    for name, overrides in runs.items():
+        found += record_figures(str(root / name), *overrides, cache)
+    return found
+
+
+def assert_readable_figures(records: list, evaluator: str, runs: Mapping[str, object]) -> None:
+    """Assert that ``evaluator`` (``<plugin>.<name>``) saved a figure in the recorded ``runs``
+    and that none of its figures lacks anything :func:`robossl.figures.check_figure` asks."""
+    from robossl.figures import summarise_problems
+
+    key = evaluator.split(".", 1)[1]
+    mine = [r for r in records if r.evaluator == key]
+    assert mine, f"{evaluator} saved no figure in the tiny runs {sorted(runs)}"
+    problems = summarise_problems(mine)
+    assert not problems, problems

@@ -11,6 +11,7 @@ have long been deleted.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -139,7 +140,7 @@ def _entry(run: RunDir, metrics: dict[str, float], claim: Claim) -> dict[str, An
         "run": run.path.name,
         "overrides": run.overrides(),
         "provenance": read_provenance(run.provenance_file),
-        "metrics": {k: metrics[k] if metrics[k] == metrics[k] else None for k in keys},
+        "metrics": {k: None if math.isnan(metrics[k]) else metrics[k] for k in keys},
     }
 
 

@@ -6,9 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from robossl import registry
-from robossl.figures import summarise_problems
-from robossl.testing import record_figures
+from robossl.testing import assert_readable_figures, plugin_evaluators, record_tiny_runs
 
 #: tiny runs that between them select every evaluator of the plugin
 TINY_RUNS = {
@@ -45,26 +43,15 @@ TINY_RUNS = {
     ],
 }
 
-EVALUATORS = sorted(
-    s.name for s in registry.list_plugins("evaluator") if s.name.startswith("ggik.")
-)
+EVALUATORS = plugin_evaluators("ggik")
 
 
 @pytest.fixture(scope="module")
 def records(tmp_path_factory):
-    root = tmp_path_factory.mktemp("figures")
-    cache = f"paths.cache_dir={root / 'cache'}"
-    found = []
-    for name, overrides in TINY_RUNS.items():
-        found += record_figures(str(root / name), *overrides, cache)
-    return found
+    return record_tiny_runs(tmp_path_factory.mktemp("figures"), TINY_RUNS)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("evaluator", EVALUATORS)
 def test_each_evaluator_saves_figures_a_reader_can_read(records, evaluator):
-    key = evaluator.split(".", 1)[1]
-    mine = [r for r in records if r.evaluator == key]
-    assert mine, f"{evaluator} saved no figure in the tiny runs {sorted(TINY_RUNS)}"
-    problems = summarise_problems(mine)
-    assert not problems, problems
+    assert_readable_figures(records, evaluator, TINY_RUNS)
