@@ -32,8 +32,8 @@ echo "   The CPU-trained model lands hundreds of mm closer than random but not w
 echo "   success_rate (best sample within 1 mm and 1 deg) is 0 for both. Seeded by these samples"
 echo "   the local solver solves every goal of 1000, as it does from random seeds (plugins/ggik/docs/results.md)."
 echo
-cat "$ggik/accuracy/accuracy.md"
+cat "$ggik/ggik.accuracy/accuracy.md"
 echo
 echo "Results:     $sweep/<job>/metrics.json, results.md, <evaluator>/"
-echo "             $ggik/metrics.json, accuracy/, joint_limits/"
+echo "             $ggik/metrics.json, ggik.accuracy/, ggik.joint_limits/"
 echo "TensorBoard: $BIN/tensorboard --logdir $OUT"

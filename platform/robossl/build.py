@@ -80,8 +80,8 @@ def check_nodes(cfg: Any) -> None:
     nodes = [(kind, cfg.get(kind), kind) for kind in ("simulator", "dataset", "model")]
     nodes += [
         ("evaluator", node, f"evaluators.{key}")
-        for key, node in (cfg.get("evaluators") or {}).items()
-        if node is not None and "name" in node
+        for key, node in evaluator_nodes(cfg)
+        if "name" in node
     ]
     for kind, node, where in nodes:
         if node is None:
@@ -89,6 +89,50 @@ def check_nodes(cfg: Any) -> None:
         name, kwargs = split_node(node, where)
         _, target = _load(kind, name, where)
         check_kwargs(target, kwargs, where, injected=INJECTABLE)
+
+
+def evaluator_nodes(cfg: Any) -> list[tuple[str, Any]]:
+    """``(key, node)`` of every evaluator node, keyed by its entry-point name.
+
+    Evaluators sit two levels down, ``evaluators.<plugin>.<name>``, so the key a user
+    overrides (``evaluators.pvp.placing.num_rollouts=4``), the metric prefix
+    (``eval/pvp.placing/...``) and the entry point are one name. A node there that names
+    another plugin, or a plugin node at the first level (the layout before this one), is
+    refused here, before anything is built.
+
+    Raises:
+        ConfigError: naming the node and where it belongs.
+    """
+    from omegaconf import OmegaConf
+
+    found = []
+    for plugin, group in (cfg.get("evaluators") or {}).items():
+        if group is None:
+            continue
+        if not OmegaConf.is_dict(group) or "name" in group:
+            name = group.get("name") if OmegaConf.is_dict(group) else None
+            where = f"`evaluators.{name}`" if name else "`evaluators.<plugin>.<name>`"
+            raise ConfigError(
+                f"`evaluators.{plugin}` is an evaluator node one level too high: evaluators "
+                f"are keyed by their entry-point name, so its options belong under {where}."
+            )
+        for short, node in group.items():
+            key = f"{plugin}.{short}"
+            if node is None:
+                continue
+            if not OmegaConf.is_dict(node):
+                raise ConfigError(
+                    f"`evaluators.{key}` must be a mapping of the evaluator's options, got "
+                    f"{node!r}."
+                )
+            if "name" in node and node["name"] != key:
+                raise ConfigError(
+                    f"`evaluators.{key}` names the evaluator {node['name']!r}, but an evaluator "
+                    f"is keyed by its entry-point name: set `evaluators.{key}.name={key}`, or "
+                    f"move its options to `evaluators.{node['name']}`."
+                )
+            found.append((key, node))
+    return found
 
 
 def build_simulator(node: Any, cores: int = 1, where: str = "simulator") -> SimulatorSpec:

@@ -142,7 +142,7 @@ def _target(where: str, node: Any) -> Any:
         from robossl import registry
 
         parts = where.split(".")
-        kind = "evaluator" if parts[0] == "evaluators" and len(parts) == 2 else _KINDS.get(where)
+        kind = "evaluator" if parts[0] == "evaluators" and len(parts) == 3 else _KINDS.get(where)
         return None if kind is None else registry.load(kind, str(node["name"]))
     except Exception:
         return None

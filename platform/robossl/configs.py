@@ -24,7 +24,8 @@ __all__ = [
     "check_choices",
     "check_option",
     "collisions",
-    "group_keys",
+    "evaluator_key_problems",
+    "evaluator_keys",
     "group_options",
     "namespace_problems",
     "sources",
@@ -96,6 +97,37 @@ def _namespaced(path: str, namespace: str) -> bool:
     return first == namespace or first.startswith(f"{namespace}_")
 
 
+def evaluator_key_problems() -> list[str]:
+    """One line per evaluator option file whose key is not the entry-point name it names."""
+    import yaml
+
+    lines = []
+    for source in sources()[1:]:
+        folder = registry.locate_package(source.package)
+        for rel in source.files if folder is not None else ():
+            if not rel.startswith("evaluators/"):
+                continue
+            try:
+                content = yaml.safe_load((folder / rel).read_text(encoding="utf-8")) or {}
+            except (OSError, yaml.YAMLError):
+                continue  # unreadable files are the composition check's to report
+            for plugin, group in content.items() if isinstance(content, dict) else ():
+                nodes = group.items() if isinstance(group, dict) and "name" not in group else []
+                if not nodes and plugin != "defaults":
+                    lines.append(
+                        f"{source.provider}: {rel} keys an evaluator `{plugin}` at the "
+                        "first level; use `<plugin>: {<name>: {name: <plugin>.<name>}}`"
+                    )
+                for short, node in nodes:
+                    named = node.get("name") if isinstance(node, dict) else None
+                    if named is not None and named != f"{plugin}.{short}":
+                        lines.append(
+                            f"{source.provider}: {rel} keys `{plugin}.{short}` but names the "
+                            f"evaluator `{named}`; the key must be its entry-point name"
+                        )
+    return lines
+
+
 def group_options(group: str) -> list[str]:
     """The options of a config group across every source (``ggik/quick`` for nested files)."""
     prefix = group.rstrip("/") + "/"
@@ -109,31 +141,33 @@ def group_options(group: str) -> list[str]:
     )
 
 
-def group_keys(group: str) -> set[str]:
-    """The top-level keys the option files of ``group`` define (``accuracy`` for the file
+def evaluator_keys() -> set[str]:
+    """The evaluator keys the option files define (``ggik.accuracy`` for the file
     ``evaluators/ggik_accuracy.yaml``), read from the files without composing anything."""
-    prefix = group.rstrip("/") + "/"
     keys: set[str] = set()
     for source in sources():
         folder = registry.locate_package(source.package)
         for rel in source.files if folder is not None else ():
-            if rel.startswith(prefix):
-                keys |= _top_keys(folder / rel)
+            if rel.startswith("evaluators/"):
+                keys |= _two_level_keys(folder / rel)
     return keys
 
 
 @cache
-def _top_keys(path: Path) -> frozenset[str]:
+def _two_level_keys(path: Path) -> frozenset[str]:
     import yaml
 
     try:
         content = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError):
         return frozenset()
-    return (
-        frozenset(k for k in content if k != "defaults")
-        if isinstance(content, dict)
-        else frozenset()
+    if not isinstance(content, dict):
+        return frozenset()
+    return frozenset(
+        f"{plugin}.{name}"
+        for plugin, group in content.items()
+        if plugin != "defaults" and isinstance(group, dict)
+        for name in group
     )
 
 

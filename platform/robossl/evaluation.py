@@ -12,8 +12,8 @@ can rely on, and must keep:
   the run: never change it in place. An evaluator that needs another mode or device uses
   :func:`model_state`, which restores the model afterwards.
 - Randomness comes from :func:`generator` / :func:`rng`, derived from the run seed and the
-  evaluator's key, so evaluators give the same results in any order (the core also reseeds
-  the global generators before each one).
+  evaluator's name (:func:`seed_name`), so evaluators give the same results in any order
+  (the core also reseeds the global generators before each one).
 - Tables go through :func:`write_table` (CSV at full precision beside a Markdown copy).
 - Figures use the house style of :mod:`robossl.figures` and go through :func:`save_figure`.
 - A main loop longer than a few seconds shows a bar: :func:`track` / :func:`progress`.
@@ -48,6 +48,7 @@ __all__ = [
     "Needs",
     "RunParts",
     "derived_seed",
+    "seed_name",
     "generator",
     "markdown_table",
     "model_state",
@@ -91,8 +92,17 @@ def rng(ctx: EvalContext, stream: str = "") -> np.random.Generator:
     return np.random.default_rng(derived_seed(ctx.seed, _stream_key(ctx, stream)))
 
 
+def seed_name(key: str) -> str:
+    """What an evaluator's random streams are seeded from: its name within its plugin
+    (``accuracy`` of ``ggik.accuracy``), so the chapters' documented commands draw the numbers
+    they drew before evaluators were keyed by their plugin. Evaluators of two plugins that
+    share a name draw the same numbers for unrelated work, which costs nothing."""
+    return key.split(".", 1)[-1]
+
+
 def _stream_key(ctx: EvalContext, stream: str) -> str:
-    return f"{ctx.key}/{stream}" if stream else ctx.key
+    name = seed_name(ctx.key)
+    return f"{name}/{stream}" if stream else name
 
 
 def write_table(

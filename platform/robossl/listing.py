@@ -118,11 +118,13 @@ def _library_status(package: str, check: bool) -> tuple[str, str]:
 
 
 def config_problems() -> list[str]:
-    """One line per config path shipped twice and per plugin with non-namespaced options."""
+    """One line per config path shipped twice, per evaluator file keyed other than its entry
+    point, and per plugin with non-namespaced options."""
     lines = [
         f"config {path} is shipped by {' and '.join(providers)}: the first hides the others"
         for path, providers in configs.collisions().items()
     ]
+    lines += configs.evaluator_key_problems()
     for provider, files in configs.namespace_problems().items():
         shown = ", ".join(files[:4]) + (f" and {len(files) - 4} more" if len(files) > 4 else "")
         lines.append(

@@ -87,9 +87,11 @@ def check_added_keys(cfg: Any, overrides: Sequence[str]) -> None:
     for override, parts in added.items():
         if parts[0] not in run_keys():
             fix = "Fix the spelling; an existing key is set without `+` (`seed=3`)."
-            _refuse(override, parts[0], sorted(run_keys()), "a key of the run", fix)
+            names = sorted(run_keys())
+            close = difflib.get_close_matches(parts[0], names, n=3, cutoff=0.6)
+            _refuse(override, parts[0], names, "a key of the run", fix, close)
         if parts[0] == "evaluators" and len(parts) > 1:
-            _check_added_evaluator(cfg, override, parts[1], added.values())
+            _check_added_evaluator(cfg, override, ".".join(parts[1:3]), added.values())
 
 
 @cache
@@ -127,31 +129,68 @@ def _added(overrides: Sequence[str]) -> list[tuple[str, str]]:
 def _check_added_evaluator(
     cfg: Any, override: str, key: str, added: Iterable[tuple[str, ...]]
 ) -> None:
-    """An evaluator node the command line alone made and that names no plugin is refused."""
+    """An evaluator node the command line alone made and that names no plugin is refused.
+
+    ``key`` is ``<plugin>.<name>`` (or a bare ``<plugin>`` when the override stops there).
+    """
     from omegaconf import OmegaConf
 
-    from robossl.configs import group_keys
+    from robossl.configs import evaluator_keys
 
-    known = group_keys("evaluators")
+    known = evaluator_keys()
     if key in known:
         return
-    node = (cfg.get("evaluators") or {}).get(key)
-    from_command_line = {p[2] for p in added if p[:2] == ("evaluators", key) and len(p) > 2}
+    plugin, _, field = key.partition(".")
+    named = OmegaConf.select(cfg, f"evaluators.{plugin}.name") if field == "name" else None
+    if named is not None:  # the layout before evaluators were keyed by entry-point name
+        raise ConfigError(
+            f"`evaluators.{plugin}` (added by `{override}`) is an evaluator node one level too "
+            f"high: evaluators are keyed by their entry-point name, so its options belong "
+            f"under `evaluators.{named}` (`+evaluators.{named}.name={named}`)."
+        )
+    node = OmegaConf.select(cfg, f"evaluators.{key}") if "." in key else None
+    path = ("evaluators", *key.split("."))
+    from_command_line = {p[3] for p in added if p[:3] == path and len(p) > 3}
     if OmegaConf.is_dict(node) and ("name" in node or set(node) - from_command_line):
         return
-    others = set(cfg.get("evaluators") or {}) - {key}
+    names = sorted((known | _evaluator_keys_in(cfg)) - {key})
     fix = (
         "Fix the spelling; to define a new evaluator on the command line, name its plugin "
-        f"too (`+evaluators.{key}.name=<plugin>`)."
+        "too (`+evaluators.<plugin>.<name>.name=<plugin>.<name>`)."
     )
     what = "an evaluator of any config file or experiment, and names no plugin"
-    _refuse(override, f"evaluators.{key}", sorted(known | others), what, fix)
+    close = [f"evaluators.{name}" for name in _close_evaluators(key, names)]
+    _refuse(override, f"evaluators.{key}", names, what, fix, close)
 
 
-def _refuse(override: str, key: str, names: list[str], what: str, fix: str) -> None:
-    prefix = "evaluators." if key.startswith("evaluators.") else ""
-    close = difflib.get_close_matches(key.removeprefix(prefix), names, n=3, cutoff=0.6)
-    hint = f" Did you mean {' or '.join(f'`{prefix}{c}`' for c in close)}?" if close else ""
+def _evaluator_keys_in(cfg: Any) -> set[str]:
+    """``<plugin>.<name>`` of the evaluator nodes of ``cfg`` (nodes in another layout are the
+    run's to refuse, later, in their own words)."""
+    from omegaconf import OmegaConf
+
+    return {
+        f"{plugin}.{name}"
+        for plugin, group in (cfg.get("evaluators") or {}).items()
+        if OmegaConf.is_dict(group) and "name" not in group
+        for name in group
+    }
+
+
+def _close_evaluators(typed: str, names: Iterable[str]) -> list[str]:
+    """Evaluators whose name is close to what was typed, with or without its plugin:
+    ``acuracy`` and ``ggik.acuracy`` both find ``ggik.accuracy``."""
+    first, _, rest = typed.partition(".")
+    by_short = {name.split(".", 1)[-1]: name for name in names}
+    if first in {name.split(".")[0] for name in names}:
+        by_short = {s: n for s, n in by_short.items() if n.startswith(f"{first}.")}
+        first = rest.split(".")[0]
+    return [by_short[s] for s in difflib.get_close_matches(first, list(by_short), n=3, cutoff=0.6)]
+
+
+def _refuse(
+    override: str, key: str, names: list[str], what: str, fix: str, close: list[str]
+) -> None:
+    hint = f" Did you mean {' or '.join(f'`{c}`' for c in close)}?" if close else ""
     raise ConfigError(
         f"`{key}` (added by `{override}`) is not {what}, so the run would go on without it."
         f"{hint} The known names are: {', '.join(names)}. {fix}"

@@ -13,7 +13,7 @@ or, where the loop is not one iterable, advances a bar itself::
 
 The bar has the columns of Lightning's ``RichProgressBar`` (description, bar, done/total,
 elapsed • remaining, speed per second), its theme, and says which evaluator it
-is (``eval/placing``). It draws on the terminal only; without one (a log file, a pipe) the
+is (``eval/pvp.placing``). It draws on the terminal only; without one (a log file, a pipe) the
 finished bar is one line, so logs stay short.
 """
 

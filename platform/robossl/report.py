@@ -109,7 +109,7 @@ def build_table(
 
     Args:
         run_dirs: run dirs, sweep dirs (searched recursively for run dirs), or a mix.
-        metrics: metric names, ``/``-prefixes (``eval/accuracy``) or glob patterns
+        metrics: metric names, ``/``-prefixes (``eval/ggik.accuracy``) or glob patterns
             (``eval/*/success``); None selects every metric.
         sort: a metric (rows by its mean) or an override key (rows by its value);
             default the first selected metric. Ties go by the override values.
@@ -459,7 +459,7 @@ def _parser() -> argparse.ArgumentParser:
         action="extend",
         nargs="+",
         metavar="M",
-        help="metrics to show: names, prefixes (eval/accuracy) or globs (eval/*/success); "
+        help="metrics to show: names, prefixes (eval/ggik.accuracy) or globs (eval/*/success); "
         "comma-separated lists work too; default all",
     )
     parser.add_argument(

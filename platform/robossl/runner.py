@@ -19,11 +19,17 @@ from pathlib import Path
 from typing import Any
 
 from robossl.after_fit import MeasuresAfterFit, measure_after_fit
-from robossl.build import build, build_simulator, check_nodes
+from robossl.build import build, build_simulator, check_nodes, evaluator_nodes
 from robossl.checkpoints import LoadedCheckpoint, load_weights
 from robossl.configs import check_choices
 from robossl.errors import ConfigError, EvaluatorError, PluginError
-from robossl.evaluation import check_metrics, derived_seed, markdown_table, restore_model
+from robossl.evaluation import (
+    check_metrics,
+    derived_seed,
+    markdown_table,
+    restore_model,
+    seed_name,
+)
 from robossl.needs import RunParts, check_evaluators
 from robossl.options import RunOptions, check_added_keys, read_options
 from robossl.provenance import Provenance
@@ -276,12 +282,15 @@ def _already_finished(rundir: RunDir, options: RunOptions) -> float | None:
 def build_evaluators(cfg: Any, available: Mapping[str, Any]) -> list[tuple[str, Any]]:
     """Every selected evaluator, built (and its arguments checked) before training starts."""
     built = []
-    for key, node in (cfg.get("evaluators") or {}).items():
-        if node is None:
-            continue
+    for key, node in evaluator_nodes(cfg):
         if "name" not in node:
             # An experiment may tune an evaluator the command line did not select.
-            log.warning("evaluators.%s sets options but names no plugin; not run", key)
+            log.warning(
+                "evaluators.%s sets options but is not selected (add %s to `evaluators=[...]`); "
+                "not run",
+                key,
+                key.replace(".", "_"),
+            )
             continue
         built.append((str(key), build("evaluator", node, f"evaluators.{key}", available)))
     return built
@@ -324,7 +333,7 @@ def run_evaluators(
     for key, evaluator in evaluators:
         folder = output_dir / key
         folder.mkdir(parents=True, exist_ok=True)
-        L.seed_everything(derived_seed(options.seed, key) % 2**32, verbose=False)
+        L.seed_everything(derived_seed(options.seed, seed_name(key)) % 2**32, verbose=False)
         ctx = EvalContext(
             **ctx_args, output_dir=folder, log=writer, seed=options.seed, key=key, device=device
         )

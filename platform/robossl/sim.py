@@ -159,11 +159,12 @@ def _pooled(spec, init, run, items, count, threads) -> Iterator[Any]:
     watch.install()
     pool = None
     try:
-        with _thread_environment(threads):
+        with _thread_environment(threads), watch.deferred():
             # spawn: a forked child would inherit this process's OpenGL/EGL state.
             pool = mp.get_context("spawn").Pool(
                 count, _start_worker, (spec, init, run, threads, os.getpid())
             )
+        watch.check()
         for status, payload in pool.imap(_run_item, items):
             if status != "ok":
                 _raise_failure(payload, spec)
@@ -184,7 +185,18 @@ class _SigtermWatch:
         self.previous: Any = None
         self.installed = False
         self.received = False
+        self.holding = False
         self.done = 0
+
+    @contextlib.contextmanager
+    def deferred(self) -> Iterator[None]:
+        """Hold a SIGTERM until the block ends: raising while the pool starts a worker would
+        cut the data a spawned child is still reading, and it would print a traceback."""
+        self.holding = True
+        try:
+            yield
+        finally:
+            self.holding = False
 
     def install(self) -> None:
         if threading.current_thread() is threading.main_thread():
@@ -193,7 +205,8 @@ class _SigtermWatch:
 
     def _handle(self, signum: int, frame: Any) -> None:
         self.received = True
-        self.check()
+        if not self.holding:
+            self.check()
 
     def check(self) -> None:
         if self.received:

@@ -86,8 +86,7 @@ def assert_readable_figures(records: list, evaluator: str, runs: Mapping[str, ob
     and that none of its figures lacks anything :func:`robossl.figures.check_figure` asks."""
     from robossl.figures import summarise_problems
 
-    key = evaluator.split(".", 1)[1]
-    mine = [r for r in records if r.evaluator == key]
+    mine = [r for r in records if r.evaluator == evaluator]
     assert mine, f"{evaluator} saved no figure in the tiny runs {sorted(runs)}"
     problems = summarise_problems(mine)
     assert not problems, problems

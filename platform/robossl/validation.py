@@ -63,7 +63,7 @@ def check_kwargs(
             with a dataclass takes a nested mapping (one config node of settings), checked
             key by key against the dataclass's fields and built into it.
         kwargs: the keyword arguments a config node gives.
-        where: the config key of the node (``"dataset"``, ``"evaluators.accuracy"``), for
+        where: the config key of the node (``"dataset"``, ``"evaluators.ggik.accuracy"``), for
             the messages.
         injected: arguments the core fills in later, not required of ``kwargs``.
 

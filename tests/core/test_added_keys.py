@@ -14,7 +14,7 @@ TINY = ["experiment=coretest/quick", "trainer.max_epochs=1", "dataset.num_sample
     [
         ("+seeed=3", "Did you mean `seed`?"),
         ("++fitt=false", "Did you mean `fit`?"),
-        ("+evaluators.acuracy.num_problems=20", "Did you mean `evaluators.accuracy`?"),
+        ("+evaluators.acuracy.num_problems=20", "Did you mean `evaluators.ggik.accuracy`?"),
     ],
 )
 def test_unknown_keys_added_with_plus_are_refused(override, suggestion, plugin_site, tmp_path):

@@ -65,10 +65,13 @@ def test_a_bad_argument_on_the_command_line_is_one_paragraph(plugin_site, tmp_pa
         (["matmul_precision=tf32"], "`matmul_precision='tf32'` is invalid"),
         (["trainer.max_epochs=many"], "`trainer.max_epochs='many'` is invalid"),
         (["model.name=coretest.regresor"], "Did you mean 'coretest.regressor'"),
-        (["evaluators.coretest_mse.name=coretest.mes"], "Did you mean 'coretest.mse'"),
         (
-            ["+evaluators.coretest_mse.max_pionts=5"],
-            "Did you mean `evaluators.coretest_mse.max_points`",
+            ["evaluators.coretest.mse.name=coretest.mes"],
+            "set `evaluators.coretest.mse.name=coretest.mse`",
+        ),
+        (
+            ["+evaluators.coretest.mse.max_pionts=5"],
+            "Did you mean `evaluators.coretest.mse.max_points`",
         ),
         (["ckpt=/nonexistent/model.ckpt"], "no such checkpoint file"),
         (["init_weights=/nonexistent/w.ckpt"], "`init_weights=/nonexistent/w.ckpt`: no such"),

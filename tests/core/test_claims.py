@@ -66,8 +66,8 @@ def _paired_metrics(deltas: list[float]) -> dict[str, float]:
     """``a`` = 10 + delta, ``b`` = 10 per setting; the two weightings of one evaluator."""
     metrics = {}
     for i, d in enumerate(deltas):
-        metrics[f"eval/mpc/het/set{i}/cost"] = 10.0 + d
-        metrics[f"eval/mpc/hom/set{i}/cost"] = 10.0
+        metrics[f"eval/ssm.mpc/het/set{i}/cost"] = 10.0 + d
+        metrics[f"eval/ssm.mpc/hom/set{i}/cost"] = 10.0
     return metrics
 
 
@@ -83,8 +83,8 @@ def _paired_metrics(deltas: list[float]) -> dict[str, float]:
 def test_paired_rule_pairs_keys_by_their_wildcards(method, deltas, verdict):
     rule = {
         "test": "paired",
-        "a": "eval/mpc/het/*/cost",
-        "b": "eval/mpc/hom/*/cost",
+        "a": "eval/ssm.mpc/het/*/cost",
+        "b": "eval/ssm.mpc/hom/*/cost",
         "expect": "less",
         "method": method,
     }
@@ -160,7 +160,7 @@ def test_a_real_run_is_recorded_traced_and_decided(run_in_process, tmp_path, plu
     results = (run_dir / "results.md").read_text()
     claims_at = results.index("## Claims this run decides")
     assert "coretest.fits_toy_data" in results[claims_at:]
-    assert claims_at < results.index("## coretest_mse")  # claims first, then each evaluator
+    assert claims_at < results.index("## coretest.mse")  # claims first, then each evaluator
     printed = capsys.readouterr().out  # the console summary: a line per decided claim
     summary = printed[printed.index("Claims this run decides") :]
     line = next(ln for ln in summary.splitlines() if "coretest.fits_toy_data" in ln)
@@ -172,7 +172,7 @@ def test_a_real_run_is_recorded_traced_and_decided(run_in_process, tmp_path, plu
     assert [claim.id for _, claim, _ in written] == ["fits_toy_data"]  # the other is untested
     record = json.loads(written[0][2].read_text())
     assert record["claim"] == "coretest.fits_toy_data"
-    assert list(record["runs"][0]["metrics"]) == ["eval/coretest_mse/r2"]  # only what it reads
+    assert list(record["runs"][0]["metrics"]) == ["eval/coretest.mse/r2"]  # only what it reads
     assert record["runs"][0]["provenance"]["started"] == provenance["started"]
 
     table = {r.claim.id: r for r in rows(tuple(coretest))}

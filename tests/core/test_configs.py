@@ -41,13 +41,13 @@ def test_experiment_overrides_globally_and_selects_plugin_groups(composed):
     cfg = composed("experiment=coretest/quick")
     assert cfg.model.name == "coretest.regressor" and cfg.dataset.name == "coretest.toy"
     assert cfg.trainer.max_epochs == 5
-    assert cfg.optimized_metric == "eval/coretest_mse/mse"
-    assert list(cfg.evaluators) == ["coretest_mse"]
+    assert cfg.optimized_metric == "eval/coretest.mse/mse"
+    assert list(cfg.evaluators) == ["coretest"] and list(cfg.evaluators.coretest) == ["mse"]
 
 
 def test_evaluator_selection_merges_into_a_mapping(composed):
-    cfg = composed("evaluators=[coretest_mse]", "evaluators.coretest_mse.max_points=7")
-    assert cfg.evaluators == {"coretest_mse": {"name": "coretest.mse", "max_points": 7}}
+    cfg = composed("evaluators=[coretest_mse]", "evaluators.coretest.mse.max_points=7")
+    assert cfg.evaluators == {"coretest": {"mse": {"name": "coretest.mse", "max_points": 7}}}
 
 
 @pytest.mark.parametrize("trainer", ["cpu", "gpu", "ddp", "ddp_spawn"])
@@ -95,6 +95,8 @@ def colliding_site(tmp_path_factory):
         (conf / "model" / "shared.yaml").write_text(f"name: {name}\n")
         shadowed = "# @package _global_\ndefaults:\n  - override /model: shared\n"
         (conf / "experiment" / name / "shadowed.yaml").write_text(shadowed)
+        misnamed = f"{name}:\n  other:\n    name: {name}.mse\n"
+        (conf / "evaluators" / f"{name}_misnamed.yaml").write_text(misnamed)
         pip_install_target(source, site)
     return site
 
@@ -103,6 +105,9 @@ def test_a_config_path_shipped_twice_is_reported_and_refused(colliding_site, tmp
     listing = robossl(["plugins", "list"], tmp_path, colliding_site, COLUMNS="400")
     assert "config model/shared.yaml is shipped by robossl-alpha and robossl-beta" in listing.stdout
     assert "robossl-alpha: options not namespaced by the plugin" in listing.stdout
+    assert "alpha_misnamed.yaml keys `alpha.other` but names the evaluator `alpha.mse`" in (
+        listing.stdout
+    )
     assert robossl(["plugins", "check"], tmp_path, colliding_site).returncode == 1
     # chosen on the command line: refused before Hydra runs
     chosen = robossl(["experiment=alpha/quick", "model=shared"], tmp_path, colliding_site)

@@ -178,13 +178,13 @@ def test_damaged_checkpoints_are_refused_by_the_cli(checkpoint, plugin_site, tmp
 
 @pytest.mark.slow
 def test_non_checkpoint_files_are_one_paragraph_from_the_cli(plugin_site, tmp_path):
-    # empty, zip, pickle protocol, pickle opcode (the `KeyError: 101` of issue 18), other
-    # byte: each takes another path through torch.load (all 256 bytes: the test above)
-    empty, zipped, protocol, opcode, _, _, _, other, _ = first_byte_files(tmp_path)[:9]
+    # every first byte is one error in read_checkpoint (the tests above); here the CLI shows
+    # it as one paragraph for both keys: a zip that is no checkpoint, and a pickle opcode
+    # (the `KeyError: 101` of issue 18)
+    _, zipped, _, opcode, *_ = first_byte_files(tmp_path)
     untrusted = tmp_path / "untrusted.bin"
     untrusted.write_bytes(b"e" + bytes(100))
-    cases = [("ckpt", empty), ("ckpt", zipped), ("ckpt", protocol), ("ckpt", other)]
-    for key, path in [*cases, ("init_weights", opcode)]:
+    for key, path in [("ckpt", zipped), ("init_weights", opcode)]:
         result = robossl([*TINY, f"{key}={path}"], tmp_path, plugin_site)
         one_paragraph_error(result, str(path), "could not be read")
     result = robossl([*TINY, f"init_weights={untrusted}"], tmp_path, plugin_site)

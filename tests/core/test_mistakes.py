@@ -48,12 +48,12 @@ def assert_nothing_left(cwd) -> None:
     [
         (["experiment=ssm/quick", "trainer.max_epoch=5"], ["Did you mean `trainer.max_epochs`"]),
         (
-            ["experiment=pvp/quick", "evaluators.placing.num_rolouts=4"],
-            ["Did you mean `evaluators.placing.num_rollouts`"],
+            ["experiment=pvp/quick", "evaluators.pvp.placing.num_rolouts=4"],
+            ["Did you mean `evaluators.pvp.placing.num_rollouts`"],
         ),
         (
-            ["experiment=photobot/quick", "evaluators.ransac.stpes=4"],
-            ["Did you mean `evaluators.ransac.steps`"],
+            ["experiment=photobot/quick", "evaluators.photobot.ransac.stpes=4"],
+            ["Did you mean `evaluators.photobot.ransac.steps`"],
         ),
         (
             ["experiment=ggik/quick", "simulator.image_size=-5"],
@@ -78,12 +78,12 @@ def test_a_key_hydra_cannot_override_is_answered_by_the_project(tmp_path, args, 
     [
         (["experiment=pvp/quick", "dataset.batch_size=0"], ["`dataset.batch_size=0` is invalid"]),
         (
-            ["experiment=pvp/quick", "evaluators.placing.num_rollouts=0"],
-            ["`evaluators.placing.num_rollouts=0` is invalid"],
+            ["experiment=pvp/quick", "evaluators.pvp.placing.num_rollouts=0"],
+            ["`evaluators.pvp.placing.num_rollouts=0` is invalid"],
         ),
         (
-            ["experiment=photobot/quick", "evaluators.suggestion.num_images=2"],
-            ["`num_images=2`", "evaluators.suggestion"],
+            ["experiment=photobot/quick", "evaluators.photobot.suggestion.num_images=2"],
+            ["`num_images=2`", "evaluators.photobot.suggestion"],
         ),
     ],
     ids=["pvp-dataset", "pvp-evaluator", "suggestion-gallery"],
@@ -108,8 +108,8 @@ def test_dino_weights_that_are_no_state_dict_name_the_real_key(tmp_path):
     args = [
         "experiment=photobot/quick",
         "evaluators=[photobot_correspondences]",
-        "evaluators.correspondences.matchers=[dino]",
-        f"evaluators.correspondences.dino_weights={weights}",
+        "evaluators.photobot.correspondences.matchers=[dino]",
+        f"evaluators.photobot.correspondences.dino_weights={weights}",
     ]
     result = robossl(args, tmp_path, timeout=600)
     output = result.stdout + result.stderr

@@ -9,14 +9,14 @@ from robossl.evaluation import progress, track
 
 
 def test_track_yields_every_item_and_draws_the_evaluators_bar(capsys):
-    ctx = SimpleNamespace(key="placing")
+    ctx = SimpleNamespace(key="pvp.placing")
     assert list(track(ctx, range(3), "episodes")) == [0, 1, 2]
     out = capsys.readouterr().out
-    assert "eval/placing" in out and "3/3 episodes" in out
+    assert "eval/pvp.placing" in out and "3/3 episodes" in out
 
 
 def test_progress_counts_what_the_loop_advances_and_pulses_without_a_total(capsys):
-    ctx = SimpleNamespace(key="ransac")
+    ctx = SimpleNamespace(key="photobot.ransac")
     with progress(ctx, 6, "runs") as advance:
         for _ in range(3):
             advance(2)

@@ -35,8 +35,8 @@ def make_sweep(root: Path) -> Path:
     for het, base in (("true", 1.0), ("false", 4.0)):
         for seed in range(3):
             metrics = {
-                "eval/prediction/se": base + seed,  # true: 1, 2, 3; false: 4, 5
-                "eval/prediction/ssim": 0.9 - 0.1 * base,
+                "eval/ssm.prediction/se": base + seed,  # true: 1, 2, 3; false: 4, 5
+                "eval/ssm.prediction/ssim": 0.9 - 0.1 * base,
                 "val/loss": -10.0 * base,
             }
             failed = het == "false" and seed == 2
@@ -62,15 +62,15 @@ def test_rows_are_mean_and_std_over_seeds(tmp_path: Path) -> None:
     assert table.columns == ["model.heteroscedastic"]
     assert table.constant == {"experiment": "ssm/pendulum"}
     by_het = {row.overrides["model.heteroscedastic"]: row for row in table.rows}
-    se_true = by_het["true"].stats["eval/prediction/se"]
+    se_true = by_het["true"].stats["eval/ssm.prediction/se"]
     assert (se_true.mean, se_true.std, se_true.n) == (2.0, 1.0, 3)
-    se_false = by_het["false"].stats["eval/prediction/se"]
+    se_false = by_het["false"].stats["eval/ssm.prediction/se"]
     assert se_false.mean == 4.5 and se_false.std == pytest.approx(math.sqrt(0.5))
     assert by_het["false"].n == 2
     assert "seed" not in by_het["true"].overrides
     assert [p.name for p in by_het["true"].runs] == ["0", "1", "2"]
     assert table.skipped == {tmp_path / "sweep" / "5": "no metrics.json (failed or unfinished)"}
-    assert table.metrics == ["eval/prediction/se", "eval/prediction/ssim", "val/loss"]
+    assert table.metrics == ["eval/ssm.prediction/se", "eval/ssm.prediction/ssim", "val/loss"]
 
 
 def test_markdown_shows_varying_columns_constants_n_and_failures(
@@ -94,20 +94,20 @@ def test_markdown_shows_varying_columns_constants_n_and_failures(
 
 def test_csv_format(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     sweep = make_sweep(tmp_path / "sweep")
-    assert main([str(sweep), "--format", "csv", "--metric", "eval/prediction/se"]) == 0
+    assert main([str(sweep), "--format", "csv", "--metric", "eval/ssm.prediction/se"]) == 0
     captured = capsys.readouterr()
     rows = list(csv.DictReader(io.StringIO(captured.out)))
     assert list(rows[0]) == [
         "model.heteroscedastic",
         "n",
-        "eval/prediction/se mean",
-        "eval/prediction/se std",
-        "eval/prediction/se n",
+        "eval/ssm.prediction/se mean",
+        "eval/ssm.prediction/se std",
+        "eval/ssm.prediction/se n",
     ]
     assert rows[0]["model.heteroscedastic"] == "true"
-    assert float(rows[0]["eval/prediction/se mean"]) == 2.0
-    assert float(rows[0]["eval/prediction/se std"]) == 1.0
-    assert rows[1]["n"] == "2" and float(rows[1]["eval/prediction/se mean"]) == 4.5
+    assert float(rows[0]["eval/ssm.prediction/se mean"]) == 2.0
+    assert float(rows[0]["eval/ssm.prediction/se std"]) == 1.0
+    assert rows[1]["n"] == "2" and float(rows[1]["eval/ssm.prediction/se mean"]) == 4.5
     assert "Skipped 1 run(s)" in captured.err  # notes go to stderr so stdout stays CSV
 
 
@@ -148,15 +148,15 @@ def test_report_writes_nothing_into_the_run_dirs(tmp_path: Path) -> None:
 
 def test_metric_selection_by_glob_prefix_and_comma(tmp_path: Path) -> None:
     sweep = make_sweep(tmp_path / "sweep")
-    assert build_table([sweep], ["eval/*/ssim"]).metrics == ["eval/prediction/ssim"]
-    assert build_table([sweep], ["eval/prediction"]).metrics == [
-        "eval/prediction/se",
-        "eval/prediction/ssim",
+    assert build_table([sweep], ["eval/*/ssim"]).metrics == ["eval/ssm.prediction/ssim"]
+    assert build_table([sweep], ["eval/ssm.prediction"]).metrics == [
+        "eval/ssm.prediction/se",
+        "eval/ssm.prediction/ssim",
     ]
     assert build_table([sweep], ["val/loss", "eval/*"]).metrics == [
         "val/loss",
-        "eval/prediction/se",
-        "eval/prediction/ssim",
+        "eval/ssm.prediction/se",
+        "eval/ssm.prediction/ssim",
     ]
 
 
@@ -164,9 +164,9 @@ def test_unknown_metric_or_sort_key_fails_with_suggestions(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     sweep = make_sweep(tmp_path / "sweep")
-    assert main([str(sweep), "--metric", "eval/prediction/ssm"]) == 2
+    assert main([str(sweep), "--metric", "eval/ssm.prediction/ssm"]) == 2
     err = capsys.readouterr().err
-    assert "did you mean eval/prediction/ssim" in err and "Traceback" not in err
+    assert "did you mean eval/ssm.prediction/ssim" in err and "Traceback" not in err
     with pytest.raises(ConfigError, match="neither a metric nor an override key"):
         build_table([sweep], sort="model.lr")
 
@@ -251,19 +251,19 @@ def test_without_metric_the_table_holds_the_headline_metrics_and_counts_grammati
         tmp_path / "run",
         ["experiment=ssm/quick"],
         {
-            "eval/prediction/clean/psnr": 20.0,
-            "eval/prediction/clean/se": 3.0,
-            "eval/prediction/noise/se": 4.0,
+            "eval/ssm.prediction/clean/psnr": 20.0,
+            "eval/ssm.prediction/clean/se": 3.0,
+            "eval/ssm.prediction/noise/se": 4.0,
             "val/loss": -1.0,
         },
     )
-    (run / "headline.json").write_text(json.dumps(["eval/prediction/clean/psnr"]))
+    (run / "headline.json").write_text(json.dumps(["eval/ssm.prediction/clean/psnr"]))
     table = build_table([run])
-    assert table.metrics == ["val/loss", "eval/prediction/clean/psnr"]
+    assert table.metrics == ["val/loss", "eval/ssm.prediction/clean/psnr"]
     assert main([str(run)]) == 0
     out = capsys.readouterr().out
     assert "1 run in 1 row;" in out and "1 runs" not in out
-    assert "eval/prediction/noise/se" not in out
+    assert "eval/ssm.prediction/noise/se" not in out
     # runs that recorded no headline keep every metric as columns
     (run / "headline.json").unlink()
-    assert "eval/prediction/noise/se" in build_table([run]).metrics
+    assert "eval/ssm.prediction/noise/se" in build_table([run]).metrics

@@ -141,7 +141,7 @@ def test_sigterm_stops_the_sweep_saves_a_resumable_checkpoint_and_exits_nonzero(
     assert state(last) == (epoch + 1, (epoch + 2) * per_epoch)
     steps = train_loss_steps(run_dir)
     assert len(steps) == len(set(steps)) == epoch + 2  # one continuous curve
-    assert json.loads((run_dir / "metrics.json").read_text())["eval/coretest_mse/mse"] < 1.0
+    assert json.loads((run_dir / "metrics.json").read_text())["eval/coretest.mse/mse"] < 1.0
 
 
 def test_a_run_stopped_inside_an_epoch_keeps_its_latest_step(run_in_process):

@@ -44,17 +44,17 @@ def test_run_dir_holds_the_documented_files(trained):
     assert {".hydra", "metrics.json", "results.md", "tensorboard", "checkpoints"} <= names
     assert {"last.ckpt", "best.ckpt"} <= {p.name for p in (trained / "checkpoints").iterdir()}
     assert {"metrics.csv", "metrics.md", "prediction.png"} <= {
-        p.name for p in (trained / "coretest_mse").iterdir()
+        p.name for p in (trained / "coretest.mse").iterdir()
     }
 
 
 def test_metrics_json_is_flat_floats_with_eval_and_final_metrics(trained):
     metrics = json.loads((trained / "metrics.json").read_text())
     assert all(isinstance(v, float) for v in metrics.values())
-    assert {"eval/coretest_mse/mse", "eval/coretest_mse/r2", "val/loss", "train/loss"} <= set(
+    assert {"eval/coretest.mse/mse", "eval/coretest.mse/r2", "val/loss", "train/loss"} <= set(
         metrics
     )
-    assert metrics["eval/coretest_mse/mse"] < 1.0  # learnt something: target variance ~1
+    assert metrics["eval/coretest.mse/mse"] < 1.0  # learnt something: target variance ~1
     assert "robossl experiment=coretest/quick" in (trained / "results.md").read_text()
 
 
@@ -64,16 +64,16 @@ def test_tensorboard_has_curves_one_table_per_evaluator_figures_and_hparams(trai
     metrics = json.loads((trained / "metrics.json").read_text())
     # training curves and the evaluator's headline metrics (comparable across a sweep's runs);
     # Lightning's epoch counter is no chart; every metric is in the evaluator's text table
-    assert {"train/loss", "val/loss", "eval/coretest_mse/mse", "eval/coretest_mse/r2"} <= set(
+    assert {"train/loss", "val/loss", "eval/coretest.mse/mse", "eval/coretest.mse/r2"} <= set(
         tags["scalars"]
     )
     assert "epoch" not in tags["scalars"]
-    (table,) = acc.Tensors("eval/coretest_mse/text_summary")
+    (table,) = acc.Tensors("eval/coretest.mse/text_summary")
     text = table.tensor_proto.string_val[0].decode()
     assert "| r2 |" in text and "| mse |" in text
-    assert "eval/coretest_mse/prediction" in tags["images"]
-    assert acc.Scalars("eval/coretest_mse/mse")[0].value == pytest.approx(
-        metrics["eval/coretest_mse/mse"], rel=1e-5
+    assert "eval/coretest.mse/prediction" in tags["images"]
+    assert acc.Scalars("eval/coretest.mse/mse")[0].value == pytest.approx(
+        metrics["eval/coretest.mse/mse"], rel=1e-5
     )
     from tensorboard.plugins.hparams import plugin_data_pb2
 
@@ -91,10 +91,10 @@ def test_tensorboard_has_curves_one_table_per_evaluator_figures_and_hparams(trai
 
 def test_the_run_ends_with_what_it_found(trained_output):
     assert "What the run found:" in trained_output
-    assert "coretest_mse: Test-set error of the regressor" in trained_output
+    assert "coretest.mse: Test-set error of the regressor" in trained_output
     assert "mean squared error on the test split" in trained_output
     results = (run_dir_of(trained_output) / "results.md").read_text()
-    assert "## coretest_mse" in results and "| headline metric | value | meaning |" in results
+    assert "## coretest.mse" in results and "| headline metric | value | meaning |" in results
     assert "## Training" in results
 
 
@@ -104,7 +104,7 @@ def test_evaluating_a_checkpoint_without_training(trained, plugin_site, tmp_path
     assert result.returncode == 0, result.stderr[-3000:]
     again = json.loads((run_dir_of(result.stdout + result.stderr) / "metrics.json").read_text())
     first = json.loads((trained / "metrics.json").read_text())
-    assert again["eval/coretest_mse/mse"] == pytest.approx(first["eval/coretest_mse/mse"])
+    assert again["eval/coretest.mse/mse"] == pytest.approx(first["eval/coretest.mse/mse"])
     assert "train/loss" not in again
 
 
@@ -118,7 +118,7 @@ def test_init_weights_starts_training_from_a_checkpoint(trained, plugin_site, tm
     assert "Training starts from the weights of" in output
     again = json.loads((run_dir_of(output) / "metrics.json").read_text())
     first = json.loads((trained / "metrics.json").read_text())
-    assert again["eval/coretest_mse/mse"] == pytest.approx(first["eval/coretest_mse/mse"])
+    assert again["eval/coretest.mse/mse"] == pytest.approx(first["eval/coretest.mse/mse"])
     assert "train/loss" in again
 
 
@@ -128,23 +128,23 @@ def test_fit_false_runs_evaluators_only(trained, plugin_site, tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     run_dir = run_dir_of(result.stdout + result.stderr)
     assert not (run_dir / "checkpoints").exists()
-    assert "eval/coretest_mse/mse" in json.loads((run_dir / "metrics.json").read_text())
+    assert "eval/coretest.mse/mse" in json.loads((run_dir / "metrics.json").read_text())
 
 
 def test_failing_evaluator_keeps_the_metrics_of_the_others(plugin_site, bad_site, tmp_path):
     args = [
         *QUICK,
         "model.name=robossl-coretest:coretest.regressor",
-        "+evaluators.boom.name=bad.raises",
+        "+evaluators.bad.raises.name=bad.raises",
     ]
     result = robossl(args, tmp_path, plugin_site, bad_site)
     assert result.returncode != 0
     assert "evaluator exploded on purpose" in result.stderr and "Traceback" not in result.stderr
     (metrics_file,) = tmp_path.rglob("metrics.json")
     metrics = json.loads(metrics_file.read_text())
-    assert "eval/coretest_mse/mse" in metrics
-    assert not any(k.startswith("eval/boom/") for k in metrics)
-    assert "ValueError" in (metrics_file.parent / "boom" / "error.txt").read_text()
+    assert "eval/coretest.mse/mse" in metrics
+    assert not any(k.startswith("eval/bad.raises/") for k in metrics)
+    assert "ValueError" in (metrics_file.parent / "bad.raises" / "error.txt").read_text()
 
 
 def test_model_raising_in_init_names_the_plugin(plugin_site, bad_site, tmp_path):
@@ -156,16 +156,32 @@ def test_model_raising_in_init_names_the_plugin(plugin_site, bad_site, tmp_path)
 
 @pytest.mark.slow
 def test_evaluator_options_without_a_selection_are_not_run(plugin_site, tmp_path):
-    # `accuracy` is an evaluator file's key (ggik's), so tuning it unselected is legitimate;
-    # a node defined on the command line with its plugin's name runs like a selected one
-    args = [
-        *QUICK,
-        "+evaluators.accuracy.num_problems=5",
-        "+evaluators.mine.name=coretest.mse",
-        "+evaluators.mine.max_points=50",
-    ]
+    # `ggik.accuracy` is an evaluator file's key, so tuning it unselected is legitimate
+    args = [*QUICK, "+evaluators.ggik.accuracy.num_problems=5"]
     result = robossl(args, tmp_path, plugin_site)
     assert result.returncode == 0, result.stderr[-3000:]
-    assert "evaluators.accuracy sets options but names no plugin" in result.stdout
+    assert "evaluators.ggik.accuracy sets options but is not selected" in result.stdout
+    assert "add ggik_accuracy to `evaluators=[...]`" in result.stdout
     (metrics_file,) = tmp_path.rglob("metrics.json")
-    assert {"eval/coretest_mse/mse", "eval/mine/mse"} <= set(json.loads(metrics_file.read_text()))
+    metrics = json.loads(metrics_file.read_text())
+    assert "eval/coretest.mse/mse" in metrics
+    assert not any(k.startswith("eval/ggik.accuracy/") for k in metrics)
+
+
+@pytest.mark.parametrize(
+    ("override", "said"),
+    [
+        # a key other than its entry-point name: one name per evaluator
+        (
+            "+evaluators.coretest.mine.name=coretest.mse",
+            "move its options to `evaluators.coretest.mse`",
+        ),
+        # the flat layout of before: the node is one level too high
+        ("+evaluators.mine.name=coretest.mse", "options belong under `evaluators.coretest.mse`"),
+    ],
+)
+def test_an_evaluator_is_keyed_by_its_entry_point_name(plugin_site, tmp_path, override, said):
+    result = robossl([*QUICK, override], tmp_path, plugin_site)
+    assert result.returncode != 0
+    assert said in result.stderr and "Traceback" not in result.stderr
+    assert not list(tmp_path.rglob("metrics.json"))

@@ -67,7 +67,7 @@ def test_scaffold_is_listed_runs_and_passes_its_own_test(installed_scaffold, tmp
     run = robossl([f"experiment={NAME}/quick", "trainer.max_epochs=2"], tmp_path)
     assert run.returncode == 0, run.stderr[-3000:]
     (metrics_file,) = (tmp_path / "outputs").rglob("metrics.json")
-    assert json.loads(metrics_file.read_text())[f"eval/{NAME}_mse/r2"] > 0.0
+    assert json.loads(metrics_file.read_text())[f"eval/{NAME}.mse/r2"] > 0.0
 
     own = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(folder / "tests")],

@@ -152,3 +152,21 @@ def test_sigterm_handler_is_restored_after_the_pool():
     spec = SimulatorSpec.of(sim_workers.make_counter, cores=2)
     assert list(map_episodes(spec, sim_workers.keep, sim_workers.slow, range(2), 2)) == [0, 1]
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_a_sigterm_while_the_pool_starts_its_workers_is_held_until_they_have_started():
+    """Raising mid-start would cut a spawned child's bootstrap data (an EOFError traceback)."""
+    from robossl.errors import RunInterrupted
+    from robossl.sim import _SigtermWatch
+
+    watch = _SigtermWatch()
+    watch.install()
+    try:
+        with watch.deferred():
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.01)  # the handler runs between bytecodes: it must not raise here
+        assert watch.received
+        with pytest.raises(RunInterrupted, match="stopped by SIGTERM"):
+            watch.check()
+    finally:
+        watch.restore()

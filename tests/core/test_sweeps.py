@@ -41,7 +41,7 @@ def test_submitit_local_runs_a_real_job(plugin_site, tmp_path):
     result = robossl(args, tmp_path, plugin_site)
     assert result.returncode == 0, result.stderr[-3000:]
     (job,) = job_dirs(tmp_path / "outputs" / "multirun")
-    assert "eval/coretest_mse/mse" in json.loads((job / "metrics.json").read_text())
+    assert "eval/coretest.mse/mse" in json.loads((job / "metrics.json").read_text())
     assert list((job.parent / ".submitit").rglob("*_log.out"))
 
 
@@ -52,7 +52,7 @@ def test_optuna_study_optimises_the_metric(plugin_site, tmp_path):
     (sweep,) = (tmp_path / "outputs" / "multirun").iterdir()
     best = (sweep / "optimization_results.yaml").read_text()
     values = [
-        json.loads((d / "metrics.json").read_text())["eval/coretest_mse/mse"]
+        json.loads((d / "metrics.json").read_text())["eval/coretest.mse/mse"]
         for d in job_dirs(sweep)
     ]
     assert len(values) == 2 and f"{min(values)}"[:6] in best
@@ -66,4 +66,4 @@ def test_ddp_spawn_trains_on_two_processes_and_writes_once(plugin_site, tmp_path
     assert "world_size=2" in result.stdout + result.stderr or "2 processes" in result.stderr
     acc = EventAccumulator(str(run / "tensorboard"))
     acc.Reload()
-    assert len(acc.Scalars("eval/coretest_mse/mse")) == 1
+    assert len(acc.Scalars("eval/coretest.mse/mse")) == 1

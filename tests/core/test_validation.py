@@ -78,13 +78,17 @@ class UsesStudy:
 
 
 def test_a_dataclass_argument_is_one_nested_node_checked_key_by_key():
-    checked = check_kwargs(UsesStudy, {"study": {"num_pairs": 2}}, "evaluators.ransac")
+    checked = check_kwargs(UsesStudy, {"study": {"num_pairs": 2}}, "evaluators.photobot.ransac")
     assert checked["study"] == Study(num_pairs=2, matcher="oracle")
     given = Study(matcher="sift")
     assert check_kwargs(UsesStudy, {"study": given}, "e")["study"] is given
-    with pytest.raises(ConfigError, match=r"`evaluators.ransac.study.num_pairs=0` is invalid"):
-        check_kwargs(UsesStudy, {"study": {"num_pairs": 0}}, "evaluators.ransac")
-    with pytest.raises(ConfigError, match=r"Did you mean `evaluators.ransac.study.matcher`"):
-        check_kwargs(UsesStudy, {"study": {"macher": "sift"}}, "evaluators.ransac")
+    with pytest.raises(
+        ConfigError, match=r"`evaluators.photobot.ransac.study.num_pairs=0` is invalid"
+    ):
+        check_kwargs(UsesStudy, {"study": {"num_pairs": 0}}, "evaluators.photobot.ransac")
+    with pytest.raises(
+        ConfigError, match=r"Did you mean `evaluators.photobot.ransac.study.matcher`"
+    ):
+        check_kwargs(UsesStudy, {"study": {"macher": "sift"}}, "evaluators.photobot.ransac")
     with pytest.raises(ConfigError, match=r"`e.study=3` is invalid"):
         check_kwargs(UsesStudy, {"study": 3}, "e")

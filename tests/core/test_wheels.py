@@ -111,13 +111,13 @@ def robossl(python: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess:
 
 def assert_shipped_panda_model_beats_random(m: dict[str, float]) -> None:
     """``experiment=ggik/shipped``'s metrics: the shipped Panda model, far from random."""
-    ours, rand = "eval/accuracy/", "eval/accuracy/random/"
+    ours, rand = "eval/ggik.accuracy/", "eval/ggik.accuracy/random/"
     assert m[ours + "pos_err_mm_mean"] < 0.5 * m[rand + "pos_err_mm_mean"]
     assert m[ours + "pos_err_mm_min"] < 0.5 * m[rand + "pos_err_mm_min"]  # best of 32 samples
     assert m[ours + "rot_err_deg_mean"] < 0.5 * m[rand + "rot_err_deg_mean"]
     # trained inside the datasheet limits, its samples respect them more often than chance
-    within = m["eval/joint_limits/within_limits_rate"]
-    assert within > 1.5 * m["eval/joint_limits/uniform_within_rate"]
+    within = m["eval/ggik.joint_limits/within_limits_rate"]
+    assert within > 1.5 * m["eval/ggik.joint_limits/uniform_within_rate"]
 
 
 def test_installed_wheels_run_each_chapter_from_outside_the_repo(fresh_python, tmp_path):
@@ -141,7 +141,7 @@ def test_installed_wheels_run_each_chapter_from_outside_the_repo(fresh_python, t
         f"hydra.run.dir={ggik}",
         "dataset.num_train=64",
         "dataset.num_val=100",
-        "evaluators.accuracy.num_problems=100",
+        "evaluators.ggik.accuracy.num_problems=100",
     )
     assert_shipped_panda_model_beats_random(json.loads((ggik / "metrics.json").read_text()))
 
@@ -154,9 +154,9 @@ def test_installed_wheels_run_each_chapter_from_outside_the_repo(fresh_python, t
         "dataset.num_episodes=12",
         "trainer.max_epochs=1",
         "evaluators=[ssm_prediction]",
-        "evaluators.prediction.max_batches=1",
+        "evaluators.ssm.prediction.max_batches=1",
     )
     psnr = json.loads((ssm / "metrics.json").read_text())[
-        "eval/prediction/clean/heteroscedastic/psnr"
+        "eval/ssm.prediction/clean/heteroscedastic/psnr"
     ]
     assert psnr > 0

@@ -69,7 +69,7 @@ def make_ctx(model, data, tmp_path):
             output_dir=folder,
             log=writer,
             seed=0,
-            key=key or folder_name,
+            key=key or f"ggik.{folder_name}",
             device=torch.device("cpu"),
         )
 
@@ -190,7 +190,7 @@ def test_accuracy_writes_tables_and_uses_held_out_problems(make_ctx):
     md = (ctx.output_dir / "accuracy.md").read_text()
     assert "| ur10 | 3 | 2 of 4 | val |" in md  # the 6 held-out problems split over 2 robots
     assert "| all |" in md and "panda (random q)" in md
-    assert "eval/accuracy/accuracy_box" in figure_tags(ctx)
+    assert "eval/ggik.accuracy/accuracy_box" in figure_tags(ctx)
     # the sign test's counts, per robot and summed: every held-out problem is decided or tied
     for prefix in ("", "panda/", "ur10/"):
         ahead, behind = (
@@ -240,7 +240,7 @@ def test_joint_limits_shares(make_ctx):
     assert {"joint_limits.csv", "joint_limits.md", "joint_limits.png"} <= {
         p.name for p in ctx.output_dir.iterdir()
     }
-    assert "eval/joint_limits/joint_limits" in figure_tags(ctx)
+    assert "eval/ggik.joint_limits/joint_limits" in figure_tags(ctx)
 
 
 def test_limits_are_checked_on_the_circle():
@@ -271,7 +271,7 @@ def test_multimodality_counts_and_figures(make_ctx):
     assert counts[0] == "problem,eps_0.01,eps_0.1,eps_1" and len(counts) == 4
     assert len((ctx.output_dir / "pairwise_samples.csv").read_text().splitlines()) == 13
     tags = figure_tags(ctx)
-    assert {"eval/multimodality/clusters", "eval/multimodality/pairwise"} <= set(tags)
+    assert {"eval/ggik.multimodality/clusters", "eval/ggik.multimodality/pairwise"} <= set(tags)
 
 
 def test_timing_covers_every_point(make_ctx):
@@ -347,7 +347,7 @@ def test_an_evaluator_of_another_chapter_is_refused_before_training(tmp_path):
     ]
     result = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert result.returncode != 0
-    assert "`evaluators.prediction`" in result.stderr
+    assert "`evaluators.ssm.prediction`" in result.stderr
     assert "robossl_ssm.latent.LatentSSM" in result.stderr
     assert "robossl_ggik.model.GGIK" in result.stderr and "Traceback" not in result.stderr
     assert not (run_dir / "checkpoints").exists() and not cache.exists()
@@ -408,24 +408,24 @@ def test_quick_experiment_configs_run_end_to_end(tmp_path):
         "model.hidden=8",
         "model.num_layers=1",
         "trainer.max_epochs=1",
-        "evaluators.accuracy.num_problems=2",
-        "evaluators.accuracy.num_samples=4",
-        "evaluators.accuracy.keep=4",
-        "evaluators.joint_limits.num_problems=2",
-        "evaluators.joint_limits.num_samples=4",
-        "evaluators.joint_limits.keep=4",
-        "evaluators.refinement.num_problems=2",
-        "evaluators.refinement.num_samples=4",
-        "evaluators.refinement.keep=4",
-        "evaluators.refinement.local_iters=3",
+        "evaluators.ggik.accuracy.num_problems=2",
+        "evaluators.ggik.accuracy.num_samples=4",
+        "evaluators.ggik.accuracy.keep=4",
+        "evaluators.ggik.joint_limits.num_problems=2",
+        "evaluators.ggik.joint_limits.num_samples=4",
+        "evaluators.ggik.joint_limits.keep=4",
+        "evaluators.ggik.refinement.num_problems=2",
+        "evaluators.ggik.refinement.num_samples=4",
+        "evaluators.ggik.refinement.keep=4",
+        "evaluators.ggik.refinement.local_iters=3",
         f"paths.cache_dir={tmp_path / 'cache'}",
         f"hydra.run.dir={run_dir}",
     ]
     result = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     metrics = json.loads((run_dir / "metrics.json").read_text())
-    assert math.isfinite(metrics["eval/accuracy/pos_err_mm_mean"])
-    assert 0 <= metrics["eval/joint_limits/within_limits_rate"] <= 1
-    assert math.isfinite(metrics["eval/refinement/local_ggik/pos_err_mm_mean"])
-    assert (run_dir / "accuracy" / "accuracy.md").is_file()
-    assert (run_dir / "joint_limits" / "joint_limits.png").is_file()
+    assert math.isfinite(metrics["eval/ggik.accuracy/pos_err_mm_mean"])
+    assert 0 <= metrics["eval/ggik.joint_limits/within_limits_rate"] <= 1
+    assert math.isfinite(metrics["eval/ggik.refinement/local_ggik/pos_err_mm_mean"])
+    assert (run_dir / "ggik.accuracy" / "accuracy.md").is_file()
+    assert (run_dir / "ggik.joint_limits" / "joint_limits.png").is_file()

@@ -36,10 +36,10 @@ def test_shipped_multi_robot_model_serves_all_five_robots(tmp_path):
     run_dir = shipped_run(
         tmp_path,
         "evaluators=[ggik_accuracy]",
-        "evaluators.accuracy.num_problems=40",
+        "evaluators.ggik.accuracy.num_problems=40",
         experiment="ggik/shipped_multi_robot",
     )
-    with open(run_dir / "accuracy" / "accuracy.csv", newline="") as f:
+    with open(run_dir / "ggik.accuracy" / "accuracy.csv", newline="") as f:
         mean = {row["robot"]: float(row["pos_err_mm_mean"]) for row in csv.DictReader(f)}
     for robot in ("ur10", "kuka", "lwa4d", "lwa4p", "panda"):
         assert mean[robot] < 0.6 * mean[f"{robot} (random q)"], robot

@@ -48,7 +48,7 @@ def test_a_budgeted_bf16_run_is_exported_as_a_shipped_model(tmp_path):
         "dataset.num_val=64",
         "trainer.max_epochs=1",
         "evaluators=[ggik_accuracy]",
-        "evaluators.accuracy.num_problems=8",
+        "evaluators.ggik.accuracy.num_problems=8",
         ACCELERATOR="cpu",
         RUN_DIR=str(run_dir),
     )

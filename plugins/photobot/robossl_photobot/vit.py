@@ -232,8 +232,8 @@ _OFFICIAL = [
 ]
 #: where a run sets the weights file: the adjustment evaluators' study, or the correspondences'
 _WEIGHTS_KEY = (
-    "`evaluators.<ransac|keypoints|view_match|reference_styles>.study.dino_weights` (or "
-    "`evaluators.correspondences.dino_weights`)"
+    "`evaluators.photobot.<ransac|keypoints|view_match|reference_styles>.study.dino_weights` (or "
+    "`evaluators.photobot.correspondences.dino_weights`)"
 )
 _WEIGHTS_HELP = (
     f"Set {_WEIGHTS_KEY} to the official DINO ViT-S/8 backbone file "

@@ -53,7 +53,7 @@ def sign_test(wins: int, losses: int) -> float:
 def view_match(out: Path, seed: int, pairs: int, *overrides: str) -> Path:
     """One ``robossl fit=false evaluators=[photobot_view_match]`` run into ``out``."""
     robossl = Path(sys.executable).with_name("robossl")
-    study = "evaluators.view_match.study"
+    study = "evaluators.photobot.view_match.study"
     args = [
         str(robossl),
         "fit=false",
@@ -130,7 +130,7 @@ def main() -> None:
     if args.compare:
         compare(*args.compare)
         return
-    study = "evaluators.view_match.study"
+    study = "evaluators.photobot.view_match.study"
     dense = view_match(
         args.out / "dense",
         args.seed,

@@ -137,17 +137,17 @@ def test_training_through_the_cli_feeds_the_matcher_and_exports_the_shipped_form
         "simulator=photobot_studio",
         "simulator.ik_samples=16",
         "evaluators=[photobot_correspondences]",
-        "evaluators.correspondences.matchers=[dense]",
-        f"evaluators.correspondences.dense_weights={shipped}",
-        "evaluators.correspondences.num_pairs=1",
-        "evaluators.correspondences.study.image_size=48",
-        "evaluators.correspondences.study.width=64",
-        "evaluators.correspondences.study.reference_size=48",
-        "evaluators.correspondences.study.reference_width=64",
+        "evaluators.photobot.correspondences.matchers=[dense]",
+        f"evaluators.photobot.correspondences.dense_weights={shipped}",
+        "evaluators.photobot.correspondences.num_pairs=1",
+        "evaluators.photobot.correspondences.study.image_size=48",
+        "evaluators.photobot.correspondences.study.width=64",
+        "evaluators.photobot.correspondences.study.reference_size=48",
+        "evaluators.photobot.correspondences.study.reference_width=64",
         f"paths.cache_dir={cache}",
         f"hydra.run.dir={scored}",
         cwd=tmp_path,
     )
     assert result.returncode == 0, result.stderr[-2000:]
-    table = (scored / "correspondences" / "correspondences.md").read_text()
+    table = (scored / "photobot.correspondences" / "correspondences.md").read_text()
     assert "dense" in table

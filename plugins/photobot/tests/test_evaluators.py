@@ -132,11 +132,13 @@ def test_layout_iou_is_one_for_the_reference_itself_and_drops_when_shifted():
 
 def test_bad_arguments_are_refused_before_running(tmp_path):
     with pytest.raises(ConfigError, match="matcher"):
-        check_kwargs(RobustEstimators, {"study": {"matcher": "orb"}}, "evaluators.ransac")
+        check_kwargs(RobustEstimators, {"study": {"matcher": "orb"}}, "evaluators.photobot.ransac")
     with pytest.raises(ConfigError, match="outlier_rate"):
-        check_kwargs(KeypointCount, {"study": {"outlier_rate": 1.5}}, "evaluators.keypoints")
+        check_kwargs(
+            KeypointCount, {"study": {"outlier_rate": 1.5}}, "evaluators.photobot.keypoints"
+        )
     with pytest.raises(ConfigError, match="ks"):
-        check_kwargs(KeypointCount, {"ks": [3]}, "evaluators.keypoints")
+        check_kwargs(KeypointCount, {"ks": [3]}, "evaluators.photobot.keypoints")
     with pytest.raises(ConfigError, match="no such file"):
         feature_matcher("dino", str(tmp_path / "missing.pth"), 64, 0)
 
@@ -154,3 +156,17 @@ def test_correspondence_quality_scores_the_oracle_as_perfect(tmp_path):
         assert float(row["binomial_se"]) == pytest.approx(np.sqrt(p * (1 - p) / n))
     oracle = [r for r in rows if r["matcher"] == "oracle"]
     assert [float(r["pooled"]) for r in oracle] == [1.0, 1.0]
+
+
+def test_missing_dense_weights_are_refused_when_the_evaluator_is_built(tmp_path):
+    """Not after the matchers before it have run (minutes of SIFT and DINO lost)."""
+    from robossl_photobot.evaluators.pairs import PairStudy
+    from robossl_photobot.evaluators.ransac import RobustEstimators
+    from robossl_photobot.evaluators.view_match import ViewMatch
+
+    absent = str(tmp_path / "absent.ckpt")
+    with pytest.raises(ConfigError, match="no such file"):
+        ViewMatch(matchers=["sift", "dense"], study=PairStudy(dense_weights=absent))
+    with pytest.raises(ConfigError, match="no such file"):
+        RobustEstimators(study=PairStudy(matcher="dense", dense_weights=absent))
+    ViewMatch(matchers=["sift"], study=PairStudy(dense_weights=absent))  # not needed: fine

@@ -176,6 +176,8 @@ def test_whole_scenes_are_held_out_and_queries_paraphrase():
 
 def test_bad_arguments_are_refused_before_running():
     with pytest.raises(ConfigError, match="num_queries"):
-        check_kwargs(SuggestionRecall, {"gallery": "g", "num_queries": 0}, "evaluators.suggestion")
+        check_kwargs(
+            SuggestionRecall, {"gallery": "g", "num_queries": 0}, "evaluators.photobot.suggestion"
+        )
     with pytest.raises(ConfigError, match="m_star=4 suggestions cannot come from m=3"):
         SuggestionRecall("g", m=3, m_star=4)

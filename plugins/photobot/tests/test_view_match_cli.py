@@ -19,13 +19,13 @@ def test_view_match_and_reference_styles_through_the_cli(tmp_path):
         "simulator.vary=true",
         "simulator.ik_samples=16",
         "evaluators=[photobot_view_match,photobot_reference_styles]",
-        "evaluators.view_match.matchers=[sift,oracle]",
-        "evaluators.view_match.steps=1",
-        f"evaluators.view_match.study={study}",
-        "evaluators.reference_styles.matchers=[oracle]",
-        "evaluators.reference_styles.styles=[none,posterise]",
-        "evaluators.reference_styles.steps=1",
-        f"evaluators.reference_styles.study={study}",
+        "evaluators.photobot.view_match.matchers=[sift,oracle]",
+        "evaluators.photobot.view_match.steps=1",
+        f"evaluators.photobot.view_match.study={study}",
+        "evaluators.photobot.reference_styles.matchers=[oracle]",
+        "evaluators.photobot.reference_styles.styles=[none,posterise]",
+        "evaluators.photobot.reference_styles.steps=1",
+        f"evaluators.photobot.reference_styles.study={study}",
         f"hydra.run.dir={run_dir}",
     ]
     env = {**os.environ, "ROBOSSL_CACHE": str(tmp_path / "cache"), "MUJOCO_GL": "egl"}
@@ -40,16 +40,16 @@ def test_view_match_and_reference_styles_through_the_cli(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     metrics = json.loads((run_dir / "metrics.json").read_text())
     for matcher in ("sift", "oracle"):
-        assert f"eval/view_match/final/{matcher}/keypoint_error_px" in metrics
-        assert f"eval/view_match/sign_p/{matcher}/layout_iou" in metrics
-    rows = list(csv.DictReader((run_dir / "view_match" / "view_match.csv").open()))
+        assert f"eval/photobot.view_match/final/{matcher}/keypoint_error_px" in metrics
+        assert f"eval/photobot.view_match/sign_p/{matcher}/layout_iou" in metrics
+    rows = list(csv.DictReader((run_dir / "photobot.view_match" / "view_match.csv").open()))
     assert {r["scene"] for r in rows} == {"confident_human"}
     assert {(r["matcher"], r["photo"]) for r in rows} == {
         (m, p) for m in ("sift", "oracle") for p in ("initial", "final")
     }
     for style in ("none", "posterise"):
-        assert f"eval/reference_styles/final/{style}/oracle/layout_iou" in metrics
-        assert (run_dir / "reference_styles" / f"{style}_oracle.png").is_file()
+        assert f"eval/photobot.reference_styles/final/{style}/oracle/layout_iou" in metrics
+        assert (run_dir / "photobot.reference_styles" / f"{style}_oracle.png").is_file()
 
 
 def test_the_view_match_evaluator_without_a_simulator_is_refused(tmp_path):

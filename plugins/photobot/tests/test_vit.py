@@ -101,7 +101,7 @@ def test_wrong_or_missing_weights_name_the_config_key(tmp_path):
     with pytest.raises(
         ConfigError,
         match=r"`dino_weights=.*no such file.*study\.dino_weights.*"
-        r"evaluators\.correspondences\.dino_weights.*fbaipublicfiles.*224 px",
+        r"evaluators\.photobot\.correspondences\.dino_weights.*fbaipublicfiles.*224 px",
     ) as missing:
         load_dino_weights(model, tmp_path / "absent.pth")
     garbage = tmp_path / "garbage.pth"

@@ -6,10 +6,10 @@ through a pregrasp pose, close the gripper under compliant control (CCG), check 
 area and regrasp deeper when it is small (TR), retrieve under rotational compliance through
 the pregrasp to a clearance pose sampled around a fixed pose, recording the end-effector
 pose at 120 Hz (eq 5.1). The dense retrieval is resampled at the policy's 5 Hz by nearest
-time (5.2), reversed (5.3) and turned into relative actions (5.4); the robot then plays
-those actions from the clearance pose back into the goal through ``env.step``, recording the
-wrist frames, and opens the gripper for N steps (5.5); it lets go (retreats and returns to
-the viewing pose) and looks again.
+time (5.2), reversed (5.3) and turned into relative actions (5.4; :mod:`robossl_pvp.reversal`);
+the robot then plays those actions from the clearance pose back into the goal through
+``env.step``, recording the wrist frames, and opens the gripper for N steps (5.5); it lets go
+(retreats and returns to the viewing pose) and looks again.
 
 Every decision is the robot's own, from its onboard signals: the scene camera's view
 (:mod:`robossl_pvp.perception`), the pads' forces and contact images, the gripper's width
@@ -26,12 +26,9 @@ as it is, so :mod:`robossl_pvp.cycle` chains them without a reset.
 from __future__ import annotations
 
 import contextlib
-import functools
 import math
 import time
-from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -39,9 +36,7 @@ import numpy as np
 import torch
 
 from robossl.errors import ConfigError
-from robossl.sim import SimulatorSpec, episode_seed, map_episodes
 from robossl_pvp.control import COMPLIANT, STIFF, pose_error
-from robossl_pvp.demos import DemoWriter
 from robossl_pvp.entities.panda import HOME_QPOS
 from robossl_pvp.grasping import (
     AntipodalPlanner,
@@ -51,9 +46,10 @@ from robossl_pvp.grasping import (
     with_pose_error,
 )
 from robossl_pvp.motion import IKFailed, JointPlanner, MotionFailure
-from robossl_pvp.noise import NoiseConfig, place_commands, pose_to_command
+from robossl_pvp.noise import NoiseConfig, place_commands
 from robossl_pvp.perception import Detection, detect
 from robossl_pvp.retrieval import RetrievalConfig, nearer_turn, retrieval_legs
+from robossl_pvp.reversal import place_actions, relative_actions, resample_nearest
 from robossl_robots import robots
 from robossl_robots.calibration import Calibration, calibrate
 from robossl_robots.reach import reachable_configuration
@@ -65,49 +61,7 @@ __all__ = [
     "Collector",
     "EpisodeResult",
     "PickResult",
-    "collect_demos",
-    "place_actions",
-    "relative_actions",
-    "resample_nearest",
 ]
-
-
-# -- eqs 5.2-5.5: from the dense retrieval to place actions ---------------------------------
-def resample_nearest(times: Sequence[float], poses: Sequence[np.ndarray], dt: float) -> list:
-    """Eq 5.2: ``M̄ + 1`` poses ``dt`` apart, each the dense pose nearest in time.
-
-    ``M̄ = ceil((t_M - t_0) / dt)``; sample ``k`` is the pose whose time is nearest to
-    ``t_0 + k dt`` (the earlier one on a tie), so the last sample is ``T_M``.
-    """
-    times = np.asarray(times, float)
-    if len(times) != len(poses) or len(times) == 0:
-        raise ValueError(f"{len(times)} times for {len(poses)} poses")
-    if np.any(np.diff(times) < 0):
-        raise ValueError("retrieval times must not decrease")
-    steps = math.ceil((times[-1] - times[0]) / dt - 1e-9)
-    grid = times[0] + dt * np.arange(steps + 1)
-    after = np.minimum(np.searchsorted(times, grid), len(times) - 1)
-    before = np.maximum(after - 1, 0)
-    nearest = np.where(grid - times[before] <= np.abs(times[after] - grid), before, after)
-    return [np.asarray(poses[i], float) for i in nearest]
-
-
-def relative_actions(place_poses: Sequence[np.ndarray]) -> np.ndarray:
-    """Eq 5.4: ``(M̄, 6)`` relative moves ``T̄_{M̄-i}^{-1} T̄_{M̄-i-1}`` along the place poses.
-
-    ``place_poses`` is the reversed resampled retrieval (eq 5.3), clearance pose first; each
-    row is the translation (in the current end-effector frame) and rotation vector.
-    """
-    pairs = zip(place_poses[:-1], place_poses[1:], strict=True)
-    return np.array([pose_to_command(np.linalg.inv(a) @ b) for a, b in pairs]).reshape(-1, 6)
-
-
-def place_actions(moves: np.ndarray, num_open: int = 5) -> np.ndarray:
-    """Eq 5.5's actions: each move with the gripper closed (1), then ``num_open`` steps that
-    hold the pose (identity move) and open the gripper (0); ``(M̄ + N, 7)`` float32."""
-    closed = np.hstack([moves, np.ones((len(moves), 1))])
-    release = np.zeros((num_open, 7))
-    return np.vstack([closed, release]).astype(np.float32)
 
 
 # -- the cycle --------------------------------------------------------------------------------
@@ -599,76 +553,3 @@ def _offset(distance: float) -> np.ndarray:
     out = np.eye(4)
     out[2, 3] = distance
     return out
-
-
-# -- many episodes: the core's worker pool, one writer -------------------------------------
-def _run_episode(collector: Collector, item: tuple[int, int]) -> tuple[int, EpisodeResult]:
-    seed, episode = item
-    return episode, collector.collect_episode(episode_seed(seed, episode))
-
-
-def _results(
-    simulator: SimulatorSpec, config: CollectionConfig, seed: int, start: int, num_workers: int
-) -> Iterator[tuple[int, EpisodeResult]]:
-    """Episodes ``start, start+1, ...`` in order, from ``num_workers`` processes (0: here)."""
-    episodes = ((seed, k) for k in range(start, 2**62))
-    init = functools.partial(Collector, config=config)
-    return map_episodes(simulator, init, _run_episode, episodes, num_workers)
-
-
-def collect_demos(
-    simulator: SimulatorSpec,
-    path: str | Path,
-    num_demos: int,
-    config: CollectionConfig,
-    seed: int,
-    env_args: dict[str, Any],
-    max_attempts: int,
-    num_workers: int = 2,
-    valid_fraction: float = 0.1,
-    progress: bool = True,
-) -> DemoWriter:
-    """Collect successful episodes into ``path`` until it holds ``num_demos``.
-
-    Workers each hold one environment and a :class:`Collector`; this process alone writes
-    the file, in episode order (``imap``), so the committed and failed episodes are always
-    a prefix of the episode numbers. The file is continued where a previous (killed) run
-    left it: numbering resumes after the committed and the counted-as-failed episodes.
-
-    Raises:
-        ConfigError: ``max_attempts`` episodes ran (over all runs) without enough successes;
-            the message gives the failures by cause, and the file keeps what was collected.
-    """
-    from tqdm.auto import tqdm
-
-    writer = DemoWriter(path, env_args, valid_fraction)
-    failures = writer.failures()
-    start = writer.num_demos + sum(failures.values())
-    if writer.num_demos >= num_demos:
-        return writer
-    bar = tqdm(
-        total=num_demos,
-        initial=writer.num_demos,
-        desc="pvp demos",
-        unit="episode",
-        disable=not progress,
-    )
-    with bar:
-        bar.set_postfix(failures or {"failures": 0})
-        for episode, result in _results(simulator, config, seed, start, num_workers):
-            if result.cause is None:
-                writer.add(result.obs, result.actions, attrs={**result.attrs, "episode": episode})
-                bar.update(1)
-            else:
-                writer.count_failure(result.cause)
-                failures[result.cause] = failures.get(result.cause, 0) + 1
-                bar.set_postfix(failures)
-            if writer.num_demos >= num_demos:
-                return writer
-            if episode + 1 >= max_attempts:
-                raise ConfigError(
-                    f"PvP collected {writer.num_demos} of {num_demos} demonstrations in "
-                    f"{episode + 1} episodes (dataset.max_attempts={max_attempts}); failures by "
-                    f"cause: {failures}. Kept in {path}; raise max_attempts to go on."
-                )
-    return writer

@@ -20,7 +20,9 @@ normalises with :meth:`PvPDemos.action_stats`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -32,10 +34,10 @@ from torch.utils.data import DataLoader, Dataset
 
 from robossl.cache import cache_key, get_or_build
 from robossl.errors import ConfigError
-from robossl.sim import SimulatorSpec
+from robossl.sim import SimulatorSpec, episode_seed, map_episodes
 from robossl.validation import NonNegativeInt, PositiveInt
-from robossl_pvp.collection import CollectionConfig, collect_demos
-from robossl_pvp.demos import DemoFile
+from robossl_pvp.collection import CollectionConfig, Collector, EpisodeResult
+from robossl_pvp.demos import DemoFile, DemoWriter
 from robossl_pvp.kinesthetic import KinestheticConfig, record_demos
 
 __all__ = ["PvPDemos"]
@@ -286,3 +288,76 @@ class PvPDemos(L.LightningDataModule):
         return DataLoader(
             self._windows("valid"), self.batch_size, shuffle=False, num_workers=self.loader_workers
         )
+
+
+# -- many episodes: the core's worker pool, one writer -------------------------------------
+def _run_episode(collector: Collector, item: tuple[int, int]) -> tuple[int, EpisodeResult]:
+    seed, episode = item
+    return episode, collector.collect_episode(episode_seed(seed, episode))
+
+
+def _results(
+    simulator: SimulatorSpec, config: CollectionConfig, seed: int, start: int, num_workers: int
+) -> Iterator[tuple[int, EpisodeResult]]:
+    """Episodes ``start, start+1, ...`` in order, from ``num_workers`` processes (0: here)."""
+    episodes = ((seed, k) for k in range(start, 2**62))
+    init = functools.partial(Collector, config=config)
+    return map_episodes(simulator, init, _run_episode, episodes, num_workers)
+
+
+def collect_demos(
+    simulator: SimulatorSpec,
+    path: str | Path,
+    num_demos: int,
+    config: CollectionConfig,
+    seed: int,
+    env_args: dict[str, Any],
+    max_attempts: int,
+    num_workers: int = 2,
+    valid_fraction: float = 0.1,
+    progress: bool = True,
+) -> DemoWriter:
+    """Collect successful episodes into ``path`` until it holds ``num_demos``.
+
+    Workers each hold one environment and a :class:`Collector`; this process alone writes
+    the file, in episode order (``imap``), so the committed and failed episodes are always
+    a prefix of the episode numbers. The file is continued where a previous (killed) run
+    left it: numbering resumes after the committed and the counted-as-failed episodes.
+
+    Raises:
+        ConfigError: ``max_attempts`` episodes ran (over all runs) without enough successes;
+            the message gives the failures by cause, and the file keeps what was collected.
+    """
+    from tqdm.auto import tqdm
+
+    writer = DemoWriter(path, env_args, valid_fraction)
+    failures = writer.failures()
+    start = writer.num_demos + sum(failures.values())
+    if writer.num_demos >= num_demos:
+        return writer
+    bar = tqdm(
+        total=num_demos,
+        initial=writer.num_demos,
+        desc="pvp demos",
+        unit="episode",
+        disable=not progress,
+    )
+    with bar:
+        bar.set_postfix(failures or {"failures": 0})
+        for episode, result in _results(simulator, config, seed, start, num_workers):
+            if result.cause is None:
+                writer.add(result.obs, result.actions, attrs={**result.attrs, "episode": episode})
+                bar.update(1)
+            else:
+                writer.count_failure(result.cause)
+                failures[result.cause] = failures.get(result.cause, 0) + 1
+                bar.set_postfix(failures)
+            if writer.num_demos >= num_demos:
+                return writer
+            if episode + 1 >= max_attempts:
+                raise ConfigError(
+                    f"PvP collected {writer.num_demos} of {num_demos} demonstrations in "
+                    f"{episode + 1} episodes (dataset.max_attempts={max_attempts}); failures by "
+                    f"cause: {failures}. Kept in {path}; raise max_attempts to go on."
+                )
+    return writer

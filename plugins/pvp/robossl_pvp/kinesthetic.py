@@ -44,14 +44,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from robossl.errors import ConfigError
-from robossl_pvp.collection import (
-    CollectionConfig,
-    Collector,
-    episode_seed,
-    place_actions,
-    relative_actions,
-)
+from robossl.sim import episode_seed
+from robossl_pvp.collection import CollectionConfig, Collector
 from robossl_pvp.demos import DemoWriter
+from robossl_pvp.reversal import place_actions, relative_actions
 
 __all__ = [
     "KinestheticConfig",

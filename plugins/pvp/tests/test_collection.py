@@ -6,12 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from robossl_pvp.collection import (
-    place_actions,
-    relative_actions,
-    resample_nearest,
-)
 from robossl_pvp.noise import NoiseConfig, command_to_pose, perturb, place_commands
+from robossl_pvp.reversal import place_actions, relative_actions, resample_nearest
 
 
 def pose(t, rotvec=(0, 0, 0)):
@@ -288,23 +284,23 @@ def test_fig_5_7_through_the_cli_runs_uninterrupted_cycles_per_setting(tmp_path)
         "simulator.image_size=64",
         "simulator.num_plates=2",
         "evaluators=[pvp_collection]",
-        "evaluators.collection.num_runs=1",
-        "evaluators.collection.cycles_per_run=2",
-        "evaluators.collection.num_workers=0",
+        "evaluators.pvp.collection.num_runs=1",
+        "evaluators.pvp.collection.cycles_per_run=2",
+        "evaluators.pvp.collection.num_workers=0",
         "fit=false",
         f"hydra.run.dir={run_dir}",
     ]
     env = {**os.environ, "ROBOSSL_CACHE": str(tmp_path / "cache"), "MUJOCO_GL": "egl"}
     done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-3000:]
-    with open(run_dir / "collection" / "collection_cycles.csv") as f:
+    with open(run_dir / "pvp.collection" / "collection_cycles.csv") as f:
         cycles = list(csv.DictReader(f))
     assert [(c["setting"], c["cycle"]) for c in cycles] == [
         (s, k) for s in ("naive", "tr", "ccg", "ccg_tr") for k in ("0", "1")
     ]
-    with open(run_dir / "collection" / "collection_paired.csv") as f:
+    with open(run_dir / "pvp.collection" / "collection_paired.csv") as f:
         assert len(list(csv.DictReader(f))) == 6  # every pair of the four settings
     metrics = json.loads((run_dir / "metrics.json").read_text())
     for setting in ("naive", "tr", "ccg", "ccg_tr"):
-        assert 0 <= metrics[f"eval/collection/pad_pairs/{setting}/kept"] <= 2
-        assert metrics[f"eval/collection/pad_pairs/{setting}/cycles_per_intervention"] > 0
+        assert 0 <= metrics[f"eval/pvp.collection/pad_pairs/{setting}/kept"] <= 2
+        assert metrics[f"eval/pvp.collection/pad_pairs/{setting}/cycles_per_intervention"] > 0

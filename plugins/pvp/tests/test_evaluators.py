@@ -81,7 +81,7 @@ def test_unknown_contact_or_planner_is_refused_with_the_names_there_are():
 
 @pytest.mark.parametrize("key", ["grasp_noise_t", "grasp_noise_deg"])
 def test_grasp_noise_must_be_finite_and_non_negative(key):
-    where = "evaluators.collection"
+    where = "evaluators.pvp.collection"
     with pytest.raises(ConfigError, match=f"{where}.{key}"):
         check_kwargs(CollectionAblation, {key: -0.001}, where)
     assert check_kwargs(CollectionAblation, {key: 0.003}, where) == {key: 0.003}

@@ -15,12 +15,12 @@ TINY_RUNS = {
         "dataset.num_demos=2",
         "dataset.num_workers=0",
         "trainer.max_epochs=1",
-        "evaluators.placing.num_rollouts=1",
-        "evaluators.placing.max_steps=4",
+        "evaluators.pvp.placing.num_rollouts=1",
+        "evaluators.pvp.placing.max_steps=4",
         "evaluators=[pvp_placing,pvp_collection,pvp_replay]",
-        "evaluators.collection.num_runs=1",
-        "evaluators.collection.cycles_per_run=1",
-        "evaluators.replay.num_demos=2",
+        "evaluators.pvp.collection.num_runs=1",
+        "evaluators.pvp.collection.cycles_per_run=1",
+        "evaluators.pvp.replay.num_demos=2",
     ],
 }
 

@@ -113,8 +113,8 @@ TINY = [
     "model.width=8",
     "model.hidden=[16]",
     "trainer.max_epochs=1",
-    "evaluators.placing.num_rollouts=1",
-    "evaluators.placing.max_steps=4",
+    "evaluators.pvp.placing.num_rollouts=1",
+    "evaluators.pvp.placing.max_steps=4",
 ]
 
 
@@ -122,8 +122,8 @@ def test_the_experiment_trains_on_every_demo_and_scores_placing():
     cfg = compose_config("experiment=pvp/data_efficiency")
     assert (cfg.dataset.source, cfg.dataset.valid_fraction) == ("pvp", 0.0)
     assert cfg.trainer.limit_val_batches == 0 and cfg.monitor is None
-    assert list(cfg.evaluators) == ["placing"] and cfg.evaluators.placing.num_rollouts == 8
-    assert cfg.optimized_metric == "eval/placing/success_rate"
+    assert list(cfg.evaluators.pvp) == ["placing"] and cfg.evaluators.pvp.placing.num_rollouts == 8
+    assert cfg.optimized_metric == "eval/pvp.placing/success_rate"
     with pytest.raises(ConfigError, match="dataset.source"):
         check_kwargs(PvPDemos, {"source": "teleoperation"}, "dataset")
 
@@ -142,7 +142,7 @@ def test_a_kinesthetic_run_trains_the_policy_and_places_from_the_pvp_picks(tmp_p
     )
     run(cfg)
     metrics = json.loads((out / "metrics.json").read_text())
-    assert 0 <= metrics["eval/placing/success_rate"] <= 1 and "train/loss" in metrics
+    assert 0 <= metrics["eval/pvp.placing/success_rate"] <= 1 and "train/loss" in metrics
     assert read_checkpoint(out / "checkpoints" / "last.ckpt")["epoch"] == 0
     entries = sorted(cache.glob("pvp-demos-*/demos.hdf5"))
     assert len(entries) == 1  # the teacher no longer reads a PvP set for its lengths

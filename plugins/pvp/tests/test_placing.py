@@ -124,11 +124,17 @@ def test_two_demos_replay_open_loop_and_a_policy_trained_on_them_replays_them(tm
     done = _robossl(tmp_path, "pvp/learning_check", f"hydra.run.dir={run}")
     assert done.returncode == 0, done.stderr[-3000:]
     metrics = json.loads((run / "metrics.json").read_text())
-    assert metrics["eval/replay/placed"] == 2 and metrics["eval/replay/max_start_pixel_diff"] < 1
-    assert metrics["eval/placing/rollouts"] == 2
-    assert metrics["eval/placing/successes"] == 2, (run / "placing" / "placing.md").read_text()
+    replay = {k.split("/", 2)[2]: v for k, v in metrics.items() if "/pvp.replay/" in k}
+    assert replay["placed"] == 2 and replay["max_start_pixel_diff"] < 1
+    assert metrics["eval/pvp.placing/rollouts"] == 2
+    table = (run / "pvp.placing" / "placing.md").read_text()
+    assert metrics["eval/pvp.placing/successes"] == 2, table
 
-    # the baseline without vision through the same evaluator, on the same two demos
+
+@pytest.mark.slow
+def test_the_no_vision_baseline_runs_through_the_placing_evaluator(tmp_path):
+    """The baseline without vision through the same evaluator, on two demos (a test of its
+    own so the suite's workers run it beside the learning check)."""
     base = tmp_path / "baseline"
     done = _robossl(
         tmp_path,
@@ -139,10 +145,10 @@ def test_two_demos_replay_open_loop_and_a_policy_trained_on_them_replays_them(tm
         "dataset.num_workers=0",
         "+trainer.limit_val_batches=0",
         "monitor=null",
-        "evaluators.placing.num_rollouts=2",
-        "evaluators.placing.starts=train",
+        "evaluators.pvp.placing.num_rollouts=2",
+        "evaluators.pvp.placing.starts=train",
         f"hydra.run.dir={base}",
     )
     assert done.returncode == 0, done.stderr[-3000:]
     metrics = json.loads((base / "metrics.json").read_text())
-    assert metrics["eval/placing/rollouts"] == 2 and "eval/placing/timed_out" in metrics
+    assert metrics["eval/pvp.placing/rollouts"] == 2 and "eval/pvp.placing/timed_out" in metrics

@@ -18,7 +18,7 @@ from robossl.errors import ConfigError
 from robossl_ssm.mpc import LatentMPC, PlanResult
 from robossl_ssm.stepping import Belief
 
-__all__ = ["CrossEntropyMPC"]
+__all__ = ["CrossEntropyMPC", "repeat_belief"]
 
 
 class CrossEntropyMPC:
@@ -71,20 +71,30 @@ class CrossEntropyMPC:
         """Plan from ``belief`` (one sequence) toward latent ``goal (n,)``; ``initial`` (e.g.
         the previous plan shifted) is the first Gaussian's mean and is scored too."""
         dtype = belief.mean.dtype
+        batch = repeat_belief(belief, self.samples)
+        goal = goal.to(dtype).reshape(-1)
+
+        def score(plans: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+            path = model.linearize_plan(batch, plans)[2]
+            return self.plan_cost(path, plans, goal), path
+
+        return self.search(score, initial, dtype)
+
+    def search(self, score, initial: np.ndarray | None, dtype: torch.dtype) -> PlanResult:
+        """The method itself: ``score(plans (S, H, m)) -> (cost (S,), path (S, H+1, n))`` is
+        what a plan is judged by (the model's rollout here, the true simulator in
+        :mod:`robossl_ssm.oracle_planning`)."""
         mean = torch.zeros(self.horizon, self.dim_u, dtype=dtype)
         if initial is not None:
             mean = torch.as_tensor(np.asarray(initial), dtype=dtype).clone()
         std = torch.full_like(mean, self.initial_std * self.u_max)
-        batch = _repeat(belief, self.samples)
-        goal = goal.to(dtype).reshape(-1)
         best_cost, best_plan, best_path = float("inf"), mean, None
         converged, it = False, 0
         for it in range(1, self.iterations + 1):  # noqa: B007
             noise = torch.randn(self.samples, *mean.shape, generator=self._generator).to(dtype)
             plans = (mean + std * noise).clamp(-self.u_max, self.u_max)
             plans[0] = mean.clamp(-self.u_max, self.u_max)  # the current mean competes too
-            path = model.linearize_plan(batch, plans)[2]
-            cost = self._cost(path, plans, goal)
+            cost, path = score(plans)
             order = torch.argsort(cost)
             if float(cost[order[0]]) < best_cost:
                 best_cost = float(cost[order[0]])
@@ -98,7 +108,9 @@ class CrossEntropyMPC:
         controls = best_plan.double().cpu().numpy()
         return PlanResult(controls, it, converged, best_cost, states, best_cost)
 
-    def _cost(self, path: torch.Tensor, plans: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+    def plan_cost(
+        self, path: torch.Tensor, plans: torch.Tensor, goal: torch.Tensor
+    ) -> torch.Tensor:
         """Eq. 3.28's cost per plan: ``path (S, H+1, n)`` from the belief, ``plans (S, H, m)``."""
         state = ((path[:, 1:] - goal) ** 2).sum((1, 2))
         return self.state_weight * state + self.control_weight * (plans**2).sum((1, 2))
@@ -106,7 +118,7 @@ class CrossEntropyMPC:
     shift = staticmethod(LatentMPC.shift)
 
 
-def _repeat(belief: Belief, count: int) -> Belief:
+def repeat_belief(belief: Belief, count: int) -> Belief:
     """One belief of a batch of one, as ``count`` identical ones (a plan each)."""
     return Belief(
         belief.mean.expand(count, -1),

@@ -75,11 +75,11 @@ def test_each_checkpoint_keeps_its_own_lbar_and_evaluated_and_resumed_runs_see_i
         evaluate,
         f"ckpt={best}",
         "evaluators=[ssm_prediction]",
-        "evaluators.prediction.horizon=4",
-        "evaluators.prediction.weightings=[heteroscedastic]",
+        "evaluators.ssm.prediction.horizon=4",
+        "evaluators.ssm.prediction.weightings=[heteroscedastic]",
     )
     metrics = json.loads((evaluate / "run" / "metrics.json").read_text())
-    assert any(key.startswith("eval/prediction/") for key in metrics), sorted(metrics)
+    assert any(key.startswith("eval/ssm.prediction/") for key in metrics), sorted(metrics)
 
     # resuming for one more epoch re-measures last.ckpt with the weights it trained on to
     resumed_from = _lbar(last)

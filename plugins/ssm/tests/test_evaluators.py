@@ -18,7 +18,8 @@ from robossl.sim import SimulatorSpec
 from robossl.validation import check_kwargs
 from robossl_ssm.dataset import RolloutDataModule, batches
 from robossl_ssm.evaluators.latent_map import LatentMap, angle_indices, linear_r2, probe_targets
-from robossl_ssm.evaluators.mpc_tracking import MPCTracking, alternating_steps
+from robossl_ssm.evaluators.mpc_protocols import alternating_steps
+from robossl_ssm.evaluators.mpc_tracking import MPCTracking
 from robossl_ssm.evaluators.prediction import Prediction
 from robossl_ssm.evaluators.regression import Regression, fit_predict
 from robossl_ssm.multimodal import MultimodalSSM
@@ -100,12 +101,13 @@ class _PushData(L.LightningDataModule):
         return batches(self.train_dataloader(), max_batches, device)
 
 
-def _ctx(tmp_path, key, model, dm, simulator=None):
-    out = tmp_path / key
+def _ctx(tmp_path, name, model, dm, simulator=None):
+    """The context the runner gives evaluator ``ssm.<name>`` (its key, folder and writer)."""
+    out = tmp_path / name
     out.mkdir()
     writer = SummaryWriter(str(tmp_path / "tb"))
     device = None if model is None else torch.device("cpu")
-    return EvalContext(None, model, dm, simulator, None, out, writer, 0, key, device)
+    return EvalContext(None, model, dm, simulator, None, out, writer, 0, f"ssm.{name}", device)
 
 
 def _logged(ctx):
@@ -135,7 +137,7 @@ def test_prediction_writes_tables_strips_and_tensorboard(pendulum, tmp_path):
         assert (ctx.output_dir / name).is_file()
     scalars, images = _logged(ctx)
     assert not scalars  # returned metrics are logged by the core, not again here
-    assert {"eval/prediction/per_step", "eval/prediction/strip_noise_0"} <= images
+    assert {"eval/ssm.prediction/per_step", "eval/ssm.prediction/strip_noise_0"} <= images
     assert metrics["clean/homoscedastic/rmse"] > 0 and metrics["last_frame/rmse"] > 0
 
 
@@ -165,9 +167,10 @@ def test_mpc_tracks_on_the_real_pendulum(pendulum, tmp_path):
         model.eval()
     assert _finite(metrics)
     assert set(metrics) >= {"heteroscedastic/cost", "homoscedastic/No1_D2/cost"}
+    assert metrics["heteroscedastic/No1_D2/episodes"] == 1  # trials x repeats: a rate's trials
     for name in ("episodes.csv", "summary.md", "costs.png", "trajectory.png"):
         assert (ctx.output_dir / name).is_file()
-    assert _logged(ctx) == (set(), {"eval/mpc/costs", "eval/mpc/trajectory"})
+    assert _logged(ctx) == (set(), {"eval/ssm.mpc/costs", "eval/ssm.mpc/trajectory"})
 
 
 def test_regression_and_prediction_on_the_multimodal_model(tmp_path):
@@ -286,6 +289,35 @@ def test_mpc_planner_options_run_on_the_reacher(tmp_path, options):
         assert metrics[f"{w}/No0_D0/cost"] > 0.0
     if "planner" in options:
         assert metrics["homoscedastic/No0_D0/stalled"] == 0.0  # no line search to stall
+
+
+def _velocity_planner(folder, planner, weighting, **sizes):
+    """The MPC evaluator on the velocity reacher (u = 0 holds still) with one planner."""
+    folder.mkdir(exist_ok=True)
+    velocity = SimulatorSpec.of(make_reacher, control_mode="velocity", action_repeat=25)
+    options = dict(settings=[[0, 0]], repeats=1, weightings=[weighting], planner=planner)
+    return _reacher_mpc(folder, velocity, **options, **sizes)
+
+
+def test_the_joint_cost_oracle_reaches_the_goal_on_the_true_velocity_reacher(tmp_path):
+    """True dynamics and the true joint cost: the bound the table compares the learned
+    planners with must itself reach the goal, whatever the (here untrained) model."""
+    sizes = dict(steps=8, horizon=3, cem_samples=32, max_iters=3)
+    ctx, ev = _velocity_planner(tmp_path / "oracle", "oracle_joint", "heteroscedastic", **sizes)
+    metrics = ev(ctx)
+    assert metrics["heteroscedastic/No0_D0/final_error"] < 0.1
+    assert metrics["heteroscedastic/cost"] < metrics["zero_control/cost"]
+    # the model planners never reach it with these untrained weights: the oracle is not them
+    ctx, ev = _velocity_planner(tmp_path / "cem", "cem", "heteroscedastic", **sizes)
+    assert ev(ctx)["heteroscedastic/No0_D0/final_error"] > 0.3
+
+
+def test_the_latent_cost_oracle_filters_the_frames_it_renders(tmp_path):
+    sizes = dict(steps=2, horizon=2, cem_samples=4, max_iters=1)
+    ctx, ev = _velocity_planner(tmp_path / "oracle", "oracle_dynamics", "homoscedastic", **sizes)
+    metrics = ev(ctx)
+    assert np.isfinite(metrics["homoscedastic/cost"])
+    assert metrics["homoscedastic/No0_D0/planned_goal_dist"] > 0.0
 
 
 @pytest.mark.slow

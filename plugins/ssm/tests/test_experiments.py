@@ -33,10 +33,10 @@ def test_the_pendulum_paper_config_has_section_3_8_settings():
 @pytest.mark.parametrize("name", ["pendulum", "quick"])
 def test_pendulum_episodes_hold_fig_3_5s_horizon(name):
     cfg = compose_config(f"experiment=ssm/{name}")
-    p = cfg.evaluators.prediction
+    p = cfg.evaluators.ssm.prediction
     assert (p.num_condition, p.horizon) == (4, 20)
     assert p.num_condition + p.horizon <= cfg.dataset.episode_length
-    assert cfg.evaluators.latent_map.horizon + 4 <= cfg.dataset.episode_length
+    assert cfg.evaluators.ssm.latent_map.horizon + 4 <= cfg.dataset.episode_length
 
 
 def test_the_multimodal_configs_start_vague_and_weight_norm_the_mixing_layer():
@@ -46,7 +46,7 @@ def test_the_multimodal_configs_start_vague_and_weight_norm_the_mixing_layer():
 
 def test_the_mit_experiment_follows_tables_3_2_and_3_3():
     cfg = compose_config("experiment=ssm/mit_pushing", "dataset.root=/data/mit")
-    d, e = cfg.dataset, cfg.evaluators
+    d, e = cfg.dataset, cfg.evaluators.ssm
     assert d.name == "ssm.mit_pushing" and d.max_episodes == 2332 and d.episode_length == 48
     assert list(d.shapes) == ["ellip1", "ellip2", "ellip3"] and len(d.surfaces) == 4
     assert (e.prediction.num_condition, e.prediction.horizon) == (5, 37)

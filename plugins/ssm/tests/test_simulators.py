@@ -158,7 +158,7 @@ def test_reacher_experiments_compose_their_control_and_the_mpc_protocols(experim
     assert env.control_timestep() == pytest.approx(seconds)
     assert kwargs.get("control_mode", "torque") == mode
     env.close()
-    mpc = cfg.evaluators.mpc
+    mpc = cfg.evaluators.ssm.mpc
     assert list(mpc.settings[0]) == [0, 0] and list(mpc.alternate) == [2, 2]
     assert (mpc.steps, mpc.horizon) == (24, 9)
     if experiment == "reacher_velocity":  # the dissertation's experiment: section 3.8's settings

@@ -11,9 +11,9 @@ claims:
     command: >-
       robossl experiment=ggik/shipped
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
-      evaluators.accuracy.num_problems=1000 evaluators.refinement.num_problems=1000
-      evaluators.joint_limits.num_problems=300 evaluators.multimodality.num_problems=200
-    rule: {test: value, metric: eval/accuracy/pos_err_mm_mean, at_most: 11.6, unit: mm}
+      evaluators.ggik.accuracy.num_problems=1000 evaluators.ggik.refinement.num_problems=1000
+      evaluators.ggik.joint_limits.num_problems=300 evaluators.ggik.multimodality.num_problems=200
+    rule: {test: value, metric: eval/ggik.accuracy/pos_err_mm_mean, at_most: 11.6, unit: mm}
 
   - id: table4_1_beats_random_configurations
     figure: Table 4.1
@@ -24,13 +24,13 @@ claims:
     command: >-
       robossl experiment=ggik/shipped
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
-      evaluators.accuracy.num_problems=1000 evaluators.refinement.num_problems=1000
-      evaluators.joint_limits.num_problems=300 evaluators.multimodality.num_problems=200
+      evaluators.ggik.accuracy.num_problems=1000 evaluators.ggik.refinement.num_problems=1000
+      evaluators.ggik.joint_limits.num_problems=300 evaluators.ggik.multimodality.num_problems=200
     rule:  # a sign test over goals: GGIK's mean error below the baseline's on most of them
       test: rate
       counts:
-        successes: eval/accuracy/vs_random/problems_ahead
-        trials: eval/accuracy/vs_random/problems_decided
+        successes: eval/ggik.accuracy/vs_random/problems_ahead
+        trials: eval/ggik.accuracy/vs_random/problems_decided
       at_least: 0.5
 
   - id: table4_4_ggik_seeds_refine
@@ -42,13 +42,13 @@ claims:
     command: >-
       robossl experiment=ggik/shipped
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
-      evaluators.accuracy.num_problems=1000 evaluators.refinement.num_problems=1000
-      evaluators.joint_limits.num_problems=300 evaluators.multimodality.num_problems=200
+      evaluators.ggik.accuracy.num_problems=1000 evaluators.ggik.refinement.num_problems=1000
+      evaluators.ggik.joint_limits.num_problems=300 evaluators.ggik.multimodality.num_problems=200
     rule:  # a sign test over goals
       test: rate
       counts:
-        successes: eval/refinement/local_ggik_vs_random/problems_ahead
-        trials: eval/refinement/local_ggik_vs_random/problems_decided
+        successes: eval/ggik.refinement/local_ggik_vs_random/problems_ahead
+        trials: eval/ggik.refinement/local_ggik_vs_random/problems_decided
       at_least: 0.5
 
   - id: fig4_8_joint_limits
@@ -60,9 +60,9 @@ claims:
     command: >-
       robossl experiment=ggik/shipped
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
-      evaluators.accuracy.num_problems=1000 evaluators.refinement.num_problems=1000
-      evaluators.joint_limits.num_problems=300 evaluators.multimodality.num_problems=200
-    rule: {test: value, metric: eval/joint_limits/within_limits_rate, at_least: 0.9}
+      evaluators.ggik.accuracy.num_problems=1000 evaluators.ggik.refinement.num_problems=1000
+      evaluators.ggik.joint_limits.num_problems=300 evaluators.ggik.multimodality.num_problems=200
+    rule: {test: value, metric: eval/ggik.joint_limits/within_limits_rate, at_least: 0.9}
 
   - id: table4_2_one_model_five_robots
     figure: Table 4.2
@@ -73,9 +73,9 @@ claims:
     command: >-
       robossl experiment=ggik/shipped_multi_robot
       evaluators=[ggik_accuracy,ggik_refinement,ggik_multimodality]
-      evaluators.accuracy.num_problems=200 evaluators.refinement.num_problems=200
-      evaluators.multimodality.num_problems=200
-    rule: {test: value, metric: eval/accuracy/ur10/pos_err_mm_mean, at_most: 18.6, unit: mm}
+      evaluators.ggik.accuracy.num_problems=200 evaluators.ggik.refinement.num_problems=200
+      evaluators.ggik.multimodality.num_problems=200
+    rule: {test: value, metric: eval/ggik.accuracy/ur10/pos_err_mm_mean, at_most: 18.6, unit: mm}
 
   - id: table4_3_unseen_robots
     figure: Table 4.3

@@ -31,8 +31,13 @@ _NET = "net."
 SHIPPED = Path(__file__).resolve().parent.parent / "weights" / "dense.ckpt"
 
 
-def dense_matcher(weights: str | Path = "shipped", **kwargs) -> DenseMatcher:
-    """The dense matcher of ``weights``: ``shipped`` (:data:`SHIPPED`) or a checkpoint path."""
+def dense_weights_file(weights: str | Path = "shipped") -> Path:
+    """The checkpoint ``weights`` names (``shipped``: :data:`SHIPPED`), checked to exist, so an
+    evaluator can refuse a missing file when it is built, before any pair is scored.
+
+    Raises:
+        ConfigError: the file is not there, with how to make one.
+    """
     if str(weights) == "shipped":
         if not SHIPPED.is_file():
             raise ConfigError(
@@ -42,20 +47,25 @@ def dense_matcher(weights: str | Path = "shipped", **kwargs) -> DenseMatcher:
                 "`robossl photobot workflow`); plugins/photobot/docs/results.md says why none "
                 "is shipped."
             )
-        weights = SHIPPED
-    return DenseMatcher.from_checkpoint(weights, **kwargs)
-
-
-def load_dense(path: str | Path) -> DescriptorNet:
-    """The descriptor network of a ``photobot.dense`` checkpoint (a run's ``last.ckpt``, or
-    the small form :func:`export_dense` writes), its checksum verified first."""
-    path = Path(path).expanduser()
+        return SHIPPED
+    path = Path(weights).expanduser()
     if not path.is_file():
         raise ConfigError(
             f"dense_weights={path}: no such file. Give the checkpoints/last.ckpt of a "
             "`robossl experiment=photobot/dense` run (or `shipped` for the package's weights)."
         )
-    data = read_checkpoint(path)
+    return path
+
+
+def dense_matcher(weights: str | Path = "shipped", **kwargs) -> DenseMatcher:
+    """The dense matcher of ``weights``: ``shipped`` (:data:`SHIPPED`) or a checkpoint path."""
+    return DenseMatcher.from_checkpoint(dense_weights_file(weights), **kwargs)
+
+
+def load_dense(path: str | Path) -> DescriptorNet:
+    """The descriptor network of a ``photobot.dense`` checkpoint (a run's ``last.ckpt``, or
+    the small form :func:`export_dense` writes), its checksum verified first."""
+    data = read_checkpoint(dense_weights_file(path))
     try:
         h = data["hyper_parameters"]
         net = DescriptorNet(int(h["dim"]), int(h["width"]))

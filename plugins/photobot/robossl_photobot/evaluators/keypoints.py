@@ -51,6 +51,7 @@ class KeypointCount:
         self.scale_thresholds, self.width = scale_thresholds, study.width
         self.repeats, self.steps = repeats, steps
         self.study = study
+        study.check_weights([study.matcher])
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         settings = [Setting(f"k={k}", self.estimator, k) for k in self.ks]

@@ -229,6 +229,14 @@ class PairStudy:
             )
         return pairs, curves, examples
 
+    def check_weights(self, kinds: Sequence[str]) -> None:
+        """Refuse, when the evaluator is built, weights that ``kinds`` would need and that are
+        missing, rather than after the matchers before it have scored every pair."""
+        if "dense" in kinds:
+            from robossl_photobot.dense.matcher import dense_weights_file
+
+            dense_weights_file(self.dense_weights)
+
     def feature_matcher(self, seed: int, kind: str | None = None) -> Matcher | None:
         """The configured matcher, or ``kind``'s (None for the oracle, built per pair)."""
         return feature_matcher(

@@ -60,6 +60,7 @@ class RobustEstimators:
         self.taus, self.magsac_max_px = list(taus), magsac_max_px
         self.scale_thresholds, self.width = scale_thresholds, study.width
         self.study = study
+        study.check_weights([study.matcher])
 
     def settings(self) -> list[Setting]:
         """The lines of the figure, labelled by the dissertation's (640 px) thresholds."""

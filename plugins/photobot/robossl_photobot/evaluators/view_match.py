@@ -138,6 +138,7 @@ def summarise(rows: list[dict], label: str) -> tuple[dict, dict]:
         test = paired_test([sign * r[column] for r in initial], [sign * r[column] for r in final])
         tests[column] = test
         metrics[f"better_pairs/{label}/{column}"] = float(test["better"])
+        metrics[f"tested_pairs/{label}/{column}"] = float(test["pairs"])  # better's trials
         metrics[f"sign_p/{label}/{column}"] = test["sign_p"]
     return metrics, tests
 
@@ -195,6 +196,7 @@ class ViewMatch:
         study: PairStudy = PairStudy(),  # noqa: B008 (frozen)
     ):
         self.matchers = list(dict.fromkeys(matchers))
+        study.check_weights(self.matchers)
         self.settings = _settings(
             estimator, threshold_px, scale_thresholds, study.width, k, steps, patience
         )
@@ -271,6 +273,7 @@ class ReferenceStyles:
         study: PairStudy = PairStudy(),  # noqa: B008 (frozen)
     ):
         self.styles, self.matchers = list(dict.fromkeys(styles)), list(dict.fromkeys(matchers))
+        study.check_weights(self.matchers)
         self.settings = _settings(
             estimator, threshold_px, scale_thresholds, study.width, k, steps, patience
         )

@@ -177,12 +177,12 @@ class CollectionAblation:
         unknown = [c for c in contacts if c not in CONTACTS]
         if unknown or not contacts:
             raise ConfigError(
-                f"evaluators.collection.contacts={list(contacts)}: name one or more of "
+                f"evaluators.pvp.collection.contacts={list(contacts)}: name one or more of "
                 f"{list(CONTACTS)} (pad/object contact settings, robossl_pvp.evaluators."
                 "collection_ablation.CONTACTS)"
             )
         if planner not in PLANNERS:
-            raise ConfigError(f"evaluators.collection.planner={planner!r}: one of {PLANNERS}")
+            raise ConfigError(f"evaluators.pvp.collection.planner={planner!r}: one of {PLANNERS}")
         self.num_runs, self.cycles_per_run = num_runs, cycles_per_run
         self.contacts, self.num_workers, self.target = list(contacts), num_workers, target
         self.base_config = {
@@ -222,6 +222,7 @@ class CollectionAblation:
                 row = ablation_row(contact, name, ccg, tr, runs[(contact, name)])
                 rows.append(row)
                 for key in (
+                    "cycles",
                     "interventions",
                     "cycles_per_intervention",
                     "kept",

@@ -169,7 +169,7 @@ class Placing:
         check_scene_target(parts.simulator, self.target)
         if self.starts == "train" and not hasattr(parts.datamodule, "train_seeds"):
             raise ConfigError(
-                "evaluators.placing.starts=train replays the training demonstrations' start "
+                "evaluators.pvp.placing.starts=train replays the training demonstrations' start "
                 "states, so it needs dataset=pvp_demos; use starts=heldout without one."
             )
 
@@ -231,7 +231,7 @@ class Placing:
         if not rows:
             raise ConfigError(
                 f"pvp.placing: no pick of {self.target!r} succeeded in {pick_failures} tries "
-                f"(evaluators.<key>.target, or the simulator's objects)"
+                f"(evaluators.pvp.placing.target, or the simulator's objects)"
             )
         return rows, strips, pick_failures
 

@@ -49,90 +49,35 @@ and each trial gets a ``zero_control`` reference: the cost of applying ``u = 0``
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Annotated, Literal
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from annotated_types import MinLen  # noqa: E402
+import numpy as np
+import torch
+from annotated_types import MinLen
 
-from robossl import figures
-from robossl.errors import ConfigError  # noqa: E402
-from robossl.evaluation import (  # noqa: E402
-    Needs,
-    generator,
-    model_state,
-    progress,
-    rng,
-    save_figure,
-    write_table,
-)
-from robossl.validation import (  # noqa: E402
+from robossl.errors import ConfigError
+from robossl.evaluation import Needs, generator, model_state, progress, rng
+from robossl.validation import (
     FiniteFloat,
     NonNegativeInt,
     PositiveFloat,
     PositiveInt,
     Probability,
 )
-from robossl_ssm.cem import CrossEntropyMPC  # noqa: E402
-from robossl_ssm.corruptions import corrupt  # noqa: E402
-from robossl_ssm.latent import WEIGHTINGS, Weighting  # noqa: E402
-from robossl_ssm.lgssm import matvec  # noqa: E402
-from robossl_ssm.mpc import LatentMPC  # noqa: E402
-from robossl_ssm.structured import StructuredSSM  # noqa: E402
+from robossl_ssm.cem import CrossEntropyMPC
+from robossl_ssm.corruptions import corrupt
+from robossl_ssm.evaluators.mpc_protocols import Protocol, alternating_steps
+from robossl_ssm.evaluators.mpc_report import MPCReport, finite_mean
+from robossl_ssm.latent import WEIGHTINGS, Weighting
+from robossl_ssm.lgssm import matvec
+from robossl_ssm.mpc import LatentMPC
+from robossl_ssm.oracle_planning import SimulatorCEM
+from robossl_ssm.structured import StructuredSSM
 
-__all__ = ["MPCTracking", "alternating_steps", "occlusion_steps"]
+__all__ = ["MPCTracking"]
 
 DEFAULT_SETTINGS = ((1, 1), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3))
-DIAGNOSTICS = (
-    "final_error",
-    "tail_error",
-    "latent_dev",
-    "alpha_occluded",
-    "alpha_clean",
-    "goal_dist_start",
-    "goal_dist_end",
-    "planned_goal_dist",
-    "qp_goal_dist",
-    "drift_goal_dist",
-    "converged",
-    "stalled",
-    "saturation",
-    "model_se",
-    "static_se",
-)
-
-
-def occlusion_steps(count: int, duration: int, steps: int, rng: np.random.Generator) -> set[int]:
-    """Steps occluded when ``count`` occlusions of ``duration`` frames start uniformly at random."""
-    if count == 0 or duration == 0:
-        return set()
-    starts = rng.choice(steps - duration + 1, size=min(count, steps - duration + 1), replace=False)
-    return {int(s) + d for s in starts for d in range(duration)}
-
-
-def alternating_steps(clean: int, obstructed: int, steps: int) -> set[int]:
-    """Steps occluded when ``clean`` unobstructed and ``obstructed`` obstructed frames alternate,
-    starting with the unobstructed ones (Fig. 3.11)."""
-    return {k for k in range(steps) if k % (clean + obstructed) >= clean}
-
-
-@dataclass(frozen=True)
-class _Protocol:
-    """One occlusion setting: its name, ``N_o`` and ``D`` (for the tables), and, for the
-    alternating protocol, its ``(clean, obstructed)`` pattern."""
-
-    name: str
-    count: int
-    duration: int
-    pattern: tuple[int, int] | None = None
-
-    def occluded(self, steps: int, stream: np.random.Generator) -> set[int]:
-        if self.pattern is not None:
-            return alternating_steps(*self.pattern, steps)
-        return occlusion_steps(self.count, self.duration, steps, stream)
 
 
 class MPCTracking:
@@ -158,9 +103,13 @@ class MPCTracking:
         max_iters, tol: MPC linearise-and-solve iterations and tolerance.
         line_search: take each of eq. 3.28's QP steps only as far as it lowers the model's
             rollout cost (:class:`~robossl_ssm.mpc.LatentMPC`); off: the plain iteration.
-        planner: ``qp``, eq. 3.28's iterated convex MPC, or ``cem``, the cross-entropy method
-            on the same model and cost (:mod:`robossl_ssm.cem`: no linearisation).
-        cem_samples: plans the cross-entropy method draws per refit.
+        planner: ``qp``, eq. 3.28's iterated convex MPC; ``cem``, the cross-entropy method on
+            the same model and cost (:mod:`robossl_ssm.cem`: no linearisation); or one of two
+            oracles that roll each plan on the true simulator
+            (:mod:`robossl_ssm.oracle_planning`, diagnostics, never the method's result):
+            ``oracle_dynamics`` (true dynamics, the learned latent cost) and ``oracle_joint``
+            (true dynamics, the true joint-space cost).
+        cem_samples: plans the cross-entropy method (and the oracles) draw per refit.
         weightings: which weightings to compare (both by default).
     """
 
@@ -195,7 +144,7 @@ class MPCTracking:
         max_iters: PositiveInt = 10,
         tol: PositiveFloat = 1e-3,
         line_search: bool = False,
-        planner: Literal["qp", "cem"] = "qp",
+        planner: Literal["qp", "cem", "oracle_dynamics", "oracle_joint"] = "qp",
         cem_samples: PositiveInt = 256,
         weightings: Annotated[Sequence[Weighting], MinLen(1)] = (
             "heteroscedastic",
@@ -207,12 +156,12 @@ class MPCTracking:
             raise ConfigError(
                 f"mpc settings {settings}: an occlusion of duration D needs D <= steps={steps}"
             )
-        self.protocols = [_Protocol(f"No{c}_D{d}", c, d) for c, d in pairs]
+        self.protocols = [Protocol(f"No{c}_D{d}", c, d) for c, d in pairs]
         if alternate is not None:
             clean, obstructed = (int(v) for v in alternate)
             count = len(alternating_steps(clean, obstructed, steps))
             self.protocols.append(
-                _Protocol(
+                Protocol(
                     f"alt{clean}_{obstructed}",
                     -(-count // obstructed),
                     obstructed,
@@ -228,6 +177,9 @@ class MPCTracking:
         self.joints, self.wrap = list(joint_columns), wrap_angles
         self.level, self.u_max, self.max_iters, self.tol = occlusion_level, u_max, max_iters, tol
         self.line_search, self.planner, self.cem_samples = line_search, planner, cem_samples
+        # every table row names its planner, and an oracle as one
+        oracle = " (oracle: the true simulator)" if planner.startswith("oracle") else ""
+        self.planner_label = f"{planner}{oracle}"
 
     # ----------------------------------------------------------------- the experiment
     def __call__(self, ctx) -> dict[str, float]:
@@ -247,29 +199,6 @@ class MPCTracking:
         u_max = self.u_max or float(
             np.min(np.abs(np.concatenate([spec.minimum.ravel(), spec.maximum.ravel()])))
         )
-        # A fresh controller per episode: the solver's warm start must not carry over from the
-        # previous episode, or an episode (and the with/without pairing) depends on its order.
-        if self.planner == "cem":
-            new_mpc = functools.partial(
-                CrossEntropyMPC,
-                model.action_dim,
-                self.horizon,
-                u_max,
-                samples=self.cem_samples,
-                elites=max(1, self.cem_samples // 8),
-                iterations=self.max_iters,
-            )
-        else:
-            new_mpc = functools.partial(
-                LatentMPC,
-                model.dim_z,
-                model.action_dim,
-                self.horizon,
-                u_max,
-                max_iters=self.max_iters,
-                tol=self.tol,
-                line_search=self.line_search,
-            )
         goal_image, q_goal = self._goal(env)
         rows, traces = [], {}
         total = len(self.weightings) * self.trials * len(self.protocols) * self.repeats
@@ -284,11 +213,12 @@ class MPCTracking:
                             occluded = protocol.occluded(self.steps, rng(ctx, stream))
                             boxes = generator(ctx, stream)
                             cost, trace, diag = self._episode(
-                                ctx, model, new_mpc(), goal_z, q_goal, trial, occluded, flag, boxes
+                                ctx, model, u_max, goal_z, q_goal, trial, occluded, flag, boxes
                             )
                             rows.append(
                                 {
                                     "weighting": label,
+                                    "planner": self.planner_label,
                                     "setting": protocol.name,
                                     "trial": trial,
                                     "count": protocol.count,
@@ -303,7 +233,10 @@ class MPCTracking:
                             advance(1)
         m = model.action_dim
         zero = [self._zero_control_cost(ctx, q_goal, trial, m) for trial in range(self.trials)]
-        return self._report(ctx, rows, traces, q_goal, zero)
+        report = MPCReport(
+            self.weightings, self.protocols, self.joints, self.trials, self.planner_label
+        )
+        return report.write(ctx, rows, traces, q_goal, zero)
 
     def _goal(self, env) -> tuple[torch.Tensor, np.ndarray]:
         ts = env.reset()
@@ -324,13 +257,48 @@ class MPCTracking:
         zeros = torch.zeros(1, self.goal_frames, model.action_dim)
         return model.infer(images, zeros, flag).result.smoothed_mean[0, -1]
 
-    def _episode(self, ctx, model, mpc, goal_z, q_goal, trial, occluded, flag, gen):
+    def _planner(self, model, u_max: float, env, q_goal, flag):
+        """A fresh planner per episode: a solver's warm start must not carry over from the
+        previous episode, or an episode (and the with/without pairing) depends on its order."""
+        if self.planner == "qp":
+            return LatentMPC(
+                model.dim_z,
+                model.action_dim,
+                self.horizon,
+                u_max,
+                max_iters=self.max_iters,
+                tol=self.tol,
+                line_search=self.line_search,
+            )
+        sizes = dict(
+            samples=self.cem_samples,
+            elites=max(1, self.cem_samples // 8),
+            iterations=self.max_iters,
+        )
+        if self.planner == "cem":
+            return CrossEntropyMPC(model.action_dim, self.horizon, u_max, **sizes)
+        cost = "latent" if self.planner == "oracle_dynamics" else "joint"
+        return SimulatorCEM(
+            env,
+            cost,
+            q_goal,
+            self.joints,
+            self._error,
+            flag,
+            model.action_dim,
+            self.horizon,
+            u_max,
+            **sizes,
+        )
+
+    def _episode(self, ctx, model, u_max, goal_z, q_goal, trial, occluded, flag, gen):
         """One closed-loop episode; returns its cost, joint trace and diagnostics.
 
         ``gen`` places the occluding boxes.
         """
         m = model.action_dim
         env, frames = self._start_trial(ctx, trial, m)
+        mpc = self._planner(model, u_max, env, q_goal, flag)
         belief = model.start_belief(
             torch.stack(frames)[None], torch.zeros(1, self.initial_frames - 1, m), flag
         )
@@ -383,12 +351,12 @@ class MPCTracking:
             "final_error": errors[-1],
             "tail_error": float(np.mean(errors[-max(1, self.steps // 3) :])),
             "latent_dev": float(np.mean(devs)) if devs else 0.0,
-            "alpha_occluded": _mean(alphas[True]),
-            "alpha_clean": _mean(alphas[False]),
+            "alpha_occluded": finite_mean(alphas[True]),
+            "alpha_clean": finite_mean(alphas[False]),
             "goal_dist_start": dist_start,
             "goal_dist_end": float((belief.mean[0] - goal_z).norm()),
             "planned_goal_dist": float(np.mean(planned)),
-            "qp_goal_dist": _mean(qp),
+            "qp_goal_dist": finite_mean(qp),
             "drift_goal_dist": float(np.mean(drift)),
             "converged": float(np.mean(converged)),
             "stalled": float(np.mean(stalled)),
@@ -439,159 +407,9 @@ class MPCTracking:
             cost += self._error(q_goal, q) ** 2
         return cost, float(np.linalg.norm(self._error(q_goal, q)))
 
-    def _joint_keys(self) -> list[str]:
-        return [f"cost_joint{j}" for j in self.joints]
-
     def _error(self, q_goal: np.ndarray, q: np.ndarray) -> np.ndarray:
         err = q_goal - q
         return (err + np.pi) % (2 * np.pi) - np.pi if self.wrap else err
-
-    # ----------------------------------------------------------------- reporting
-    def _report(self, ctx, rows, traces, q_goal, zero) -> dict[str, float]:
-        zero_rows = [
-            {
-                **dict.fromkeys(rows[0], float("nan")),
-                "weighting": "zero_control",
-                "setting": "-",
-                "trial": trial,
-                "cost": float(cost.sum()),
-                **{k: float(c) for k, c in zip(self._joint_keys(), cost, strict=True)},
-                "final_error": final,
-            }
-            for trial, (cost, final) in enumerate(zero)
-        ]
-        write_table(rows + zero_rows, ctx.output_dir, "episodes")
-        zero_cost = [r["cost"] for r in zero_rows]
-        metrics, summary = {}, []
-        for label, _ in self.weightings:
-            mine = [r for r in rows if r["weighting"] == label]
-            metrics[f"{label}/cost"] = float(np.mean([r["cost"] for r in mine]))
-            for protocol in self.protocols:
-                name = protocol.name
-                sel = [r for r in mine if r["setting"] == name]
-                costs = [r["cost"] for r in sel]
-                metrics[f"{label}/{name}/cost"] = float(np.mean(costs))
-                row = {
-                    "weighting": label,
-                    "setting": name,
-                    "mean": float(np.mean(costs)),
-                    "std": float(np.std(costs)),
-                    "episodes": len(sel),
-                    # paired with the do-nothing bar of the same trial
-                    "beats_zero": float(np.mean([r["cost"] < zero_cost[r["trial"]] for r in sel])),
-                }
-                metrics[f"{label}/{name}/beats_zero"] = row["beats_zero"]
-                for diag in [*self._joint_keys(), *DIAGNOSTICS]:
-                    row[diag] = _mean([r[diag] for r in sel])
-                    metrics[f"{label}/{name}/{diag}"] = row[diag]
-                summary.append(row)
-        final = float(np.mean([f for _, f in zero]))
-        zero = np.stack([c for c, _ in zero])
-        metrics["zero_control/cost"] = float(zero.sum(1).mean())
-        metrics["zero_control/final_error"] = final
-        summary.append(
-            {
-                "weighting": "zero_control",
-                "setting": "-",
-                "mean": float(zero.sum(1).mean()),
-                "std": float(zero.sum(1).std()),
-                "episodes": len(zero),
-                **{k: float(c) for k, c in zip(self._joint_keys(), zero.mean(0), strict=True)},
-                **dict.fromkeys(DIAGNOSTICS, float("nan")),
-                "final_error": final,
-            }
-        )
-        write_table(summary, ctx.output_dir, "summary")
-        self._plot_costs(ctx, summary)
-        self._plot_traces(ctx, traces, q_goal)
-        alternating = [p for p in self.protocols if p.pattern is not None]
-        if alternating:
-            self._plot_joint_space(ctx, traces, q_goal, alternating[0].name)
-        return metrics
-
-    def _plot_costs(self, ctx, summary) -> None:
-        names = [p.name for p in self.protocols]
-        fig, axes = figures.new_figure(1, 1, panel=(1.3 * len(names) + 2.4, 3.2))
-        ax = axes[0, 0]
-        width = 0.8 / len(self.weightings)
-        palette = figures.colors(len(self.weightings))
-        for i, ((label, _), color) in enumerate(zip(self.weightings, palette, strict=True)):
-            rows = {r["setting"]: r for r in summary if r["weighting"] == label}
-            x = np.arange(len(names)) + i * width
-            ax.bar(
-                x,
-                [rows[n]["mean"] for n in names],
-                width,
-                label=label,
-                yerr=[rows[n]["std"] for n in names],
-                capsize=3,
-                color=color,
-            )
-        zero = [r["mean"] for r in summary if r["weighting"] == "zero_control"]
-        if zero:
-            ax.axhline(zero[0], color="k", ls=":", lw=1, label="u = 0 throughout (baseline)")
-        ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2, names)
-        ax.set(xlabel="obstruction setting", ylabel="tracking cost (sum over steps)")
-        figures.legend(ax, title="weighting")
-        save_figure(ctx, fig, "costs", dpi=100)
-
-    def _plot_traces(self, ctx, traces, q_goal) -> None:
-        """Joint trajectories of trial 0 in the last Fig. 3.10 setting, one panel per joint;
-        grey: the obstructed steps."""
-        joints = len(q_goal)
-        fig, axes = figures.new_figure(joints, 1, panel=(6.0, 2.4), sharex=True)
-        fixed = [p.name for p in self.protocols if p.pattern is None]
-        last = fixed[-1] if fixed else self.protocols[-1].name
-        palette = dict(
-            zip([w for w, _ in self.weightings], figures.colors(len(self.weightings)), strict=True)
-        )
-        for j, ax in enumerate(axes[:, 0]):
-            for (label, name, trial), (trace, occ) in traces.items():
-                if name == last and trial == 0:
-                    ax.plot(trace[:, j], label=label, color=palette[label])
-                    if label == self.weightings[0][0]:
-                        for k in occ:
-                            ax.axvspan(k - 0.5, k + 0.5, color="grey", alpha=0.15)
-            ax.axhline(q_goal[j], color="k", ls="--", lw=0.8, label="goal")
-            ax.set_ylabel(f"joint {self.joints[j]} angle [rad]")
-            figures.integer_axis(ax, "x")
-            figures.mark_identical(ax)
-        axes[-1, 0].set_xlabel("control step")
-        axes[0, 0].set_title(f"{last}, trial 0 (grey: obstructed frames)")
-        figures.figure_legend(fig, axes[0, 0], title="weighting")
-        save_figure(ctx, fig, "trajectory", dpi=100)
-
-    def _plot_joint_space(self, ctx, traces, q_goal, name: str) -> None:
-        """Fig. 3.11: joint-space trajectories of the first four trials under the alternating
-        protocol, with and without the weighting; the goal is the black cross."""
-        trials = min(self.trials, 4)
-        fig, axes = figures.new_figure(1, trials, panel=(3.2, 3.2))
-        palette = figures.colors(len(self.weightings))
-        two_joints = len(q_goal) > 1
-        for trial, ax in enumerate(axes[0]):
-            for (label, _), color in zip(self.weightings, palette, strict=True):
-                trace, occ = traces[(label, name, trial)]
-                xy = trace[:, :2] if two_joints else np.c_[np.arange(len(trace)), trace]
-                ax.plot(xy[:, 0], xy[:, 1], ".-", ms=3, lw=1, label=label, color=color)
-                ax.plot(xy[occ, 0], xy[occ, 1], "x", color=color, ms=4)
-            if two_joints:
-                ax.plot(q_goal[0], q_goal[1], "k+", ms=12, mew=2, label="goal")
-                ax.set_xlabel(f"joint {self.joints[0]} angle [rad]")
-                ax.set_ylabel(f"joint {self.joints[1]} angle [rad]")
-            else:
-                ax.axhline(q_goal[0], color="k", ls="--", lw=0.8, label="goal")
-                ax.set_xlabel("control step")
-                ax.set_ylabel(f"joint {self.joints[0]} angle [rad]")
-                figures.integer_axis(ax, "x")
-            ax.set_title(f"trial {trial}")
-        figures.figure_legend(fig, axes[0, 0], title="weighting")
-        fig.suptitle(f"{name}: x = obstructed frame", fontsize=9)
-        save_figure(ctx, fig, "alternating", dpi=100)
-
-
-def _mean(values) -> float:
-    values = [v for v in values if np.isfinite(v)]
-    return float(np.mean(values)) if values else float("nan")
 
 
 def _frame(ts) -> torch.Tensor:

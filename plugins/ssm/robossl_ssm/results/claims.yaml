@@ -13,11 +13,13 @@ claims:
     command: >-
       robossl experiment=ssm/reacher_velocity trainer=cpu dataset.num_episodes=512
       dataset.num_workers=0 model.window=8 model.lr=1e-3 model.kl_warmup_steps=200
-      trainer.max_epochs=130 evaluators=[ssm_mpc,ssm_latent_map] evaluators.mpc.trials=6
-      evaluators.mpc.repeats=2
+      trainer.max_epochs=130 evaluators=[ssm_mpc,ssm_latent_map] evaluators.ssm.mpc.trials=6
+      evaluators.ssm.mpc.repeats=2
     rule:
       test: rate
-      counts: {rate: eval/mpc/heteroscedastic/No0_D0/beats_zero, trials: 12}
+      counts:
+        rate: eval/ssm.mpc/heteroscedastic/No0_D0/beats_zero
+        trials: eval/ssm.mpc/heteroscedastic/No0_D0/episodes
       at_least: 0.5
 
   - id: fig3_10_weighting_lowers_tracking_cost
@@ -30,12 +32,12 @@ claims:
     command: >-
       robossl experiment=ssm/reacher_velocity trainer=cpu dataset.num_episodes=512
       dataset.num_workers=0 model.window=8 model.lr=1e-3 model.kl_warmup_steps=200
-      trainer.max_epochs=130 evaluators=[ssm_mpc,ssm_latent_map] evaluators.mpc.trials=6
-      evaluators.mpc.repeats=2
+      trainer.max_epochs=130 evaluators=[ssm_mpc,ssm_latent_map] evaluators.ssm.mpc.trials=6
+      evaluators.ssm.mpc.repeats=2
     rule:
       test: paired
-      a: eval/mpc/heteroscedastic/No*/cost
-      b: eval/mpc/homoscedastic/No*/cost
+      a: eval/ssm.mpc/heteroscedastic/No*/cost
+      b: eval/ssm.mpc/homoscedastic/No*/cost
       expect: less
       method: sign
 

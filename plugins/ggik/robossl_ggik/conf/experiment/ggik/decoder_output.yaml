@@ -34,8 +34,9 @@ trainer:
   max_epochs: 2          # 626 steps of 64: three runs fit the CPU budget (half ggik/objective's)
 
 monitor: val/prior_point_err
-optimized_metric: eval/accuracy/pos_err_mm_mean
+optimized_metric: eval/ggik.accuracy/pos_err_mm_mean
 
 evaluators:              # CPU-sized: 200 / 100 goals instead of the dissertation's 2,000
-  accuracy: {num_problems: 200, max_graphs: 1024}
-  multimodality: {num_problems: 100, scatter_samples: 320, max_graphs: 1024}
+  ggik:
+    accuracy: {num_problems: 200, max_graphs: 1024}
+    multimodality: {num_problems: 100, scatter_samples: 320, max_graphs: 1024}

@@ -32,5 +32,6 @@ trainer:
   enable_progress_bar: false
 
 evaluators:              # CPU-sized, as experiment=ggik/shipped
-  accuracy: {num_problems: 200, max_graphs: 1024}
-  multimodality: {num_problems: 100, scatter_samples: 320, max_graphs: 1024}
+  ggik:
+    accuracy: {num_problems: 200, max_graphs: 1024}
+    multimodality: {num_problems: 100, scatter_samples: 320, max_graphs: 1024}

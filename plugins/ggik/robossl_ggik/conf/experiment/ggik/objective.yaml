@@ -30,8 +30,9 @@ trainer:
   max_steps: 1250        # equal compute for every objective: 4 epochs of 313 steps
 
 monitor: val/prior_point_err
-optimized_metric: eval/accuracy/pos_err_mm_mean
+optimized_metric: eval/ggik.accuracy/pos_err_mm_mean
 
 evaluators:              # CPU-sized: 200 / 100 goals instead of the dissertation's 2,000
-  accuracy: {num_problems: 200, max_graphs: 1024}
-  multimodality: {num_problems: 100, scatter_samples: 320, max_graphs: 1024}
+  ggik:
+    accuracy: {num_problems: 200, max_graphs: 1024}
+    multimodality: {num_problems: 100, scatter_samples: 320, max_graphs: 1024}

@@ -29,6 +29,7 @@ trainer:
   enable_progress_bar: false
 
 evaluators:              # CPU-sized, as experiment=ggik/shipped
-  accuracy: {num_problems: 200, max_graphs: 1024}
-  multimodality: {num_problems: 100, scatter_samples: 320, max_graphs: 1024}
-  joint_limits: {num_problems: 100, max_points: 3200, max_graphs: 1024}
+  ggik:
+    accuracy: {num_problems: 200, max_graphs: 1024}
+    multimodality: {num_problems: 100, scatter_samples: 320, max_graphs: 1024}
+    joint_limits: {num_problems: 100, max_points: 3200, max_graphs: 1024}

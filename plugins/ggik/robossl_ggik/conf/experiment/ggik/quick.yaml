@@ -31,6 +31,7 @@ note: >-
   numbers are in plugins/ggik/docs/results.md.
 
 evaluators:              # CPU-sized: 200 / 100 / 100 goals instead of the dissertation's 2,000
-  accuracy: {num_problems: 200, max_graphs: 1024}
-  refinement: {num_problems: 100, max_graphs: 1024}
-  joint_limits: {num_problems: 100, max_points: 3200, max_graphs: 1024}
+  ggik:
+    accuracy: {num_problems: 200, max_graphs: 1024}
+    refinement: {num_problems: 100, max_graphs: 1024}
+    joint_limits: {num_problems: 100, max_points: 3200, max_graphs: 1024}

@@ -12,7 +12,7 @@ defaults:
   - override /evaluators: [ggik_accuracy, ggik_joint_limits]
 
 fit: false
-optimized_metric: eval/accuracy/pos_err_mm_mean
+optimized_metric: eval/ggik.accuracy/pos_err_mm_mean
 
 dataset:
   robots: panda
@@ -27,5 +27,6 @@ model:                   # the shipped Panda network (plugins/ggik/docs/training
   node_types: dissertation
 
 evaluators:              # CPU-sized: 200 / 100 goals instead of the dissertation's 2,000 / 1,000
-  accuracy: {num_problems: 200, max_graphs: 1024}
-  joint_limits: {num_problems: 100, max_points: 3200, max_graphs: 1024}
+  ggik:
+    accuracy: {num_problems: 200, max_graphs: 1024}
+    joint_limits: {num_problems: 100, max_points: 3200, max_graphs: 1024}

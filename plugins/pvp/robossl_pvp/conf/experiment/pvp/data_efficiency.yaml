@@ -39,7 +39,8 @@ trainer:
   limit_val_batches: 0
 
 evaluators:
-  placing: {num_rollouts: 8, max_steps: 60, num_open: 5, max_pick_attempts: 4, target: plates}
+  pvp:
+    placing: {num_rollouts: 8, max_steps: 60, num_open: 5, max_pick_attempts: 4, target: plates}
 
 monitor: null
-optimized_metric: eval/placing/success_rate
+optimized_metric: eval/pvp.placing/success_rate

@@ -26,8 +26,9 @@ trainer:
   max_epochs: 100
 
 evaluators:
-  placing: {num_rollouts: 30}
-  collection: {num_runs: 8, cycles_per_run: 16, contacts: [pad_pairs, objects_own, stiff_contact]}
+  pvp:
+    placing: {num_rollouts: 30}
+    collection: {num_runs: 8, cycles_per_run: 16, contacts: [pad_pairs, objects_own, stiff_contact]}
 
 monitor: val/loss
-optimized_metric: eval/placing/success_rate
+optimized_metric: eval/pvp.placing/success_rate

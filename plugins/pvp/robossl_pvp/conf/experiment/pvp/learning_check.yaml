@@ -1,6 +1,6 @@
 # @package _global_
 # Issue 20 section 2c: a BC policy trained on 2 noise-free demonstrations must replay them
-# from their own start states (evaluators.placing.starts=train), and the demonstrations'
+# from their own start states (evaluators.pvp.placing.starts=train), and the demonstrations'
 # recorded actions must themselves place open loop (pvp.replay). Minutes on one CPU core:
 #   robossl experiment=pvp/learning_check
 # The deterministic (Gaussian) head at 32x32: scripts/fit_check.py measured that it fits two
@@ -35,9 +35,10 @@ trainer:
   limit_val_batches: 0
 
 evaluators:
-  replay: {num_demos: 2}
-  placing: {num_rollouts: 2, max_steps: 60, starts: train}
+  pvp:
+    replay: {num_demos: 2}
+    placing: {num_rollouts: 2, max_steps: 60, starts: train}
 
 threads: 1
 monitor: null
-optimized_metric: eval/placing/success_rate
+optimized_metric: eval/pvp.placing/success_rate

@@ -6,7 +6,7 @@
 #   robossl experiment=pvp/placing_cpu seed=0
 #   robossl experiment=pvp/placing_cpu_baseline seed=0
 # The same model from the training demonstrations' own starts (does it replay its data?):
-#   robossl experiment=pvp/placing_cpu evaluators.placing.starts=train ckpt=<run>/checkpoints/best.ckpt
+#   robossl experiment=pvp/placing_cpu evaluators.pvp.placing.starts=train ckpt=<run>/checkpoints/best.ckpt
 defaults:
   - override /simulator: pvp_dish_rack
   - override /dataset: pvp_demos
@@ -35,8 +35,9 @@ trainer:
   max_epochs: 40
 
 evaluators:
-  placing: {num_rollouts: 24, max_steps: 60, starts: heldout}
+  pvp:
+    placing: {num_rollouts: 24, max_steps: 60, starts: heldout}
 
 threads: 1
 monitor: val/loss
-optimized_metric: eval/placing/success_rate
+optimized_metric: eval/pvp.placing/success_rate

@@ -25,8 +25,9 @@ trainer:
   max_epochs: 1
 
 evaluators:
-  placing: {num_rollouts: 24, max_steps: 60, starts: heldout}
+  pvp:
+    placing: {num_rollouts: 24, max_steps: 60, starts: heldout}
 
 threads: 1
 monitor: val/loss
-optimized_metric: eval/placing/success_rate
+optimized_metric: eval/pvp.placing/success_rate

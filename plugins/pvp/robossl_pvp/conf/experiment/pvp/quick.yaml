@@ -1,9 +1,8 @@
 # @package _global_
-# Chapter 5 on CPU (time it with bash benchmarks/quick_times.sh pvp; the 2.3 CPU minutes
-# measured before the uninterrupted-cycle rewrite no longer apply): the robot collects a
-# handful of placing demonstrations by PvP at 64x64, a small BC policy (ResNet18 at width
-# 16) trains on them for a few epochs, then places grasped plates from clearance poses and
-# the collection cycle runs a small CCG x TR ablation. Sized to finish, not to place well:
+# Chapter 5 on CPU in about 3 CPU minutes (bash benchmarks/quick_times.sh pvp): the robot
+# collects a handful of placing demonstrations by PvP at 64x64, a small BC policy (ResNet18 at
+# width 16) trains on them for a few epochs, then places grasped plates from clearance poses
+# and the collection cycle runs a small CCG x TR ablation. Sized to finish, not to place well:
 # plugins/pvp/docs/results.md has the measured numbers.
 #   robossl experiment=pvp/quick
 defaults:
@@ -32,8 +31,9 @@ trainer:
   max_epochs: 5
 
 evaluators:
-  placing: {num_rollouts: 4, max_steps: 40}
-  collection: {num_runs: 1, cycles_per_run: 2, num_workers: 0}
+  pvp:
+    placing: {num_rollouts: 4, max_steps: 40}
+    collection: {num_runs: 1, cycles_per_run: 2, num_workers: 0}
 
 note: >-
   pvp/quick is sized to run, not to place well or reproduce the dissertation: the paper-size
@@ -41,4 +41,4 @@ note: >-
   their commands are in plugins/pvp/docs/results.md.
 
 monitor: val/loss
-optimized_metric: eval/placing/success_rate
+optimized_metric: eval/pvp.placing/success_rate

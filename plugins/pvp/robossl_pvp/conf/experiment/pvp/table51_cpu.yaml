@@ -8,7 +8,7 @@
 # width 64, 30 rollouts) are experiment=pvp/dish_rack on a GPU.
 #   robossl -m experiment=pvp/table51_cpu model.head=gaussian,gmm dataset.noise=true,false seed=0,1,2 \
 #       hydra/launcher=joblib hydra.launcher.n_jobs=3
-#   robossl report outputs/multirun/<stamp> --metric eval/placing --sort model.head
+#   robossl report outputs/multirun/<stamp> --metric eval/pvp.placing --sort model.head
 defaults:
   - override /simulator: pvp_dish_rack
   - override /dataset: pvp_demos
@@ -37,8 +37,9 @@ trainer:
   max_epochs: 30
 
 evaluators:
-  placing: {num_rollouts: 24, max_steps: 60, starts: heldout}
+  pvp:
+    placing: {num_rollouts: 24, max_steps: 60, starts: heldout}
 
 threads: 1
 monitor: val/loss
-optimized_metric: eval/placing/success_rate
+optimized_metric: eval/pvp.placing/success_rate

@@ -29,8 +29,9 @@ trainer:
   max_epochs: 100
 
 evaluators:
-  placing: {num_rollouts: 30, target: objects}
-  collection: {num_runs: 8, cycles_per_run: 16, target: objects}
+  pvp:
+    placing: {num_rollouts: 30, target: objects}
+    collection: {num_runs: 8, cycles_per_run: 16, target: objects}
 
 monitor: val/loss
-optimized_metric: eval/placing/success_rate
+optimized_metric: eval/pvp.placing/success_rate

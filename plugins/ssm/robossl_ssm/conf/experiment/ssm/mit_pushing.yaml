@@ -31,16 +31,17 @@ trainer:
   max_epochs: 100
 
 evaluators:
-  prediction:
-    num_condition: 5
-    horizon: 37
-    conditions:
-      clean: []
-  regression:
-    num_condition: 5
-    horizon: 37
-    target_columns: [0, 1]    # object x, y (m)
-    unit_scale: 100.0         # cm, as Table 3.3
-    probes: [mlp]
-    mlp_hidden: [50]
-    max_train_batches: null
+  ssm:
+    prediction:
+      num_condition: 5
+      horizon: 37
+      conditions:
+        clean: []
+    regression:
+      num_condition: 5
+      horizon: 37
+      target_columns: [0, 1]    # object x, y (m)
+      unit_scale: 100.0         # cm, as Table 3.3
+      probes: [mlp]
+      mlp_hidden: [50]
+      max_train_batches: null

@@ -8,7 +8,7 @@
 # choice. Compare the weightings by a sweep,
 #   robossl -m experiment=ssm/pendulum model.heteroscedastic=true,false seed=0,1,2
 # (training is identical for both: the weighting acts at inference, eq. 3.20), or cheaper, one
-# model evaluated both ways with evaluators.prediction.weightings=[heteroscedastic,homoscedastic].
+# model evaluated both ways with evaluators.ssm.prediction.weightings=[heteroscedastic,homoscedastic].
 defaults:
   - override /simulator: ssm_pendulum
   - override /dataset: ssm_pendulum
@@ -33,6 +33,7 @@ trainer:
   max_epochs: 100
 
 evaluators:
-  prediction:
-    num_condition: 4
-    horizon: 20        # predict z_5..z_24 from x_1..x_4 (section 3.9.1)
+  ssm:
+    prediction:
+      num_condition: 4
+      horizon: 20        # predict z_5..z_24 from x_1..x_4 (section 3.9.1)

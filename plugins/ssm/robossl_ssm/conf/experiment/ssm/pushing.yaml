@@ -30,7 +30,8 @@ trainer:
   max_epochs: 100
 
 evaluators:
-  prediction:
-    horizon: 11
-    conditions:
-      clean: []
+  ssm:
+    prediction:
+      horizon: 11
+      conditions:
+        clean: []

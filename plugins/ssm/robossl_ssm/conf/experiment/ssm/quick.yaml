@@ -34,14 +34,15 @@ note: >-
   ssm/reacher, ssm/pushing), are in plugins/ssm/docs/results.md.
 
 evaluators:
-  prediction:
-    horizon: 20
-    weightings: [heteroscedastic, homoscedastic]
-  latent_map:
-    horizon: 20
-    max_batches: 2
-  mpc:
-    settings: [[1, 2], [2, 3]]
-    trials: 2
-    repeats: 1
-    max_iters: 5
+  ssm:
+    prediction:
+      horizon: 20
+      weightings: [heteroscedastic, homoscedastic]
+    latent_map:
+      horizon: 20
+      max_batches: 2
+    mpc:
+      settings: [[1, 2], [2, 3]]
+      trials: 2
+      repeats: 1
+      max_iters: 5

@@ -24,14 +24,15 @@ trainer:
   max_epochs: 100
 
 evaluators:
-  prediction:
-    horizon: 11
-  latent_map:
-    horizon: 11
-    angle_columns: [0, 1]    # shoulder, wrist: probed through cos/sin (the shoulder wraps)
-  mpc:
-    # clean-input control [0, 0], then Fig. 3.10's settings; Fig. 3.11's alternating protocol
-    settings: [[0, 0], [1, 1], [1, 3], [2, 1], [2, 3], [3, 1], [3, 3]]
-    alternate: [2, 2]
-    goal_qpos: [0.5, -0.8]   # shoulder, wrist (rad)
-    joint_columns: [0, 1]
+  ssm:
+    prediction:
+      horizon: 11
+    latent_map:
+      horizon: 11
+      angle_columns: [0, 1]    # shoulder, wrist: probed through cos/sin (the shoulder wraps)
+    mpc:
+      # clean-input control [0, 0], then Fig. 3.10's settings; Fig. 3.11's alternating protocol
+      settings: [[0, 0], [1, 1], [1, 3], [2, 1], [2, 3], [3, 1], [3, 3]]
+      alternate: [2, 2]
+      goal_qpos: [0.5, -0.8]   # shoulder, wrist (rad)
+      joint_columns: [0, 1]
