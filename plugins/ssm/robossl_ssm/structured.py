@@ -36,7 +36,8 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from robossl.errors import ConfigError
-from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
+from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt
+from robossl_ssm.action_metric import ActionMetric
 from robossl_ssm.latent import WEIGHTINGS, LatentSSM, Weighting
 from robossl_ssm.lgssm import FilterSmoothResult, filter_smooth, matvec
 from robossl_ssm.networks import (
@@ -107,6 +108,11 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
         kl_warmup_steps: ramp the weight of the latent terms (``-log q(a|x)`` and
             ``log p(a|u)``) linearly from 0 to 1 over this many steps. A training aid against
             the encoder collapsing onto the prior early on (0: the plain ELBO throughout).
+        action_metric_weight: weight of the action-metric term (ours, not the dissertation's;
+            0: off, the plain ELBO): see :func:`robossl_ssm.action_metric.action_metric_loss`.
+            It asks the filtered latents to lie as far apart as the controls between them say,
+            so that eq. 3.28's distance to the goal orders the distance the arm must travel.
+        action_metric_offsets: the term compares frames up to this many steps apart.
     """
 
     def __init__(
@@ -127,6 +133,8 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
         rnn_grad_clip: PositiveFloat | None = None,
         weight_norm: bool = False,
         kl_warmup_steps: NonNegativeInt = 0,
+        action_metric_weight: NonNegativeFloat = 0.0,
+        action_metric_offsets: PositiveInt = 3,
     ):
         super().__init__()
         self.save_hyperparameters()
@@ -136,6 +144,8 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
             dim_z, action_dim, dim_a, num_bases, hidden_size, weight_norm=weight_norm
         )
         self.register_buffer("reference_error", torch.tensor(float("nan")))
+        if action_metric_weight > 0:  # absent otherwise: checkpoints without the term still load
+            self.action_metric = ActionMetric()
 
     # ----------------------------------------------------------------- model pieces
     @property
@@ -219,7 +229,7 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
         mean = a.new_zeros(N, n)
         cov = (self.hparams.initial_cov * torch.eye(n).to(a)).expand(N, n, n)
         step = self.dynamics.initial(N, a)
-        As, Bs, Cs, loglik = [], [], [], a.new_zeros(N)
+        As, Bs, Cs, means, loglik = [], [], [], [], a.new_zeros(N)
         for t in range(T):
             if t > 0:
                 step = self.dynamics(mean, u[:, t - 1], step.hidden)
@@ -228,6 +238,7 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
                 mean, cov = self._predict(step, mean, cov, u[:, t - 1])
             Cs.append(step.C)
             mean, cov, ll = self._update(a[:, t], step.C, R[:, t], observed[:, t], mean, cov)
+            means.append(mean)
             loglik = loglik + ll
         belief = Belief(mean, cov, step.hidden)
         if u.shape[1] >= T:
@@ -238,7 +249,14 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
             As.append(torch.eye(n).to(a).expand(N, n, n))
             Bs.append(a.new_zeros(N, n, self.hparams.action_dim))
         stack = lambda xs: torch.stack(xs, 1)  # noqa: E731
-        return {"A": stack(As), "B": stack(Bs), "C": stack(Cs), "loglik": loglik, "belief": belief}
+        return {
+            "A": stack(As),
+            "B": stack(Bs),
+            "C": stack(Cs),
+            "means": stack(means),
+            "loglik": loglik,
+            "belief": belief,
+        }
 
     def _measure(self, images: Tensor, heteroscedastic: bool | None):
         """Encoder means, reconstruction errors, weights and noise for a batch of frames."""
@@ -337,7 +355,8 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
 
         Returns:
             dict of ``(N,)`` tensors: ``elbo``, ``reconstruction`` (log p(x|a)), ``entropy``
-            (-log q(a|x)) and ``lgssm`` (log p(a|u) from the filter).
+            (-log q(a|x)) and ``lgssm`` (log p(a|u) from the filter); with the action-metric
+            term on, ``action_metric`` too (its summed squared error, not part of ``elbo``).
         """
         self._check_actions(images, actions)
         check_image_batch(images)
@@ -345,16 +364,22 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
         q = self.encoder(clean)
         a = q.rsample()
         R = self.measurement_noise(torch.ones(a.shape[:2]).to(a))
-        lgssm = self._filter(a, actions, R, observed)["loglik"]
+        filtered = self._filter(a, actions, R, observed)
+        lgssm = filtered["loglik"]
         w = observed.to(a.dtype)
         recon = (self._log_likelihood(clean, a) * w).sum(1)
         entropy = -(Gaussian(q.mean, q.logvar).log_prob(a) * w).sum(1)
-        return {
+        terms = {
             "elbo": recon + entropy + lgssm,
             "reconstruction": recon,
             "entropy": entropy,
             "lgssm": lgssm,
         }
+        if self.hparams.action_metric_weight > 0:
+            terms["action_metric"] = self.action_metric(
+                filtered["means"], actions, observed, self.hparams.action_metric_offsets
+            )
+        return terms
 
     def _log_likelihood(self, images: Tensor, a: Tensor) -> Tensor:
         """``log p(x_t | a_t)`` per frame, ``(N, T)``."""
@@ -373,11 +398,14 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
         T = images.shape[1]
         beta = self._beta() if stage == "train" else 1.0
         objective = terms["reconstruction"] + beta * (terms["entropy"] + terms["lgssm"])
+        if "action_metric" in terms:
+            objective = objective - self.hparams.action_metric_weight * terms["action_metric"]
         loss = -objective.mean() / T
         bs = images.shape[0]
         self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=bs)
-        for k in ("reconstruction", "entropy", "lgssm"):
-            self.log(f"{stage}/{k}", terms[k].mean() / T, batch_size=bs)
+        for k in ("reconstruction", "entropy", "lgssm", "action_metric"):
+            if k in terms:
+                self.log(f"{stage}/{k}", terms[k].mean() / T, batch_size=bs)
         return loss
 
     def _beta(self) -> float:

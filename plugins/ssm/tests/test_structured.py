@@ -179,6 +179,8 @@ def test_bad_input_gives_clear_errors(fitted):
         ({"weight_norm": "sometimes"}, "model.weight_norm"),
         ({"rnn_grad_clip": 0.0}, "model.rnn_grad_clip"),
         ({"heteroscedastic": "sometimes"}, "model.heteroscedastic"),
+        ({"action_metric_weight": -1.0}, "model.action_metric_weight"),
+        ({"action_metric_offsets": 0}, "model.action_metric_offsets"),
     ],
 )
 def test_bad_model_config_is_a_config_error_before_building(change, key):
@@ -190,3 +192,27 @@ def test_the_built_model_is_a_latent_ssm():
     node = {"name": "ssm.structured", "num_bases": 2, "hidden_size": 8}
     model = build("model", node, "model", {})
     assert isinstance(model, LatentSSM) and model.dim_z == 3 and model.action_dim == 1
+
+
+def test_training_with_the_action_metric_term_lowers_it():
+    """The term enters the objective: 30 steps of it halve its error (its parameters exist only
+    when it is on, so checkpoints trained without it still load)."""
+    torch.manual_seed(0)
+    data = Blobs(16, 8)
+    kwargs = dict(dim_a=2, dim_z=3, num_bases=4, hidden_size=16, lr=2e-3, window=8)
+    model = StructuredSSM(**kwargs, action_metric_weight=10.0)
+    assert "action_metric.log_scale" in model.state_dict()
+    assert "action_metric.log_scale" not in StructuredSSM(**kwargs).state_dict()
+
+    def term() -> float:
+        torch.manual_seed(3)
+        with torch.no_grad():
+            return float(model.elbo(data.image, data.action)["action_metric"].mean())
+
+    before = term()
+    optimiser = torch.optim.Adam(model.parameters(), lr=5e-3)
+    for _ in range(30):
+        optimiser.zero_grad()
+        model._step({"image": data.image, "action": data.action}, "val", False).backward()
+        optimiser.step()
+    assert term() < 0.5 * before

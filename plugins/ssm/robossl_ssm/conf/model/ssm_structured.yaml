@@ -16,3 +16,5 @@ likelihood: bernoulli    # bernoulli | gaussian decoder likelihood
 rnn_grad_clip: null      # clip the transition network's gradient norm (section 3.8: 0.5)
 weight_norm: false       # weight norm on every layer but the GRU (section 3.8: true)
 kl_warmup_steps: 0      # ramp the latent terms of the ELBO from 0 to 1 over this many steps (0: off)
+action_metric_weight: 0.0  # ours, not the dissertation's: latent distances proportional to the commands' (0: off)
+action_metric_offsets: 3   # frames up to this many steps apart
