@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from robossl.benchmarking import best_time
-from robossl_photobot.correspondences import DinoMatcher, SiftMatcher
+from robossl_photobot.matchers import DinoMatcher, SiftMatcher
 from robossl_photobot.pnp import solve_view
 from robossl_photobot.vit import build_vit
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robossl_photobot.correspondences import Matcher, Matches
+from robossl_photobot.matchers import Matcher, Matches
 from robossl_photobot.pnp import (
     Estimator,
     PaddedReference,

@@ -15,7 +15,7 @@ trained by the project itself with the same objective, small enough for a CPU:
 
 This module is the objective; :class:`~robossl_photobot.dino_model.DinoModel` is the
 LightningModule that the runner trains with it (``robossl experiment=photobot/dino``), and
-its teacher's backbone is what :class:`~robossl_photobot.correspondences.DinoMatcher` uses,
+its teacher's backbone is what :class:`~robossl_photobot.matchers.DinoMatcher` uses,
 exactly as it would the official weights.
 """
 

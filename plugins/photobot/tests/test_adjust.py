@@ -7,7 +7,7 @@ import pytest
 
 from robossl_photobot.adjust import adjust_view
 from robossl_photobot.camera import pose_error, project
-from robossl_photobot.correspondences import OracleMatcher, transfer_points
+from robossl_photobot.matchers import OracleMatcher, transfer_points
 from robossl_photobot.studio import make_studio
 
 

@@ -13,8 +13,8 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 from robossl.checkpoints import read_checkpoint
 from robossl.runner import run
 from robossl.testing import compose_config
-from robossl_photobot.correspondences import DinoMatcher
 from robossl_photobot.evaluators.pairs import feature_matcher
+from robossl_photobot.matchers import DinoMatcher
 
 
 def test_the_dino_experiment_is_the_documented_recipe():

@@ -1,5 +1,5 @@
 """Correspondences from the learned dense descriptors (:mod:`.model`), behind the
-:class:`~robossl_photobot.correspondences.Matcher` protocol.
+:class:`~robossl_photobot.matchers.Matcher` protocol.
 
 Both images are described at every pixel; a grid of every ``grid_step``-th pixel of each is
 matched by mutual nearest neighbours in descriptor space (L2, the distance the loss
@@ -20,8 +20,8 @@ import torch
 
 from robossl.checkpoints import read_checkpoint, write_checkpoint
 from robossl.errors import ConfigError
-from robossl_photobot.correspondences import Matches
 from robossl_photobot.dense.net import DescriptorNet
+from robossl_photobot.matchers import Matches
 
 __all__ = ["SHIPPED", "DenseMatcher", "dense_matcher", "export_dense", "load_dense"]
 

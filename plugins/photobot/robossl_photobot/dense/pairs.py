@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robossl_photobot.correspondences import transfer_points
+from robossl_photobot.matchers import transfer_points
 
 __all__ = ["PixelPairs", "sample_pixel_pairs"]
 

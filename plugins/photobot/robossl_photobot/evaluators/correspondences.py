@@ -22,7 +22,6 @@ from annotated_types import Gt
 
 from robossl.evaluation import EvalContext, Needs, rng, save_figure, track, write_table
 from robossl.validation import PositiveFloat, PositiveInt
-from robossl_photobot.correspondences import correct_share
 from robossl_photobot.evaluators.pairs import (
     MatcherName,
     PairStudy,
@@ -30,6 +29,7 @@ from robossl_photobot.evaluators.pairs import (
     oracle_matcher,
     true_matches,
 )
+from robossl_photobot.matchers import correct_share
 from robossl_photobot.pnp import pad_reference
 
 __all__ = ["CorrespondenceQuality"]

@@ -18,7 +18,7 @@ Ground truth (evaluation only, the adjustment loop never reads it):
 - the **true match** of a reference pixel: the same part of the same kind of thing in the
   robot's view (:mod:`~robossl_photobot.evaluators.semantic_truth`), on objects and the
   person only; it feeds the semantic oracle and scores the other matchers
-  (:func:`~robossl_photobot.correspondences.correct_share`).
+  (:func:`~robossl_photobot.matchers.correct_share`).
 """
 
 from __future__ import annotations
@@ -38,12 +38,12 @@ from robossl.errors import ConfigError
 from robossl.validation import NonNegativeFloat, PositiveInt, Probability
 from robossl_photobot.adjust import Adjustment, adjust_view
 from robossl_photobot.camera import project
-from robossl_photobot.correspondences import DinoMatcher, Matcher, OracleMatcher, SiftMatcher
 from robossl_photobot.evaluators.semantic_truth import (
     ReferenceParts,
     decoy_matches,
     semantic_matches,
 )
+from robossl_photobot.matchers import DinoMatcher, Matcher, OracleMatcher, SiftMatcher
 from robossl_photobot.pnp import PaddedReference, pad_reference
 from robossl_photobot.studio import SceneName, View
 from robossl_photobot.styles import Style, stylise

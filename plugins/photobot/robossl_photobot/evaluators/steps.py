@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from robossl_photobot.adjust import Adjustment
-from robossl_photobot.correspondences import Matcher
 from robossl_photobot.evaluators.pairs import Pair, run_adjustment
+from robossl_photobot.matchers import Matcher
 
 __all__ = ["Setting", "curve_metrics", "curve_rows", "error_curves", "scene_of_rows"]
 

@@ -7,7 +7,7 @@ import torch
 
 from robossl.errors import ConfigError
 from robossl_photobot.camera import intrinsics, opencv_from_mujoco
-from robossl_photobot.correspondences import (
+from robossl_photobot.matchers import (
     DinoMatcher,
     Matcher,
     OracleMatcher,
