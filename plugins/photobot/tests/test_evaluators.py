@@ -10,6 +10,7 @@ from torch.utils.tensorboard import SummaryWriter
 from robossl.errors import ConfigError
 from robossl.evaluation import EvalContext
 from robossl.sim import SimulatorSpec
+from robossl.summary import summarise
 from robossl.validation import check_kwargs
 from robossl_photobot.evaluators.correspondences import CorrespondenceQuality
 from robossl_photobot.evaluators.keypoints import KeypointCount
@@ -57,7 +58,11 @@ def test_ransac_magsac_converge_where_plain_epnp_is_thrown_off(tmp_path):
     overall = [r for r in rows if r["scene"] == "all"]
     assert [r["estimator"] for r in overall[::4]] == ["none", "ransac_10", "magsac_50"]
     assert {r["scene"] for r in rows} == {"all", "mug_and_book"}
-    assert metrics["final_px/mug_and_book/magsac_50"] == metrics["final_px/magsac_50"]
+    assert metrics["scene_final_px/mug_and_book/magsac_50"] == metrics["final_px/magsac_50"]
+    # the summary's headline shows the estimators, not every scene of each
+    headline = [name for name, _, _ in summarise("ransac", evaluator, metrics).headline]
+    assert all(name.count("/") <= 1 for name in headline), headline
+    assert "final_px/magsac_50" in headline
     assert {"ransac.png", "example.png", "ransac.md"} <= {
         p.name for p in (tmp_path / "ransac").iterdir()
     }

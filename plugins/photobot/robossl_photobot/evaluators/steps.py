@@ -105,7 +105,9 @@ def curve_rows(
 def curve_metrics(curves: Mapping[str, np.ndarray], scenes: np.ndarray, key) -> dict:
     """Final and best-step mean errors per setting, overall and per scene, and the share of
     runs that end worse than they started (``worse_than_start``: the "fails to converge"
-    of section 6.4.2). ``key(label)`` names a setting in the metric keys."""
+    of section 6.4.2). ``key(label)`` names a setting in the metric keys. The per-scene
+    errors are ``scene_final_px/<scene>/<setting>``, apart from ``final_px/<setting>``, so
+    that a headline pattern ``final_px/*`` picks the settings, not every scene of each."""
     first = next(iter(curves.values()))
     metrics = {"initial_px": float(np.nanmean(first[:, 0]))}
     for label, errors in curves.items():
@@ -115,5 +117,5 @@ def curve_metrics(curves: Mapping[str, np.ndarray], scenes: np.ndarray, key) -> 
         metrics[f"worse_than_start/{name}"] = float(np.mean(errors[:, -1] > errors[:, 0]))
         for scene in dict.fromkeys(scenes):
             chosen = np.asarray(scenes) == scene
-            metrics[f"final_px/{scene}/{name}"] = float(np.nanmean(errors[chosen, -1]))
+            metrics[f"scene_final_px/{scene}/{name}"] = float(np.nanmean(errors[chosen, -1]))
     return metrics
