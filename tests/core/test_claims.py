@@ -13,7 +13,7 @@ from pydantic import TypeAdapter
 from robossl.claims.declared import installed_claims, load_claims
 from robossl.claims.records import finished_runs, record_runs
 from robossl.claims.rules import Rule
-from robossl.claims.table import rows, stale_blocks, write_blocks
+from robossl.claims.table import expected_blocks, rows, stale_blocks, write_blocks
 from robossl.errors import ConfigError
 
 RULE = TypeAdapter(Rule)
@@ -231,6 +231,31 @@ def test_doc_blocks_are_rewritten_from_the_registry_and_checked(tmp_path):
         doc.read_text().endswith("more text\n")
         and "| t | 0 | 0 | 0 | 1 | 0 |" in readme.read_text()
     )
+
+
+def test_a_plugin_installed_from_outside_the_checkout_is_not_counted_in_its_readme(tmp_path):
+    """`make demo` installs the scaffolded example (with its claims) from build/demo: the
+    repository's README counts only the plugins under plugins/, so its test holds after it."""
+    here = load_claims(
+        _claims_file(
+            tmp_path / "site" / "here" / "results",
+            "claims:\n  - {id: x, figure: f, statement: s, dissertation: d,"
+            " rule: {test: untested, reason: r}}\n",
+        ),
+        "here",
+    )
+    elsewhere = load_claims(
+        _claims_file(
+            tmp_path / "site" / "elsewhere" / "results",
+            "claims:\n  - {id: y, figure: f, statement: s, dissertation: d,"
+            " rule: {test: untested, reason: r}}\n",
+        ),
+        "elsewhere",
+    )
+    (tmp_path / "plugins" / "here" / "docs").mkdir(parents=True)
+    blocks = expected_blocks(rows((here, elsewhere)), tmp_path)
+    counts = blocks[tmp_path / "README.md"]["counts"]
+    assert "| here |" in counts and "elsewhere" not in counts
 
 
 def test_the_repositorys_claims_tables_match_the_registry():

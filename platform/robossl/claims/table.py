@@ -134,8 +134,13 @@ def chapter_doc(plugin: PluginClaims, root: Path) -> Path:
 
 def expected_blocks(all_rows: list[Row], root: Path) -> dict[Path, dict[str, str]]:
     """Per doc file of the checkout at ``root``, the generated text of each block it carries:
-    the counts in its ``README.md``, each chapter's table in its results doc."""
-    blocks: dict[Path, dict[str, str]] = {root / "README.md": {COUNTS: counts_markdown(all_rows)}}
+    the counts in its ``README.md``, each chapter's table in its results doc.
+
+    The README counts only the plugins under ``root/plugins/``: a plugin installed from
+    elsewhere (``make demo``'s scaffolded example, a user's own) declares claims too, but the
+    repository's README is not about it."""
+    here = [row for row in all_rows if chapter_doc(row.plugin, root).parents[1].is_dir()]
+    blocks: dict[Path, dict[str, str]] = {root / "README.md": {COUNTS: counts_markdown(here)}}
     for row in all_rows:
         doc = chapter_doc(row.plugin, root)
         chapter = [r for r in all_rows if r.plugin is row.plugin]
