@@ -1,15 +1,17 @@
 """Issue 21's goal for the learned dense descriptors, measured in one command.
 
-Runs ``photobot.view_match`` twice on the same pairs (same run seed and evaluator key, so
-the same scenes and references): with the dense matcher and with the oracle. Then prints,
-per pair, the keypoint error of the suggestion-only view and of the final photo; how many
-presets end below the suggestion-only view (the goal: at least 3 of 4); the paired sign
-test over pairs (final < initial); and the ratio of the mean final error to the oracle's on
-the same pairs with the sign test between them (the goal: within 2x). ``--oracle``
-passes extra overrides to the oracle's run (a noisy oracle's settings, once it exists).
+Runs ``photobot.view_match`` once with two matchers on the same pairs, the dense matcher and
+the semantic oracle (``experiment=photobot/paper``'s varied studios, 8 steps). Then prints,
+per pair, the keypoint error of the suggestion-only view and of each final photo; how many
+presets end below the suggestion-only view (the goal: at least 3 of 4); the paired sign test
+over pairs (final < initial); and the ratio of the mean final error to the oracle's on the
+same pairs with the sign test between them (the goal: within 2x). The rows of each matcher
+are read by the CSV's ``matcher`` column, so the oracle's rows can never be read as the
+learned matcher's. ``--oracle`` passes extra overrides to the run (a noisier oracle's
+settings, e.g. ``evaluators.photobot.view_match.study.oracle_noise_px=3``).
 
     python plugins/photobot/scripts/dense_goal.py --dense-weights RUN/checkpoints/last.ckpt
-    python plugins/photobot/scripts/dense_goal.py --compare OUT/dense OUT/oracle   # no runs
+    python plugins/photobot/scripts/dense_goal.py --compare OUT   # an earlier run, no new run
 """
 
 from __future__ import annotations
@@ -24,9 +26,9 @@ from pathlib import Path
 from scipy.stats import binomtest
 
 
-def read(run: str) -> dict[str, dict[str, float]]:
+def read(run: str, matcher: str) -> dict[str, dict[str, float]]:
     """pair -> {"initial": px, "final": px, "initial_m": ..., "final_deg": ...,
-    "final_iou": ...} from a run dir or its CSV."""
+    "final_iou": ...} of ``matcher``'s rows, from a run dir or its CSV."""
     path = Path(run)
     if path.is_dir():
         found = sorted(path.rglob("view_match.csv"))
@@ -36,11 +38,15 @@ def read(run: str) -> dict[str, dict[str, float]]:
     errors: dict[str, dict[str, float]] = defaultdict(dict)
     with path.open() as handle:
         for row in csv.DictReader(handle):
+            if row["matcher"] != matcher:
+                continue
             photo = "initial" if row["photo"].startswith("initial") else "final"
             errors[row["pair"]][photo] = float(row["keypoint_error_px"])
             errors[row["pair"]][f"{photo}_m"] = float(row["pose_error_m"])
             errors[row["pair"]][f"{photo}_deg"] = float(row["pose_error_deg"])
             errors[row["pair"]][f"{photo}_iou"] = float(row["layout_iou"])
+    if not errors:
+        raise SystemExit(f"{path}: no rows of the {matcher!r} matcher")
     return dict(errors)
 
 
@@ -51,15 +57,17 @@ def sign_test(wins: int, losses: int) -> float:
 
 
 def view_match(out: Path, seed: int, pairs: int, *overrides: str) -> Path:
-    """One ``robossl fit=false evaluators=[photobot_view_match]`` run into ``out``."""
+    """One ``photobot.view_match`` run of ``experiment=photobot/paper`` (its varied studios,
+    8 steps, no training) with the dense matcher and the oracle, into ``out``."""
     robossl = Path(sys.executable).with_name("robossl")
-    study = "evaluators.photobot.view_match.study"
+    evaluator = "evaluators.photobot.view_match"
     args = [
         str(robossl),
-        "fit=false",
+        "experiment=photobot/paper",
         "evaluators=[photobot_view_match]",
         f"seed={seed}",
-        f"{study}.num_pairs={pairs}",
+        f"{evaluator}.study.num_pairs={pairs}",
+        f"{evaluator}.matchers=[dense,oracle]",
         *overrides,
         f"hydra.run.dir={out}",
     ]
@@ -68,10 +76,10 @@ def view_match(out: Path, seed: int, pairs: int, *overrides: str) -> Path:
     return out
 
 
-def compare(run: Path, against: Path) -> None:
-    """Print the goal's numbers for ``run`` (the learned matcher) against ``against``."""
-    errors = read(str(run))
-    other = read(str(against))
+def compare(run: Path) -> None:
+    """Print the goal's numbers of ``run``'s dense matcher against its oracle."""
+    errors = read(str(run), "dense")
+    other = read(str(run), "oracle")
     print("| pair | photo | keypoint error px | pose error m / deg | layout IoU |")
     print("| --- | --- | --- | --- | --- |")
     for pair, e in errors.items():
@@ -106,13 +114,13 @@ def compare(run: Path, against: Path) -> None:
     )
     shared = [p for p in errors if p in other]
     if not shared:
-        raise SystemExit("the runs share no pair: run both with the same seed and pairs")
+        raise SystemExit("the two matchers scored no pair in common")
     mine = sum(errors[p]["final"] for p in shared) / len(shared)
     theirs = sum(other[p]["final"] for p in shared) / len(shared)
     better = sum(errors[p]["final"] < other[p]["final"] for p in shared)
     worse = sum(errors[p]["final"] > other[p]["final"] for p in shared)
     print(
-        f"against {against}: mean final {mine:.2f} vs {theirs:.2f} px on {len(shared)} shared "
+        f"against the oracle: mean final {mine:.2f} vs {theirs:.2f} px on {len(shared)} shared "
         f"pairs, ratio {mine / theirs:.2f}; learned better on {better}, worse on {worse}; "
         f"sign test p = {sign_test(better, worse):.3g}"
     )
@@ -121,27 +129,17 @@ def compare(run: Path, against: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dense-weights", default="shipped", help="shipped or a checkpoint")
-    parser.add_argument("--seed", type=int, default=1, help="run seed: draws the pairs")
+    parser.add_argument("--seed", type=int, default=0, help="run seed: draws the pairs")
     parser.add_argument("--pairs", type=int, default=8, help="pairs (cycling the 4 presets)")
     parser.add_argument("--out", type=Path, default=Path("outputs/dense_goal"))
-    parser.add_argument("--oracle", nargs="*", default=[], help="extra oracle overrides")
-    parser.add_argument("--compare", nargs=2, type=Path, default=None, metavar=("DENSE", "ORACLE"))
+    parser.add_argument("--oracle", nargs="*", default=[], help="extra overrides of the run")
+    parser.add_argument("--compare", type=Path, default=None, metavar="RUN", help="no new run")
     args = parser.parse_args()
     if args.compare:
-        compare(*args.compare)
+        compare(args.compare)
         return
-    study = "evaluators.photobot.view_match.study"
-    dense = view_match(
-        args.out / "dense",
-        args.seed,
-        args.pairs,
-        f"{study}.matcher=dense",
-        f"{study}.dense_weights={args.dense_weights}",
-    )
-    oracle = view_match(
-        args.out / "oracle", args.seed, args.pairs, f"{study}.matcher=oracle", *args.oracle
-    )
-    compare(dense, oracle)
+    weights = f"evaluators.photobot.view_match.study.dense_weights={args.dense_weights}"
+    compare(view_match(args.out, args.seed, args.pairs, weights, *args.oracle))
 
 
 if __name__ == "__main__":
