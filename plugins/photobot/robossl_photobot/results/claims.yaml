@@ -23,6 +23,27 @@ claims:
         trials: eval/photobot.view_match/tested_pairs/dino/keypoint_error_px
       at_least: 0.5
 
+  - id: fig6_6b_dense_adjustment_matches_the_reference
+    figure: Fig 6.6b (descriptors learned here)
+    statement: >-
+      The same loop with dense descriptors the robot learned from its own RGB-D views and arm
+      poses (Dense Object Nets' pixelwise contrastive loss: ours, in place of the DINO ViT-S/8
+      weights that cannot be fetched here) improves the layout on more than half of the
+      pairs. Train them first: `robossl experiment=photobot/dense
+      hydra.run.dir=outputs/photobot_dense` (about 6 CPU minutes).
+    dissertation: "PhotoBot's photos matched the reference better than Reference Suggestion Only in all three emotion categories (20 users)"
+    command: >-
+      robossl experiment=photobot/paper evaluators=[photobot_view_match]
+      evaluators.photobot.view_match.study.num_pairs=24
+      evaluators.photobot.view_match.matchers=[dense,oracle]
+      evaluators.photobot.view_match.study.dense_weights=outputs/photobot_dense/checkpoints/last.ckpt
+    rule:
+      test: rate
+      counts:
+        successes: eval/photobot.view_match/better_pairs/dense/keypoint_error_px
+        trials: eval/photobot.view_match/tested_pairs/dense/keypoint_error_px
+      at_least: 0.5
+
   - id: fig6_6b_sift_adjustment_matches_the_reference
     figure: Fig 6.6b (a non-learned matcher)
     statement: >-
