@@ -109,7 +109,7 @@ class StructuredSSM(L.LightningModule, LatentSSM, BeliefStepping):
             ``log p(a|u)``) linearly from 0 to 1 over this many steps. A training aid against
             the encoder collapsing onto the prior early on (0: the plain ELBO throughout).
         action_metric_weight: weight of the action-metric term (ours, not the dissertation's;
-            0: off, the plain ELBO): see :func:`robossl_ssm.action_metric.action_metric_loss`.
+            0: off, the plain ELBO): see :class:`robossl_ssm.action_metric.ActionMetric`.
             It asks the filtered latents to lie as far apart as the controls between them say,
             so that eq. 3.28's distance to the goal orders the distance the arm must travel.
         action_metric_offsets: the term compares frames up to this many steps apart.
