@@ -108,6 +108,23 @@ def test_the_evaluators_refuse_a_run_without_a_simulator(tmp_path):
         ViewMatch(study=SMALL)(context(tmp_path, "vm", simulator=None))
 
 
+def test_a_pair_with_no_reachable_reference_is_redrawn_then_refused_in_one_error():
+    """A reference 3 m from home is out of every arm's reach: after SCENE_DRAWS pairs of
+    studios the study stops with one error naming the pair and the settings to lower."""
+    with pytest.raises(ConfigError, match=r"pair 0 \(mug_and_book\).*4 pairs of studios"):
+        make_pairs(
+            make_studio,
+            1,
+            0,
+            image_size=32,
+            width=32,
+            reference_size=32,
+            reference_width=32,
+            offset_m=3.0,
+            presets=["mug_and_book"],
+        )
+
+
 def test_layout_iou_is_one_for_the_reference_itself_and_drops_when_shifted():
     pair = make_pairs(
         make_studio,

@@ -71,6 +71,9 @@ OBJECT_PRESETS = (
 )
 PERSON_PRESETS = ("human_and_cellphone", "confident_human")
 
+#: pairs of studios tried per pair before a study gives up on finding a reference pose
+SCENE_DRAWS = 4
+
 #: what ``study.matcher`` names: the semantic oracle, SIFT, the DINO ViT path
 MatcherName = Literal["oracle", "sift", "dino", "dense"]
 
@@ -286,27 +289,41 @@ def make_pairs(
     ``reference_fovy`` None gives the reference camera the robot's field of view. The
     reference pose is home moved by ``offset_m`` in a random direction and turned by
     ``angle_deg`` about a random axis; a draw the reference arm cannot reach, or from which
-    fewer than two labelled keypoints are in the picture, is redrawn.
+    fewer than two labelled keypoints are in the picture, is redrawn. A pair of studios where
+    no draw succeeds (a varied room can put the table where the reference arm cannot see it)
+    is replaced by the next studios of the same generator, up to ``SCENE_DRAWS`` times, so
+    one unlucky room does not end the study; seeds where every first draw succeeds give the
+    same pairs as without the retry.
     """
     gen = np.random.default_rng(seed)
+    fovy = {} if reference_fovy is None else {"fovy": reference_fovy}
     pairs = []
     for i in range(num_pairs):
         preset = presets[i % len(presets)]
-        scene_seed = int(gen.integers(2**31))
-        ref_seed = int(gen.integers(2**31)) if cross_scene else scene_seed
-        env = studio(image_size=image_size, width=width, random_state=scene_seed, scene=preset)
-        env.reset()
-        fovy = {} if reference_fovy is None else {"fovy": reference_fovy}
-        ref_env = studio(
-            image_size=reference_size,
-            width=reference_width,
-            random_state=ref_seed,
-            scene=preset,
-            **fovy,
-        )
-        ref_env.reset()
-        home = env.task.camera_pose(env.physics)
-        reference, ref_px = _reference_view(ref_env, home, gen, offset_m, angle_deg)
+        for _ in range(SCENE_DRAWS):
+            scene_seed = int(gen.integers(2**31))
+            ref_seed = int(gen.integers(2**31)) if cross_scene else scene_seed
+            env = studio(image_size=image_size, width=width, random_state=scene_seed, scene=preset)
+            env.reset()
+            ref_env = studio(
+                image_size=reference_size,
+                width=reference_width,
+                random_state=ref_seed,
+                scene=preset,
+                **fovy,
+            )
+            ref_env.reset()
+            home = env.task.camera_pose(env.physics)
+            found = _reference_view(ref_env, home, gen, offset_m, angle_deg)
+            if found is not None:
+                break
+        else:
+            raise ConfigError(
+                f"pair {i} ({preset}): no reachable reference pose within {offset_m} m / "
+                f"{angle_deg} deg of home that sees two labelled keypoints, in {SCENE_DRAWS} "
+                "pairs of studios; lower study.reference_offset_m or study.reference_angle_deg"
+            )
+        reference, ref_px = found
         parts = ReferenceParts.of(ref_env.task, ref_env.physics)
         if style != "none":
             reference = View(
@@ -333,7 +350,8 @@ def make_pairs(
 
 
 def _reference_view(ref_env, home, gen, offset_m: float, angle_deg: float, draws: int = 32):
-    """A reachable reference pose near ``home`` with two or more keypoints in view."""
+    """A reachable reference pose near ``home`` with two or more keypoints in view, as
+    ``(view, keypoint pixels)``; None when none of ``draws`` draws is one."""
     task, physics = ref_env.task, ref_env.physics
     K = task.intrinsics()
     for _ in range(draws):
@@ -353,11 +371,7 @@ def _reference_view(ref_env, home, gen, offset_m: float, angle_deg: float, draws
         inside = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
         if inside.sum() >= 2:
             return view, {n: uv[j] for j, n in enumerate(names) if inside[j]}
-    raise ConfigError(
-        f"no reachable reference pose within {offset_m} m / {angle_deg} deg of home that sees "
-        f"two labelled keypoints in {draws} draws; lower study.reference_offset_m or "
-        "study.reference_angle_deg"
-    )
+    return None
 
 
 def _reference_pixels(padded: PaddedReference, points: np.ndarray) -> np.ndarray:
