@@ -26,6 +26,7 @@ from scipy.stats import spearmanr
 
 from robossl.build import build, build_simulator
 from robossl.checkpoints import load_weights
+from robossl_ssm.evaluators.mpc_tracking import goal_latent
 
 GOAL_FRAMES = 4  # as the ssm.mpc evaluator's goal_frames
 BANDS = (0, 0.5, 1, 1.5, 2, 2.5, 3, 5)
@@ -51,9 +52,7 @@ def main() -> None:
             physics.data.qpos[:2], physics.data.qvel[:] = q, 0.0
         frame = np.asarray(env.task.get_observation(physics)["image"])
         image = torch.as_tensor(frame, dtype=torch.float32)[None] / 255.0  # one channel
-        images = image[None, None].expand(1, GOAL_FRAMES, *image.shape)
-        actions = torch.zeros(1, GOAL_FRAMES, model.action_dim)
-        return model.infer(images, actions, None).result.smoothed_mean[0, -1]
+        return goal_latent(model, image, GOAL_FRAMES, None)
 
     goal = np.asarray(args.goal)
     z_goal = latent(goal)

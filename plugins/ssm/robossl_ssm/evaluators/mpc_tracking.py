@@ -75,9 +75,17 @@ from robossl_ssm.mpc import LatentMPC
 from robossl_ssm.oracle_planning import SimulatorCEM
 from robossl_ssm.structured import StructuredSSM
 
-__all__ = ["MPCTracking"]
+__all__ = ["MPCTracking", "goal_latent"]
 
 DEFAULT_SETTINGS = ((1, 1), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3))
+
+
+def goal_latent(model, goal_image: torch.Tensor, frames: int, flag) -> torch.Tensor:
+    """The goal latent of eq. 3.28: ``frames`` still copies of ``goal_image`` (C, H, W), no
+    controls, filtered and smoothed; the last smoothed mean."""
+    images = goal_image[None, None].expand(1, frames, *goal_image.shape)
+    zeros = torch.zeros(1, frames, model.action_dim)
+    return model.infer(images, zeros, flag).result.smoothed_mean[0, -1]
 
 
 class MPCTracking:
@@ -204,7 +212,7 @@ class MPCTracking:
         total = len(self.weightings) * self.trials * len(self.protocols) * self.repeats
         with progress(ctx, total, "episodes") as advance:
             for label, flag in self.weightings:
-                goal_z = self._goal_latent(model, goal_image, flag)
+                goal_z = goal_latent(model, goal_image, self.goal_frames, flag)
                 for trial in range(self.trials):
                     for protocol in self.protocols:
                         for rep in range(self.repeats):
@@ -251,11 +259,6 @@ class MPCTracking:
             obs = env.task.get_observation(physics)
         image = torch.as_tensor(np.asarray(obs["image"]), dtype=torch.float32) / 255.0
         return image[None], np.asarray(obs["state"])[self.joints]
-
-    def _goal_latent(self, model, goal_image: torch.Tensor, flag) -> torch.Tensor:
-        images = goal_image[None, None].expand(1, self.goal_frames, *goal_image.shape)
-        zeros = torch.zeros(1, self.goal_frames, model.action_dim)
-        return model.infer(images, zeros, flag).result.smoothed_mean[0, -1]
 
     def _planner(self, model, u_max: float, env, q_goal, flag):
         """A fresh planner per episode: a solver's warm start must not carry over from the
