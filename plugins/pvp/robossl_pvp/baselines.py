@@ -1,4 +1,6 @@
-"""``pvp.mean_trajectory``: the placing baseline without vision (issue 20, section 2).
+"""Placing baselines the BC policy is measured against (issue 20, section 2).
+
+``pvp.mean_trajectory``, the baseline without vision:
 
 The policy of section 5.3.3 reads the wrist camera; whether it uses what it sees shows only
 against a policy that cannot. This one plays, at step ``t`` of every rollout, the mean of
@@ -8,6 +10,13 @@ demonstrations have). Past the longest demonstration it holds still with the gri
 Its only input is the step count: it places when the object's goal sits where the average
 demonstration ended, and nowhere else. It trains like any run's model, so the same
 ``pvp.placing`` evaluator scores it (``model=pvp_mean_trajectory``).
+
+``pvp.reversal_oracle``, **an oracle**, the ceiling of any policy that imitates PvP: it
+plays the noise-free reversal of the very retrieval that brought the object to its start
+(``PickResult.expert``, what PvP would record from that pick), open loop. It knows the
+path the object came by, which no policy sees, so it is never a result, only the bound:
+where it fails, the pick or the retrieval moved the object in the hand and reversing the
+hand's motion cannot put it back.
 """
 
 from __future__ import annotations
@@ -24,7 +33,7 @@ from robossl.errors import ConfigError
 from robossl.validation import PositiveInt
 from robossl_pvp.policy import ACTION_DIM, normalize_actions
 
-__all__ = ["MeanTrajectory", "step_means"]
+__all__ = ["MeanTrajectory", "ReversalOracle", "step_means"]
 
 
 def step_means(actions: list[np.ndarray], length: int) -> np.ndarray:
@@ -69,8 +78,8 @@ class MeanTrajectory(L.LightningModule):
         self.action_low.copy_(torch.as_tensor(low))
         self.action_high.copy_(torch.as_tensor(high))
 
-    def start_rollout(self) -> None:
-        """A new rollout: the step count restarts at 0."""
+    def start_rollout(self, pick=None) -> None:
+        """A new rollout: the step count restarts at 0 (the pick is not looked at)."""
         self._step = 0
 
     @torch.no_grad()
@@ -107,3 +116,35 @@ class MeanTrajectory(L.LightningModule):
     def configure_optimizers(self) -> None:
         """No parameters: Lightning runs the epoch without an optimizer."""
         return None
+
+
+class ReversalOracle(L.LightningModule):
+    """An oracle: the noise-free reversal of each rollout's own retrieval, open loop.
+
+    Nothing is trained or loaded; run it with ``fit=false``.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._actions: np.ndarray | None = None
+        self._step = 0
+
+    def start_rollout(self, pick=None) -> None:
+        """Take the pick's expert place actions (``PickResult.expert``) to play."""
+        expert = getattr(pick, "expert", None)
+        if expert is None:
+            raise ConfigError(
+                "pvp.reversal_oracle plays the reversal of the pick it starts from, so it "
+                "runs only under an evaluator that hands it the pick (pvp.placing)."
+            )
+        self._actions, self._step = np.asarray(expert, np.float32), 0
+
+    @torch.no_grad()
+    def act(self, frames: Tensor) -> Tensor:
+        """The next expert action (``frames`` are ignored); past its end, hold still, open."""
+        if self._actions is None:
+            raise ConfigError("pvp.reversal_oracle: start_rollout(pick) was not called")
+        inside = self._step < len(self._actions)
+        action = self._actions[self._step] if inside else np.zeros(ACTION_DIM, np.float32)
+        self._step += 1
+        return torch.from_numpy(np.array(action))

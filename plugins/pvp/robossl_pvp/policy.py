@@ -233,8 +233,9 @@ class BCPolicy(L.LightningModule):
         """The BC loss (eq. 5.8, per sample): NLL of the normalised demonstrated actions."""
         return self.head.loss(self.features(frames), self.normalize(action))
 
-    def start_rollout(self) -> None:
-        """A new rollout. Nothing to reset: the frame stack is the policy's only memory."""
+    def start_rollout(self, pick=None) -> None:
+        """A new rollout. Nothing to reset: the frame stack is the policy's only memory, and
+        the pick (what the evaluator started from) is not the policy's to see."""
 
     @torch.no_grad()
     def act(self, frames: Tensor) -> Tensor:

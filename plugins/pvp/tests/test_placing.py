@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 import torch
 
-from robossl_pvp.baselines import MeanTrajectory, step_means
+from robossl.errors import ConfigError
+from robossl_pvp.baselines import MeanTrajectory, ReversalOracle, step_means
 from robossl_pvp.collection import CollectionConfig, Collector
 from robossl_pvp.evaluators.placing import Placing, action_diagnostics, summary
 from robossl_pvp.tasks import make_dish_rack
@@ -30,7 +31,7 @@ class Scripted:
     def __init__(self, actions):
         self.actions, self.step = np.asarray(actions, np.float32), 0
 
-    def start_rollout(self):
+    def start_rollout(self, pick=None):
         self.step = 0
 
     def act(self, frames):
@@ -64,14 +65,17 @@ def test_a_policy_that_never_opens_fails_and_is_not_released_for(collector):
     assert row["error_cm"] > 5 and collector.task.tactile(collector.env.physics).forces.min() > 0
 
 
-def test_the_experts_own_actions_of_a_pick_place_it(collector):
+def test_the_reversal_oracle_plays_the_picks_own_expert_actions_and_places(collector):
     picked = _picked(collector)
     expert = picked.expert
     assert expert.shape[1] == 7 and (expert[-5:, 6] == 0).all() and (expert[:-5, 6] == 1).all()
-    row, _ = Placing(max_steps=len(expert) + 5)._rollout(Scripted(expert), collector, picked)
+    oracle = ReversalOracle()
+    row, _ = Placing(max_steps=len(expert) + 5)._rollout(oracle, collector, picked)
     assert row["success"] and not row["timed_out"], row
     assert row["open_step"] == row["expert_open_step"] == len(expert) - 5
     assert row["move_error_cm"] == pytest.approx(0.0, abs=1e-4)
+    with pytest.raises(ConfigError, match="hands it the pick"):
+        oracle.start_rollout(None)
 
 
 def test_action_diagnostics_compare_moves_before_either_opens():

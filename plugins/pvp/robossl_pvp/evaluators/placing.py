@@ -41,7 +41,7 @@ from robossl.evaluation import (
 from robossl.sim import SimulatorSpec, episode_seed
 from robossl.stats import binomial_interval
 from robossl.validation import PositiveInt
-from robossl_pvp.baselines import MeanTrajectory
+from robossl_pvp.baselines import MeanTrajectory, ReversalOracle
 from robossl_pvp.collection import CollectionConfig, Collector
 from robossl_pvp.policy import BCPolicy, FrameStack
 
@@ -137,11 +137,11 @@ class Placing:
             demonstrations' own start states; ``num_rollouts`` of them at most).
     """
 
-    needs = Needs(model=(BCPolicy, MeanTrajectory), simulator=True)
+    needs = Needs(model=(BCPolicy, MeanTrajectory, ReversalOracle), simulator=True)
     caption = (
-        "Placing by the run's policy (the BC policy, or the no-vision mean-trajectory "
-        "baseline) from grasped clearance poses; a rollout that never releases fails "
-        "(Table 5.1)."
+        "Placing by the run's policy (the BC policy, the no-vision mean-trajectory "
+        "baseline, or the reversal oracle, which replays the pick's own retrieval) from "
+        "grasped clearance poses; a rollout that never releases fails (Table 5.1)."
     )
     headline = {
         "success_rate": "rollouts that placed the object in its goal, fraction",
@@ -239,7 +239,7 @@ class Placing:
         """One policy rollout from the held state; the row and the wrist frames."""
         env, task, target = collector.env, collector.task, picked.target
         stack, frames, actions = FrameStack(), [collector.wrist_frame()], []
-        model.start_rollout()
+        model.start_rollout(picked)
         open_run = 0
         while len(actions) < self.max_steps and open_run < self.num_open:
             action = model.act(stack.push(frames[-1])).detach().cpu().numpy().astype(np.float64)
