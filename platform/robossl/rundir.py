@@ -79,6 +79,11 @@ class RunDir:
         return self.path / ".hydra" / "overrides.yaml"
 
     @property
+    def config_file(self) -> Path:
+        """The run's composed config, as Hydra saved it."""
+        return self.path / ".hydra" / "config.yaml"
+
+    @property
     def checkpoints(self) -> Path:
         return self.path / "checkpoints"
 
@@ -155,6 +160,24 @@ class RunDir:
         if not isinstance(items, list):
             raise ConfigError(f"{self.overrides_file} is not a list of key=value strings")
         return [str(item) for item in items]
+
+    def config(self) -> dict:
+        """The run's composed config (``{}`` when Hydra saved none).
+
+        Raises:
+            ConfigError: ``.hydra/config.yaml`` is not a readable mapping.
+        """
+        if not self.config_file.is_file():
+            return {}
+        import yaml
+
+        try:
+            config = yaml.safe_load(self.config_file.read_text(encoding="utf-8")) or {}
+        except (OSError, yaml.YAMLError) as exc:
+            raise ConfigError(f"{self.config_file} is not readable YAML ({exc})") from exc
+        if not isinstance(config, dict):
+            raise ConfigError(f"{self.config_file} is not a mapping")
+        return config
 
     def parsed_overrides(self) -> list[Override]:
         """:meth:`overrides`, parsed by Hydra."""

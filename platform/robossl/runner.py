@@ -117,7 +117,7 @@ def _run(cfg: Any, rundir: RunDir) -> float | None:
         )
         metrics.update(eval_metrics)
         provenance.write(rundir.provenance_file)
-        claims = _claims_decided(metrics)
+        claims = _claims_decided(metrics, cfg)
         write_results(rundir, metrics, [key for key, _ in failures], summaries, claims)
         headline = headline_metrics(summaries)
         log_headline_scalars(writer, headline, trainer.global_step)
@@ -145,14 +145,14 @@ def _run(cfg: Any, rundir: RunDir) -> float | None:
     return _optimized(options, metrics)
 
 
-def _claims_decided(metrics: dict[str, float]) -> list:
-    """The declared claims this run's metrics decide (the console summary and results.md
-    show them); none when a claims file is broken (``robossl plugins check`` names it), so a
-    run never fails over the registry."""
+def _claims_decided(metrics: dict[str, float], cfg: Mapping[str, Any]) -> list:
+    """The declared claims this run's metrics and config decide (the console summary and
+    results.md show them); none when a claims file is broken (``robossl plugins check``
+    names it), so a run never fails over the registry."""
     from robossl.claims.table import decided_by_run
 
     try:
-        return decided_by_run(metrics)
+        return decided_by_run(metrics, cfg)
     except ConfigError as exc:
         log.warning("claims not decided: %s", exc)
         return []

@@ -204,6 +204,34 @@ def test_recording_runs_that_measure_no_claim_says_what_each_reads(tmp_path):
     assert not (folder / "records").exists()
 
 
+def test_a_claim_about_one_model_is_neither_decided_nor_recorded_by_a_baselines_run(tmp_path):
+    folder = _claims_file(
+        tmp_path / "pkg" / "results",
+        """
+        claims:
+          - {id: x, figure: f, statement: s, dissertation: d, command: robossl,
+             when: {model.name: t.policy, model.head: gmm},
+             rule: {test: value, metric: eval/a/b, at_least: 1}}
+        """,
+    )
+    claim = load_claims(folder, "t").claims[0]
+    assert claim.applies_to({"model": {"name": "t.policy", "head": "gmm"}})
+    assert not claim.applies_to({"model": {"name": "t.baseline"}})
+    assert not claim.applies_to({})
+    runs = {}
+    for name in ("policy", "baseline"):
+        run = runs[name] = tmp_path / name
+        (run / ".hydra").mkdir(parents=True)
+        (run / "metrics.json").write_text(json.dumps({"eval/a/b": 2.0}))
+        model = {"name": f"t.{name}", "head": "gmm"}
+        (run / ".hydra" / "config.yaml").write_text(json.dumps({"model": model}))
+    with pytest.raises(ConfigError, match="from runs with model.name=t.policy model.head=gmm"):
+        record_runs(finished_runs(runs["baseline"]), (load_claims(folder, "t"),))
+    assert not (folder / "records").exists()
+    written = record_runs(finished_runs(runs["policy"]), (load_claims(folder, "t"),))
+    assert [c.id for _, c, _ in written] == ["x"]
+
+
 # ------------------------------------------------------------------ generated docs
 def test_doc_blocks_are_rewritten_from_the_registry_and_checked(tmp_path):
     folder = _claims_file(
@@ -283,7 +311,7 @@ BAD_CLAIMS = {
         [tool.setuptools.package-data]
         robossl_badclaims = ["claims.yaml"]
     """,
-    "robossl_badclaims/__init__.py": '"""Claims of an experiment that does not exist."""\n',
+    "robossl_badclaims/__init__.py": '"""Claims nobody can measure as declared."""\n',
     "robossl_badclaims/claims.yaml": """
         claims:
           - id: lost
@@ -292,12 +320,19 @@ BAD_CLAIMS = {
             dissertation: "1"
             command: robossl -m experiment=badclaims/missing seed=0,1,2
             rule: {test: value, metric: eval/x/y, at_least: 1}
+          - id: elsewhere
+            figure: Fig 9
+            statement: A claim about a model its command does not train.
+            dissertation: "1"
+            command: robossl seed=0
+            when: {model.name: badclaims.policy}
+            rule: {test: value, metric: eval/x/y, at_least: 1}
     """,
 }
 
 
 @pytest.mark.slow
-def test_a_claim_whose_command_does_not_compose_fails_plugins_check(tmp_path):
+def test_a_claim_whose_command_does_not_compose_or_misses_its_when_fails_plugins_check(tmp_path):
     src = tmp_path / "src"
     for name, text in BAD_CLAIMS.items():
         (src / name).parent.mkdir(parents=True, exist_ok=True)
@@ -308,3 +343,5 @@ def test_a_claim_whose_command_does_not_compose_fails_plugins_check(tmp_path):
     assert done.returncode == 1
     assert "claim badclaims.lost: its command" in done.stdout
     assert "does not compose" in done.stdout
+    assert "claim badclaims.elsewhere: its command `robossl seed=0` runs without " in done.stdout
+    assert "model.name=badclaims.policy (its `when`)" in done.stdout

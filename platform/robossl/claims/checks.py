@@ -2,7 +2,8 @@
 
 A claim that points at an experiment nobody can launch is a claim nobody can re-measure, so
 each tested claim's ``command`` is parsed as the CLI would parse it and composed with Hydra
-(a sweep's first value standing for all of them).
+(a sweep's first value standing for all of them); a claim that names a model or setting
+under ``when`` must be measured by a command whose run has it.
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ def command_overrides(command: str) -> list[str]:
 
 
 def command_problems(plugins: tuple[PluginClaims, ...]) -> list[str]:
-    """One sentence per claim whose command does not compose."""
+    """One sentence per claim whose command does not compose, or composes a run its own
+    ``when`` would not count."""
     from robossl.testing import compose_config
 
     problems = []
@@ -48,11 +50,18 @@ def command_problems(plugins: tuple[PluginClaims, ...]) -> list[str]:
             if claim.command is None:
                 continue
             try:
-                compose_config(*command_overrides(claim.command))
+                composed = compose_config(*command_overrides(claim.command))
             except Exception as exc:  # Hydra raises several types; each is the same fault here
                 first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
                 problems.append(
                     f"claim {plugin.qualified(claim)}: its command `{claim.command}` does not "
                     f"compose ({first})"
+                )
+                continue
+            if not claim.applies_to(composed):
+                problems.append(
+                    f"claim {plugin.qualified(claim)}: its command `{claim.command}` runs "
+                    f"without {claim.describe_when()} (its `when`), so its run would not "
+                    f"measure it"
                 )
     return problems

@@ -10,13 +10,20 @@ measurements ``robossl claims record`` extracted from runs)::
 ``claims.yaml`` is a list under ``claims:``; each item has an ``id``, the ``figure`` or table,
 the ``statement`` in a sentence, the ``dissertation``'s value as the dissertation reports it,
 the ``command`` that measures it and the ``rule`` that decides it (:mod:`robossl.claims.rules`).
+A claim about one model or setting names it under ``when`` (dotted keys of the run's composed
+config and the values they must have), so that a baseline's run, which writes the same
+metric keys, neither decides it nor is recorded as its measurement::
+
+    when: {model.name: pvp.bc, model.head: gmm}
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -39,6 +46,7 @@ class Claim(BaseModel):
     statement: str
     dissertation: str
     command: str | None = None
+    when: dict[str, str | int | float | bool] = Field(default_factory=dict)
     rule: Rule
 
     @model_validator(mode="after")
@@ -46,6 +54,26 @@ class Claim(BaseModel):
         if self.command is None and not isinstance(self.rule, Untested):
             raise ValueError("a tested claim needs the `command` that measures it")
         return self
+
+    def applies_to(self, config: Mapping[str, Any]) -> bool:
+        """Whether a run with this composed config measures the claim (its ``when`` holds)."""
+        return all(_select(config, key) == value for key, value in self.when.items())
+
+    def describe_when(self) -> str:
+        """``when`` as ``key=value`` overrides, for messages."""
+        return " ".join(f"{key}={value}" for key, value in self.when.items())
+
+
+_MISSING = object()
+
+
+def _select(config: Mapping[str, Any], dotted: str) -> Any:
+    node: Any = config
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return _MISSING
+        node = node[part]
+    return node
 
 
 class _ClaimsFile(BaseModel):

@@ -95,14 +95,16 @@ def record_runs(
 ) -> list[tuple[PluginClaims, Claim, Path]]:
     """Write a record for every claim (or every claim in ``only``) these runs measured.
 
-    A claim is measured when every run holds every metric its rule reads. Each record is
-    written atomically, so a failed write leaves the previous one.
+    A claim is measured when every run holds every metric its rule reads and has the config
+    its ``when`` names. Each record is written atomically, so a failed write leaves the
+    previous one.
 
     Raises:
         ConfigError: a claim in ``only`` is unknown or these runs do not measure it, or they
             measure none at all (the message lists what each claim reads).
     """
     metrics = [run.metrics() for run in runs]
+    configs = [run.config() for run in runs]
     known = {p.qualified(c): (p, c) for p in plugins for c in p.claims}
     unknown = sorted((only or set()) - set(known))
     if unknown:
@@ -110,7 +112,11 @@ def record_runs(
             f"Unknown claim(s) {', '.join(unknown)}. Claims: {', '.join(sorted(known))}."
         )
     chosen = [known[name] for name in sorted(only)] if only else list(known.values())
-    measured = [(p, c) for p, c in chosen if all(c.rule.measurable(m) for m in metrics)]
+    measured = [
+        (p, c)
+        for p, c in chosen
+        if all(c.rule.measurable(m) for m in metrics) and all(map(c.applies_to, configs))
+    ]
     missing = [p.qualified(c) for p, c in chosen if (p, c) not in measured]
     if only and missing:
         raise ConfigError(
@@ -146,4 +152,5 @@ def _entry(run: RunDir, metrics: dict[str, float], claim: Claim) -> dict[str, An
 
 def _reads(claim: Claim, name: str) -> str:
     patterns = claim.rule.metric_patterns()
-    return f"{name} reads {', '.join(patterns) if patterns else 'nothing (untested)'}"
+    reads = f"{name} reads {', '.join(patterns) if patterns else 'nothing (untested)'}"
+    return f"{reads} from runs with {claim.describe_when()}" if claim.when else reads

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import re
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from robossl.claims.declared import Claim, PluginClaims
 from robossl.claims.records import read_record
@@ -70,15 +72,18 @@ def rows(plugins: tuple[PluginClaims, ...]) -> list[Row]:
     return out
 
 
-def decided_by_run(metrics: dict[str, float]) -> list[tuple[str, Outcome]]:
-    """The claims one run's metrics measure on their own, each with its outcome."""
+def decided_by_run(
+    metrics: dict[str, float], config: Mapping[str, Any]
+) -> list[tuple[str, Outcome]]:
+    """The claims one run (its metrics and composed config) measures on its own, each with
+    its outcome."""
     from robossl.claims.declared import installed_claims
 
     return [
         (plugin.qualified(claim), claim.rule.decide([metrics]))
         for plugin in installed_claims()
         for claim in plugin.claims
-        if claim.rule.measurable(metrics)
+        if claim.rule.measurable(metrics) and claim.applies_to(config)
     ]
 
 

@@ -49,6 +49,7 @@ claims:
       often as the dissertation's weakest policy of Table 5.1 (72 %).
     dissertation: "87.78 % (62/70) for this policy; 71.67-87.78 % over Table 5.1's four"
     command: robossl experiment=pvp/placing_cpu seed=0
+    when: {model.name: pvp.bc, model.head: gmm, dataset.noise: true}
     rule:
       test: rate
       counts:
