@@ -35,10 +35,11 @@ from torch.utils.data import DataLoader, Dataset
 from robossl.cache import cache_key, get_or_build
 from robossl.errors import ConfigError
 from robossl.sim import SimulatorSpec, episode_seed, map_episodes
-from robossl.validation import NonNegativeInt, PositiveInt
+from robossl.validation import NonNegativeInt, PositiveFloat, PositiveInt
 from robossl_pvp.collection import CollectionConfig, Collector, EpisodeResult
 from robossl_pvp.demos import DemoFile, DemoWriter
 from robossl_pvp.kinesthetic import KinestheticConfig, record_demos
+from robossl_pvp.retrieval import RetrievalConfig
 
 __all__ = ["PvPDemos"]
 
@@ -98,6 +99,9 @@ class PvPDemos(L.LightningDataModule):
         data_seed: seed of the collection; None uses the run seed.
         source: ``pvp`` (the robot's own reversed retrievals) or ``kinesthetic`` (the
             scripted variable-path teacher standing in for kinesthetic teaching).
+        retrieval_speed: the retrieval's translational pace (m/s,
+            :class:`~robossl_pvp.retrieval.RetrievalConfig`); the placing evaluators pick
+            the same way, so their starts are the demonstrations' kind.
     """
 
     def __init__(
@@ -117,6 +121,7 @@ class PvPDemos(L.LightningDataModule):
         loader_workers: NonNegativeInt = 0,
         data_seed: int | None = None,
         source: Literal["pvp", "kinesthetic"] = "pvp",
+        retrieval_speed: PositiveFloat = RetrievalConfig.speed,
     ):
         super().__init__()
         if simulator is None:
@@ -127,7 +132,11 @@ class PvPDemos(L.LightningDataModule):
         self.simulator, self.cache_dir = simulator, cache_dir
         self.num_demos = num_demos
         self.config = CollectionConfig(
-            target=target, ccg=ccg, tactile_regrasp=tactile_regrasp, noise=noise
+            target=target,
+            ccg=ccg,
+            tactile_regrasp=tactile_regrasp,
+            noise=noise,
+            retrieval=RetrievalConfig(speed=retrieval_speed),
         )
         self.max_attempts = max_attempts or 4 * num_demos
         self.valid_fraction, self.batch_size = valid_fraction, batch_size

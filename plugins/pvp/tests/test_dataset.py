@@ -12,8 +12,10 @@ import pytest
 
 from robossl.errors import ConfigError
 from robossl.sim import SimulatorSpec
+from robossl_pvp.collection import CollectionConfig
 from robossl_pvp.dataset import PvPDemos
 from robossl_pvp.demos import DemoFile
+from robossl_pvp.evaluators.placing import pick_config
 from robossl_pvp.tasks import make_dish_rack
 
 SIMULATOR = SimulatorSpec.of(make_dish_rack, num_plates=1, image_size=32, random_state=0)
@@ -159,3 +161,13 @@ def test_a_killed_collection_leaves_no_worker_behind(tmp_path, sig):
         assert proc.returncode == 128 + signal.SIGTERM
         assert "stopped by SIGTERM" in err and "Run the same command again" in err
         assert "Traceback" not in err and "leaked semaphore" not in err
+
+
+def test_placing_starts_are_picked_as_the_runs_demonstrations_were(tmp_path):
+    data = PvPDemos(SIMULATOR, str(tmp_path), noise=True, ccg=False, retrieval_speed=0.3)
+    picks = pick_config(data, "blue plate")
+    assert picks.retrieval.speed == 0.3 and not picks.ccg and picks.target == "blue plate"
+    assert not picks.noise  # a start is the pick and retrieval; noise belongs to the place
+    assert pick_config(None, "plates") == CollectionConfig(target="plates")
+    default = PvPDemos(SIMULATOR, str(tmp_path))
+    assert default.cache_config()["collection"]["retrieval"]["speed"] == 0.15

@@ -2,7 +2,8 @@
 
 Each rollout starts where section 5.4.2's do: the robot has grasped an object in its goal
 (the PvP pick: grasp under CCG and TR, retrieve to a clearance pose sampled around the fixed
-one), so the object is held above the scene, away from the goal. ``starts="heldout"`` draws
+one, picked as the run's demonstrations were: :func:`pick_config`), so the object is held
+above the scene, away from the goal. ``starts="heldout"`` draws
 those picks from the run's seed, states no demonstration started from; ``starts="train"``
 uses the training demonstrations' own episode seeds, so a policy that learned its data
 replays them (the learning check of issue 20).
@@ -23,6 +24,7 @@ policy's moves and the expert's over the steps both made.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Literal
 
 import numpy as np
@@ -45,7 +47,24 @@ from robossl_pvp.baselines import MeanTrajectory, ReversalOracle
 from robossl_pvp.collection import CollectionConfig, Collector
 from robossl_pvp.policy import BCPolicy, FrameStack
 
-__all__ = ["Placing", "action_diagnostics", "check_scene_target", "frame_strip", "summary"]
+__all__ = [
+    "Placing",
+    "action_diagnostics",
+    "check_scene_target",
+    "frame_strip",
+    "pick_config",
+    "summary",
+]
+
+
+def pick_config(datamodule, target: str) -> CollectionConfig:
+    """How a placing start is picked: as the run's demonstrations were (grasping, pace and
+    shape of the retrieval), without their noise, for ``target``; the defaults when the run
+    has no PvP demonstrations."""
+    config = getattr(datamodule, "config", None)
+    if not isinstance(config, CollectionConfig):
+        return CollectionConfig(target=target)
+    return dataclasses.replace(config, target=target, noise=False)
 
 
 def check_scene_target(simulator: SimulatorSpec, target: str) -> None:
@@ -175,7 +194,7 @@ class Placing:
 
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         """Write ``placing.csv/.md`` and frame strips of a success and a failure."""
-        collector = Collector(ctx.simulator(), CollectionConfig(target=self.target))
+        collector = Collector(ctx.simulator(), pick_config(ctx.datamodule, self.target))
         seeds = (
             ctx.datamodule.train_seeds()[: self.num_rollouts] if self.starts == "train" else None
         )

@@ -20,9 +20,9 @@ from robossl import figures
 from robossl.evaluation import EvalContext, Needs, RunParts, save_figure, track, write_table
 from robossl.stats import binomial_interval
 from robossl.validation import PositiveInt
-from robossl_pvp.collection import CollectionConfig, Collector
+from robossl_pvp.collection import Collector
 from robossl_pvp.dataset import PvPDemos
-from robossl_pvp.evaluators.placing import check_scene_target
+from robossl_pvp.evaluators.placing import check_scene_target, pick_config
 
 __all__ = ["Replay"]
 
@@ -60,7 +60,7 @@ class Replay:
     def __call__(self, ctx: EvalContext) -> dict[str, float]:
         """Write ``replay.csv/.md``; return the share of replays that placed."""
         data = ctx.datamodule
-        collector = Collector(ctx.simulator(), CollectionConfig(target=self.target))
+        collector = Collector(ctx.simulator(), pick_config(data, self.target))
         indices = data.demo_file.mask("train")[: self.num_demos]
         rows = [
             self._replay(collector, data.demo_file.episode(i, ["wrist_rgb"]), i)

@@ -13,3 +13,4 @@ num_workers: 2           # collection processes
 loader_workers: 0
 data_seed: null          # null: the run seed
 source: pvp              # pvp | kinesthetic: the scripted variable-path teacher of Fig 5.8 (kinesthetic.py)
+retrieval_speed: 0.15      # m/s of the retrieval (robossl_pvp/retrieval.py); placing starts pick alike
