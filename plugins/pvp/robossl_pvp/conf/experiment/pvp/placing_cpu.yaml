@@ -5,6 +5,8 @@
 # reads the same demonstrations and scores on the same picks (same seed):
 #   robossl experiment=pvp/placing_cpu seed=0
 #   robossl experiment=pvp/placing_cpu_baseline seed=0
+# and its ceiling, an oracle that replays each start's own retrieval reversed:
+#   robossl experiment=pvp/placing_cpu_baseline model=pvp_reversal_oracle fit=false seed=0
 # The same model from the training demonstrations' own starts (does it replay its data?):
 #   robossl experiment=pvp/placing_cpu evaluators.pvp.placing.starts=train ckpt=<run>/checkpoints/best.ckpt
 defaults:
@@ -32,7 +34,7 @@ model:
   lr: 1.0e-3
 
 trainer:
-  max_epochs: 40
+  max_epochs: 300   # 40 under-fit (docs/results.md); 300 took 19 min on one thread here
 
 evaluators:
   pvp:
