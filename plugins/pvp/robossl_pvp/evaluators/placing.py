@@ -25,6 +25,7 @@ policy's moves and the expert's over the steps both made.
 from __future__ import annotations
 
 import dataclasses
+import textwrap
 from typing import Literal
 
 import numpy as np
@@ -79,16 +80,23 @@ def check_scene_target(simulator: SimulatorSpec, target: str) -> None:
 _OPEN = np.array([0, 0, 0, 0, 0, 0, 0.0])  # hold the pose, gripper open
 
 
-def frame_strip(frames: list[np.ndarray], title: str, num: int = 8) -> Figure:
-    """``num`` wrist frames evenly spaced over a rollout, first to last, in one row."""
+def frame_strip(
+    frames: list[np.ndarray], title: str, num: int = 8, steps: int | None = None
+) -> Figure:
+    """``num`` wrist frames evenly spaced over a rollout, first to last, in one row.
+
+    Frame ``t`` is the view before policy step ``t``; with ``steps`` (the policy's steps),
+    frames past it are labelled as the settling after the release, not as policy steps.
+    """
     picks = np.linspace(0, len(frames) - 1, min(num, len(frames))).round().astype(int)
     fig = Figure(figsize=(1.3 * len(picks), 1.8), layout="constrained")
     axes = fig.subplots(1, len(picks), squeeze=False)[0]
     for ax, k in zip(axes, picks, strict=True):
         ax.imshow(frames[k])
-        ax.set_title(f"t={k}", fontsize=7)
+        settling = steps is not None and k > steps
+        ax.set_title(f"released +{k - steps}" if settling else f"t={k}", fontsize=7)
         ax.axis("off")
-    fig.suptitle(title, fontsize=8)
+    fig.suptitle(textwrap.fill(title, width=max(24, 16 * len(picks))), fontsize=8)
     return fig
 
 
@@ -204,9 +212,15 @@ class Placing:
                 ctx.model, collector, rng(ctx), seeds, advance
             )
         write_table(rows, ctx.output_dir, "placing", title=self._title(rows), float_format=".3g")
-        for success, frames in strips.items():
+        for success, (row, frames) in strips.items():
             name = "success" if success else "failure"
-            save_figure(ctx, frame_strip(frames, f"{name} (wrist camera)"), f"rollout_{name}")
+            title = (
+                f"{name}: rollout {row['rollout']}, {row['target']}, {row['steps']} policy "
+                f"steps, ended {row['error_cm']:.1f} cm / {row['angle_deg']:.0f} deg from its "
+                f"goal{' (never released)' if row['timed_out'] else ''} (wrist camera)"
+            )
+            figure = frame_strip(frames, title, steps=row["steps"])
+            save_figure(ctx, figure, f"rollout_{name}")
         return summary(rows, pick_failures)
 
     def rollouts(
@@ -220,9 +234,9 @@ class Placing:
         """``num_rollouts`` rollouts of ``model`` from picks seeded by ``generator`` (or
         from exactly the episode seeds ``seeds``, one rollout each).
 
-        Returns the rows, the wrist frames of the first success and first failure (keyed by
-        success), and the failed picks. Two calls with equally seeded generators start from
-        the same picks, so the runs of one seed (Fig 5.8's multirun,
+        Returns the rows, the row and wrist frames of the first success and first failure
+        (keyed by success), and the failed picks. Two calls with equally seeded generators
+        start from the same picks, so the runs of one seed (Fig 5.8's multirun,
         ``experiment=pvp/data_efficiency``) score their models on the same states.
 
         Raises:
@@ -244,7 +258,7 @@ class Placing:
                 continue
             row, frames = self._rollout(model, collector, picked)
             rows.append({"rollout": len(rows), "seed": seed, **row})
-            strips.setdefault(row["success"], frames)
+            strips.setdefault(row["success"], (rows[-1], frames))
             if advance is not None:
                 advance(1)
         if not rows:
