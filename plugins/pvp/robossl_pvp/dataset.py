@@ -99,6 +99,9 @@ class PvPDemos(L.LightningDataModule):
         data_seed: seed of the collection; None uses the run seed.
         source: ``pvp`` (the robot's own reversed retrievals) or ``kinesthetic`` (the
             scripted variable-path teacher standing in for kinesthetic teaching).
+        planner: the grasp planner (``CollectionConfig.planner``): ``mesh`` plans on the
+            simulator's meshes and poses (an oracle of the object's shape and pose),
+            ``point_cloud`` on the scene camera's view, as the uninterrupted cycle does.
         retrieval_speed: the retrieval's translational pace (m/s,
             :class:`~robossl_pvp.retrieval.RetrievalConfig`); the placing evaluators pick
             the same way, so their starts are the demonstrations' kind.
@@ -121,6 +124,7 @@ class PvPDemos(L.LightningDataModule):
         loader_workers: NonNegativeInt = 0,
         data_seed: int | None = None,
         source: Literal["pvp", "kinesthetic"] = "pvp",
+        planner: Literal["mesh", "point_cloud"] = "mesh",
         retrieval_speed: PositiveFloat = RetrievalConfig.speed,
     ):
         super().__init__()
@@ -136,6 +140,7 @@ class PvPDemos(L.LightningDataModule):
             ccg=ccg,
             tactile_regrasp=tactile_regrasp,
             noise=noise,
+            planner=planner,
             retrieval=RetrievalConfig(speed=retrieval_speed),
         )
         self.max_attempts = max_attempts or 4 * num_demos

@@ -164,9 +164,12 @@ def test_a_killed_collection_leaves_no_worker_behind(tmp_path, sig):
 
 
 def test_placing_starts_are_picked_as_the_runs_demonstrations_were(tmp_path):
-    data = PvPDemos(SIMULATOR, str(tmp_path), noise=True, ccg=False, retrieval_speed=0.3)
+    data = PvPDemos(
+        SIMULATOR, str(tmp_path), noise=True, ccg=False, planner="point_cloud", retrieval_speed=0.3
+    )
     picks = pick_config(data, "blue plate")
     assert picks.retrieval.speed == 0.3 and not picks.ccg and picks.target == "blue plate"
+    assert picks.planner == "point_cloud"
     assert not picks.noise  # a start is the pick and retrieval; noise belongs to the place
     assert pick_config(None, "plates") == CollectionConfig(target="plates")
     default = PvPDemos(SIMULATOR, str(tmp_path))

@@ -13,4 +13,5 @@ num_workers: 2           # collection processes
 loader_workers: 0
 data_seed: null          # null: the run seed
 source: pvp              # pvp | kinesthetic: the scripted variable-path teacher of Fig 5.8 (kinesthetic.py)
-retrieval_speed: 0.15      # m/s of the retrieval (robossl_pvp/retrieval.py); placing starts pick alike
+planner: mesh            # mesh (the simulator's shapes and poses: an oracle) | point_cloud (camera)
+retrieval_speed: 0.15    # m/s (robossl_pvp/retrieval.py); placing starts are picked alike
