@@ -41,6 +41,24 @@ claims:
         trials: eval/pvp.collection/pad_pairs/ccg/cycles
       at_least: 0.0
 
+  - id: fig5_7_tr_fewer_interventions_with_ccg
+    figure: Fig 5.7
+    statement: >-
+      Adding tactile regrasping to CCG needs fewer interventions per cycle than CCG alone.
+    dissertation: "CCG 3 failures against CCG + TR 0 in 128 cycles"
+    command: >-
+      robossl simulator=pvp_dish_rack simulator.image_size=64 evaluators=[pvp_collection]
+      fit=false seed=0
+    rule:
+      test: rate_difference
+      a:
+        successes: eval/pvp.collection/pad_pairs/ccg/interventions
+        trials: eval/pvp.collection/pad_pairs/ccg/cycles
+      b:
+        successes: eval/pvp.collection/pad_pairs/ccg_tr/interventions
+        trials: eval/pvp.collection/pad_pairs/ccg_tr/cycles
+      at_least: 0.0
+
   - id: table5_1_policy_places
     figure: Table 5.1
     statement: >-
