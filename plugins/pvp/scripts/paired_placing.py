@@ -32,7 +32,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", type=Path, nargs="+")
     args = parser.parse_args()
-    placed = {run: placed_by_seed(run) for run in args.runs}
+    try:
+        placed = {run: placed_by_seed(run) for run in args.runs}
+    except ConfigError as exc:
+        parser.exit(2, f"paired_placing.py: {exc}\n")
     common = sorted(set.intersection(*(set(p) for p in placed.values())))
     print(f"{len(common)} picks common to {len(placed)} runs")
     print("| run | placed | 95 % interval |")

@@ -136,13 +136,11 @@ def test_two_demos_replay_open_loop_and_a_policy_trained_on_them_replays_them(tm
 
 
 @pytest.mark.slow
-def test_the_no_vision_baseline_runs_through_the_placing_evaluator(tmp_path):
-    """The baseline without vision through the same evaluator, on two demos (a test of its
-    own so the suite's workers run it beside the learning check)."""
-    base = tmp_path / "baseline"
-    done = _robossl(
-        tmp_path,
-        "pvp/placing_cpu_baseline",
+def test_the_no_vision_baseline_and_the_oracle_run_through_the_placing_evaluator(tmp_path):
+    """The baseline without vision, then the reversal oracle, through the same evaluator on
+    two demos' starts (a test of its own so the suite's workers run it beside the learning
+    check). Neither decides the policy's Table 5.1 claim: that needs model.name=pvp.bc."""
+    tiny = [
         "dataset.num_demos=2",
         "dataset.noise=false",
         "dataset.valid_fraction=0.0",
@@ -151,8 +149,14 @@ def test_the_no_vision_baseline_runs_through_the_placing_evaluator(tmp_path):
         "monitor=null",
         "evaluators.pvp.placing.num_rollouts=2",
         "evaluators.pvp.placing.starts=train",
-        f"hydra.run.dir={base}",
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    metrics = json.loads((base / "metrics.json").read_text())
-    assert metrics["eval/pvp.placing/rollouts"] == 2 and "eval/pvp.placing/timed_out" in metrics
+    ]
+    runs = {"baseline": [], "oracle": ["model=pvp_reversal_oracle", "fit=false"]}
+    for name, extra in runs.items():
+        run = tmp_path / name
+        done = _robossl(tmp_path, "pvp/placing_cpu_baseline", *tiny, *extra, f"hydra.run.dir={run}")
+        assert done.returncode == 0, done.stderr[-3000:]
+        metrics = json.loads((run / "metrics.json").read_text())
+        assert metrics["eval/pvp.placing/rollouts"] == 2 and "eval/pvp.placing/timed_out" in metrics
+        assert "pvp.table5_1_policy_places" not in (run / "results.md").read_text()
+    # the oracle plays each start's own expert actions exactly
+    assert metrics["eval/pvp.placing/mean_move_error_cm"] == pytest.approx(0.0, abs=1e-4)
