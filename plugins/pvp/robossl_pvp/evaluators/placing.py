@@ -2,11 +2,11 @@
 
 Each rollout starts where section 5.4.2's do: the robot has grasped an object in its goal
 (the PvP pick: grasp under CCG and TR, retrieve to a clearance pose sampled around the fixed
-one, picked as the run's demonstrations were: :func:`pick_config`), so the object is held
-above the scene, away from the goal. ``starts="heldout"`` draws
-those picks from the run's seed, states no demonstration started from; ``starts="train"``
-uses the training demonstrations' own episode seeds, so a policy that learned its data
-replays them (the learning check of issue 20).
+one, as the run's demonstrations were picked: :func:`pick_config`), so the object is held
+above the scene, away from the goal. ``starts="heldout"`` draws those picks from the run's
+seed, states no demonstration started from; ``starts="train"`` uses the training
+demonstrations' own episode seeds, so a policy that learned its data replays them (the
+learning check of issue 20).
 
 The policy acts from its stacked wrist frames through ``env.step`` until it has commanded
 the gripper open for ``num_open`` steps in a row (the end of every demonstration, eq 5.5);
