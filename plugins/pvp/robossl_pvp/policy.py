@@ -37,7 +37,7 @@ from torch import Tensor, nn
 
 from robossl.errors import ConfigError
 from robossl.evaluation import model_state
-from robossl.validation import NonNegativeFloat, PositiveFloat, PositiveInt
+from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt
 from robossl_pvp.resnet import ResNet18
 
 __all__ = [
@@ -159,6 +159,10 @@ class BCPolicy(L.LightningModule):
         hidden: widths of the MLP's hidden layers between the ResNet features and the head.
         lr: Adam learning rate.
         weight_decay: Adam (L2) weight decay.
+        crop: pixels taken off the frames' side. Training then reads a random
+            ``(S - crop)`` square window of each sample (one window for its four stacked
+            frames), validation and control the centre window: robomimic's crop
+            randomiser, an augmentation the dissertation does not mention (0: off).
     """
 
     def __init__(
@@ -170,6 +174,7 @@ class BCPolicy(L.LightningModule):
         hidden: Sequence[PositiveInt] = (1024, 1024),
         lr: PositiveFloat = 1e-4,
         weight_decay: NonNegativeFloat = 0.0,
+        crop: NonNegativeInt = 0,
     ):
         super().__init__()
         hidden = [int(h) for h in hidden]
@@ -227,7 +232,23 @@ class BCPolicy(L.LightningModule):
             raise ValueError(
                 f"BCPolicy expects frames (B, {3 * NUM_FRAMES}, S, S), got {tuple(frames.shape)}"
             )
-        return self.mlp(self.backbone(frames))
+        return self.mlp(self.backbone(self._window(frames)))
+
+    def _window(self, frames: Tensor) -> Tensor:
+        """The ``crop`` window: random per sample in training, the centre otherwise."""
+        crop, size = self.hparams.crop, frames.shape[-1]
+        if crop == 0:
+            return frames
+        if crop >= size:
+            raise ConfigError(f"model.crop={crop} leaves nothing of {size}x{size} frames")
+        side = size - crop
+        if not self.training:
+            start = crop // 2
+            return frames[..., start : start + side, start : start + side]
+        rows, cols = torch.randint(0, crop + 1, (2, frames.shape[0])).tolist()
+        return torch.stack(
+            [f[:, r : r + side, c : c + side] for f, r, c in zip(frames, rows, cols, strict=True)]
+        )
 
     def loss(self, frames: Tensor, action: Tensor) -> Tensor:
         """The BC loss (eq. 5.8, per sample): NLL of the normalised demonstrated actions."""

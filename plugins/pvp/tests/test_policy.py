@@ -158,6 +158,23 @@ def policy_loss(policy: BCPolicy, data: SyntheticDemos) -> float:
         return policy.loss(data.data.frames, data.data.actions).item()
 
 
+def test_crop_reads_random_windows_in_training_and_the_centre_when_acting():
+    policy = BCPolicy(crop=4, **TINY)
+    frames = torch.arange(2 * 12 * SIZE * SIZE, dtype=torch.float32).reshape(2, 12, SIZE, SIZE)
+    with model_state(policy, train=False):
+        centre = policy._window(frames)
+    assert centre.shape[-2:] == (SIZE - 4, SIZE - 4)
+    assert torch.equal(centre, frames[..., 2 : SIZE - 2, 2 : SIZE - 2])
+    torch.manual_seed(0)
+    with model_state(policy, train=True):
+        windows = {policy._window(frames)[0, 0, 0, 0].item() for _ in range(20)}
+    assert len(windows) > 3  # windows move in training
+    policy.set_action_stats(-torch.ones(ACTION_DIM), torch.ones(ACTION_DIM))
+    assert policy.act(frames[0]).shape == (ACTION_DIM,)
+    with pytest.raises(ConfigError, match="model.crop=99 leaves nothing"):
+        BCPolicy(crop=99, **TINY).features(frames)
+
+
 def test_mixture_head_picks_a_mode_of_a_bimodal_target_where_the_gaussian_averages():
     """Two valid placements for one observation (x at -0.8 or +0.8, the other dimensions
     noisy): the MSE-trained mean sits between them, the mixture's most likely mode on one of

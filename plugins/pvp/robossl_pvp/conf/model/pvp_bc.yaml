@@ -8,3 +8,4 @@ width: 64                # 64: ResNet18; 8-16: a tiny network for CPU runs
 hidden: [1024, 1024]     # MLP between the ResNet features and the head
 lr: 1.0e-4               # Adam
 weight_decay: 0.0
+crop: 0                  # pixels off the side: random windows in training, the centre at control
