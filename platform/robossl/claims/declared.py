@@ -68,6 +68,7 @@ _MISSING = object()
 
 
 def _select(config: Mapping[str, Any], dotted: str) -> Any:
+    """The value at ``dotted`` in ``config`` (a DictConfig resolves it), or ``_MISSING``."""
     node: Any = config
     for part in dotted.split("."):
         if not isinstance(node, Mapping) or part not in node:
