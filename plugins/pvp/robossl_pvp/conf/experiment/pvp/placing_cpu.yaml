@@ -20,7 +20,7 @@ simulator:
   image_size: 64
 
 dataset:
-  num_demos: 64
+  num_demos: 128    # Table 5.1's size; 64 placed 10/24, 128 placed 13/24 (docs/results.md)
   noise: true
   data_seed: 0
   valid_fraction: 0.125
@@ -34,7 +34,7 @@ model:
   lr: 1.0e-3
 
 trainer:
-  max_epochs: 300   # 40 under-fit (docs/results.md); 300 took 19 min on one thread here
+  max_epochs: 150   # ~7,600 Adam steps at 128 demos (40 under-fit); 21 min on one thread here
 
 evaluators:
   pvp:

@@ -14,7 +14,7 @@ simulator:
   image_size: 64
 
 dataset:
-  num_demos: 64
+  num_demos: 128
   noise: true
   data_seed: 0
   valid_fraction: 0.125
