@@ -151,12 +151,7 @@ class RunDir:
         """
         if not self.overrides_file.is_file():
             return []
-        import yaml
-
-        try:
-            items = yaml.safe_load(self.overrides_file.read_text(encoding="utf-8")) or []
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(f"{self.overrides_file} is not readable YAML ({exc})") from exc
+        items = _read_yaml(self.overrides_file) or []
         if not isinstance(items, list):
             raise ConfigError(f"{self.overrides_file} is not a list of key=value strings")
         return [str(item) for item in items]
@@ -169,12 +164,7 @@ class RunDir:
         """
         if not self.config_file.is_file():
             return {}
-        import yaml
-
-        try:
-            config = yaml.safe_load(self.config_file.read_text(encoding="utf-8")) or {}
-        except (OSError, yaml.YAMLError) as exc:
-            raise ConfigError(f"{self.config_file} is not readable YAML ({exc})") from exc
+        config = _read_yaml(self.config_file) or {}
         if not isinstance(config, dict):
             raise ConfigError(f"{self.config_file} is not a mapping")
         return config
@@ -222,3 +212,17 @@ class RunDir:
         replaced = {o.key.lstrip("~") for o in parse_overrides(extra)} | {"ckpt", "hydra.run.dir"}
         kept = [o.text for o in self.parsed_overrides() if o.key.lstrip("~") not in replaced]
         return [*kept, "ckpt=last", f"hydra.run.dir={self.path}", *extra]
+
+
+def _read_yaml(path: Path):
+    """``path`` parsed as YAML.
+
+    Raises:
+        ConfigError: the file cannot be read or is not YAML.
+    """
+    import yaml
+
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"{path} is not readable YAML ({exc})") from exc

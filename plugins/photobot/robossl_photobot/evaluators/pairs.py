@@ -317,6 +317,8 @@ def make_pairs(
             found = _reference_view(ref_env, home, gen, offset_m, angle_deg)
             if found is not None:
                 break
+            env.close()  # a studio pair given up on holds renderers nothing else frees
+            ref_env.close()
         else:
             raise ConfigError(
                 f"pair {i} ({preset}): no reachable reference pose within {offset_m} m / "
