@@ -50,7 +50,7 @@ from robossl_photobot.entities import (
     sample_variation,
 )
 from robossl_photobot.entities.mannequin import pose_angles
-from robossl_photobot.entities.scene import SceneVariation, place_objects
+from robossl_photobot.entities.scene import SceneSpec, SceneVariation, place_objects
 from robossl_robots import robots
 from robossl_robots.reach import reachable_configuration
 
@@ -175,6 +175,9 @@ class Studio(composer.Task):
             (``keep`` of :func:`~robossl_robots.reach.reachable_configuration`: random-seed
             restarts of the local IK solver).
         vary: draw the room, table, lighting and clutter too (see the module docstring).
+        spec: a scene already drawn (:func:`~robossl_photobot.entities.sample_scene`) to build
+            in place of drawing one: two studios of one spec hold other instances of the same
+            things, each in its own room (the dense descriptors' cross-instance pairs).
     """
 
     def __init__(
@@ -187,6 +190,7 @@ class Studio(composer.Task):
         emotion: str | None = None,
         ik_samples: int = 32,
         vary: bool = False,
+        spec: SceneSpec | None = None,
     ):
         rs = (
             random_state
@@ -195,7 +199,7 @@ class Studio(composer.Task):
         )
         self.height, self.width = int(image_size), int(width or image_size)
         self.ik_samples = ik_samples
-        self.spec = sample_scene(rs, scene, emotion)
+        self.spec = spec or sample_scene(rs, scene, emotion)
         self.variation = sample_variation(rs) if vary else SceneVariation()
         var = self.variation
         self.room = Room(

@@ -9,6 +9,11 @@ has no pure-black pixel). To spread the ``k`` matches over the scene, the pairs'
 descriptors are clustered with K-means into ``k`` clusters, and each cluster gives its most
 distinctive pair: the lowest ratio of nearest to second-nearest distance (Lowe's test, so a
 wall pixel that matches a whole wall scores badly).
+
+Descriptors trained with a saliency head (the privileged variant, :mod:`.cross_instance`)
+keep only pairs whose pixels are both salient (probability above ``fg_threshold``), as the
+DINO path keeps patches its CLS attention marks: the matches then fall on the subject, not on
+walls and table, which differ between two scenes.
 """
 
 from __future__ import annotations
@@ -68,7 +73,7 @@ def load_dense(path: str | Path) -> DescriptorNet:
     data = read_checkpoint(dense_weights_file(path))
     try:
         h = data["hyper_parameters"]
-        net = DescriptorNet(int(h["dim"]), int(h["width"]))
+        net = DescriptorNet(int(h["dim"]), int(h["width"]), float(h.get("saliency_weight", 0)) > 0)
         state = {k[len(_NET) :]: v for k, v in data["state_dict"].items() if k.startswith(_NET)}
         net.load_state_dict(state)
     except (KeyError, RuntimeError, TypeError, ValueError) as exc:
@@ -84,7 +89,11 @@ def export_dense(source: str | Path, target: str | Path) -> Path:
     state) to ``target`` with its ``.sha256`` sidecar: the form shipped as package data."""
     net = load_dense(source)
     state = {_NET + k: v for k, v in net.state_dict().items()}
-    hyper = {"dim": net.dim, "width": net.level1[0].out_channels}
+    hyper = {
+        "dim": net.dim,
+        "width": net.level1[0].out_channels,
+        "saliency_weight": float(net.saliency),
+    }
     return write_checkpoint({"state_dict": state, "hyper_parameters": hyper}, target)
 
 
@@ -96,37 +105,56 @@ class DenseMatcher:
         grid_step: every this many pixels of each image are candidates.
         n_init: K-means restarts.
         random_state: seeds K-means, so the same input gives the same matches.
+        fg_threshold: with a saliency head, the probability both pixels of a pair must
+            exceed (ignored without one).
     """
 
-    def __init__(self, net: DescriptorNet, grid_step: int = 2, n_init: int = 2, random_state=0):
+    def __init__(
+        self,
+        net: DescriptorNet,
+        grid_step: int = 2,
+        n_init: int = 2,
+        random_state=0,
+        fg_threshold: float = 0.5,
+    ):
         if grid_step < 1:
             raise ConfigError(f"grid_step={grid_step} must be a positive number of pixels")
+        if not 0 <= fg_threshold < 1:
+            raise ConfigError(f"fg_threshold={fg_threshold} must be a probability below 1")
         self.net = net.eval()
         self.grid_step, self.n_init, self.random_state = grid_step, n_init, random_state
+        self.fg_threshold = fg_threshold
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, **kwargs) -> DenseMatcher:
         """The matcher of a ``photobot.dense`` checkpoint."""
         return cls(load_dense(path), **kwargs)
 
-    def _grid(self, image: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
-        """Descriptors ``(n, D)`` at the grid pixels and the pixels ``(n, 2)``."""
+    def _grid(self, image: np.ndarray) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
+        """Descriptors ``(n, D)`` at the grid pixels, the pixels ``(n, 2)`` and whether each
+        is salient ``(n,)`` (all True without a saliency head)."""
         batch = torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1)[None].float() / 255
         with torch.inference_mode():
-            descriptors = self.net(batch)[0]
+            descriptors, logits = self.net.describe(batch)
         step = self.grid_step
         rows, cols = np.mgrid[0 : image.shape[0] : step, 0 : image.shape[1] : step]
-        pixels = np.stack([cols.ravel(), rows.ravel()], 1)
-        return descriptors[:, rows.ravel(), cols.ravel()].T, pixels.astype(np.float64)
+        rows, cols = rows.ravel(), cols.ravel()
+        pixels = np.stack([cols, rows], 1)
+        salient = np.ones(len(pixels), bool)
+        if logits is not None:
+            salient = torch.sigmoid(logits[0, rows, cols]).numpy() > self.fg_threshold
+        return descriptors[0][:, rows, cols].T, pixels.astype(np.float64), salient
 
     def match(self, image_a: np.ndarray, image_b: np.ndarray, k: int) -> Matches:
-        """Up to ``k`` mutual nearest neighbours, one per K-means cluster."""
+        """Up to ``k`` mutual nearest neighbours (salient in both images, with a saliency
+        head), one per K-means cluster."""
         from sklearn.cluster import KMeans
 
-        desc_a, pix_a = self._grid(image_a)
-        desc_b, pix_b = self._grid(image_b)
+        desc_a, pix_a, salient_a = self._grid(image_a)
+        desc_b, pix_b, salient_b = self._grid(image_b)
         content = image_a[pix_a[:, 1].astype(int), pix_a[:, 0].astype(int)].any(1)
-        desc_a, pix_a = desc_a[content], pix_a[content]
+        desc_a, pix_a = desc_a[content & salient_a], pix_a[content & salient_a]
+        desc_b, pix_b = desc_b[salient_b], pix_b[salient_b]
         if len(desc_a) == 0 or len(desc_b) < 2:
             return Matches.empty()
         distance = torch.cdist(desc_a, desc_b)

@@ -9,6 +9,10 @@ colours change wholesale). Validation logs the loss on held-out scenes and the m
 error of the descriptors' nearest neighbour for true matches (``val/match_error_px``, the
 metric Dense Object Nets reports). ``checkpoints/last.ckpt`` is what the dense matcher reads
 (``dense_weights=<path>``, :mod:`.matcher`).
+
+With ``saliency_weight`` the network also learns which pixels are on a subject, from the
+subject masks of the privileged cross-instance pairs (binary cross-entropy), and
+``val/cross_match_error_px`` is the match error across two scenes of one spec.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from typing import Any
 
 import lightning as L
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 
 from robossl.errors import ConfigError
@@ -42,6 +47,9 @@ class DenseModel(L.LightningModule):
         hue: hue jitter per view, share of +-180 degrees (0: none).
         lr: peak Adam learning rate (cosine decay to 1 % over the run).
         weight_decay: AdamW weight decay.
+        saliency_weight: weight of the saliency head's loss (0: no head). The head learns
+            from subject masks, which only the privileged cross-instance pairs carry
+            (``dataset.cross_instance_pairs``).
         seed: the run seed (injected); seeds the jitter.
     """
 
@@ -54,13 +62,14 @@ class DenseModel(L.LightningModule):
         hue: NonNegativeFloat = 1.0,
         lr: PositiveFloat = 1e-3,
         weight_decay: NonNegativeFloat = 1e-4,
+        saliency_weight: NonNegativeFloat = 0.0,
         seed: int = 0,
     ):
         super().__init__()
         if hue > 1:
             raise ConfigError(f"`model.hue={hue}`: need a share of +-180 degrees in [0, 1]")
         self.save_hyperparameters()
-        self.net = DescriptorNet(dim, width)
+        self.net = DescriptorNet(dim, width, saliency=saliency_weight > 0)
         self.jitter = torch.Generator().manual_seed(seed)
 
     def forward(self, images: Tensor) -> Tensor:
@@ -72,7 +81,7 @@ class DenseModel(L.LightningModule):
         if jitter:
             a = jitter_colour(a, self.jitter, self.hparams.hue)
             b = jitter_colour(b, self.jitter, self.hparams.hue)
-        descriptors = self.net(torch.cat([a, b]))
+        descriptors, saliency = self.net.describe(torch.cat([a, b]))
         count = len(a)
         terms = [
             pixelwise_contrastive_loss(
@@ -84,38 +93,61 @@ class DenseModel(L.LightningModule):
             )
             for i, pairs in enumerate(batch["pairs"])
         ]
-        return descriptors, terms
+        return descriptors, terms, self._saliency_loss(saliency, batch["masks"], count)
 
-    def _log_terms(self, stage: str, terms, batch_size: int) -> Tensor:
+    @staticmethod
+    def _saliency_loss(logits: Tensor | None, masks: list, count: int) -> Tensor | None:
+        """Binary cross-entropy of the saliency logits on the views that carry a subject
+        mask (None without the head or without such a view)."""
+        if logits is None:
+            return None
+        chosen = [(i, m) for i, m in enumerate(masks) if m is not None]
+        if not chosen:
+            return None
+        rows = [logits[i] for i, _ in chosen] + [logits[count + i] for i, _ in chosen]
+        targets = [m[0] for _, m in chosen] + [m[1] for _, m in chosen]
+        return F.binary_cross_entropy_with_logits(
+            torch.stack(rows), torch.stack(targets).to(logits)
+        )
+
+    def _log_terms(self, stage: str, terms, saliency: Tensor | None, batch_size: int) -> Tensor:
         loss = torch.stack([t.loss for t in terms]).mean()
-        self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=batch_size)
         for name in ("match", "non_match", "hard_share"):
             value = torch.stack([getattr(t, name) for t in terms]).mean()
             self.log(f"{stage}/{name}", value, batch_size=batch_size)
+        if saliency is not None:
+            self.log(f"{stage}/saliency", saliency, batch_size=batch_size)
+            loss = loss + self.hparams.saliency_weight * saliency
+        self.log(f"{stage}/loss", loss, prog_bar=True, batch_size=batch_size)
         return loss
 
     def training_step(self, batch: dict[str, Any], batch_idx: int) -> Tensor:
         """The loss of a batch of view pairs, each view colour-jittered on its own."""
-        _, terms = self._terms(batch, jitter=True)
-        return self._log_terms("train", terms, len(batch["pairs"]))
+        _, terms, saliency = self._terms(batch, jitter=True)
+        return self._log_terms("train", terms, saliency, len(batch["pairs"]))
 
     def validation_step(self, batch: dict[str, Any], batch_idx: int) -> None:
-        """Loss and nearest-neighbour match error on held-out scenes (no jitter)."""
-        descriptors, terms = self._terms(batch, jitter=False)
+        """Loss and nearest-neighbour match error on held-out scenes (no jitter): within a
+        scene (``val/match_error_px``) and across the cross-instance pairs' two scenes
+        (``val/cross_match_error_px``)."""
+        descriptors, terms, saliency = self._terms(batch, jitter=False)
         count = len(batch["pairs"])
-        self._log_terms("val", terms, count)
+        self._log_terms("val", terms, saliency, count)
         width = descriptors.shape[-1]
-        errors = []
-        for i, pairs in enumerate(batch["pairs"]):
+        errors: dict[int, list[Tensor]] = {0: [], 1: []}
+        for i, (pairs, kind) in enumerate(zip(batch["pairs"], batch["kind"], strict=True)):
+            if not len(pairs[0]):
+                continue
             a = descriptors[i].flatten(1)[:, pairs[0][:256]]
             b = descriptors[count + i].flatten(1)
             nearest = torch.cdist(a.T, b.T).argmin(1)
             true = pairs[1][:256]
             du = nearest % width - true % width
             dv = nearest // width - true // width
-            errors.append(torch.sqrt((du**2 + dv**2).float()))
-        if errors:
-            self.log("val/match_error_px", torch.cat(errors).median(), batch_size=count)
+            errors[kind].append(torch.sqrt((du**2 + dv**2).float()))
+        for kind, name in ((0, "val/match_error_px"), (1, "val/cross_match_error_px")):
+            if errors[kind]:
+                self.log(name, torch.cat(errors[kind]).median(), batch_size=len(errors[kind]))
 
     def configure_optimizers(self) -> Any:
         """AdamW with a cosine decay over the run's steps (``trainer.max_steps``)."""

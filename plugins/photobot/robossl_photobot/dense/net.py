@@ -39,12 +39,14 @@ class DescriptorNet(nn.Module):
     Args:
         dim: descriptor dimension (Dense Object Nets: 3 to 16).
         width: channels of the first level; the others are 1.5x, 2x and 3x it.
+        saliency: one more output channel, the logit that a pixel is on a subject (an
+            object or the person), which :meth:`describe` returns beside the descriptors.
     """
 
-    def __init__(self, dim: int = 16, width: int = 32):
+    def __init__(self, dim: int = 16, width: int = 32, saliency: bool = False):
         super().__init__()
         w1, w2, w3, w4 = width, width * 3 // 2, width * 2, width * 3
-        self.dim = dim
+        self.dim, self.saliency = dim, saliency
         self.level1 = _conv(3, w1)
         self.level2 = nn.Sequential(_conv(w1, w2, stride=2), _conv(w2, w2))
         self.level3 = nn.Sequential(_conv(w2, w3, stride=2), _conv(w3, w3))
@@ -53,9 +55,14 @@ class DescriptorNet(nn.Module):
         )
         self.up3 = _conv(w4 + w3, w3)
         self.up2 = _conv(w3 + w2, w2)
-        self.head = nn.Conv2d(w2, dim, 1)
+        self.head = nn.Conv2d(w2, dim + int(saliency), 1)
 
     def forward(self, images: Tensor) -> Tensor:
+        return self.describe(images)[0]
+
+    def describe(self, images: Tensor) -> tuple[Tensor, Tensor | None]:
+        """Descriptors ``(B, dim, H, W)`` and the saliency logits ``(B, H, W)`` (None
+        without the saliency head)."""
         height, width = images.shape[-2:]
         x1 = self.level1(normalise_images(images))
         x2 = self.level2(x1)
@@ -64,7 +71,8 @@ class DescriptorNet(nn.Module):
         y3 = self.up3(torch.cat([_resize(x4, x3), x3], 1))
         y2 = self.up2(torch.cat([_resize(y3, x2), x2], 1))
         out = self.head(y2)
-        return F.interpolate(out, size=(height, width), mode="bilinear", align_corners=False)
+        out = F.interpolate(out, size=(height, width), mode="bilinear", align_corners=False)
+        return out[:, : self.dim], (out[:, self.dim] if self.saliency else None)
 
 
 def _resize(x: Tensor, like: Tensor) -> Tensor:

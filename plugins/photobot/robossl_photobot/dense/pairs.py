@@ -15,7 +15,7 @@ import numpy as np
 
 from robossl_photobot.matchers import transfer_points
 
-__all__ = ["PixelPairs", "sample_pixel_pairs"]
+__all__ = ["PixelPairs", "sample_pixel_pairs", "with_non_matches"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +58,23 @@ def sample_pixel_pairs(
     match_a = drawn[known][inside][:matches]
     uv_b = uv_b[inside][:matches]
     match_b = uv_b[:, 1] * width + uv_b[:, 0]
+    return with_non_matches(
+        match_a, match_b, (height, width), gen, non_matches_per_match, min_offset_px
+    )
+
+
+def with_non_matches(
+    match_a: np.ndarray,
+    match_b: np.ndarray,
+    shape: tuple[int, int],
+    gen: np.random.Generator,
+    non_matches_per_match: int = 16,
+    min_offset_px: float = 4.0,
+) -> PixelPairs:
+    """The matches with ``non_matches_per_match`` non-matches for each: pixels of B drawn
+    uniformly, kept where at least ``min_offset_px`` from the match's true place."""
+    height, width = shape
+    uv_b = np.stack([match_b % width, match_b // width], 1)
     repeat = np.repeat(np.arange(len(match_a)), non_matches_per_match)
     random_b = np.stack(
         [gen.integers(0, width, len(repeat)), gen.integers(0, height, len(repeat))], 1

@@ -14,6 +14,10 @@ two views of one scene, drawn with replacement by a generator seeded from the ru
 carries on across epochs and a resume (its state is in the checkpoint); each pair carries the
 seed its pixel pairs are sampled with. Validation pairs come from held-out scenes
 (``render_seed + 1``), the same pairs and pixels at every validation.
+
+With ``cross_instance_pairs`` the batches also hold pairs of views of *two* scenes of one
+random spec, matched by the simulator's object frames (:mod:`.cross_instance`): privileged
+supervision, off by default, with the subject masks that train the saliency head.
 """
 
 from __future__ import annotations
@@ -31,10 +35,10 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 
 from robossl.cache import get_or_build
 from robossl.errors import ConfigError
-from robossl.validation import NonNegativeFloat, PositiveInt
-from robossl_photobot.dense.pairs import PixelPairs, sample_pixel_pairs
+from robossl.validation import NonNegativeFloat, NonNegativeInt, PositiveInt, Probability
+from robossl_photobot.dense.pairs import PixelPairs, sample_pixel_pairs, with_non_matches
 
-__all__ = ["MultiViewRenders", "SceneViews", "render_scene_views"]
+__all__ = ["MultiViewRenders", "SceneViews", "near_pose", "render_scene_views"]
 
 #: bump when render_scene_views' output changes, so cached renders are rebuilt
 _VIEWS_VERSION = "1"
@@ -85,7 +89,7 @@ def render_scene_views(
         views = []
         for index in range(views_per_scene):
             if index:
-                task.move_camera(physics, _near(home, gen, offset_m, angle_deg))
+                task.move_camera(physics, near_pose(home, gen, offset_m, angle_deg))
             views.append(task.view(physics))
         rgb.append([v.rgb for v in views])
         depth.append([v.depth for v in views])
@@ -95,7 +99,7 @@ def render_scene_views(
     )
 
 
-def _near(home: np.ndarray, gen: np.random.Generator, offset_m: float, angle_deg: float):
+def near_pose(home: np.ndarray, gen: np.random.Generator, offset_m: float, angle_deg: float):
     """A pose up to ``offset_m`` and ``angle_deg`` from ``home``, uniform in both."""
     direction = gen.normal(size=3)
     axis = gen.normal(size=3)
@@ -135,7 +139,59 @@ class _ViewPairs(Dataset):
             "image_a": self.images[scene, i].float() / 255.0,
             "image_b": self.images[scene, j].float() / 255.0,
             "pairs": pairs,
+            "masks": None,
         }
+
+
+class _CrossPairs(Dataset):
+    """Item ``(pair, i, j, seed)``: view i of a pair's scene a and view j of its scene b
+    (swapped when ``seed`` is odd, so either scene is the first), their true matches, the
+    non-matches drawn with ``seed`` and both views' subject masks."""
+
+    def __init__(self, views, non_matches_per_match: int):
+        self.views = views
+        self.images = [
+            torch.from_numpy(side.rgb).permute(0, 1, 4, 2, 3) for side in (views.a, views.b)
+        ]
+        self.non_matches = non_matches_per_match
+
+    def __len__(self) -> int:
+        return len(self.views.masks)
+
+    def __getitem__(self, item: tuple[int, int, int, int]) -> dict[str, Any]:
+        pair, i, j, seed = item
+        v = self.views
+        found = v.match_a[pair, i, j] >= 0
+        match = [v.match_a[pair, i, j][found].astype(np.int64), v.match_b[pair, i, j][found]]
+        sides, views = [0, 1], [i, j]
+        if seed % 2:
+            sides, views, match = sides[::-1], views[::-1], match[::-1]
+        gen = np.random.default_rng(seed)
+        pairs = with_non_matches(
+            match[0], match[1].astype(np.int64), v.masks.shape[-2:], gen, self.non_matches
+        )
+        (sa, wa), (sb, wb) = zip(sides, views, strict=True)
+        return {
+            "image_a": self.images[sa][pair, wa].float() / 255.0,
+            "image_b": self.images[sb][pair, wb].float() / 255.0,
+            "pairs": pairs,
+            "masks": torch.from_numpy(np.stack([v.masks[pair, sa, wa], v.masks[pair, sb, wb]])),
+        }
+
+
+class _Kinds(Dataset):
+    """Item ``(kind, ...)``: kind 0 an item of the within-scene pairs, 1 of the cross-instance
+    pairs."""
+
+    def __init__(self, within: _ViewPairs, cross: _CrossPairs | None):
+        self.kinds = (within, cross)
+
+    def __len__(self) -> int:
+        return sum(len(k) for k in self.kinds if k is not None)
+
+    def __getitem__(self, item: tuple[int, ...]) -> dict[str, Any]:
+        kind, *rest = item
+        return {**self.kinds[kind][tuple(rest)], "kind": kind}
 
 
 def _collate(items: list[dict[str, Any]]) -> dict[str, Any]:
@@ -143,6 +199,8 @@ def _collate(items: list[dict[str, Any]]) -> dict[str, Any]:
         "image_a": torch.stack([x["image_a"] for x in items]),
         "image_b": torch.stack([x["image_b"] for x in items]),
         "pairs": [_as_tensors(x["pairs"]) for x in items],
+        "masks": [x["masks"] for x in items],
+        "kind": [x.get("kind", 0) for x in items],
     }
 
 
@@ -152,25 +210,41 @@ def _as_tensors(pairs: PixelPairs) -> tuple[torch.Tensor, ...]:
     return tuple(torch.from_numpy(np.asarray(p)) for p in vars(pairs).values())
 
 
-class _Draws(Sampler[list[tuple[int, int, int, int]]]):
-    """``batches`` batches of ``batch_size`` pairs of distinct views of one scene."""
+class _Draws(Sampler[list[tuple[int, ...]]]):
+    """``batches`` batches of ``batch_size`` items ``(kind, scene, i, j, seed)``: pairs of
+    distinct views of one scene (kind 0) or, a ``cross_share`` of them, views of a
+    cross-instance pair's two scenes (kind 1, among ``cross_pairs``)."""
 
-    def __init__(self, scenes: int, views: int, batch_size: int, batches: int, generator):
+    def __init__(
+        self,
+        scenes: int,
+        views: int,
+        batch_size: int,
+        batches: int,
+        generator,
+        cross_pairs: int = 0,
+        cross_share: float = 0.0,
+    ):
         self.scenes, self.views = scenes, views
         self.batch_size, self.batches, self.generator = batch_size, batches, generator
+        self.cross_pairs, self.cross_share = cross_pairs, cross_share
 
     def __len__(self) -> int:
         return self.batches
 
-    def __iter__(self) -> Iterator[list[tuple[int, int, int, int]]]:
+    def __iter__(self) -> Iterator[list[tuple[int, ...]]]:
         for _ in range(self.batches):
             yield [self._draw() for _ in range(self.batch_size)]
 
-    def _draw(self) -> tuple[int, int, int, int]:
+    def _draw(self) -> tuple[int, ...]:
         g = self.generator
+        if self.cross_pairs and float(torch.rand((), generator=g)) < self.cross_share:
+            pair = int(torch.randint(self.cross_pairs, (1,), generator=g))
+            i, j = torch.randint(self.views, (2,), generator=g).tolist()
+            return 1, pair, i, j, int(torch.randint(2**31, (1,), generator=g))
         scene = int(torch.randint(self.scenes, (1,), generator=g))
         i, j = torch.randperm(self.views, generator=g)[:2].tolist()
-        return scene, i, j, int(torch.randint(2**31, (1,), generator=g))
+        return 0, scene, i, j, int(torch.randint(2**31, (1,), generator=g))
 
 
 class MultiViewRenders(L.LightningDataModule):
@@ -185,6 +259,10 @@ class MultiViewRenders(L.LightningDataModule):
         batches_per_epoch: steps between validations (and checkpoints).
         matches, non_matches_per_match: pixel pairs per view pair.
         val_scenes: held-out scenes (``render_seed + 1``) for the validation metrics.
+        cross_instance_pairs: PRIVILEGED: pairs of scenes matched by the simulator's object
+            frames (:mod:`.cross_instance`), 0 for none (the self-supervised default); as many
+            again as ``val_scenes`` are held out for ``val/cross_match_error_px``.
+        cross_instance_share: the share of a batch drawn from them.
         render_seed: seed of the training scenes (None: 1000 + the run seed).
         cache_dir: the dataset cache (injected).
         seed: the run seed (injected); seeds the draws.
@@ -203,6 +281,8 @@ class MultiViewRenders(L.LightningDataModule):
         matches: PositiveInt = 1024,
         non_matches_per_match: PositiveInt = 16,
         val_scenes: PositiveInt = 8,
+        cross_instance_pairs: NonNegativeInt = 0,
+        cross_instance_share: Probability = 0.5,
         render_seed: int | None = None,
         cache_dir: str | None = None,
         seed: int = 0,
@@ -224,14 +304,15 @@ class MultiViewRenders(L.LightningDataModule):
         self.batch_size, self.batches_per_epoch = batch_size, batches_per_epoch
         self.matches, self.non_matches = matches, non_matches_per_match
         self.val_scenes = val_scenes
+        self.cross_pairs, self.cross_share = cross_instance_pairs, cross_instance_share
         self.render_seed = 1000 + seed if render_seed is None else render_seed
         self.cache_dir = cache_dir
         self.draws = torch.Generator().manual_seed(seed + 1)
-        self.train: _ViewPairs | None = None
-        self.val: _ViewPairs | None = None
+        self.train: _Kinds | None = None
+        self.val: _Kinds | None = None
 
-    def _renders(self, scenes: int, seed: int) -> Path:
-        config = {
+    def _config(self, scenes: int, seed: int) -> dict[str, Any]:
+        return {
             "num_scenes": scenes,
             "views_per_scene": self.views_per_scene,
             "image_size": self.image_size,
@@ -240,6 +321,31 @@ class MultiViewRenders(L.LightningDataModule):
             "angle_deg": self.angle_deg,
             "seed": seed,
         }
+
+    def _cross_renders(self, pairs: int, seed: int) -> Path:
+        config = {**self._config(pairs, seed), "matches": self.matches}
+
+        def build(folder: Path) -> None:
+            from robossl_photobot.dense.cross_instance import render_cross_instance
+
+            views = render_cross_instance(
+                pairs,
+                self.views_per_scene,
+                seed,
+                self.image_size,
+                self.width,
+                self.offset_m,
+                self.angle_deg,
+                self.matches,
+            )
+            views.save(folder / "pairs.npz")
+
+        return get_or_build(
+            self.cache_dir, "photobot-cross-instance", config, _VIEWS_VERSION, build
+        )
+
+    def _renders(self, scenes: int, seed: int) -> Path:
+        config = self._config(scenes, seed)
 
         def build(folder: Path) -> None:
             views = render_scene_views(
@@ -259,15 +365,25 @@ class MultiViewRenders(L.LightningDataModule):
         """Render (or find in the cache) the training and validation scenes."""
         self._renders(self.num_scenes, self.render_seed)
         self._renders(self.val_scenes, self.render_seed + 1)
+        if self.cross_pairs:
+            self._cross_renders(self.cross_pairs, self.render_seed)
+            self._cross_renders(self.val_scenes, self.render_seed + 1)
 
     def setup(self, stage: str | None = None) -> None:
         if self.train is None:
-            for name, scenes, seed in (
-                ("train", self.num_scenes, self.render_seed),
-                ("val", self.val_scenes, self.render_seed + 1),
+            from robossl_photobot.dense.cross_instance import CrossInstanceViews
+
+            for name, scenes, pairs, seed in (
+                ("train", self.num_scenes, self.cross_pairs, self.render_seed),
+                ("val", self.val_scenes, self.val_scenes, self.render_seed + 1),
             ):
                 views = SceneViews.load(self._renders(scenes, seed) / "views.npz")
-                setattr(self, name, _ViewPairs(views, self.matches, self.non_matches))
+                cross = None
+                if self.cross_pairs:
+                    found = CrossInstanceViews.load(self._cross_renders(pairs, seed) / "pairs.npz")
+                    cross = _CrossPairs(found, self.non_matches)
+                within = _ViewPairs(views, self.matches, self.non_matches)
+                setattr(self, name, _Kinds(within, cross))
 
     def train_dataloader(self) -> DataLoader:
         draws = _Draws(
@@ -276,11 +392,16 @@ class MultiViewRenders(L.LightningDataModule):
             self.batch_size,
             self.batches_per_epoch,
             self.draws,
+            self.cross_pairs,
+            self.cross_share,
         )
         return DataLoader(self.train, batch_sampler=draws, collate_fn=_collate)
 
     def val_dataloader(self) -> DataLoader:
-        items = [(s, 0, 1 + s % (self.views_per_scene - 1), s) for s in range(self.val_scenes)]
+        views = self.views_per_scene
+        items = [(0, s, 0, 1 + s % (views - 1), s) for s in range(self.val_scenes)]
+        if self.cross_pairs:
+            items += [(1, s, 0, s % views, 2 * s) for s in range(self.val_scenes)]
         return DataLoader(_Fixed(self.val, items), batch_size=self.batch_size, collate_fn=_collate)
 
     def state_dict(self) -> dict[str, Any]:
@@ -292,9 +413,9 @@ class MultiViewRenders(L.LightningDataModule):
 
 
 class _Fixed(Dataset):
-    """The given items of a :class:`_ViewPairs`, in order (the validation pairs)."""
+    """The given items of a :class:`_Kinds`, in order (the validation pairs)."""
 
-    def __init__(self, pairs: _ViewPairs, items: list[tuple[int, int, int, int]]):
+    def __init__(self, pairs: _Kinds, items: list[tuple[int, ...]]):
         self.pairs, self.items = pairs, items
 
     def __len__(self) -> int:

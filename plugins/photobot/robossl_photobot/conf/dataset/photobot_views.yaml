@@ -12,4 +12,6 @@ batches_per_epoch: 50    # steps between validations and checkpoints
 matches: 1024            # matches per view pair
 non_matches_per_match: 16
 val_scenes: 8            # held-out scenes (render_seed + 1)
+cross_instance_pairs: 0  # PRIVILEGED: scene pairs matched by the simulator's object frames (0: none)
+cross_instance_share: 0.5  # share of a batch drawn from them
 render_seed: null        # null: 1000 + the run seed

@@ -9,3 +9,4 @@ non_match_weight: 1.0
 hue: 1.0                 # hue jitter per view, share of +-180 degrees
 lr: 1.0e-3               # peak AdamW learning rate, cosine to 1 % over trainer.max_steps
 weight_decay: 1.0e-4
+saliency_weight: 0.0      # > 0: a saliency head learnt from subject masks (privileged pairs only)
