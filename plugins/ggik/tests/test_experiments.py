@@ -87,3 +87,23 @@ def test_the_cpu_panda_run_takes_the_authors_layout_as_one_override():
     assert model.hparams.layout == "authors" and model.hparams.node_types == "dissertation"
     assert sum(p.numel() for p in model.parameters()) == 1_366_242
     assert compose_config("experiment=ggik/panda_cpu").model.layout == "ours"
+
+
+def test_only_the_shipped_models_runs_decide_the_table_claims():
+    """A quick run writes the same accuracy keys as the shipped model's, but its small
+    model is not the one the claims are about: its summary must not decide them."""
+    from robossl.claims.table import decided_by_run
+
+    metrics = {
+        "eval/ggik.accuracy/pos_err_mm_mean": 300.0,
+        "eval/ggik.accuracy/ur10/pos_err_mm_mean": 300.0,
+    }
+
+    def decided(experiment: str) -> set[str]:
+        cfg = OmegaConf.to_container(compose_config(f"experiment={experiment}"), resolve=False)
+        return {name for name, _ in decided_by_run(metrics, cfg)}
+
+    assert "ggik.table4_1_panda_accuracy" not in decided("ggik/quick")
+    assert "ggik.table4_1_panda_accuracy" in decided("ggik/shipped")
+    assert "ggik.table4_2_one_model_five_robots" in decided("ggik/shipped_multi_robot")
+    assert "ggik.table4_2_one_model_five_robots" not in decided("ggik/shipped")

@@ -13,6 +13,7 @@ claims:
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
       evaluators.ggik.accuracy.num_problems=1000 evaluators.ggik.refinement.num_problems=1000
       evaluators.ggik.joint_limits.num_problems=300 evaluators.ggik.multimodality.num_problems=200
+    when: {model.pretrained: panda}  # the shipped Panda model, not a quick run's
     rule: {test: value, metric: eval/ggik.accuracy/pos_err_mm_mean, at_most: 11.6, unit: mm}
 
   - id: table4_1_beats_random_configurations
@@ -26,6 +27,7 @@ claims:
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
       evaluators.ggik.accuracy.num_problems=1000 evaluators.ggik.refinement.num_problems=1000
       evaluators.ggik.joint_limits.num_problems=300 evaluators.ggik.multimodality.num_problems=200
+    when: {model.pretrained: panda}  # the shipped Panda model, not a quick run's
     rule:  # a sign test over goals: GGIK's mean error below the baseline's on most of them
       test: rate
       counts:
@@ -44,6 +46,7 @@ claims:
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
       evaluators.ggik.accuracy.num_problems=1000 evaluators.ggik.refinement.num_problems=1000
       evaluators.ggik.joint_limits.num_problems=300 evaluators.ggik.multimodality.num_problems=200
+    when: {model.pretrained: panda}  # the shipped Panda model, not a quick run's
     rule:  # a sign test over goals
       test: rate
       counts:
@@ -62,6 +65,7 @@ claims:
       evaluators=[ggik_accuracy,ggik_refinement,ggik_joint_limits,ggik_multimodality]
       evaluators.ggik.accuracy.num_problems=1000 evaluators.ggik.refinement.num_problems=1000
       evaluators.ggik.joint_limits.num_problems=300 evaluators.ggik.multimodality.num_problems=200
+    when: {model.pretrained: panda}  # the shipped Panda model, not a quick run's
     rule: {test: value, metric: eval/ggik.joint_limits/within_limits_rate, at_least: 0.9}
 
   - id: table4_2_one_model_five_robots
@@ -75,6 +79,7 @@ claims:
       evaluators=[ggik_accuracy,ggik_refinement,ggik_multimodality]
       evaluators.ggik.accuracy.num_problems=200 evaluators.ggik.refinement.num_problems=200
       evaluators.ggik.multimodality.num_problems=200
+    when: {model.pretrained: multi_robot}  # the shipped five-robot model
     rule: {test: value, metric: eval/ggik.accuracy/ur10/pos_err_mm_mean, at_most: 18.6, unit: mm}
 
   - id: table4_3_unseen_robots
