@@ -105,7 +105,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     flow.add_argument("--seed", type=int, default=0, help="the scene's seed (and the loop's)")
     flow.add_argument("--out", required=True, help="folder for workflow.png and workflow.json")
-    flow.add_argument("--matcher", choices=("dense", "dino", "sift"), default="dense")
+    flow.add_argument(
+        "--matcher", choices=("dense", "dense_privileged", "dino", "sift"), default="dense"
+    )
     flow.add_argument(
         "--dense-weights",
         default="shipped",

@@ -12,6 +12,7 @@ settings, e.g. ``evaluators.photobot.view_match.study.oracle_noise_px=3``).
 
     python plugins/photobot/scripts/dense_goal.py --dense-weights RUN/checkpoints/last.ckpt
     python plugins/photobot/scripts/dense_goal.py --compare OUT   # an earlier run, no new run
+    python plugins/photobot/scripts/dense_goal.py --matcher dense_privileged --dense-weights ...
 """
 
 from __future__ import annotations
@@ -56,9 +57,10 @@ def sign_test(wins: int, losses: int) -> float:
     return binomtest(wins, n, 0.5).pvalue if n else 1.0
 
 
-def view_match(out: Path, seed: int, pairs: int, *overrides: str) -> Path:
+def view_match(out: Path, seed: int, pairs: int, matcher: str, *overrides: str) -> Path:
     """One ``photobot.view_match`` run of ``experiment=photobot/paper`` (its varied studios,
-    8 steps, no training) with the dense matcher and the oracle, into ``out``."""
+    8 steps, no training) with ``matcher`` (``dense`` or ``dense_privileged``) and the
+    oracle, into ``out``."""
     robossl = Path(sys.executable).with_name("robossl")
     evaluator = "evaluators.photobot.view_match"
     args = [
@@ -67,7 +69,7 @@ def view_match(out: Path, seed: int, pairs: int, *overrides: str) -> Path:
         "evaluators=[photobot_view_match]",
         f"seed={seed}",
         f"{evaluator}.study.num_pairs={pairs}",
-        f"{evaluator}.matchers=[dense,oracle]",
+        f"{evaluator}.matchers=[{matcher},oracle]",
         *overrides,
         f"hydra.run.dir={out}",
     ]
@@ -76,9 +78,9 @@ def view_match(out: Path, seed: int, pairs: int, *overrides: str) -> Path:
     return out
 
 
-def compare(run: Path) -> None:
-    """Print the goal's numbers of ``run``'s dense matcher against its oracle."""
-    errors = read(str(run), "dense")
+def compare(run: Path, matcher: str = "dense") -> None:
+    """Print the goal's numbers of ``run``'s ``matcher`` against its oracle."""
+    errors = read(str(run), matcher)
     other = read(str(run), "oracle")
     print("| pair | photo | keypoint error px | pose error m / deg | layout IoU |")
     print("| --- | --- | --- | --- | --- |")
@@ -129,6 +131,12 @@ def compare(run: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dense-weights", default="shipped", help="shipped or a checkpoint")
+    parser.add_argument(
+        "--matcher",
+        choices=("dense", "dense_privileged"),
+        default="dense",
+        help="dense_privileged for weights trained with dataset.cross_instance_pairs",
+    )
     parser.add_argument("--seed", type=int, default=0, help="run seed: draws the pairs")
     parser.add_argument("--pairs", type=int, default=8, help="pairs (cycling the 4 presets)")
     parser.add_argument("--out", type=Path, default=Path("outputs/dense_goal"))
@@ -136,10 +144,11 @@ def main() -> None:
     parser.add_argument("--compare", type=Path, default=None, metavar="RUN", help="no new run")
     args = parser.parse_args()
     if args.compare:
-        compare(args.compare)
+        compare(args.compare, args.matcher)
         return
     weights = f"evaluators.photobot.view_match.study.dense_weights={args.dense_weights}"
-    compare(view_match(args.out, args.seed, args.pairs, weights, *args.oracle))
+    run = view_match(args.out, args.seed, args.pairs, args.matcher, weights, *args.oracle)
+    compare(run, args.matcher)
 
 
 if __name__ == "__main__":

@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 import torch
 
+from robossl.errors import ConfigError
 from robossl_photobot.dense.cross_instance import render_cross_instance
-from robossl_photobot.dense.matcher import DenseMatcher, load_dense
+from robossl_photobot.dense.matcher import DenseMatcher, export_dense, load_dense
 from robossl_photobot.dense.net import DescriptorNet
+from robossl_photobot.evaluators.pairs import feature_matcher
 
 
 @pytest.mark.slow
@@ -84,5 +86,26 @@ def test_privileged_training_through_the_cli_logs_both_errors_and_the_matcher_re
     assert result.returncode == 0, result.stderr[-2000:]
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert {"val/match_error_px", "val/cross_match_error_px", "train/saliency"} <= set(metrics)
-    net = load_dense(run_dir / "checkpoints" / "last.ckpt")
-    assert net.saliency
+    last = run_dir / "checkpoints" / "last.ckpt"
+    assert load_dense(last).saliency
+    # privileged weights are only ever scored under their own name
+    assert isinstance(feature_matcher("dense_privileged", "random", 48, 0, str(last)), DenseMatcher)
+    with pytest.raises(ConfigError, match=r"privileged descriptors.*matcher `dense_privileged`"):
+        feature_matcher("dense", "random", 48, 0, dense_weights=str(last))
+    shipped = tmp_path / "dense.ckpt"
+    export_dense(last, shipped)
+    with pytest.raises(ConfigError, match=r"matcher `dense_privileged`"):
+        load_dense(shipped, privileged=False)
+
+
+def test_self_supervised_weights_are_refused_as_privileged(tmp_path):
+    from robossl.checkpoints import write_checkpoint
+
+    net = DescriptorNet(width=8)
+    state = {f"net.{k}": v for k, v in net.state_dict().items()}
+    path = write_checkpoint(
+        {"state_dict": state, "hyper_parameters": {"dim": 16, "width": 8}}, tmp_path / "w.ckpt"
+    )
+    assert not load_dense(path, privileged=False).saliency
+    with pytest.raises(ConfigError, match=r"self-supervised descriptors.*matcher `dense`"):
+        load_dense(path, privileged=True)

@@ -28,12 +28,14 @@ from robossl.errors import ConfigError
 from robossl_photobot.dense.net import DescriptorNet
 from robossl_photobot.matchers import Matches
 
-__all__ = ["SHIPPED", "DenseMatcher", "dense_matcher", "export_dense", "load_dense"]
+__all__ = ["PRIVILEGED", "SHIPPED", "DenseMatcher", "dense_matcher", "export_dense", "load_dense"]
 
 #: keys of the descriptor network inside a ``photobot.dense`` run's state dict
 _NET = "net."
 #: the package's trained descriptors (``dense_weights=shipped``), with their ``.sha256``
 SHIPPED = Path(__file__).resolve().parent.parent / "weights" / "dense.ckpt"
+#: the checkpoint key that says the descriptors saw privileged (cross-instance) pairs
+PRIVILEGED = "photobot_dense_privileged"
 
 
 def dense_weights_file(weights: str | Path = "shipped") -> Path:
@@ -62,15 +64,36 @@ def dense_weights_file(weights: str | Path = "shipped") -> Path:
     return path
 
 
-def dense_matcher(weights: str | Path = "shipped", **kwargs) -> DenseMatcher:
-    """The dense matcher of ``weights``: ``shipped`` (:data:`SHIPPED`) or a checkpoint path."""
-    return DenseMatcher.from_checkpoint(dense_weights_file(weights), **kwargs)
+def dense_matcher(
+    weights: str | Path = "shipped", privileged: bool = False, **kwargs
+) -> DenseMatcher:
+    """The dense matcher of ``weights``: ``shipped`` (:data:`SHIPPED`) or a checkpoint path,
+    checked to be ``privileged`` or not (:func:`load_dense`)."""
+    return DenseMatcher(load_dense(dense_weights_file(weights), privileged), **kwargs)
 
 
-def load_dense(path: str | Path) -> DescriptorNet:
+def load_dense(path: str | Path, privileged: bool | None = None) -> DescriptorNet:
     """The descriptor network of a ``photobot.dense`` checkpoint (a run's ``last.ckpt``, or
-    the small form :func:`export_dense` writes), its checksum verified first."""
+    the small form :func:`export_dense` writes), its checksum verified first.
+
+    Args:
+        privileged: whether the weights must have seen privileged cross-instance pairs
+            (True: matcher ``dense_privileged``) or must not (False: ``dense``); None reads
+            either. So a privileged network can never be scored as the self-supervised one.
+    """
     data = read_checkpoint(dense_weights_file(path))
+    trained_privileged = bool(data.get(PRIVILEGED, False))
+    if privileged is not None and privileged != trained_privileged:
+        kind, name, trained = (
+            ("privileged", "dense_privileged", "with")
+            if trained_privileged
+            else ("self-supervised", "dense", "without")
+        )
+        raise ConfigError(
+            f"dense_weights={path} hold {kind} descriptors (trained {trained} "
+            f"dataset.cross_instance_pairs); select them as matcher `{name}`, so their "
+            "results are reported under their own name."
+        )
     try:
         h = data["hyper_parameters"]
         net = DescriptorNet(int(h["dim"]), int(h["width"]), float(h.get("saliency_weight", 0)) > 0)
@@ -88,13 +111,15 @@ def export_dense(source: str | Path, target: str | Path) -> Path:
     """Write the network of run checkpoint ``source`` alone (weights and sizes, no optimiser
     state) to ``target`` with its ``.sha256`` sidecar: the form shipped as package data."""
     net = load_dense(source)
+    privileged = bool(read_checkpoint(dense_weights_file(source)).get(PRIVILEGED, False))
     state = {_NET + k: v for k, v in net.state_dict().items()}
     hyper = {
         "dim": net.dim,
         "width": net.level1[0].out_channels,
         "saliency_weight": float(net.saliency),
     }
-    return write_checkpoint({"state_dict": state, "hyper_parameters": hyper}, target)
+    body = {"state_dict": state, "hyper_parameters": hyper, PRIVILEGED: privileged}
+    return write_checkpoint(body, target)
 
 
 class DenseMatcher:
@@ -124,11 +149,6 @@ class DenseMatcher:
         self.net = net.eval()
         self.grid_step, self.n_init, self.random_state = grid_step, n_init, random_state
         self.fg_threshold = fg_threshold
-
-    @classmethod
-    def from_checkpoint(cls, path: str | Path, **kwargs) -> DenseMatcher:
-        """The matcher of a ``photobot.dense`` checkpoint."""
-        return cls(load_dense(path), **kwargs)
 
     def _grid(self, image: np.ndarray) -> tuple[torch.Tensor, np.ndarray, np.ndarray]:
         """Descriptors ``(n, D)`` at the grid pixels, the pixels ``(n, 2)`` and whether each

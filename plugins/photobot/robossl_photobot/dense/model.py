@@ -27,6 +27,7 @@ from torch import Tensor
 from robossl.errors import ConfigError
 from robossl.validation import NonNegativeFloat, PositiveFloat, PositiveInt
 from robossl_photobot.dense.loss import pixelwise_contrastive_loss
+from robossl_photobot.dense.matcher import PRIVILEGED
 from robossl_photobot.dense.net import DescriptorNet
 from robossl_photobot.dino import jitter_colour
 
@@ -164,7 +165,11 @@ class DenseModel(L.LightningModule):
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": schedule, "interval": "step"}}
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        """The jitter's state, and whether the datamodule gave privileged pairs: the matcher
+        of such weights is reported under its own name (``dense_privileged``)."""
         checkpoint[_JITTER] = self.jitter.get_state()
+        datamodule = getattr(self.trainer, "datamodule", None)
+        checkpoint[PRIVILEGED] = bool(getattr(datamodule, "cross_pairs", 0))
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         if _JITTER in checkpoint:

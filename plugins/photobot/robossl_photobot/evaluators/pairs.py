@@ -75,7 +75,7 @@ PERSON_PRESETS = ("human_and_cellphone", "confident_human")
 SCENE_DRAWS = 4
 
 #: what ``study.matcher`` names: the semantic oracle, SIFT, the DINO ViT path
-MatcherName = Literal["oracle", "sift", "dino", "dense"]
+MatcherName = Literal["oracle", "sift", "dino", "dense", "dense_privileged"]
 
 
 @dataclass
@@ -235,7 +235,7 @@ class PairStudy:
     def check_weights(self, kinds: Sequence[str]) -> None:
         """Refuse, when the evaluator is built, weights that ``kinds`` would need and that are
         missing, rather than after the matchers before it have scored every pair."""
-        if "dense" in kinds:
+        if "dense" in kinds or "dense_privileged" in kinds:
             from robossl_photobot.dense.matcher import dense_weights_file
 
             dense_weights_file(self.dense_weights)
@@ -469,16 +469,18 @@ def feature_matcher(
     5x the time.
 
     ``dense_weights``: ``shipped`` or a ``photobot.dense`` checkpoint
-    (:func:`~robossl_photobot.dense.matcher.dense_matcher`).
+    (:func:`~robossl_photobot.dense.matcher.dense_matcher`): self-supervised ones for
+    ``dense``, ones trained with privileged cross-instance pairs for ``dense_privileged``.
     """
     if kind == "oracle":
         return None
     if kind == "sift":
         return SiftMatcher()
-    if kind == "dense":
+    if kind in ("dense", "dense_privileged"):
         from robossl_photobot.dense.matcher import dense_matcher
 
-        return dense_matcher(dense_weights, random_state=seed)
+        privileged = kind == "dense_privileged"
+        return dense_matcher(dense_weights, privileged, random_state=seed)
     if dino_weights == "random":
         torch.manual_seed(seed)
         return DinoMatcher(build_vit("tiny"), load_size=image_size, random_state=seed)

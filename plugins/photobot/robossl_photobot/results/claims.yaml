@@ -44,6 +44,28 @@ claims:
         trials: eval/photobot.view_match/tested_pairs/dense/keypoint_error_px
       at_least: 0.5
 
+  - id: fig6_6b_privileged_dense_adjustment_matches_the_reference
+    figure: Fig 6.6b (descriptors learned here, PRIVILEGED supervision)
+    statement: >-
+      The same loop with dense descriptors trained also on pairs of two scenes matched by the
+      simulator's object frames, with a saliency head learnt from the simulator's subject
+      masks (privileged supervision the robot would not have; the matcher keeps salient
+      pairs), improves the layout on more than half of the pairs. Train them first:
+      `robossl experiment=photobot/dense_privileged
+      hydra.run.dir=outputs/photobot_dense_privileged` (about 12 CPU minutes).
+    dissertation: "PhotoBot's photos matched the reference better than Reference Suggestion Only in all three emotion categories (20 users)"
+    command: >-
+      robossl experiment=photobot/paper evaluators=[photobot_view_match]
+      evaluators.photobot.view_match.study.num_pairs=24
+      evaluators.photobot.view_match.matchers=[dense_privileged,oracle]
+      evaluators.photobot.view_match.study.dense_weights=outputs/photobot_dense_privileged/checkpoints/last.ckpt
+    rule:
+      test: rate
+      counts:
+        successes: eval/photobot.view_match/better_pairs/dense_privileged/keypoint_error_px
+        trials: eval/photobot.view_match/tested_pairs/dense_privileged/keypoint_error_px
+      at_least: 0.5
+
   - id: fig6_6b_sift_adjustment_matches_the_reference
     figure: Fig 6.6b (a non-learned matcher)
     statement: >-
