@@ -13,6 +13,8 @@ settings, e.g. ``evaluators.photobot.view_match.study.oracle_noise_px=3``).
     python plugins/photobot/scripts/dense_goal.py --dense-weights RUN/checkpoints/last.ckpt
     python plugins/photobot/scripts/dense_goal.py --compare OUT   # an earlier run, no new run
     python plugins/photobot/scripts/dense_goal.py --matcher dense_privileged --dense-weights ...
+    python plugins/photobot/scripts/dense_goal.py --compare OUT --matcher dense_privileged \
+        --against OTHER_OUT:dense          # the two matchers, paired on the same pairs
 """
 
 from __future__ import annotations
@@ -128,6 +130,33 @@ def compare(run: Path, matcher: str = "dense") -> None:
     )
 
 
+def against(run: Path, matcher: str, other: str) -> None:
+    """Print ``run``'s ``matcher`` against another run's matcher (``OTHER_RUN:MATCHER``) on
+    the pairs both scored: final keypoint errors, the sign test over pairs, and per group
+    (people presets, object presets)."""
+    other_run, _, other_matcher = other.rpartition(":")
+    if not other_run:
+        raise SystemExit(f"--against {other}: give RUN:MATCHER, e.g. outputs/dense_goal:dense")
+    mine, theirs = read(str(run), matcher), read(other_run, other_matcher)
+    shared = [p for p in mine if p in theirs and mine[p]["initial"] == theirs[p]["initial"]]
+    if not shared:
+        raise SystemExit(f"{run} and {other_run} scored no pair in common (same seed and size?)")
+    groups = {
+        "all": shared,
+        "people": [p for p in shared if "human" in p],
+        "objects": [p for p in shared if "human" not in p],
+    }
+    for name, chosen in groups.items():
+        better = sum(mine[p]["final"] < theirs[p]["final"] for p in chosen)
+        worse = sum(mine[p]["final"] > theirs[p]["final"] for p in chosen)
+        mean = [sum(d[p]["final"] for p in chosen) / max(len(chosen), 1) for d in (mine, theirs)]
+        print(
+            f"{name}: {matcher} {mean[0]:.2f} px against {other_matcher} {mean[1]:.2f} px on "
+            f"{len(chosen)} pairs; better on {better}, worse on {worse}; sign test "
+            f"p = {sign_test(better, worse):.3g}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dense-weights", default="shipped", help="shipped or a checkpoint")
@@ -142,9 +171,18 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("outputs/dense_goal"))
     parser.add_argument("--oracle", nargs="*", default=[], help="extra overrides of the run")
     parser.add_argument("--compare", type=Path, default=None, metavar="RUN", help="no new run")
+    parser.add_argument(
+        "--against",
+        default=None,
+        metavar="RUN:MATCHER",
+        help="with --compare: pair its matcher with another run's on the same pairs",
+    )
     args = parser.parse_args()
     if args.compare:
         compare(args.compare, args.matcher)
+        if args.against:
+            print()
+            against(args.compare, args.matcher, args.against)
         return
     weights = f"evaluators.photobot.view_match.study.dense_weights={args.dense_weights}"
     run = view_match(args.out, args.seed, args.pairs, args.matcher, weights, *args.oracle)

@@ -66,3 +66,17 @@ def test_a_run_without_the_dense_matcher_is_refused(dense_goal, tmp_path):
     run = write_run(tmp_path, {"sift": (30.0, 30.0), "oracle": (2.0, 4.0)})
     with pytest.raises(SystemExit, match="no rows of the 'dense' matcher"):
         dense_goal.read(str(run), "dense")
+
+
+def test_two_runs_are_paired_on_the_pairs_both_scored(dense_goal, tmp_path, capsys):
+    privileged = write_run(tmp_path / "a", {"dense_privileged": (10.0, 20.0), "oracle": (2.0, 4.0)})
+    plain = write_run(tmp_path / "b", {"dense": (40.0, 20.0), "oracle": (2.0, 4.0)})
+    dense_goal.against(privileged, "dense_privileged", f"{plain}:dense")
+    out = capsys.readouterr().out
+    assert (
+        "all: dense_privileged 15.00 px against dense 30.00 px on 2 pairs; better on 1, worse on 0"
+        in out
+    )
+    assert "people: dense_privileged" in out and "objects:" in out
+    with pytest.raises(SystemExit, match="RUN:MATCHER"):
+        dense_goal.against(privileged, "dense_privileged", str(plain))

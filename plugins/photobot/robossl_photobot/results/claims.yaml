@@ -48,14 +48,14 @@ claims:
     figure: Fig 6.6b (descriptors learned here, PRIVILEGED supervision)
     statement: >-
       The same loop with dense descriptors trained also on pairs of two scenes matched by the
-      simulator's object frames, with a saliency head learnt from the simulator's subject
-      masks (privileged supervision the robot would not have; the matcher keeps salient
-      pairs), improves the layout on more than half of the pairs. Train them first:
-      `robossl experiment=photobot/dense_privileged
-      hydra.run.dir=outputs/photobot_dense_privileged` (about 12 CPU minutes).
+      simulator's object frames (privileged supervision the robot would not have) improves
+      the layout on more than half of the pairs. Measured on seed 1's pairs: the variant's
+      settings were chosen on seed 0's. Train them first: `robossl
+      experiment=photobot/dense_privileged hydra.run.dir=outputs/photobot_dense_privileged`
+      (about 9 CPU minutes).
     dissertation: "PhotoBot's photos matched the reference better than Reference Suggestion Only in all three emotion categories (20 users)"
     command: >-
-      robossl experiment=photobot/paper evaluators=[photobot_view_match]
+      robossl experiment=photobot/paper evaluators=[photobot_view_match] seed=1
       evaluators.photobot.view_match.study.num_pairs=24
       evaluators.photobot.view_match.matchers=[dense_privileged,oracle]
       evaluators.photobot.view_match.study.dense_weights=outputs/photobot_dense_privileged/checkpoints/last.ckpt
