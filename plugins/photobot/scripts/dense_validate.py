@@ -25,13 +25,14 @@ from robossl_photobot.dense.model import DenseModel
 from robossl_photobot.dense.views import MultiViewRenders
 
 
-def validate(path: str, cross_pairs: int, cache_dir: str) -> dict[str, float]:
-    """The validation metrics of the checkpoint at ``path`` (run seed 0's held-out pairs)."""
+def validate(path: str, cross_pairs: int, cache_dir: str, **sizes) -> dict[str, float]:
+    """The validation metrics of the checkpoint at ``path`` (run seed 0's held-out pairs);
+    ``sizes`` override ``photobot.views``' defaults (the tests' small renders)."""
     data = read_checkpoint(path)
     accepted = inspect.signature(DenseModel).parameters
     model = DenseModel(**{k: v for k, v in data["hyper_parameters"].items() if k in accepted})
     model.load_state_dict(data["state_dict"])
-    views = MultiViewRenders(cross_instance_pairs=cross_pairs, cache_dir=cache_dir, seed=0)
+    views = MultiViewRenders(cross_instance_pairs=cross_pairs, cache_dir=cache_dir, seed=0, **sizes)
     trainer = L.Trainer(logger=False, enable_progress_bar=False, enable_checkpointing=False)
     return trainer.validate(model, views, verbose=False)[0]
 

@@ -109,3 +109,22 @@ def test_self_supervised_weights_are_refused_as_privileged(tmp_path):
     assert not load_dense(path, privileged=False).saliency
     with pytest.raises(ConfigError, match=r"self-supervised descriptors.*matcher `dense`"):
         load_dense(path, privileged=True)
+
+
+@pytest.mark.slow
+def test_any_checkpoint_is_scored_within_and_across_scenes(tmp_path):
+    import importlib.util
+
+    from robossl.checkpoints import write_checkpoint
+    from robossl_photobot.dense.model import DenseModel
+
+    script = Path(__file__).resolve().parents[1] / "scripts" / "dense_validate.py"
+    spec = importlib.util.spec_from_file_location("dense_validate", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    model = DenseModel(width=8)  # untrained, self-supervised: no cross pairs of its own
+    body = {"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams)}
+    path = write_checkpoint(body, tmp_path / "w.ckpt")
+    sizes = dict(num_scenes=2, views_per_scene=2, image_size=48, width=64, val_scenes=1)
+    metrics = module.validate(str(path), 1, str(tmp_path / "cache"), **sizes)
+    assert metrics["val/match_error_px"] >= 0 and metrics["val/cross_match_error_px"] > 0
