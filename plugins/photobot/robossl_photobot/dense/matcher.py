@@ -13,7 +13,9 @@ wall pixel that matches a whole wall scores badly).
 Descriptors trained with a saliency head (the privileged variant, :mod:`.cross_instance`)
 keep only pairs whose pixels are both salient (probability above ``fg_threshold``), as the
 DINO path keeps patches its CLS attention marks: the matches then fall on the subject, not on
-walls and table, which differ between two scenes.
+walls and table, which differ between two scenes. Measured, that made the photos worse (k
+matches bunched on a few small objects leave PnP without a usable pose), so the head is off in
+``experiment=photobot/dense_privileged`` (plugins/photobot/docs/results.md).
 """
 
 from __future__ import annotations

@@ -200,7 +200,7 @@ def _collate(items: list[dict[str, Any]]) -> dict[str, Any]:
         "image_b": torch.stack([x["image_b"] for x in items]),
         "pairs": [_as_tensors(x["pairs"]) for x in items],
         "masks": [x["masks"] for x in items],
-        "kind": [x.get("kind", 0) for x in items],
+        "kind": [x["kind"] for x in items],
     }
 
 
