@@ -1,7 +1,7 @@
 # @package _global_
 # Issue 20 section 2's goal at a CPU size: the GMM policy trained on noise-augmented PvP
-# demonstrations at 64x64, scored on held-out dish-rack starts (picks no demonstration
-# started from). Its baseline without vision is experiment=pvp/placing_cpu_baseline, which
+# demonstrations at 64x64, their grasps planned on the scene camera's point cloud, scored on
+# held-out dish-rack starts (picks no demonstration started from, picked the same way). Its baseline without vision is experiment=pvp/placing_cpu_baseline, which
 # reads the same demonstrations and scores on the same picks (same seed):
 #   robossl experiment=pvp/placing_cpu seed=0
 #   robossl experiment=pvp/placing_cpu_baseline seed=0
@@ -20,7 +20,8 @@ simulator:
   image_size: 64
 
 dataset:
-  num_demos: 128    # Table 5.1's size; 64 placed 10/24, 128 placed 13/24 (docs/results.md)
+  num_demos: 128    # Table 5.1's size
+  planner: point_cloud  # grasps from the scene camera, as PvP's Contact-GraspNet (mesh: an oracle)
   noise: true
   data_seed: 0
   valid_fraction: 0.125

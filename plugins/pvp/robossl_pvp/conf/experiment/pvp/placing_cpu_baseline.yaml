@@ -15,6 +15,7 @@ simulator:
 
 dataset:
   num_demos: 128
+  planner: point_cloud
   noise: true
   data_seed: 0
   valid_fraction: 0.125
