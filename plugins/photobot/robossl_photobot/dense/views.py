@@ -311,8 +311,10 @@ class MultiViewRenders(L.LightningDataModule):
         self.train: _Kinds | None = None
         self.val: _Kinds | None = None
 
-    def _config(self, scenes: int, seed: int) -> dict[str, Any]:
-        return {
+    def _renders(self, scenes: int, seed: int, cross: bool = False) -> Path:
+        """The cached renders of ``scenes`` scenes (``cross``: of as many cross-instance
+        pairs, with their true matches), built on first use."""
+        config = {
             "num_scenes": scenes,
             "views_per_scene": self.views_per_scene,
             "image_size": self.image_size,
@@ -321,53 +323,33 @@ class MultiViewRenders(L.LightningDataModule):
             "angle_deg": self.angle_deg,
             "seed": seed,
         }
-
-    def _cross_renders(self, pairs: int, seed: int) -> Path:
-        config = {**self._config(pairs, seed), "matches": self.matches}
+        if cross:
+            config["matches"] = self.matches
 
         def build(folder: Path) -> None:
             from robossl_photobot.dense.cross_instance import render_cross_instance
 
-            views = render_cross_instance(
-                pairs,
-                self.views_per_scene,
-                seed,
-                self.image_size,
-                self.width,
-                self.offset_m,
-                self.angle_deg,
-                self.matches,
-            )
-            views.save(folder / "pairs.npz")
+            sizes = (self.image_size, self.width, self.offset_m, self.angle_deg)
+            if cross:
+                found = render_cross_instance(
+                    scenes, self.views_per_scene, seed, *sizes, self.matches
+                )
+                found.save(folder / "pairs.npz")
+            else:
+                render_scene_views(scenes, self.views_per_scene, seed, *sizes).save(
+                    folder / "views.npz"
+                )
 
-        return get_or_build(
-            self.cache_dir, "photobot-cross-instance", config, _VIEWS_VERSION, build
-        )
-
-    def _renders(self, scenes: int, seed: int) -> Path:
-        config = self._config(scenes, seed)
-
-        def build(folder: Path) -> None:
-            views = render_scene_views(
-                scenes,
-                self.views_per_scene,
-                seed,
-                self.image_size,
-                self.width,
-                self.offset_m,
-                self.angle_deg,
-            )
-            views.save(folder / "views.npz")
-
-        return get_or_build(self.cache_dir, "photobot-views", config, _VIEWS_VERSION, build)
+        kind = "photobot-cross-instance" if cross else "photobot-views"
+        return get_or_build(self.cache_dir, kind, config, _VIEWS_VERSION, build)
 
     def prepare_data(self) -> None:
         """Render (or find in the cache) the training and validation scenes."""
         self._renders(self.num_scenes, self.render_seed)
         self._renders(self.val_scenes, self.render_seed + 1)
         if self.cross_pairs:
-            self._cross_renders(self.cross_pairs, self.render_seed)
-            self._cross_renders(self.val_scenes, self.render_seed + 1)
+            self._renders(self.cross_pairs, self.render_seed, cross=True)
+            self._renders(self.val_scenes, self.render_seed + 1, cross=True)
 
     def setup(self, stage: str | None = None) -> None:
         if self.train is None:
@@ -380,7 +362,9 @@ class MultiViewRenders(L.LightningDataModule):
                 views = SceneViews.load(self._renders(scenes, seed) / "views.npz")
                 cross = None
                 if self.cross_pairs:
-                    found = CrossInstanceViews.load(self._cross_renders(pairs, seed) / "pairs.npz")
+                    found = CrossInstanceViews.load(
+                        self._renders(pairs, seed, cross=True) / "pairs.npz"
+                    )
                     cross = _CrossPairs(found, self.non_matches)
                 within = _ViewPairs(views, self.matches, self.non_matches)
                 setattr(self, name, _Kinds(within, cross))
