@@ -39,7 +39,8 @@ class CorrespondenceQuality:
     """Share of matches within ``tolerance_px`` per backend, on same- and cross-scene pairs.
 
     Args:
-        matchers: backends to score (``oracle``, ``sift``, ``dino``, ``dense``).
+        matchers: backends to score (``oracle``, ``sift``, ``dino``, ``dense``,
+            ``dense_privileged``).
         k: matches asked of each backend per pair.
         tolerance_px: a match is correct this close to the truth (the dissertation: 10 px).
         num_pairs: pairs of each kind (same-scene, cross-scene).

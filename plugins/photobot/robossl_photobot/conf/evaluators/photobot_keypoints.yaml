@@ -11,7 +11,7 @@ photobot:
     study:                  # the pairs (PairStudy); studios from the run's simulator
       num_pairs: 6          # cycling through presets
       presets: [mug_and_book, plate_and_utensils, mug_and_book_distractors, plate_and_utensils_distractors, human_and_cellphone, confident_human]
-      matcher: oracle       # oracle (the semantic oracle) | sift | dino | dense
+      matcher: oracle       # oracle (the semantic oracle) | sift | dino | dense | dense_privileged
       outlier_rate: 0.3     # oracle only: share of structured outliers
       oracle_noise_px: 1.0  # oracle only: localisation noise, std in px
       dino_weights: random  # dino only: random | <our checkpoint> | <official ViT-S/8>
