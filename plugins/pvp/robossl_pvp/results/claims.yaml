@@ -66,7 +66,7 @@ claims:
       demonstrations places a grasped plate in the rack from held-out starts at least as
       often as the dissertation's weakest policy of Table 5.1 (72 %).
     dissertation: "87.78 % (62/70) for this policy; 71.67-87.78 % over Table 5.1's four"
-    command: robossl -m experiment=pvp/placing_cpu seed=0,1
+    command: robossl -m experiment=pvp/placing_cpu seed=0,1,2
     when: {model.name: pvp.bc, model.head: gmm, dataset.noise: true}
     rule:
       test: rate
