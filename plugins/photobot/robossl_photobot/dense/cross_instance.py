@@ -99,7 +99,7 @@ def _true_matches(ref_view, ref_parts, task_b, physics_b, view_b, geoms_b, K, ge
     names (``clutter_0``) do not say what they are, so they carry to nothing true."""
     from robossl_photobot.evaluators.semantic_truth import semantic_matches
 
-    height, width = ref_parts.geoms.shape
+    width = ref_parts.geoms.shape[1]
     named = {g: part for g, part in ref_parts.parts.items() if not part.key.startswith("clutter_")}
     on_subject = np.flatnonzero(_mask(ref_parts.geoms, named).ravel())
     if len(on_subject) == 0:
@@ -108,9 +108,7 @@ def _true_matches(ref_view, ref_parts, task_b, physics_b, view_b, geoms_b, K, ge
     pixels = np.stack([drawn % width, drawn // width], 1).astype(np.float64)
     where = semantic_matches(ref_view, K, ref_parts, pixels, task_b, physics_b, view_b, geoms_b)
     known = np.isfinite(where).all(1)
-    uv = np.rint(where[known]).astype(np.int64)
-    uv[:, 0] = uv[:, 0].clip(0, width - 1)
-    uv[:, 1] = uv[:, 1].clip(0, height - 1)
+    uv = np.rint(where[known]).astype(np.int64)  # inside the view: semantic_matches checks
     return drawn[known][:count], (uv[:, 1] * width + uv[:, 0])[:count]
 
 
@@ -137,8 +135,7 @@ def render_cross_instance(
     from robossl_photobot.studio import Studio, StudioEnvironment
 
     gen = np.random.default_rng(seed)
-    sides: dict[str, list] = {"a": [], "b": []}
-    masks, match_a, match_b = [], [], []
+    scenes_a, scenes_b, masks, match_a, match_b = [], [], [], [], []
     for _ in range(num_pairs):
         spec = sample_scene(np.random.RandomState(int(gen.integers(2**31))))
         envs = []
@@ -176,8 +173,8 @@ def render_cross_instance(
         masks.append([[_mask(g, parts_a) for g in geoms_a], [_mask(g, parts_b) for g in geoms_b]])
         match_a.append(pair_a)
         match_b.append(pair_b)
-        for side, views in (("a", views_a), ("b", views_b)):
-            sides[side].append(views)
+        scenes_a.append(views_a)
+        scenes_b.append(views_b)
         for env in envs:
             env.close()
 
@@ -190,8 +187,8 @@ def render_cross_instance(
         )
 
     return CrossInstanceViews(
-        stack(sides["a"]),
-        stack(sides["b"]),
+        stack(scenes_a),
+        stack(scenes_b),
         np.asarray(masks, bool),
         np.asarray(match_a),
         np.asarray(match_b),

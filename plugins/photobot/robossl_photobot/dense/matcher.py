@@ -83,8 +83,7 @@ def load_dense(path: str | Path, privileged: bool | None = None) -> DescriptorNe
             (True: matcher ``dense_privileged``) or must not (False: ``dense``); None reads
             either. So a privileged network can never be scored as the self-supervised one.
     """
-    data = read_checkpoint(dense_weights_file(path))
-    trained_privileged = bool(data.get(PRIVILEGED, False))
+    net, trained_privileged = _read_dense(path)
     if privileged is not None and privileged != trained_privileged:
         kind, name, trained = (
             ("privileged", "dense_privileged", "with")
@@ -96,6 +95,13 @@ def load_dense(path: str | Path, privileged: bool | None = None) -> DescriptorNe
             f"dataset.cross_instance_pairs); select them as matcher `{name}`, so their "
             "results are reported under their own name."
         )
+    return net
+
+
+def _read_dense(path: str | Path) -> tuple[DescriptorNet, bool]:
+    """The network of a ``photobot.dense`` checkpoint, in eval mode, and whether it saw
+    privileged pairs; the file is read once."""
+    data = read_checkpoint(dense_weights_file(path))
     try:
         h = data["hyper_parameters"]
         net = DescriptorNet(int(h["dim"]), int(h["width"]), float(h.get("saliency_weight", 0)) > 0)
@@ -106,14 +112,13 @@ def load_dense(path: str | Path, privileged: bool | None = None) -> DescriptorNe
             f"dense_weights={path} is not a photobot.dense checkpoint ({exc}); give the "
             "checkpoints/last.ckpt of a `robossl experiment=photobot/dense` run."
         ) from exc
-    return net.eval()
+    return net.eval(), bool(data.get(PRIVILEGED, False))
 
 
 def export_dense(source: str | Path, target: str | Path) -> Path:
     """Write the network of run checkpoint ``source`` alone (weights and sizes, no optimiser
     state) to ``target`` with its ``.sha256`` sidecar: the form shipped as package data."""
-    net = load_dense(source)
-    privileged = bool(read_checkpoint(dense_weights_file(source)).get(PRIVILEGED, False))
+    net, privileged = _read_dense(source)
     state = {_NET + k: v for k, v in net.state_dict().items()}
     hyper = {
         "dim": net.dim,
